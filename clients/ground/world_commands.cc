@@ -1,0 +1,154 @@
+#include "world_commands.h"
+
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "insp/geometry/mesh_io.h"
+#include "insp/geometry/scenes.h"
+#include "insp/geometry/world.h"
+
+namespace insp::ground {
+namespace {
+
+using geometry::Vec3;
+using nlohmann::json;
+
+json ToJson(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+json ReportJson(const geometry::MeshReport& r) {
+  return {{"input_vertices", r.input_vertices},
+          {"input_faces", r.input_faces},
+          {"degenerate_faces", r.degenerate_faces},
+          {"duplicate_faces", r.duplicate_faces},
+          {"boundary_edges", r.boundary_edges},
+          {"non_manifold_edges", r.non_manifold_edges},
+          {"holes", r.holes},
+          {"duplicate_vertices_merged", r.duplicate_vertices_merged},
+          {"faces_removed", r.faces_removed},
+          {"non_manifold_vertices_split", r.non_manifold_vertices_split},
+          {"borders_stitched", r.borders_stitched},
+          {"holes_filled", r.holes_filled},
+          {"faces_added", r.faces_added},
+          {"faces_reoriented", r.faces_reoriented},
+          {"holes_left", r.holes_left},
+          {"boundary_edges_left", r.boundary_edges_left},
+          {"components", r.components},
+          {"closed", r.closed},
+          {"manifold", r.manifold},
+          {"outward_oriented", r.outward_oriented},
+          {"self_intersections", r.self_intersections},
+          {"warnings", r.warnings}};
+}
+
+json WorldJson(const geometry::World& w, double load_seconds) {
+  json obstacles = json::array();
+  for (const geometry::Ellipsoid& e : w.obstacles) {
+    obstacles.push_back({{"name", e.name}, {"centre", ToJson(e.centre)}, {"radii", ToJson(e.radii)}});
+  }
+  const geometry::Box& box = w.mesh->bounding_box();
+  return {{"name", w.name},
+          {"triangles", w.mesh->num_triangles()},
+          {"vertices", w.mesh->num_vertices()},
+          {"area_m2", w.mesh->surface_area()},
+          {"volume_m3", w.mesh_report.closed ? json(geometry::SignedVolume(*w.mesh)) : json(nullptr)},
+          {"closed", w.mesh_report.closed},
+          {"manifold", w.mesh_report.manifold},
+          {"outward_oriented", w.mesh_report.outward_oriented},
+          {"bbox_min", ToJson(box.min)},
+          {"bbox_max", ToJson(box.max)},
+          {"workspace_min", ToJson(w.workspace.min)},
+          {"workspace_max", ToJson(w.workspace.max)},
+          {"ground_z", w.ground_z},
+          {"obstacles", obstacles},
+          {"report", ReportJson(w.mesh_report)},
+          {"load_time_s", load_seconds}};
+}
+
+void PrintWorld(const geometry::World& w, double load_seconds) {
+  const geometry::Box& box = w.mesh->bounding_box();
+  const auto fmt = [](const Vec3& v) {
+    std::ostringstream out;
+    out << std::fixed << std::setprecision(3) << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+    return out.str();
+  };
+  std::cout << "world " << w.name << " (loaded in " << std::fixed << std::setprecision(2)
+            << load_seconds << " s)\n"
+            << "  triangles: " << w.mesh->num_triangles() << ", vertices: " << w.mesh->num_vertices()
+            << "\n  surface area: " << std::setprecision(2) << w.mesh->surface_area() << " m^2";
+  if (w.mesh_report.closed) std::cout << ", volume: " << geometry::SignedVolume(*w.mesh) << " m^3";
+  std::cout << "\n  bounding box: " << fmt(box.min) << " .. " << fmt(box.max) << "  size "
+            << fmt(box.Size()) << "\n  workspace: " << fmt(w.workspace.min) << " .. "
+            << fmt(w.workspace.max) << ", ground z = " << w.ground_z << "\n  mesh: ";
+  std::string summary = w.mesh_report.Summary();
+  for (size_t pos = 0; (pos = summary.find('\n', pos)) != std::string::npos; pos += 7) {
+    summary.replace(pos, 1, "\n        ");
+  }
+  std::cout << summary << "\n  obstacles: " << w.obstacles.size() << "\n";
+  for (const geometry::Ellipsoid& e : w.obstacles) {
+    std::cout << "    " << std::left << std::setw(14) << e.name << std::right << " centre "
+              << fmt(e.centre) << " radii " << fmt(e.radii) << "\n";
+  }
+}
+
+struct WorldArgs {
+  std::string scene;
+  std::string units = "m";
+  std::string up_axis = "auto";
+  bool json = false;
+  std::string out;
+};
+
+geometry::WorldOptions Options(const WorldArgs& args) {
+  geometry::WorldOptions o;
+  o.load.unit_scale = geometry::ParseUnitScale(args.units);
+  o.load.up_axis = geometry::ParseUpAxis(args.up_axis);
+  return o;
+}
+
+void AddSceneArgs(CLI::App* cmd, WorldArgs* args) {
+  std::string names;
+  for (const std::string& n : geometry::BuiltinSceneNames()) names += (names.empty() ? "" : ", ") + n;
+  cmd->add_option("scene", args->scene,
+                  "built-in scene (" + names + "), a mesh file (STL, OBJ, PLY, OFF, glTF/GLB) or a "
+                  "world file (.yaml)")
+      ->required();
+  cmd->add_option("--units", args->units, "units of a mesh file: m, cm, mm, in, ft or metres per unit");
+  cmd->add_option("--up-axis", args->up_axis, "up axis of a mesh file: auto, x, y, z");
+}
+
+}  // namespace
+
+void AddWorldCommands(CLI::App& app) {
+  CLI::App* world = app.add_subcommand("world", "inspect, validate and save scenes and meshes");
+  world->require_subcommand(1);
+  auto args = std::make_shared<WorldArgs>();
+
+  CLI::App* info = world->add_subcommand("info", "load and validate a scene; print its report");
+  AddSceneArgs(info, args.get());
+  info->add_flag("--json", args->json, "print one JSON object");
+  info->callback([args] {
+    const auto start = std::chrono::steady_clock::now();
+    const geometry::World w = geometry::LoadWorld(args->scene, Options(*args));
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (args->json) {
+      std::cout << WorldJson(w, seconds).dump(2) << "\n";
+    } else {
+      PrintWorld(w, seconds);
+    }
+  });
+
+  CLI::App* save = world->add_subcommand("save", "write a scene's (repaired) mesh to a file");
+  AddSceneArgs(save, args.get());
+  save->add_option("file", args->out, "output file: .stl, .obj, .ply or .off")->required();
+  save->callback([args] {
+    const geometry::World w = geometry::LoadWorld(args->scene, Options(*args));
+    geometry::WriteMeshFile(*w.mesh, args->out);
+    std::cout << "wrote " << w.mesh->num_triangles() << " triangles to " << args->out << "\n";
+  });
+}
+
+}  // namespace insp::ground

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The one list of Debian 12 packages this project needs to build, test and run its demo.
+# Idempotent: installs only what is missing, runs `apt-get update` only when it must.
+# Usage (as root, or with sudo available): bash deploy/install-deps.sh
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git clang-format
+  # geometry core
+  libcgal-dev libgmp-dev libmpfr-dev libboost-dev libeigen3-dev libfcl-dev libccd-dev
+  libassimp-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libtbb-dev
+  # optimisation, planning, transport (later modules)
+  coinor-libipopt-dev libompl-dev libgeographiclib-dev libzmq3-dev cppzmq-dev
+  libprotobuf-dev protobuf-compiler libsqlite3-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev assimp-testmodels
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+# Refresh the package lists when they are missing or older than a day.
+if [ -z "$(find /var/lib/apt/lists -maxdepth 1 -name '*Packages*' -mmin -1440 2>/dev/null | head -1)" ]; then
+  $SUDO apt-get update
+fi
+if ! $SUDO apt-get install -y --no-install-recommends "${missing[@]}"; then
+  # The lists may be stale even if recent; refresh once and retry.
+  $SUDO apt-get update
+  $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
+fi
+echo "install-deps: done"

@@ -1,0 +1,52 @@
+// Coverage truth, "a photo from P" (SPEC §5.1): a triangle is covered when it is observable
+// from the pose under the camera model and its centroid and its vertices (pulled slightly
+// towards the centroid) are seen along rays that hit neither the mesh nor an obstacle.
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "insp/geometry/camera.h"
+#include "insp/geometry/ellipsoid.h"
+#include "insp/geometry/mesh_index.h"
+#include "insp/geometry/observability.h"
+
+namespace insp::geometry {
+
+enum class CameraModel {
+  kWide,     // the thesis: 270° field of view, any direction; observability (4-2), (4-7)
+  kFrustum,  // Airviewtour: all vertices inside the frustum, incidence at the centroid ≤ δ
+};
+
+struct CoverageOptions {
+  CameraModel camera = CameraModel::kWide;
+  ObservabilityOptions observability;  // distance limits (wide model) and δ (both models)
+  FrustumCamera frustum;
+  /// Sample points on a triangle: the centroid and each vertex moved this fraction of the
+  /// way towards the centroid, so that rays do not graze the neighbouring triangles. (0, 1).
+  double inward_pull = 0.02;
+
+  bool IsValid(std::string* why) const;
+};
+
+struct Photo {
+  std::vector<int> triangles;  // ascending ids
+  double area_m2 = 0.0;
+};
+
+/// Whether triangle `id` is covered by a photo from `pose` (see the file comment).
+bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
+               const CameraPose& pose, const CoverageOptions& options);
+
+/// Every triangle covered by a photo from `pose`. Throws std::invalid_argument for bad
+/// options or a non-finite pose.
+Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
+                const CameraPose& pose, const CoverageOptions& options);
+
+/// Whether `point` on the surface of triangle `id` is seen from `viewer`: no other triangle
+/// before it along the ray and no obstacle on the segment.
+bool PointVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
+                  const Vec3& point, const Vec3& viewer);
+
+}  // namespace insp::geometry

@@ -1,0 +1,60 @@
+// Reading meshes through assimp (STL, OBJ, PLY, OFF, glTF/GLB, and whatever else assimp
+// reads) and writing STL/OBJ/PLY/OFF. Reading returns the raw soup: sub-meshes merged, node
+// transforms baked, units and up-axis applied, vertices welded. Repair is mesh_repair.h.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include "insp/geometry/mesh.h"
+
+namespace insp::geometry {
+
+/// Which input axis points up. kAuto: Y for glTF/GLB (the glTF convention), Z otherwise.
+enum class UpAxis { kAuto, kX, kY, kZ };
+
+struct MeshLoadOptions {
+  /// Metres per file unit (0.001 for a file in millimetres). Must be finite and > 0.
+  double unit_scale = 1.0;
+  UpAxis up_axis = UpAxis::kAuto;
+  /// Vertices closer than this fraction of the bounding-box diagonal are welded. [0, 0.01].
+  double weld_tolerance = 1e-7;
+
+  bool IsValid(std::string* why) const;
+};
+
+/// Parses "m", "cm", "mm", "in", "ft" or a positive number (metres per unit).
+/// Throws std::invalid_argument naming the text otherwise.
+double ParseUnitScale(const std::string& text);
+/// Parses "auto", "x", "y", "z" (case-insensitive). Throws std::invalid_argument otherwise.
+UpAxis ParseUpAxis(const std::string& text);
+
+/// Unusable input: unreadable, unknown format, empty, non-finite coordinates, no faces.
+/// The message names the file and the problem.
+class MeshLoadError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Counts of what reading did before any repair.
+struct MeshReadStats {
+  int sub_meshes = 0;
+  int input_vertices = 0;   // over all sub-meshes, before welding
+  int input_faces = 0;      // triangles after assimp triangulation
+  int welded_vertices = 0;  // vertices removed by welding
+  int skipped_primitives = 0;  // points and lines, which carry no surface
+};
+
+struct MeshReadResult {
+  TriangleMesh soup;
+  MeshReadStats stats;
+};
+
+/// Reads `path`; throws MeshLoadError for unusable input, std::invalid_argument for bad options.
+MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options = {});
+
+/// Writes the mesh; the format follows the extension (.stl binary, .obj, .ply ASCII, .off).
+/// Throws std::runtime_error when the file cannot be written or the extension is unknown.
+void WriteMeshFile(const TriangleMesh& mesh, const std::string& path);
+
+}  // namespace insp::geometry

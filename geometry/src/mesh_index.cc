@@ -1,0 +1,229 @@
+// CGAL AABB tree and FCL BVH behind MeshIndex (one heavy translation unit).
+#include "insp/geometry/mesh_index.h"
+
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <algorithm>
+#include <cmath>
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/distance.h>
+#include <map>
+#include <stdexcept>
+
+namespace insp::geometry {
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = Kernel::Point_3;
+using CgalTriangle = Kernel::Triangle_3;
+using TriangleIterator = std::vector<CgalTriangle>::const_iterator;
+using Primitive = CGAL::AABB_triangle_primitive<Kernel, TriangleIterator>;
+using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
+using Bvh = fcl::BVHModel<fcl::OBBRSSd>;
+
+Point ToPoint(const Vec3& v) { return Point(v.x(), v.y(), v.z()); }
+Vec3 ToVec(const Point& p) { return Vec3(p.x(), p.y(), p.z()); }
+
+}  // namespace
+
+class MeshIndex::Impl {
+ public:
+  explicit Impl(const TriangleMesh& mesh) {
+    triangles_.reserve(static_cast<size_t>(mesh.num_triangles()));
+    for (const Triangle& t : mesh.triangles()) {
+      triangles_.emplace_back(ToPoint(t.a), ToPoint(t.b), ToPoint(t.c));
+    }
+    tree_.insert(triangles_.cbegin(), triangles_.cend());
+    tree_.build();
+    tree_.accelerate_distance_queries();  // build the search tree now: queries stay const
+    BuildPseudoNormals(mesh);
+    BuildBvh(mesh);
+  }
+
+  int Id(TriangleIterator it) const { return static_cast<int>(it - triangles_.cbegin()); }
+
+  void BuildPseudoNormals(const TriangleMesh& mesh) {
+    // Angle-weighted vertex normals and edge normals (sum of the adjacent face normals):
+    // the sign of (p − c)·N at the closest feature is the inside/outside answer
+    // (Bærentzen & Aanæs 2005).
+    vertex_normals_.assign(static_cast<size_t>(mesh.num_vertices()), Vec3::Zero());
+    std::map<std::pair<int, int>, Vec3> edge_sum;
+    for (int f = 0; f < mesh.num_triangles(); ++f) {
+      const Face& face = mesh.faces()[static_cast<size_t>(f)];
+      const Vec3& n = mesh.triangle(f).normal;
+      for (int k = 0; k < 3; ++k) {
+        const int v = face[static_cast<size_t>(k)];
+        const Vec3& p = mesh.vertices()[static_cast<size_t>(v)];
+        const Vec3 e1 = (mesh.vertices()[static_cast<size_t>(face[static_cast<size_t>((k + 1) % 3)])] - p).normalized();
+        const Vec3 e2 = (mesh.vertices()[static_cast<size_t>(face[static_cast<size_t>((k + 2) % 3)])] - p).normalized();
+        const double angle = std::acos(std::clamp(e1.dot(e2), -1.0, 1.0));
+        vertex_normals_[static_cast<size_t>(v)] += angle * n;
+        int a = v, b = face[static_cast<size_t>((k + 1) % 3)];
+        if (a > b) std::swap(a, b);
+        edge_sum[{a, b}] += n;
+      }
+    }
+    edge_normals_.resize(static_cast<size_t>(mesh.num_triangles()));
+    for (int f = 0; f < mesh.num_triangles(); ++f) {
+      const Face& face = mesh.faces()[static_cast<size_t>(f)];
+      for (int k = 0; k < 3; ++k) {
+        int a = face[static_cast<size_t>(k)], b = face[static_cast<size_t>((k + 1) % 3)];
+        if (a > b) std::swap(a, b);
+        edge_normals_[static_cast<size_t>(f)][static_cast<size_t>(k)] = edge_sum[{a, b}];
+      }
+    }
+  }
+
+  void BuildBvh(const TriangleMesh& mesh) {
+    bvh_ = std::make_shared<Bvh>();
+    std::vector<fcl::Vector3d> points(mesh.vertices().begin(), mesh.vertices().end());
+    std::vector<fcl::Triangle> faces;
+    faces.reserve(mesh.faces().size());
+    for (const Face& f : mesh.faces()) {
+      faces.emplace_back(static_cast<size_t>(f[0]), static_cast<size_t>(f[1]), static_cast<size_t>(f[2]));
+    }
+    bvh_->beginModel(static_cast<int>(faces.size()), static_cast<int>(points.size()));
+    bvh_->addSubModel(points, faces);
+    bvh_->endModel();
+    bvh_->computeLocalAABB();
+    mesh_object_ = std::make_unique<fcl::CollisionObjectd>(bvh_);
+    mesh_object_->computeAABB();
+  }
+
+  // Pseudo-normal of the feature of triangle f that the point c (on f) lies on.
+  Vec3 PseudoNormal(const TriangleMesh& mesh, int f, const Vec3& c) const {
+    const Triangle& t = mesh.triangle(f);
+    // Barycentric coordinates of c.
+    const Vec3 v0 = t.b - t.a, v1 = t.c - t.a, v2 = c - t.a;
+    const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1);
+    const double d20 = v2.dot(v0), d21 = v2.dot(v1);
+    const double denom = d00 * d11 - d01 * d01;
+    const double v = (d11 * d20 - d01 * d21) / denom;
+    const double w = (d00 * d21 - d01 * d20) / denom;
+    const double u = 1.0 - v - w;
+    constexpr double kEps = 1e-7;
+    const Face& face = mesh.faces()[static_cast<size_t>(f)];
+    const std::array<double, 3> bary = {u, v, w};
+    int zeros = 0;
+    for (double b : bary) zeros += b < kEps ? 1 : 0;
+    if (zeros >= 2) {  // at a vertex: the one whose coordinate is large
+      const int k = static_cast<int>(std::max_element(bary.begin(), bary.end()) - bary.begin());
+      return vertex_normals_[static_cast<size_t>(face[static_cast<size_t>(k)])];
+    }
+    if (zeros == 1) {  // on the edge opposite the vertex whose coordinate vanished
+      const int k = static_cast<int>(std::min_element(bary.begin(), bary.end()) - bary.begin());
+      // Edge j runs from vertex j to j+1; the edge opposite vertex k is (k+1, k+2).
+      return edge_normals_[static_cast<size_t>(f)][static_cast<size_t>((k + 1) % 3)];
+    }
+    return t.normal;
+  }
+
+  std::vector<CgalTriangle> triangles_;
+  Tree tree_;
+  std::vector<Vec3> vertex_normals_;
+  std::vector<std::array<Vec3, 3>> edge_normals_;
+  std::shared_ptr<Bvh> bvh_;
+  std::unique_ptr<fcl::CollisionObjectd> mesh_object_;
+};
+
+MeshIndex::MeshIndex(std::shared_ptr<const TriangleMesh> mesh, bool closed)
+    : mesh_(std::move(mesh)), closed_(closed) {
+  if (!mesh_ || mesh_->empty()) throw std::invalid_argument("MeshIndex: the mesh has no triangles");
+  for (int f = 0; f < mesh_->num_triangles(); ++f) {
+    if (mesh_->triangle(f).area <= 0.0) {
+      throw std::invalid_argument("MeshIndex: triangle " + std::to_string(f) +
+                                  " is degenerate (zero area); repair the mesh first");
+    }
+  }
+  impl_ = std::make_unique<Impl>(*mesh_);
+}
+
+MeshIndex::~MeshIndex() = default;
+
+std::optional<RayHit> MeshIndex::FirstHit(const Vec3& origin, const Vec3& direction,
+                                          double max_distance) const {
+  const double norm = direction.norm();
+  if (!(norm > 0.0) || !IsFinite(origin) || !std::isfinite(norm)) return std::nullopt;
+  const Vec3 unit = direction / norm;
+  const Kernel::Ray_3 ray(ToPoint(origin), ToPoint(origin + unit));
+  const auto hit = impl_->tree_.first_intersection(ray);
+  if (!hit) return std::nullopt;
+  Vec3 point;
+  if (const Point* p = boost::get<Point>(&hit->first)) {
+    point = ToVec(*p);
+  } else if (const Kernel::Segment_3* s = boost::get<Kernel::Segment_3>(&hit->first)) {
+    const Vec3 a = ToVec(s->source()), b = ToVec(s->target());
+    point = (a - origin).norm() < (b - origin).norm() ? a : b;
+  } else {
+    return std::nullopt;
+  }
+  const double distance = (point - origin).dot(unit);
+  if (distance > max_distance) return std::nullopt;
+  return RayHit{impl_->Id(hit->second), distance, point};
+}
+
+bool MeshIndex::SegmentClear(const Vec3& a, const Vec3& b) const {
+  if (a == b) return UnsignedDistance(a) > 0.0;
+  return !impl_->tree_.do_intersect(Kernel::Segment_3(ToPoint(a), ToPoint(b)));
+}
+
+ClosestPoint MeshIndex::Closest(const Vec3& p) const {
+  const auto [point, id] = impl_->tree_.closest_point_and_primitive(ToPoint(p));
+  const Vec3 c = ToVec(point);
+  return ClosestPoint{c, impl_->Id(id), (c - p).norm()};
+}
+
+double MeshIndex::SignedDistance(const Vec3& p) const {
+  const ClosestPoint c = Closest(p);
+  if (c.distance == 0.0) return 0.0;
+  const Vec3 n = impl_->PseudoNormal(*mesh_, c.triangle, c.point);
+  return (p - c.point).dot(n) < 0.0 ? -c.distance : c.distance;
+}
+
+double MeshIndex::SphereClearance(const Vec3& c, double r) const {
+  return (closed_ ? SignedDistance(c) : UnsignedDistance(c)) - r;
+}
+
+namespace {
+
+fcl::Transform3d CapsulePose(const Vec3& a, const Vec3& b) {
+  fcl::Transform3d pose = fcl::Transform3d::Identity();
+  const Vec3 axis = b - a;
+  pose.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis).toRotationMatrix();
+  pose.translation() = 0.5 * (a + b);
+  return pose;
+}
+
+}  // namespace
+
+bool MeshIndex::SweptSphereClear(const Vec3& a, const Vec3& b, double r) const {
+  if (SphereCollides(a, r) || SphereCollides(b, r)) return false;
+  const double length = (b - a).norm();
+  if (length <= 0.0) return true;
+  auto capsule = std::make_shared<fcl::Capsuled>(r, length);
+  const fcl::CollisionObjectd object(capsule, CapsulePose(a, b));
+  fcl::CollisionRequestd request;
+  fcl::CollisionResultd result;
+  fcl::collide(&object, impl_->mesh_object_.get(), request, result);
+  return !result.isCollision();
+}
+
+double MeshIndex::SweptSphereClearance(const Vec3& a, const Vec3& b, double r) const {
+  const double ends = std::min(SphereClearance(a, r), SphereClearance(b, r));
+  if (ends <= 0.0) return 0.0;
+  const double length = (b - a).norm();
+  if (length <= 0.0) return ends;
+  auto capsule = std::make_shared<fcl::Capsuled>(r, length);
+  const fcl::CollisionObjectd object(capsule, CapsulePose(a, b));
+  fcl::DistanceRequestd request;
+  request.enable_nearest_points = false;
+  fcl::DistanceResultd result;
+  fcl::distance(&object, impl_->mesh_object_.get(), request, result);
+  return std::max(0.0, std::min(ends, result.min_distance));
+}
+
+}  // namespace insp::geometry

@@ -1,0 +1,131 @@
+#include "insp/geometry/scenes.h"
+
+#include <algorithm>
+#include <map>
+#include <stdexcept>
+
+#include "aircraft_mesh.h"
+
+namespace insp::geometry {
+namespace {
+
+constexpr double kCubeSize = 5.0;       // m, Fig. 6-1
+constexpr int kCubeSubdivisions = 4;    // 4×4 squares, 32 triangles per face
+constexpr double kWorkspaceMargin = 6.0;  // m, d_max
+
+Ellipsoid Obstacle(std::string name, Vec3 centre, Vec3 radii) {
+  Ellipsoid e;
+  e.name = std::move(name);
+  e.centre = centre;
+  e.radii = radii;
+  return e;
+}
+
+World FromMesh(const std::string& name, const TriangleMesh& mesh, std::vector<Ellipsoid> obstacles) {
+  RepairedMesh repaired = RepairMesh(mesh);
+  return MakeWorld(name, std::move(repaired.mesh), std::move(repaired.report), std::move(obstacles),
+                   0.0, Box{}, kWorkspaceMargin);
+}
+
+// The cube stands on the ground centred on the origin; the obstacles stand where the
+// obstacle-free views of four faces would be (1–3 m out), occluding them and blocking
+// the straight tour edges between them.
+std::vector<Ellipsoid> CubeClutter() {
+  return {
+      Obstacle("person east", Vec3(4.0, 0.6, 0.9), Vec3(0.3, 0.3, 0.9)),
+      Obstacle("pole south", Vec3(-0.8, -4.2, 2.5), Vec3(0.15, 0.15, 2.5)),
+      Obstacle("ladder west", Vec3(-4.3, 1.2, 1.8), Vec3(0.4, 0.7, 1.8)),
+      Obstacle("lamp above", Vec3(0.5, 0.5, 7.2), Vec3(1.2, 0.8, 0.3)),
+  };
+}
+
+// Ground equipment and people around the aircraft, placed from its own extent so that the
+// layout follows the model: nose (the end away from the fin), wings (the widest section).
+std::vector<Ellipsoid> AircraftClutter(const TriangleMesh& mesh) {
+  const Box box = mesh.bounding_box();
+  Vec3 top = mesh.vertices().front(), wingtip = top;
+  for (const Vec3& v : mesh.vertices()) {
+    if (v.z() > top.z()) top = v;
+    if (v.y() > wingtip.y()) wingtip = v;
+  }
+  const bool nose_at_min_x = top.x() > box.Centre().x();
+  const double nose_x = nose_at_min_x ? box.min.x() : box.max.x();
+  const double tail_x = nose_at_min_x ? box.max.x() : box.min.x();
+  const double forward = nose_at_min_x ? -1.0 : 1.0;  // unit step towards the nose
+  const double wing_x = wingtip.x();
+  return {
+      Obstacle("tug", Vec3(nose_x + forward * 3.5, 0.0, 0.8), Vec3(1.8, 1.0, 0.8)),
+      Obstacle("stairs", Vec3(nose_x - forward * 6.0, 4.5, 1.8), Vec3(2.2, 1.0, 1.8)),
+      Obstacle("fuel truck", Vec3(wing_x - forward * 1.0, -9.5, 1.5), Vec3(4.0, 1.2, 1.5)),
+      Obstacle("mechanic 1", Vec3(wing_x + forward * 2.0, 5.5, 0.9), Vec3(0.3, 0.3, 0.9)),
+      Obstacle("mechanic 2", Vec3(nose_x - forward * 12.0, -3.5, 0.9), Vec3(0.3, 0.3, 0.9)),
+      Obstacle("inspector", Vec3(tail_x + forward * 4.0, -4.0, 0.9), Vec3(0.3, 0.3, 0.9)),
+      Obstacle("light mast", Vec3(tail_x - forward * 3.0, 7.0, 6.0), Vec3(0.25, 0.25, 6.0)),
+      Obstacle("work platform", Vec3(tail_x + forward * 2.5, 3.5, 4.0), Vec3(1.5, 1.0, 0.4)),
+  };
+}
+
+}  // namespace
+
+TriangleMesh MakeCubeMesh(const Vec3& min_corner, double size, int n) {
+  if (!(size > 0.0) || n < 1) throw std::invalid_argument("cube: size must be > 0 and n >= 1");
+  std::vector<Vec3> vertices;
+  std::vector<Face> faces;
+  std::map<std::array<double, 3>, int> ids;
+  auto vertex = [&](const Vec3& p) {
+    const auto [it, inserted] = ids.try_emplace({p.x(), p.y(), p.z()}, static_cast<int>(vertices.size()));
+    if (inserted) vertices.push_back(p);
+    return it->second;
+  };
+  // Each face: origin corner (in units of `size`) and axes u, v with u × v outward.
+  struct FaceFrame {
+    Vec3 origin, u, v;
+  };
+  const Vec3 x = Vec3::UnitX(), y = Vec3::UnitY(), z = Vec3::UnitZ();
+  const std::array<FaceFrame, 6> frames = {{{Vec3::Zero(), y, x}, {z, x, y}, {Vec3::Zero(), x, z},
+                                            {y, z, x}, {Vec3::Zero(), z, y}, {x, y, z}}};
+  for (const FaceFrame& f : frames) {
+    auto at = [&](int i, int j) {
+      // Same arithmetic for every face, so shared edge vertices coincide exactly.
+      const Vec3 unit = f.origin + f.u * (static_cast<double>(i) / n) + f.v * (static_cast<double>(j) / n);
+      return vertex(min_corner + size * unit);
+    };
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        const int p00 = at(i, j), p10 = at(i + 1, j), p11 = at(i + 1, j + 1), p01 = at(i, j + 1);
+        faces.push_back({p00, p10, p11});
+        faces.push_back({p00, p11, p01});
+      }
+    }
+  }
+  return TriangleMesh(std::move(vertices), std::move(faces));
+}
+
+std::vector<std::string> BuiltinSceneNames() {
+  return {"cube", "cube-clutter", "aircraft", "aircraft-tail", "aircraft-clutter"};
+}
+
+bool IsBuiltinScene(const std::string& name) {
+  const auto names = BuiltinSceneNames();
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+World MakeBuiltinScene(const std::string& name) {
+  const Vec3 cube_min(-0.5 * kCubeSize, -0.5 * kCubeSize, 0.0);
+  if (name == "cube") return FromMesh(name, MakeCubeMesh(cube_min, kCubeSize, kCubeSubdivisions), {});
+  if (name == "cube-clutter") {
+    return FromMesh(name, MakeCubeMesh(cube_min, kCubeSize, kCubeSubdivisions), CubeClutter());
+  }
+  if (name == "aircraft") return FromMesh(name, internal::BuildAircraftMesh(), {});
+  if (name == "aircraft-tail") return FromMesh(name, internal::BuildAircraftTailMesh(), {});
+  if (name == "aircraft-clutter") {
+    TriangleMesh mesh = internal::BuildAircraftMesh();
+    std::vector<Ellipsoid> clutter = AircraftClutter(mesh);
+    return FromMesh(name, mesh, std::move(clutter));
+  }
+  std::string names;
+  for (const std::string& n : BuiltinSceneNames()) names += (names.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown scene '" + name + "' (built-in scenes: " + names + ")");
+}
+
+}  // namespace insp::geometry

@@ -1,0 +1,154 @@
+#include "insp/geometry/mesh_index.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <thread>
+
+#include "insp/geometry/scenes.h"
+#include "test_util.h"
+
+namespace insp::geometry {
+namespace {
+
+using testing::BoxSignedDistance;
+
+class CubeIndex : public ::testing::Test {
+ protected:
+  // The thesis' cube: 5 m, on the ground, centred on the origin.
+  const Box box_{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 5.0)};
+  std::shared_ptr<const TriangleMesh> mesh_ =
+      std::make_shared<const TriangleMesh>(MakeCubeMesh(box_.min, 5.0, 4));
+  MeshIndex index_{mesh_, /*closed=*/true};
+};
+
+TEST_F(CubeIndex, RayHitsAreAnalytic) {
+  const auto hit = index_.FirstHit(Vec3(10, 0.3, 2.2), Vec3(-2, 0, 0));
+  ASSERT_TRUE(hit);
+  EXPECT_NEAR(hit->distance, 7.5, 1e-12);
+  EXPECT_NEAR(hit->point.x(), 2.5, 1e-12);
+  EXPECT_NEAR(mesh_->triangle(hit->triangle).normal.x(), 1.0, 1e-12);
+  // A slanted ray onto the top face: z = 5 at s = (9 − 5)/|d|·...
+  const Vec3 origin(0.4, -0.7, 9.0), dir = Vec3(0.1, 0.2, -1.0);
+  const auto top = index_.FirstHit(origin, dir);
+  ASSERT_TRUE(top);
+  EXPECT_NEAR(top->point.z(), 5.0, 1e-12);
+  EXPECT_NEAR(top->distance, 4.0 * dir.norm(), 1e-9);
+  EXPECT_FALSE(index_.FirstHit(Vec3(10, 0, 2), Vec3(1, 0, 0)));            // points away
+  EXPECT_FALSE(index_.FirstHit(Vec3(10, 0, 2), Vec3(-1, 0, 0), 7.4));       // too short
+  EXPECT_FALSE(index_.FirstHit(Vec3(10, 3.0, 2), Vec3(-1, 0, 0)));          // passes beside
+  const auto from_inside = index_.FirstHit(Vec3(0, 0, 1), Vec3(0, 0, -1));  // inside, down
+  ASSERT_TRUE(from_inside);
+  EXPECT_NEAR(from_inside->distance, 1.0, 1e-12);
+}
+
+TEST_F(CubeIndex, DistancesAndInsideMatchTheBox) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-6.0, 6.0);
+  for (int i = 0; i < 5000; ++i) {
+    const Vec3 p(u(rng), u(rng), u(rng) + 2.5);
+    const double reference = BoxSignedDistance(box_, p);
+    EXPECT_NEAR(index_.SignedDistance(p), reference, 1e-9) << ToString(p);
+    EXPECT_NEAR(index_.UnsignedDistance(p), std::abs(reference), 1e-9);
+    EXPECT_EQ(index_.Inside(p), reference < 0) << ToString(p);
+    EXPECT_NEAR(index_.SphereClearance(p, 0.375), reference - 0.375, 1e-9);
+    EXPECT_NEAR(BoxSignedDistance(box_, index_.Closest(p).point), 0.0, 1e-9);
+  }
+}
+
+TEST_F(CubeIndex, SignIsRightNearEdgesAndCorners) {
+  // Closest features are vertices and edges here: the pseudo-normals decide the sign.
+  for (const Vec3& p : {Vec3(2.6, 2.6, 5.1), Vec3(-2.6, 2.6, -0.1), Vec3(2.6, 0.0, 5.05),
+                        Vec3(2.5 + 1e-6, 2.5 + 1e-6, 2.5), Vec3(1.25, 2.6, 5.1)}) {
+    EXPECT_GT(index_.SignedDistance(p), 0.0) << ToString(p);
+  }
+  for (const Vec3& p : {Vec3(2.4, 2.4, 4.9), Vec3(-2.49, -2.49, 0.01), Vec3(1.25, 2.4999, 4.9999)}) {
+    EXPECT_LT(index_.SignedDistance(p), 0.0) << ToString(p);
+  }
+}
+
+TEST_F(CubeIndex, SegmentClearMatchesSlabTest) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-7.0, 7.0);
+  int blocked = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Vec3 a(u(rng), u(rng), u(rng) + 2.5), b(u(rng), u(rng), u(rng) + 2.5);
+    if (BoxSignedDistance(box_, a) < 0 && BoxSignedDistance(box_, b) < 0) continue;  // inside
+    const bool hits = testing::SegmentHitsBox(box_, a, b);
+    EXPECT_EQ(index_.SegmentClear(a, b), !hits) << ToString(a) << " " << ToString(b);
+    blocked += hits ? 1 : 0;
+  }
+  EXPECT_GT(blocked, 300);
+}
+
+TEST_F(CubeIndex, SweptSphereMatchesAnalyticCapsuleDistance) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(-7.0, 7.0);
+  const double r = 0.375;
+  int clear = 0, hit = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Vec3 a(u(rng), u(rng), u(rng) + 2.5), b(u(rng), u(rng), u(rng) + 2.5);
+    const double reference = testing::SegmentBoxDistance(box_, a, b) - r;
+    if (std::abs(reference) < 1e-3) continue;
+    EXPECT_EQ(index_.SweptSphereClear(a, b, r), reference > 0) << ToString(a) << " " << ToString(b);
+    EXPECT_NEAR(index_.SweptSphereClearance(a, b, r), std::max(reference, 0.0), 1e-3)
+        << ToString(a) << " " << ToString(b);
+    (reference > 0 ? clear : hit)++;
+  }
+  EXPECT_GT(clear, 200);
+  EXPECT_GT(hit, 200);
+}
+
+TEST_F(CubeIndex, SweptSphereInsideTheCubeIsNotClear) {
+  // Both ends inside, far from the surface: a surface-only test would miss it.
+  EXPECT_FALSE(index_.SweptSphereClear(Vec3(0, 0, 2), Vec3(0.5, 0, 2.5), 0.375));
+}
+
+TEST_F(CubeIndex, ConcurrentReadersGetTheSerialAnswers) {
+  std::vector<Vec3> points;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-6.0, 6.0);
+  for (int i = 0; i < 4000; ++i) points.emplace_back(u(rng), u(rng), u(rng) + 2.5);
+  std::vector<double> serial;
+  for (const Vec3& p : points) serial.push_back(index_.SignedDistance(p) + index_.SweptSphereClearance(p, Vec3(8, 8, 8), 0.2));
+  std::vector<double> a(points.size()), b(points.size());
+  auto work = [&](std::vector<double>* out) {
+    for (size_t i = 0; i < points.size(); ++i) {
+      (*out)[i] = index_.SignedDistance(points[i]) + index_.SweptSphereClearance(points[i], Vec3(8, 8, 8), 0.2);
+    }
+  };
+  std::thread t1(work, &a), t2(work, &b);
+  t1.join();
+  t2.join();
+  EXPECT_EQ(a, serial);
+  EXPECT_EQ(b, serial);
+}
+
+TEST(MeshIndexOpen, OpenSurfaceUsesTheNormalsSideAndUnsignedCollision) {
+  // A 2 × 2 plate facing +z.
+  auto plate = std::make_shared<const TriangleMesh>(
+      std::vector<Vec3>{Vec3(-1, -1, 0), Vec3(1, -1, 0), Vec3(1, 1, 0), Vec3(-1, 1, 0)},
+      std::vector<Face>{Face{0, 1, 2}, Face{0, 2, 3}});
+  const MeshIndex index(plate, /*closed=*/false);
+  EXPECT_NEAR(index.SignedDistance(Vec3(0.2, 0.3, 0.5)), 0.5, 1e-12);
+  EXPECT_NEAR(index.SignedDistance(Vec3(0.2, 0.3, -0.5)), -0.5, 1e-12);
+  // Behind an open plate is not "inside" anything: the sphere is clear.
+  EXPECT_NEAR(index.SphereClearance(Vec3(0, 0, -1.0), 0.375), 1.0 - 0.375, 1e-12);
+  EXPECT_TRUE(index.SweptSphereClear(Vec3(0, 0, -1), Vec3(0.5, 0, -1), 0.375));
+  EXPECT_FALSE(index.SweptSphereClear(Vec3(0, 0, -1), Vec3(0, 0, 1), 0.375));
+}
+
+TEST(MeshIndexErrors, EmptyAndDegenerateMeshesAreRejected) {
+  EXPECT_THROW(MeshIndex(std::make_shared<const TriangleMesh>(), true), std::invalid_argument);
+  auto flat = std::make_shared<const TriangleMesh>(
+      std::vector<Vec3>{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(2, 0, 0)}, std::vector<Face>{Face{0, 1, 2}});
+  try {
+    MeshIndex index(flat, false);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("triangle 0 is degenerate"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace insp::geometry

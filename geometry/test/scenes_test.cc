@@ -1,0 +1,120 @@
+#include "insp/geometry/scenes.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+
+#include "insp/geometry/mesh_io.h"
+
+namespace insp::geometry {
+namespace {
+
+// Independent closedness check: every directed edge appears once and its reverse once.
+bool EveryEdgeHasItsTwin(const TriangleMesh& mesh) {
+  std::map<std::pair<int, int>, int> directed;
+  for (const Face& f : mesh.faces()) {
+    for (int k = 0; k < 3; ++k) ++directed[{f[static_cast<size_t>(k)], f[static_cast<size_t>((k + 1) % 3)]}];
+  }
+  for (const auto& [edge, count] : directed) {
+    if (count != 1) return false;
+    const auto twin = directed.find({edge.second, edge.first});
+    if (twin == directed.end() || twin->second != 1) return false;
+  }
+  return true;
+}
+
+class Scene : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(Scene, ClosedOutwardAndValid) {
+  const World w = MakeBuiltinScene(GetParam());
+  EXPECT_TRUE(w.mesh_report.closed);
+  EXPECT_TRUE(w.mesh_report.outward_oriented);
+  EXPECT_EQ(w.mesh_report.self_intersections, 0);
+  EXPECT_EQ(w.mesh_report.components, 1);
+  EXPECT_TRUE(EveryEdgeHasItsTwin(*w.mesh));
+  EXPECT_GT(SignedVolume(*w.mesh), 0.0);
+  EXPECT_GE(w.mesh->bounding_box().min.z(), w.ground_z - 1e-9);
+  EXPECT_TRUE(w.workspace.Contains(w.mesh->bounding_box().min + Vec3(0, 0, 1e-9)));
+  EXPECT_TRUE(w.workspace.Contains(w.mesh->bounding_box().max));
+  for (const Ellipsoid& e : w.obstacles) {
+    // Obstacles stand in free space inside the workspace, clear of the structure.
+    for (int i = 0; i <= 20; ++i) {
+      for (int j = 0; j < 40; ++j) {
+        const double theta = M_PI * i / 20, phi = M_PI * j / 20;
+        const Vec3 unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+        const Vec3 q = e.centre + e.rotation * unit.cwiseProduct(e.radii);
+        ASSERT_GT(w.index->SignedDistance(q), 0.0) << e.name << " touches the structure";
+      }
+    }
+    EXPECT_TRUE(w.workspace.Contains(e.centre)) << e.name;
+    EXPECT_LT((w.index->Closest(e.centre).point - e.centre).norm(), 8.0) << e.name << " is too far to matter";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Builtin, Scene,
+                         ::testing::Values("cube", "cube-clutter", "aircraft", "aircraft-tail",
+                                           "aircraft-clutter"));
+
+TEST(Scenes, CubeIsTheThesisCube) {
+  const World w = MakeBuiltinScene("cube");
+  EXPECT_EQ(w.mesh->num_triangles(), 6 * 32);
+  EXPECT_NEAR(w.mesh->surface_area(), 150.0, 1e-9);
+  EXPECT_TRUE(w.mesh->bounding_box().min.isApprox(Vec3(-2.5, -2.5, 0)));
+  EXPECT_TRUE(w.mesh->bounding_box().max.isApprox(Vec3(2.5, 2.5, 5)));
+  for (const Triangle& t : w.mesh->triangles()) EXPECT_NEAR(t.area, 150.0 / 192, 1e-12);
+  EXPECT_TRUE(w.obstacles.empty());
+  EXPECT_EQ(MakeBuiltinScene("cube-clutter").obstacles.size(), 4u);
+}
+
+TEST(Scenes, AircraftHasRealisticSizeAndDetail) {
+  const World w = MakeBuiltinScene("aircraft");
+  const Vec3 size = w.mesh->bounding_box().Size();
+  EXPECT_GE(w.mesh->num_triangles(), 20000);
+  EXPECT_NEAR(size.x(), 37.0, 2.0);   // length
+  EXPECT_NEAR(size.y(), 34.0, 2.0);   // span
+  EXPECT_NEAR(w.mesh->bounding_box().max.z(), 12.0, 1.0);  // height above the ground
+  EXPECT_GT(w.mesh->bounding_box().min.z(), 0.5);  // no part touches the ground
+  const World tail = MakeBuiltinScene("aircraft-tail");
+  EXPECT_LT(tail.mesh->num_triangles(), w.mesh->num_triangles());
+  EXPECT_GT(tail.mesh->num_triangles(), 1000);
+  EXPECT_GE(MakeBuiltinScene("aircraft-clutter").obstacles.size(), 6u);
+}
+
+TEST(Scenes, Deterministic) {
+  for (const std::string name : {"cube-clutter", "aircraft-tail"}) {
+    const World a = MakeBuiltinScene(name), b = MakeBuiltinScene(name);
+    EXPECT_EQ(a.mesh->vertices(), b.mesh->vertices()) << name;
+    EXPECT_EQ(a.mesh->faces(), b.mesh->faces()) << name;
+    ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
+    for (size_t i = 0; i < a.obstacles.size(); ++i) EXPECT_EQ(a.obstacles[i].centre, b.obstacles[i].centre);
+  }
+}
+
+TEST(Scenes, SavedFilesLoadBackAsTheSameSolid) {
+  const World w = MakeBuiltinScene("aircraft-tail");
+  for (const std::string ext : {".stl", ".obj", ".ply"}) {
+    const std::string path = (std::filesystem::path(::testing::TempDir()) / ("tail" + ext)).string();
+    WriteMeshFile(*w.mesh, path);
+    MeshLoadOptions o;
+    o.up_axis = UpAxis::kZ;
+    const RepairedMesh back = LoadMesh(path, o);
+    EXPECT_EQ(back.mesh.num_triangles(), w.mesh->num_triangles()) << ext;
+    EXPECT_TRUE(back.report.closed) << ext;
+    EXPECT_NEAR(back.mesh.surface_area(), w.mesh->surface_area(), 1e-3 * w.mesh->surface_area()) << ext;
+  }
+}
+
+TEST(Scenes, UnknownNameListsTheKnownOnes) {
+  try {
+    MakeBuiltinScene("boeing");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "unknown scene 'boeing' (built-in scenes: cube, cube-clutter, aircraft, "
+                 "aircraft-tail, aircraft-clutter)");
+  }
+}
+
+}  // namespace
+}  // namespace insp::geometry
