@@ -11,8 +11,9 @@ namespace {
 // Closest point on the axis-aligned ellipsoid with semi-axes e to the point y, both in the
 // ellipsoid's frame. The closest point is x_i = e_i² y_i / (t + e_i²) where t is the unique
 // root of f(t) = Σ (e_i y_i / (t + e_i²))² − 1 on t > −min e_i² (f decreases strictly there).
-// Zero components are nudged off the axis planes so that the root is always bracketed; the
-// distance is continuous, so the nudge changes it by far less than the nudge itself.
+// We solve for s = t + min e_i² > 0, so that small s (points deep inside) keep full relative
+// precision. Zero components are nudged off the axis planes so that the root is always
+// bracketed; the distance is continuous, so the nudge changes it by less than the nudge.
 Vec3 ClosestOnAxisAligned(const Vec3& e, const Vec3& y_in) {
   const double scale = e.maxCoeff();
   Vec3 sign, y;
@@ -21,24 +22,26 @@ Vec3 ClosestOnAxisAligned(const Vec3& e, const Vec3& y_in) {
     y[i] = std::max(std::abs(y_in[i]), 1e-14 * scale);
   }
   const Vec3 e2 = e.cwiseProduct(e);
-  auto f = [&](double t) {
-    double s = 0.0;
+  const double e2_min = e2.minCoeff();
+  const Vec3 shift = e2 - Vec3::Constant(e2_min);  // t + e_i² = s + shift_i, exactly
+  auto f = [&](double s) {
+    double sum = 0.0;
     for (int i = 0; i < 3; ++i) {
-      const double q = e[i] * y[i] / (t + e2[i]);
-      s += q * q;
+      const double q = e[i] * y[i] / (s + shift[i]);
+      sum += q * q;
     }
-    return s - 1.0;
+    return sum - 1.0;
   };
-  double lo = -e2.minCoeff();
+  double lo = 0.0;
   double hi = scale * y.norm() + scale * scale;  // f(hi) < 0
-  for (int it = 0; it < 200 && hi - lo > 0.0; ++it) {
+  for (int it = 0; it < 2100; ++it) {
     const double mid = 0.5 * (lo + hi);
     if (mid <= lo || mid >= hi) break;
     (f(mid) > 0.0 ? lo : hi) = mid;
   }
-  const double t = 0.5 * (lo + hi);
+  const double s = 0.5 * (lo + hi);
   Vec3 x;
-  for (int i = 0; i < 3; ++i) x[i] = sign[i] * e2[i] * y[i] / (t + e2[i]);
+  for (int i = 0; i < 3; ++i) x[i] = sign[i] * e2[i] * y[i] / (s + shift[i]);
   return x;
 }
 
@@ -113,9 +116,30 @@ Box Ellipsoid::BoundingBox() const {
 }
 
 Ellipsoid Ellipsoid::Inflated(double margin) const {
-  Ellipsoid e = *this;
-  e.radii = radii + Vec3::Constant(margin);
-  return e;
+  // Containment of convex sets is an inequality of support functions: E' ⊇ E ⊕ B(m) iff
+  // h_E'(u) ≥ h_E(u) + m for every unit u. With w_i = (Rᵀu)_i² on the simplex,
+  // h_E(u) = sqrt(Σ r_i² w_i) =: φ(w), which is concave; any tangent plane of φ lies above it:
+  // φ(w) ≤ Σ g_i w_i with g_i = (r_i² + s²) / (2s), s in [r_min, r_max]. Radii
+  // r'_i = sqrt(r_i² + 2 m g_i + m²) then give h_E'(u)² ≥ (φ + m)². Adding m to every radius
+  // is NOT enough for an elongated ellipsoid. We pick the s of least volume (exact for a sphere).
+  const double r_min = radii.minCoeff(), r_max = radii.maxCoeff();
+  Ellipsoid best = *this;
+  double best_volume = kInfinity;
+  constexpr int kSteps = 64;
+  for (int k = 0; k <= kSteps; ++k) {
+    const double s = r_min + (r_max - r_min) * k / kSteps;
+    Vec3 r;
+    for (int i = 0; i < 3; ++i) {
+      const double g = (radii[i] * radii[i] + s * s) / (2.0 * s);
+      r[i] = std::sqrt(radii[i] * radii[i] + 2.0 * margin * g + margin * margin);
+    }
+    const double volume = r.prod();
+    if (volume < best_volume) {
+      best_volume = volume;
+      best.radii = r;
+    }
+  }
+  return best;
 }
 
 Mat3 RotationFromRollPitchYaw(double roll, double pitch, double yaw) {

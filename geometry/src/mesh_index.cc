@@ -64,7 +64,7 @@ class MeshIndex::Impl {
         vertex_normals_[static_cast<size_t>(v)] += angle * n;
         int a = v, b = face[static_cast<size_t>((k + 1) % 3)];
         if (a > b) std::swap(a, b);
-        edge_sum[{a, b}] += n;
+        edge_sum.try_emplace({a, b}, Vec3::Zero()).first->second += n;
       }
     }
     edge_normals_.resize(static_cast<size_t>(mesh.num_triangles()));
@@ -73,7 +73,7 @@ class MeshIndex::Impl {
       for (int k = 0; k < 3; ++k) {
         int a = face[static_cast<size_t>(k)], b = face[static_cast<size_t>((k + 1) % 3)];
         if (a > b) std::swap(a, b);
-        edge_normals_[static_cast<size_t>(f)][static_cast<size_t>(k)] = edge_sum[{a, b}];
+        edge_normals_[static_cast<size_t>(f)][static_cast<size_t>(k)] = edge_sum.at({a, b});
       }
     }
   }

@@ -9,7 +9,16 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <chrono>
+#include <csignal>
+#include <cstring>
 #include <unordered_map>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 namespace insp::geometry {
 namespace {
@@ -104,6 +113,14 @@ bool MeshLoadOptions::IsValid(std::string* why) const {
     *why = "weld_tolerance (" + std::to_string(weld_tolerance) + ") must be in [0, 0.01]";
     return false;
   }
+  if (import_memory_limit_mb < 64) {
+    *why = "import_memory_limit_mb (" + std::to_string(import_memory_limit_mb) + ") must be >= 64";
+    return false;
+  }
+  if (!std::isfinite(import_timeout_s) || import_timeout_s <= 0.0) {
+    *why = "import_timeout_s (" + std::to_string(import_timeout_s) + ") must be > 0";
+    return false;
+  }
   return true;
 }
 
@@ -137,15 +154,16 @@ UpAxis ParseUpAxis(const std::string& text) {
   throw std::invalid_argument("unknown up axis '" + text + "' (use auto, x, y or z)");
 }
 
-MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("mesh load options: " + why);
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    throw MeshLoadError(path + ": no such file");
-  }
-  if (std::filesystem::file_size(path, ec) == 0) throw MeshLoadError(path + ": the file is empty");
+namespace {
 
+// What the importer hands over: transformed points, triangles and counts, before welding.
+struct RawSoup {
+  std::vector<Vec3> points;
+  std::vector<Face> faces;
+  MeshReadStats stats;
+};
+
+RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options) {
   Assimp::Importer importer;
   // Points and lines carry no surface; drop them during import.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
@@ -153,6 +171,11 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   const aiScene* scene = importer.ReadFile(path, flags);
   if (scene == nullptr) {
     const std::string error = importer.GetErrorString();
+    if (error.find("bad_alloc") != std::string::npos) {
+      throw MeshLoadError(path + ": reading needs more than the importer's memory limit (" +
+                          std::to_string(options.import_memory_limit_mb) +
+                          " MB): the file is malformed or too large");
+    }
     if (!importer.IsExtensionSupported(Extension(path))) {
       throw MeshLoadError(path + ": unknown mesh format '" + Extension(path) + "' (" + error + ")");
     }
@@ -161,24 +184,20 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   if (scene->mRootNode == nullptr || scene->mNumMeshes == 0) {
     throw MeshLoadError(path + ": the file contains no mesh");
   }
-
   UpAxis up = options.up_axis;
   if (up == UpAxis::kAuto) {
     const std::string ext = Extension(path);
     up = (ext == ".gltf" || ext == ".glb") ? UpAxis::kY : UpAxis::kZ;
   }
-
   std::vector<std::pair<unsigned, aiMatrix4x4>> instances;
   CollectNode(*scene, *scene->mRootNode, aiMatrix4x4(), &instances);
 
-  MeshReadResult result;
-  std::vector<Vec3> points;
-  std::vector<Face> faces;
+  RawSoup soup;
   for (const auto& [mesh_index, transform] : instances) {
     if (mesh_index >= scene->mNumMeshes) continue;
     const aiMesh& mesh = *scene->mMeshes[mesh_index];
-    ++result.stats.sub_meshes;
-    const int base = static_cast<int>(points.size());
+    ++soup.stats.sub_meshes;
+    const int base = static_cast<int>(soup.points.size());
     // A mirroring instance transform flips the winding; undo that so normals stay outward.
     const bool mirrored = transform.Determinant() < 0.0f;
     for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
@@ -189,53 +208,220 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
                             std::to_string(mesh_index) + " has a non-finite coordinate " +
                             ToString(q));
       }
-      points.push_back(ToZUp(q, up) * options.unit_scale);
+      soup.points.push_back(ToZUp(q, up) * options.unit_scale);
     }
-    result.stats.input_vertices += static_cast<int>(mesh.mNumVertices);
+    soup.stats.input_vertices += static_cast<int>(mesh.mNumVertices);
     for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
       const aiFace& face = mesh.mFaces[f];
       if (face.mNumIndices != 3) {
-        ++result.stats.skipped_primitives;
+        ++soup.stats.skipped_primitives;
         continue;
       }
       Face tri;
-      bool ok = true;
       for (int k = 0; k < 3; ++k) {
         const unsigned idx = face.mIndices[k];
-        ok = ok && idx < mesh.mNumVertices;
+        if (idx >= mesh.mNumVertices) {
+          throw MeshLoadError(path + ": face " + std::to_string(f) + " of sub-mesh " +
+                              std::to_string(mesh_index) + " refers to vertex " +
+                              std::to_string(idx) + " of " + std::to_string(mesh.mNumVertices));
+        }
         tri[static_cast<size_t>(k)] = base + static_cast<int>(idx);
       }
-      if (!ok) throw MeshLoadError(path + ": face " + std::to_string(f) + " has a bad index");
       if (mirrored) std::swap(tri[1], tri[2]);
-      faces.push_back(tri);
+      soup.faces.push_back(tri);
     }
   }
-  if (faces.empty()) throw MeshLoadError(path + ": the file contains no triangles (no faces)");
-  result.stats.input_faces = static_cast<int>(faces.size());
+  if (soup.faces.empty()) throw MeshLoadError(path + ": the file contains no triangles (no faces)");
+  soup.stats.input_faces = static_cast<int>(soup.faces.size());
+  return soup;
+}
 
+// --- Running the importer in a child process -------------------------------------------
+// assimp (as packaged) aborts on some malformed files (ai_assert) and its parsers are not
+// hardened against hostile input; a crash or hang there must not take the caller down.
+
+void WriteAll(int fd, const void* data, size_t size) {
+  const char* p = static_cast<const char*>(data);
+  while (size > 0) {
+    const ssize_t n = ::write(fd, p, size);
+    if (n <= 0) {
+      if (n < 0 && errno == EINTR) continue;
+      return;
+    }
+    p += n;
+    size -= static_cast<size_t>(n);
+  }
+}
+
+template <typename T>
+void WriteValue(int fd, const T& value) {
+  WriteAll(fd, &value, sizeof(T));
+}
+
+[[noreturn]] void ChildImport(int fd, const std::string& path, const MeshLoadOptions& options) {
+  const int devnull = ::open("/dev/null", O_WRONLY);
+  if (devnull >= 0) ::dup2(devnull, STDERR_FILENO);  // assimp's assert messages
+  // A header that claims billions of vertices must fail fast, not exhaust the machine.
+  const rlim_t limit = static_cast<rlim_t>(options.import_memory_limit_mb) << 20;
+  const rlimit as_limit{limit, limit};
+  ::setrlimit(RLIMIT_AS, &as_limit);
+  uint8_t status = 0;
+  std::string message;
+  RawSoup soup;
+  try {
+    soup = ImportWithAssimp(path, options);
+  } catch (const std::bad_alloc&) {
+    status = 1;
+    message = path + ": reading needs more than the importer's memory limit (" +
+              std::to_string(options.import_memory_limit_mb) +
+              " MB): the file is malformed or too large";
+  } catch (const std::exception& e) {
+    status = 1;
+    message = e.what();
+  }
+  WriteValue(fd, status);
+  if (status != 0) {
+    WriteValue(fd, static_cast<uint64_t>(message.size()));
+    WriteAll(fd, message.data(), message.size());
+  } else {
+    WriteValue(fd, static_cast<uint64_t>(soup.points.size()));
+    for (const Vec3& p : soup.points) WriteAll(fd, p.data(), 3 * sizeof(double));
+    WriteValue(fd, static_cast<uint64_t>(soup.faces.size()));
+    WriteAll(fd, soup.faces.data(), soup.faces.size() * sizeof(Face));
+    WriteValue(fd, soup.stats);
+  }
+  ::close(fd);
+  ::_exit(0);
+}
+
+class Reader {
+ public:
+  explicit Reader(const std::string& bytes) : bytes_(bytes) {}
+  template <typename T>
+  T Value() {
+    T v;
+    Copy(&v, sizeof(T));
+    return v;
+  }
+  void Copy(void* out, size_t n) {
+    if (pos_ + n > bytes_.size()) throw std::runtime_error("truncated");
+    std::memcpy(out, bytes_.data() + pos_, n);
+    pos_ += n;
+  }
+
+ private:
+  const std::string& bytes_;
+  size_t pos_ = 0;
+};
+
+RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) {
+  int fds[2];
+  if (::pipe(fds) != 0) throw std::runtime_error("cannot create a pipe for the mesh importer");
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw std::runtime_error("cannot start the mesh importer process");
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    ChildImport(fds[1], path, options);
+  }
+  ::close(fds[1]);
+  std::string bytes;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(options.import_timeout_s);
+  bool timed_out = false;
+  char buffer[1 << 16];
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      timed_out = true;
+      break;
+    }
+    pollfd pfd{fds[0], POLLIN, 0};
+    const int ready = ::poll(&pfd, 1, static_cast<int>(std::min<int64_t>(left.count(), 1000)));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready == 0) continue;
+    const ssize_t n = ::read(fds[0], buffer, sizeof(buffer));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    bytes.append(buffer, static_cast<size_t>(n));
+  }
+  ::close(fds[0]);
+  if (timed_out) ::kill(pid, SIGKILL);
+  int wstatus = 0;
+  while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out) {
+    throw MeshLoadError(path + ": reading took longer than " +
+                        std::to_string(static_cast<int>(options.import_timeout_s)) +
+                        " s and was stopped");
+  }
+  if (WIFSIGNALED(wstatus)) {
+    const int sig = WTERMSIG(wstatus);
+    throw MeshLoadError(path + ": the importer crashed on this file (signal " +
+                        std::to_string(sig) + ", " + strsignal(sig) +
+                        "): the file is malformed or uses a feature assimp cannot read");
+  }
+  try {
+    Reader in(bytes);
+    if (in.Value<uint8_t>() != 0) {
+      std::string message(in.Value<uint64_t>(), '\0');
+      in.Copy(message.data(), message.size());
+      throw MeshLoadError(message);
+    }
+    RawSoup soup;
+    soup.points.resize(in.Value<uint64_t>());
+    for (Vec3& p : soup.points) in.Copy(p.data(), 3 * sizeof(double));
+    soup.faces.resize(in.Value<uint64_t>());
+    in.Copy(soup.faces.data(), soup.faces.size() * sizeof(Face));
+    soup.stats = in.Value<MeshReadStats>();
+    return soup;
+  } catch (const std::runtime_error& e) {
+    if (dynamic_cast<const MeshLoadError*>(&e)) throw;
+    throw MeshLoadError(path + ": the importer stopped before finishing (exit status " +
+                        std::to_string(WEXITSTATUS(wstatus)) + ")");
+  }
+}
+
+}  // namespace
+
+MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("mesh load options: " + why);
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw MeshLoadError(path + ": no such file");
+  }
+  if (std::filesystem::file_size(path, ec) == 0) throw MeshLoadError(path + ": the file is empty");
+
+  RawSoup raw = options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options);
+  MeshReadResult result;
+  result.stats = raw.stats;
   Box box;
-  for (const Face& f : faces) {
-    for (int v : f) box.Extend(points[static_cast<size_t>(v)]);
+  for (const Face& f : raw.faces) {
+    for (int v : f) box.Extend(raw.points[static_cast<size_t>(v)]);
   }
   std::vector<Vec3> welded;
-  const std::vector<int> remap = WeldVertices(points, options.weld_tolerance * box.Diagonal(), &welded);
-  result.stats.welded_vertices = static_cast<int>(points.size() - welded.size());
-  for (Face& f : faces) {
-    for (int& v : f) v = remap[static_cast<size_t>(v)];
-  }
-  // Drop vertices no face uses, keeping the order.
+  const std::vector<int> remap =
+      WeldVertices(raw.points, options.weld_tolerance * box.Diagonal(), &welded);
+  result.stats.welded_vertices = static_cast<int>(raw.points.size() - welded.size());
+  // Re-index and drop vertices no face uses, keeping the order.
   std::vector<int> used(welded.size(), -1);
   std::vector<Vec3> compact;
-  for (Face& f : faces) {
+  for (Face& f : raw.faces) {
     for (int& v : f) {
-      if (used[static_cast<size_t>(v)] < 0) {
-        used[static_cast<size_t>(v)] = static_cast<int>(compact.size());
-        compact.push_back(welded[static_cast<size_t>(v)]);
+      const int w = remap[static_cast<size_t>(v)];
+      if (used[static_cast<size_t>(w)] < 0) {
+        used[static_cast<size_t>(w)] = static_cast<int>(compact.size());
+        compact.push_back(welded[static_cast<size_t>(w)]);
       }
-      v = used[static_cast<size_t>(v)];
+      v = used[static_cast<size_t>(w)];
     }
   }
-  result.soup = TriangleMesh(std::move(compact), std::move(faces));
+  result.soup = TriangleMesh(std::move(compact), std::move(raw.faces));
   return result;
 }
 

@@ -75,14 +75,18 @@ std::vector<HalfedgeIndex> BorderCycles(const SurfaceMesh& mesh) {
   return cycles;
 }
 
-int CycleLength(const SurfaceMesh& mesh, HalfedgeIndex h, Box* box) {
+// Number of edges of the border cycle through h and the area it spans (the norm of its
+// vector area ½ Σ p_i × p_{i+1}: exact for a planar hole, a lower bound otherwise).
+int CycleLength(const SurfaceMesh& mesh, HalfedgeIndex h, double* area) {
   int n = 0;
+  Vec3 vector_area = Vec3::Zero();
   HalfedgeIndex g = h;
   do {
-    box->Extend(ToVec(mesh.point(mesh.source(g))));
+    vector_area += ToVec(mesh.point(mesh.source(g))).cross(ToVec(mesh.point(mesh.target(g))));
     ++n;
     g = mesh.next(g);
   } while (g != h);
+  *area = 0.5 * vector_area.norm();
   return n;
 }
 
@@ -144,8 +148,8 @@ bool RepairOptions::IsValid(std::string* why) const {
     *why = "max_hole_edges (" + std::to_string(max_hole_edges) + ") must be at least 3";
     return false;
   }
-  if (!(max_hole_diameter_fraction > 0.0 && max_hole_diameter_fraction <= 1.0)) {
-    *why = "max_hole_diameter_fraction (" + std::to_string(max_hole_diameter_fraction) +
+  if (!(max_hole_area_fraction > 0.0 && max_hole_area_fraction <= 1.0)) {
+    *why = "max_hole_area_fraction (" + std::to_string(max_hole_area_fraction) +
            ") must be in (0, 1]";
     return false;
   }
@@ -229,20 +233,28 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   if (options.stitch_borders) {
     report.borders_stitched = static_cast<int>(PMP::stitch_borders(mesh));
   }
+  // Orient while faces still map to the input polygons (stitching keeps faces), then count
+  // the faces whose winding differs from the file's, whoever flipped them.
+  OrientComponents(mesh, reference);
+  for (FaceIndex f : mesh.faces()) {
+    if (f.idx() < reference.size() && FaceNormal(mesh, f).dot(reference[f.idx()]) < 0.0) {
+      ++report.faces_reoriented;
+    }
+  }
   // Degenerate faces can only appear from stitching; remove them (best effort).
   PMP::remove_degenerate_faces(mesh);
   mesh.collect_garbage();
 
   const std::vector<HalfedgeIndex> cycles = BorderCycles(mesh);
   report.holes = static_cast<int>(cycles.size());
-  Box mesh_box;
-  for (const Point& p : mesh.points()) mesh_box.Extend(ToVec(p));
-  const double max_diameter = options.max_hole_diameter_fraction * mesh_box.Diagonal();
+  double surface_area = 0.0;
+  for (FaceIndex f : mesh.faces()) surface_area += 0.5 * FaceNormal(mesh, f).norm();
+  const double max_area = options.max_hole_area_fraction * surface_area;
   if (options.fill_holes) {
     for (HalfedgeIndex h : cycles) {
-      Box hole_box;
-      const int length = CycleLength(mesh, h, &hole_box);
-      if (length > options.max_hole_edges || hole_box.Diagonal() > max_diameter) continue;
+      double hole_area = 0.0;
+      const int length = CycleLength(mesh, h, &hole_area);
+      if (length > options.max_hole_edges || hole_area > max_area) continue;
       std::vector<FaceIndex> added;
       PMP::triangulate_hole(mesh, h, std::back_inserter(added));
       if (!added.empty()) {
@@ -251,7 +263,8 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
       }
     }
   }
-  report.faces_reoriented = OrientComponents(mesh, reference);
+  // Components that filling closed may enclose negative volume: orient those by volume.
+  report.faces_reoriented += OrientComponents(mesh, {});
   mesh.collect_garbage();
 
   const std::vector<HalfedgeIndex> left = BorderCycles(mesh);

@@ -147,13 +147,13 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
   }
   if (const YAML::Node r = root["repair"]) {
     CheckKeys(path, r, "repair", {"fill_holes", "max_hole_edges", "stitch_borders",
-                                  "max_hole_diameter_fraction"});
+                                  "max_hole_area_fraction"});
     if (r["fill_holes"]) o.repair.fill_holes = ReadScalar<bool>(path, r["fill_holes"], "repair.fill_holes");
     if (r["stitch_borders"]) o.repair.stitch_borders = ReadScalar<bool>(path, r["stitch_borders"], "repair.stitch_borders");
     if (r["max_hole_edges"]) o.repair.max_hole_edges = ReadScalar<int>(path, r["max_hole_edges"], "repair.max_hole_edges");
-    if (r["max_hole_diameter_fraction"]) {
-      o.repair.max_hole_diameter_fraction =
-          ReadDouble(path, r["max_hole_diameter_fraction"], "repair.max_hole_diameter_fraction");
+    if (r["max_hole_area_fraction"]) {
+      o.repair.max_hole_area_fraction =
+          ReadDouble(path, r["max_hole_area_fraction"], "repair.max_hole_area_fraction");
     }
   }
   std::string why;

@@ -81,6 +81,18 @@ TEST(Ellipsoid, InflatedContainsTheOffsetSurface) {
   }
 }
 
+TEST(Ellipsoid, InflatedSphereIsExactAndAPoleStaysSlim) {
+  const Ellipsoid ball = Make(Vec3(0, 0, 0), Vec3(1, 1, 1)).Inflated(0.5);
+  EXPECT_TRUE(ball.radii.isApprox(Vec3(1.5, 1.5, 1.5), 1e-12));
+  // A pole 0.15 m thick, 5 m tall, grown by the drone radius: conservative but usable
+  // (the exact offset would be 0.525 across and 2.875 tall).
+  const Ellipsoid pole = Make(Vec3(0, 0, 0), Vec3(0.15, 0.15, 2.5)).Inflated(0.375);
+  EXPECT_GE(pole.radii.x(), 0.525);
+  EXPECT_LT(pole.radii.x(), 0.8);
+  EXPECT_GE(pole.radii.z(), 2.875);
+  EXPECT_LT(pole.radii.z(), 4.0);
+}
+
 TEST(Ellipsoid, SegmentDistanceMatchesSampling) {
   const Ellipsoid e = Make(Vec3(0, 0, 0), Vec3(1, 2, 0.5), Vec3(0.3, 0.2, 0.1));
   std::mt19937 rng(11);
@@ -91,7 +103,8 @@ TEST(Ellipsoid, SegmentDistanceMatchesSampling) {
     for (int i = 0; i <= 2000; ++i) reference = std::min(reference, e.SignedDistance(a + (b - a) * (i / 2000.0)));
     const double d = e.SegmentSignedDistance(a, b);
     EXPECT_LE(d, reference + 1e-9);
-    EXPECT_NEAR(d, reference, 1e-4 * (b - a).norm() + 1e-6);
+    // The distance is 1-Lipschitz: the true minimum is within half a sample step of a sample.
+    EXPECT_GE(d, reference - 0.5 * (b - a).norm() / 2000 - 1e-9);
   }
 }
 

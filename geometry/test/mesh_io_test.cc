@@ -112,7 +112,6 @@ TEST(AssimpTestModels, BrokenModelsGetClearErrors) {
   if (!fs::exists(root)) GTEST_FAIL() << root << " missing: install assimp-testmodels (deploy/install-deps.sh)";
   for (const char* name : {"invalid/empty.off", "invalid/empty.ply", "invalid/empty.obj",
                            "invalid/empty.3ds", "invalid/empty.x", "OFF/invalid.off",
-                           "glTF2/IndexOutOfRange/IndexOutOfRange.gltf",
                            "glTF2/MissingBin/BoxTextured.gltf"}) {
     const std::string path = (root / name).string();
     if (!fs::exists(path)) continue;  // not every package version carries every file

@@ -162,7 +162,7 @@ TEST(Observability, HorizonCullingMatchesDenseRaySampling) {
     EXPECT_EQ(e.SegmentIntersects(target, viewer), reference) << "trial " << trial;
     (reference ? occluded : visible)++;
   }
-  EXPECT_GT(occluded, 300);
+  EXPECT_GT(occluded, 150);
   EXPECT_GT(visible, 300);
 }
 

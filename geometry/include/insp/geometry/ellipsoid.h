@@ -36,8 +36,9 @@ struct Ellipsoid {
 
   /// Axis-aligned bounding box of the (rotated) ellipsoid.
   Box BoundingBox() const;
-  /// The same ellipsoid with every radius grown by `margin` (a conservative inflation used
-  /// for the drone sphere: it contains the Minkowski sum with a ball of that radius).
+  /// An ellipsoid with the same centre and axes that contains the Minkowski sum of this one
+  /// with a ball of radius `margin` (the drone sphere): a conservative smooth collision
+  /// shape. Exact (radii + margin) for a sphere; larger across the short axes otherwise.
   Ellipsoid Inflated(double margin) const;
 };
 

@@ -3,6 +3,7 @@
 // transforms baked, units and up-axis applied, vertices welded. Repair is mesh_repair.h.
 #pragma once
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -19,6 +20,14 @@ struct MeshLoadOptions {
   UpAxis up_axis = UpAxis::kAuto;
   /// Vertices closer than this fraction of the bounding-box diagonal are welded. [0, 0.01].
   double weld_tolerance = 1e-7;
+  /// Run the importer in a child process, so that a crash (assimp aborts on some malformed
+  /// files) or a hang in a parser becomes an error instead of taking the caller down.
+  bool isolate_importer = true;
+  /// Seconds the importer may take before it is stopped.
+  double import_timeout_s = 120.0;
+  /// Address-space limit of the importer process (MB): a header claiming billions of
+  /// vertices fails fast instead of exhausting memory.
+  int64_t import_memory_limit_mb = 4096;
 
   bool IsValid(std::string* why) const;
 };

@@ -16,8 +16,9 @@ struct RepairOptions {
   bool fill_holes = true;
   /// Holes with more boundary edges than this are left open (a cut-off surface is not a hole).
   int max_hole_edges = 200;
-  /// Holes wider than this fraction of the mesh's bounding-box diagonal are left open. (0, 1].
-  double max_hole_diameter_fraction = 0.2;
+  /// Holes whose (vector) area exceeds this fraction of the mesh's surface area are left
+  /// open: a missing panel is a hole, an open shell's rim is not. (0, 1].
+  double max_hole_area_fraction = 0.25;
   /// Self-intersection test; skipped (reported as unknown) above this many faces.
   int self_intersection_max_faces = 300000;
 
