@@ -29,7 +29,8 @@ Stats Measure(int n, int repeats, const std::function<double()>& batch, double* 
   for (int r = 0; r < repeats; ++r) {
     const auto start = Clock::now();
     *sink += batch();
-    per_query.push_back(std::chrono::duration<double, std::micro>(Clock::now() - start).count() / n);
+    per_query.push_back(std::chrono::duration<double, std::micro>(Clock::now() - start).count() /
+                        n);
   }
   std::sort(per_query.begin(), per_query.end());
   return {per_query[per_query.size() / 2], per_query[per_query.size() * 9 / 10], per_query.front()};
@@ -41,9 +42,12 @@ int main(int argc, char** argv) {
   std::string scene = "aircraft", out;
   int n = 2000, repeats = 15;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) scene = argv[++i];
-    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc) out = argv[++i];
-    else if (!std::strcmp(argv[i], "--queries") && i + 1 < argc) n = std::max(10, std::atoi(argv[++i]));
+    if (!std::strcmp(argv[i], "--scene") && i + 1 < argc)
+      scene = argv[++i];
+    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
+      out = argv[++i];
+    else if (!std::strcmp(argv[i], "--queries") && i + 1 < argc)
+      n = std::max(10, std::atoi(argv[++i]));
     else {
       std::cerr << "usage: insp-bench-geometry [--scene NAME] [--json FILE] [--queries N]\n";
       return 2;
@@ -64,7 +68,9 @@ int main(int argc, char** argv) {
     const Vec3 p(ux(rng), uy(rng), uz(rng));
     if (index.SignedDistance(p) > 0.5) points.push_back(p);
   }
-  for (int i = 0; i < n; ++i) targets.push_back(world.mesh->triangle(static_cast<int>(rng() % world.mesh->num_triangles())).centroid);
+  for (int i = 0; i < n; ++i)
+    targets.push_back(
+        world.mesh->triangle(static_cast<int>(rng() % world.mesh->num_triangles())).centroid);
 
   double sink = 0.0;
   nlohmann::json results = nlohmann::json::object();
@@ -72,61 +78,84 @@ int main(int argc, char** argv) {
     results[name] = {{"median_us", s.median_us}, {"p90_us", s.p90_us}, {"min_us", s.min_us}};
     std::cout << name << ": median " << s.median_us << " us, p90 " << s.p90_us << " us\n";
   };
-  record("ray_first_hit", Measure(n, repeats, [&] {
-           double s = 0;
-           for (int i = 0; i < n; ++i) {
-             const auto hit = index.FirstHit(points[i], targets[i] - points[i]);
-             s += hit ? hit->distance : 0.0;
-           }
-           return s;
-         }, &sink));
-  record("segment_clear", Measure(n, repeats, [&] {
-           double s = 0;
-           for (int i = 0; i < n; ++i) s += index.SegmentClear(points[i], points[(i + 1) % n]) ? 1 : 0;
-           return s;
-         }, &sink));
-  record("closest_point", Measure(n, repeats, [&] {
-           double s = 0;
-           for (int i = 0; i < n; ++i) s += index.Closest(points[i]).distance;
-           return s;
-         }, &sink));
-  record("signed_distance", Measure(n, repeats, [&] {
-           double s = 0;
-           for (int i = 0; i < n; ++i) s += index.SignedDistance(points[i]);
-           return s;
-         }, &sink));
-  record("sphere_clearance", Measure(n, repeats, [&] {
-           double s = 0;
-           for (int i = 0; i < n; ++i) s += index.SphereClearance(points[i], 0.375);
-           return s;
-         }, &sink));
+  record("ray_first_hit", Measure(
+                              n, repeats,
+                              [&] {
+                                double s = 0;
+                                for (int i = 0; i < n; ++i) {
+                                  const auto hit =
+                                      index.FirstHit(points[i], targets[i] - points[i]);
+                                  s += hit ? hit->distance : 0.0;
+                                }
+                                return s;
+                              },
+                              &sink));
+  record("segment_clear", Measure(
+                              n, repeats,
+                              [&] {
+                                double s = 0;
+                                for (int i = 0; i < n; ++i)
+                                  s += index.SegmentClear(points[i], points[(i + 1) % n]) ? 1 : 0;
+                                return s;
+                              },
+                              &sink));
+  record("closest_point", Measure(
+                              n, repeats,
+                              [&] {
+                                double s = 0;
+                                for (int i = 0; i < n; ++i) s += index.Closest(points[i]).distance;
+                                return s;
+                              },
+                              &sink));
+  record("signed_distance", Measure(
+                                n, repeats,
+                                [&] {
+                                  double s = 0;
+                                  for (int i = 0; i < n; ++i) s += index.SignedDistance(points[i]);
+                                  return s;
+                                },
+                                &sink));
+  record("sphere_clearance", Measure(
+                                 n, repeats,
+                                 [&] {
+                                   double s = 0;
+                                   for (int i = 0; i < n; ++i)
+                                     s += index.SphereClearance(points[i], 0.375);
+                                   return s;
+                                 },
+                                 &sink));
   const int swept = std::max(10, n / 10);
-  record("swept_sphere_clear_5m", Measure(swept, repeats, [&] {
-           double s = 0;
-           for (int i = 0; i < swept; ++i) {
-             const Vec3 dir = (points[(i + 7) % n] - points[i]).normalized();
-             s += index.SweptSphereClear(points[i], points[i] + 5.0 * dir, 0.375) ? 1 : 0;
-           }
-           return s;
-         }, &sink));
+  record("swept_sphere_clear_5m",
+         Measure(
+             swept, repeats,
+             [&] {
+               double s = 0;
+               for (int i = 0; i < swept; ++i) {
+                 const Vec3 dir = (points[(i + 7) % n] - points[i]).normalized();
+                 s += index.SweptSphereClear(points[i], points[i] + 5.0 * dir, 0.375) ? 1 : 0;
+               }
+               return s;
+             },
+             &sink));
   const int photos = 20;
   insp::geometry::CoverageOptions coverage;
-  record("photo_wide", Measure(photos, 5, [&] {
-           double s = 0;
-           for (int i = 0; i < photos; ++i) {
-             insp::geometry::CameraPose pose;
-             pose.position = points[i];
-             s += insp::geometry::TakePhoto(index, world.obstacles, pose, coverage).area_m2;
-           }
-           return s;
-         }, &sink));
+  record("photo_wide",
+         Measure(
+             photos, 5,
+             [&] {
+               double s = 0;
+               for (int i = 0; i < photos; ++i) {
+                 insp::geometry::CameraPose pose;
+                 pose.position = points[i];
+                 s += insp::geometry::TakePhoto(index, world.obstacles, pose, coverage).area_m2;
+               }
+               return s;
+             },
+             &sink));
 
-  nlohmann::json doc = {{"scene", scene},
-                        {"triangles", world.mesh->num_triangles()},
-                        {"scene_build_s", build_s},
-                        {"queries_per_batch", n},
-                        {"batches", repeats},
-                        {"results", results},
+  nlohmann::json doc = {{"scene", scene},           {"triangles", world.mesh->num_triangles()},
+                        {"scene_build_s", build_s}, {"queries_per_batch", n},
+                        {"batches", repeats},       {"results", results},
                         {"checksum", sink}};
   std::cout << "scene " << scene << ": " << world.mesh->num_triangles() << " triangles, built in "
             << build_s << " s\n";

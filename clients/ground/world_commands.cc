@@ -46,37 +46,41 @@ json ReportJson(const geometry::MeshReport& r) {
 json WorldJson(const geometry::World& w, double load_seconds) {
   json obstacles = json::array();
   for (const geometry::Ellipsoid& e : w.obstacles) {
-    obstacles.push_back({{"name", e.name}, {"centre", ToJson(e.centre)}, {"radii", ToJson(e.radii)}});
+    obstacles.push_back(
+        {{"name", e.name}, {"centre", ToJson(e.centre)}, {"radii", ToJson(e.radii)}});
   }
   const geometry::Box& box = w.mesh->bounding_box();
-  return {{"name", w.name},
-          {"triangles", w.mesh->num_triangles()},
-          {"vertices", w.mesh->num_vertices()},
-          {"area_m2", w.mesh->surface_area()},
-          {"volume_m3", w.mesh_report.closed ? json(geometry::SignedVolume(*w.mesh)) : json(nullptr)},
-          {"closed", w.mesh_report.closed},
-          {"manifold", w.mesh_report.manifold},
-          {"outward_oriented", w.mesh_report.outward_oriented},
-          {"bbox_min", ToJson(box.min)},
-          {"bbox_max", ToJson(box.max)},
-          {"workspace_min", ToJson(w.workspace.min)},
-          {"workspace_max", ToJson(w.workspace.max)},
-          {"ground_z", w.ground_z},
-          {"obstacles", obstacles},
-          {"report", ReportJson(w.mesh_report)},
-          {"load_time_s", load_seconds}};
+  return {
+      {"name", w.name},
+      {"triangles", w.mesh->num_triangles()},
+      {"vertices", w.mesh->num_vertices()},
+      {"area_m2", w.mesh->surface_area()},
+      {"volume_m3", w.mesh_report.closed ? json(geometry::SignedVolume(*w.mesh)) : json(nullptr)},
+      {"closed", w.mesh_report.closed},
+      {"manifold", w.mesh_report.manifold},
+      {"outward_oriented", w.mesh_report.outward_oriented},
+      {"bbox_min", ToJson(box.min)},
+      {"bbox_max", ToJson(box.max)},
+      {"workspace_min", ToJson(w.workspace.min)},
+      {"workspace_max", ToJson(w.workspace.max)},
+      {"ground_z", w.ground_z},
+      {"obstacles", obstacles},
+      {"report", ReportJson(w.mesh_report)},
+      {"load_time_s", load_seconds}};
 }
 
 void PrintWorld(const geometry::World& w, double load_seconds) {
   const geometry::Box& box = w.mesh->bounding_box();
   const auto fmt = [](const Vec3& v) {
     std::ostringstream out;
-    out << std::fixed << std::setprecision(3) << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+    out << std::fixed << std::setprecision(3) << "(" << v.x() << ", " << v.y() << ", " << v.z()
+        << ")";
     return out.str();
   };
   std::cout << "world " << w.name << " (loaded in " << std::fixed << std::setprecision(2)
             << load_seconds << " s)\n"
-            << "  triangles: " << w.mesh->num_triangles() << ", vertices: " << w.mesh->num_vertices()
+            << "  triangles: " << w.mesh->num_triangles()
+            << ", vertices: " << w.mesh->num_vertices()
             << "\n  surface area: " << std::setprecision(2) << w.mesh->surface_area() << " m^2";
   if (w.mesh_report.closed) std::cout << ", volume: " << geometry::SignedVolume(*w.mesh) << " m^3";
   std::cout << "\n  bounding box: " << fmt(box.min) << " .. " << fmt(box.max) << "  size "
@@ -110,12 +114,15 @@ geometry::WorldOptions Options(const WorldArgs& args) {
 
 void AddSceneArgs(CLI::App* cmd, WorldArgs* args) {
   std::string names;
-  for (const std::string& n : geometry::BuiltinSceneNames()) names += (names.empty() ? "" : ", ") + n;
+  for (const std::string& n : geometry::BuiltinSceneNames())
+    names += (names.empty() ? "" : ", ") + n;
   cmd->add_option("scene", args->scene,
-                  "built-in scene (" + names + "), a mesh file (STL, OBJ, PLY, OFF, glTF/GLB) or a "
-                  "world file (.yaml)")
+                  "built-in scene (" + names +
+                      "), a mesh file (STL, OBJ, PLY, OFF, glTF/GLB) or a "
+                      "world file (.yaml)")
       ->required();
-  cmd->add_option("--units", args->units, "units of a mesh file: m, cm, mm, in, ft or metres per unit");
+  cmd->add_option("--units", args->units,
+                  "units of a mesh file: m, cm, mm, in, ft or metres per unit");
   cmd->add_option("--up-axis", args->up_axis, "up axis of a mesh file: auto, x, y, z");
 }
 

@@ -12,7 +12,8 @@ Vec3 CameraPose::Direction() const {
 
 bool FrustumCamera::IsValid(std::string* why) const {
   if (!std::isfinite(vertical_fov) || vertical_fov <= 0.0 || vertical_fov >= M_PI) {
-    *why = "vertical_fov (" + std::to_string(vertical_fov * 180.0 / M_PI) + " deg) must be in (0, 180) deg";
+    *why = "vertical_fov (" + std::to_string(vertical_fov * 180.0 / M_PI) +
+           " deg) must be in (0, 180) deg";
     return false;
   }
   if (!std::isfinite(aspect) || aspect <= 0.0) {
@@ -20,7 +21,8 @@ bool FrustumCamera::IsValid(std::string* why) const {
     return false;
   }
   if (!std::isfinite(near) || near <= 0.0 || !std::isfinite(far) || far <= near) {
-    *why = "near (" + std::to_string(near) + ") must be > 0 and below far (" + std::to_string(far) + ")";
+    *why = "near (" + std::to_string(near) + ") must be > 0 and below far (" + std::to_string(far) +
+           ")";
     return false;
   }
   return true;

@@ -49,7 +49,8 @@ Vec3 ClosestOnAxisAligned(const Vec3& e, const Vec3& y_in) {
 
 void Ellipsoid::Validate() const {
   const std::string who = name.empty() ? std::string("ellipsoid") : "ellipsoid '" + name + "'";
-  if (!IsFinite(centre)) throw std::invalid_argument(who + ": centre " + ToString(centre) + " is not finite");
+  if (!IsFinite(centre))
+    throw std::invalid_argument(who + ": centre " + ToString(centre) + " is not finite");
   if (!IsFinite(radii) || (radii.array() <= 0.0).any()) {
     throw std::invalid_argument(who + ": radii " + ToString(radii) + " must be finite and > 0");
   }

@@ -59,7 +59,8 @@ TriangleMesh Concatenate(const TriangleMesh& mesh, const TriangleMesh& other) {
   std::vector<Face> faces = mesh.faces();
   const int offset = mesh.num_vertices();
   vertices.insert(vertices.end(), other.vertices().begin(), other.vertices().end());
-  for (const Face& f : other.faces()) faces.push_back({f[0] + offset, f[1] + offset, f[2] + offset});
+  for (const Face& f : other.faces())
+    faces.push_back({f[0] + offset, f[1] + offset, f[2] + offset});
   return TriangleMesh(std::move(vertices), std::move(faces));
 }
 

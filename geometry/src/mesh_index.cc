@@ -5,12 +5,12 @@
 #include <CGAL/AABB_tree.h>
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <algorithm>
-#include <cmath>
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/shape/capsule.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/distance.h>
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <stdexcept>
 
@@ -58,8 +58,12 @@ class MeshIndex::Impl {
       for (int k = 0; k < 3; ++k) {
         const int v = face[static_cast<size_t>(k)];
         const Vec3& p = mesh.vertices()[static_cast<size_t>(v)];
-        const Vec3 e1 = (mesh.vertices()[static_cast<size_t>(face[static_cast<size_t>((k + 1) % 3)])] - p).normalized();
-        const Vec3 e2 = (mesh.vertices()[static_cast<size_t>(face[static_cast<size_t>((k + 2) % 3)])] - p).normalized();
+        const Vec3 e1 =
+            (mesh.vertices()[static_cast<size_t>(face[static_cast<size_t>((k + 1) % 3)])] - p)
+                .normalized();
+        const Vec3 e2 =
+            (mesh.vertices()[static_cast<size_t>(face[static_cast<size_t>((k + 2) % 3)])] - p)
+                .normalized();
         const double angle = std::acos(std::clamp(e1.dot(e2), -1.0, 1.0));
         vertex_normals_[static_cast<size_t>(v)] += angle * n;
         int a = v, b = face[static_cast<size_t>((k + 1) % 3)];
@@ -84,7 +88,8 @@ class MeshIndex::Impl {
     std::vector<fcl::Triangle> faces;
     faces.reserve(mesh.faces().size());
     for (const Face& f : mesh.faces()) {
-      faces.emplace_back(static_cast<size_t>(f[0]), static_cast<size_t>(f[1]), static_cast<size_t>(f[2]));
+      faces.emplace_back(static_cast<size_t>(f[0]), static_cast<size_t>(f[1]),
+                         static_cast<size_t>(f[2]));
     }
     bvh_->beginModel(static_cast<int>(faces.size()), static_cast<int>(points.size()));
     bvh_->addSubModel(points, faces);

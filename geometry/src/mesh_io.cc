@@ -1,17 +1,17 @@
 #include "insp/geometry/mesh_io.h"
 
-#include <algorithm>
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <algorithm>
+#include <assimp/Importer.hpp>
 #include <cctype>
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <chrono>
-#include <csignal>
-#include <cstring>
 #include <unordered_map>
 
 #include <fcntl.h>
@@ -166,7 +166,8 @@ struct RawSoup {
 RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options) {
   Assimp::Importer importer;
   // Points and lines carry no surface; drop them during import.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType;
   const aiScene* scene = importer.ReadFile(path, flags);
   if (scene == nullptr) {
@@ -329,8 +330,8 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
   }
   ::close(fds[1]);
   std::string bytes;
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration<double>(options.import_timeout_s);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(options.import_timeout_s);
   bool timed_out = false;
   char buffer[1 << 16];
   for (;;) {
@@ -397,7 +398,8 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   }
   if (std::filesystem::file_size(path, ec) == 0) throw MeshLoadError(path + ": the file is empty");
 
-  RawSoup raw = options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options);
+  RawSoup raw =
+      options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options);
   MeshReadResult result;
   result.stats = raw.stats;
   Box box;
@@ -449,7 +451,8 @@ void WriteStl(const TriangleMesh& mesh, std::ofstream& out) {
 void WriteMeshFile(const TriangleMesh& mesh, const std::string& path) {
   const std::string ext = Extension(path);
   if (ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".off") {
-    throw std::runtime_error(path + ": cannot write format '" + ext + "' (use .stl, .obj, .ply, .off)");
+    throw std::runtime_error(path + ": cannot write format '" + ext +
+                             "' (use .stl, .obj, .ply, .off)");
   }
   std::ofstream out(path, std::ios::binary);
   if (!out) throw std::runtime_error(path + ": cannot open for writing");
@@ -458,8 +461,10 @@ void WriteMeshFile(const TriangleMesh& mesh, const std::string& path) {
     WriteStl(mesh, out);
   } else if (ext == ".obj") {
     out << "# written by insp\n";
-    for (const Vec3& v : mesh.vertices()) out << "v " << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
-    for (const Face& f : mesh.faces()) out << "f " << f[0] + 1 << ' ' << f[1] + 1 << ' ' << f[2] + 1 << '\n';
+    for (const Vec3& v : mesh.vertices())
+      out << "v " << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
+    for (const Face& f : mesh.faces())
+      out << "f " << f[0] + 1 << ' ' << f[1] + 1 << ' ' << f[2] + 1 << '\n';
   } else if (ext == ".ply") {
     out << "ply\nformat ascii 1.0\ncomment written by insp\nelement vertex " << mesh.num_vertices()
         << "\nproperty double x\nproperty double y\nproperty double z\nelement face "

@@ -149,8 +149,8 @@ bool RepairOptions::IsValid(std::string* why) const {
     return false;
   }
   if (!(max_hole_area_fraction > 0.0 && max_hole_area_fraction <= 1.0)) {
-    *why = "max_hole_area_fraction (" + std::to_string(max_hole_area_fraction) +
-           ") must be in (0, 1]";
+    *why =
+        "max_hole_area_fraction (" + std::to_string(max_hole_area_fraction) + ") must be in (0, 1]";
     return false;
   }
   if (self_intersection_max_faces < 0) {

@@ -11,7 +11,8 @@ bool ObservabilityOptions::IsValid(std::string* why) const {
     return false;
   }
   if (!std::isfinite(d_max) || d_max <= d_min) {
-    *why = "d_min (" + std::to_string(d_min) + ") must be below d_max (" + std::to_string(d_max) + ")";
+    *why =
+        "d_min (" + std::to_string(d_min) + ") must be below d_max (" + std::to_string(d_max) + ")";
     return false;
   }
   if (!std::isfinite(max_incidence) || max_incidence <= 0.0 || max_incidence >= M_PI / 2) {
@@ -79,13 +80,13 @@ bool OccludedByEllipsoid(const Vec3& target, const Vec3& viewer, const Ellipsoid
   const Vec3 tp = e.ToUnitSpace(viewer) - t;
   const Vec3 to = -t;
   const double to2 = to.squaredNorm();
-  if (to2 <= 1.0) return true;                             // the target is inside the obstacle
-  if ((tp - to).squaredNorm() < 1.0) return true;          // the viewer is inside the obstacle
+  if (to2 <= 1.0) return true;                     // the target is inside the obstacle
+  if ((tp - to).squaredNorm() < 1.0) return true;  // the viewer is inside the obstacle
   const double dot = tp.dot(to);
-  const bool before_horizon = dot < to2 - 1.0;             // (4-13)
+  const bool before_horizon = dot < to2 - 1.0;  // (4-13)
   if (before_horizon) return false;
   const double tp2 = tp.squaredNorm();
-  return dot > 0.0 && dot * dot > (to2 - 1.0) * tp2;      // (4-17), multiplied by ‖T P‖²
+  return dot > 0.0 && dot * dot > (to2 - 1.0) * tp2;  // (4-17), multiplied by ‖T P‖²
 }
 
 }  // namespace insp::geometry

@@ -9,8 +9,8 @@
 namespace insp::geometry {
 namespace {
 
-constexpr double kCubeSize = 5.0;       // m, Fig. 6-1
-constexpr int kCubeSubdivisions = 4;    // 4×4 squares, 32 triangles per face
+constexpr double kCubeSize = 5.0;         // m, Fig. 6-1
+constexpr int kCubeSubdivisions = 4;      // 4×4 squares, 32 triangles per face
 constexpr double kWorkspaceMargin = 6.0;  // m, d_max
 
 Ellipsoid Obstacle(std::string name, Vec3 centre, Vec3 radii) {
@@ -21,7 +21,8 @@ Ellipsoid Obstacle(std::string name, Vec3 centre, Vec3 radii) {
   return e;
 }
 
-World FromMesh(const std::string& name, const TriangleMesh& mesh, std::vector<Ellipsoid> obstacles) {
+World FromMesh(const std::string& name, const TriangleMesh& mesh,
+               std::vector<Ellipsoid> obstacles) {
   RepairedMesh repaired = RepairMesh(mesh);
   return MakeWorld(name, std::move(repaired.mesh), std::move(repaired.report), std::move(obstacles),
                    0.0, Box{}, kWorkspaceMargin);
@@ -73,7 +74,8 @@ TriangleMesh MakeCubeMesh(const Vec3& min_corner, double size, int n) {
   std::vector<Face> faces;
   std::map<std::array<double, 3>, int> ids;
   auto vertex = [&](const Vec3& p) {
-    const auto [it, inserted] = ids.try_emplace({p.x(), p.y(), p.z()}, static_cast<int>(vertices.size()));
+    const auto [it, inserted] =
+        ids.try_emplace({p.x(), p.y(), p.z()}, static_cast<int>(vertices.size()));
     if (inserted) vertices.push_back(p);
     return it->second;
   };
@@ -82,12 +84,17 @@ TriangleMesh MakeCubeMesh(const Vec3& min_corner, double size, int n) {
     Vec3 origin, u, v;
   };
   const Vec3 x = Vec3::UnitX(), y = Vec3::UnitY(), z = Vec3::UnitZ();
-  const std::array<FaceFrame, 6> frames = {{{Vec3::Zero(), y, x}, {z, x, y}, {Vec3::Zero(), x, z},
-                                            {y, z, x}, {Vec3::Zero(), z, y}, {x, y, z}}};
+  const std::array<FaceFrame, 6> frames = {{{Vec3::Zero(), y, x},
+                                            {z, x, y},
+                                            {Vec3::Zero(), x, z},
+                                            {y, z, x},
+                                            {Vec3::Zero(), z, y},
+                                            {x, y, z}}};
   for (const FaceFrame& f : frames) {
     auto at = [&](int i, int j) {
       // Same arithmetic for every face, so shared edge vertices coincide exactly.
-      const Vec3 unit = f.origin + f.u * (static_cast<double>(i) / n) + f.v * (static_cast<double>(j) / n);
+      const Vec3 unit =
+          f.origin + f.u * (static_cast<double>(i) / n) + f.v * (static_cast<double>(j) / n);
       return vertex(min_corner + size * unit);
     };
     for (int i = 0; i < n; ++i) {
@@ -112,7 +119,8 @@ bool IsBuiltinScene(const std::string& name) {
 
 World MakeBuiltinScene(const std::string& name) {
   const Vec3 cube_min(-0.5 * kCubeSize, -0.5 * kCubeSize, 0.0);
-  if (name == "cube") return FromMesh(name, MakeCubeMesh(cube_min, kCubeSize, kCubeSubdivisions), {});
+  if (name == "cube")
+    return FromMesh(name, MakeCubeMesh(cube_min, kCubeSize, kCubeSubdivisions), {});
   if (name == "cube-clutter") {
     return FromMesh(name, MakeCubeMesh(cube_min, kCubeSize, kCubeSubdivisions), CubeClutter());
   }

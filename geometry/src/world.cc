@@ -146,11 +146,15 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
     o.workspace_margin = ReadDouble(path, root["workspace_margin"], "workspace_margin");
   }
   if (const YAML::Node r = root["repair"]) {
-    CheckKeys(path, r, "repair", {"fill_holes", "max_hole_edges", "stitch_borders",
-                                  "max_hole_area_fraction"});
-    if (r["fill_holes"]) o.repair.fill_holes = ReadScalar<bool>(path, r["fill_holes"], "repair.fill_holes");
-    if (r["stitch_borders"]) o.repair.stitch_borders = ReadScalar<bool>(path, r["stitch_borders"], "repair.stitch_borders");
-    if (r["max_hole_edges"]) o.repair.max_hole_edges = ReadScalar<int>(path, r["max_hole_edges"], "repair.max_hole_edges");
+    CheckKeys(path, r, "repair",
+              {"fill_holes", "max_hole_edges", "stitch_borders", "max_hole_area_fraction"});
+    if (r["fill_holes"])
+      o.repair.fill_holes = ReadScalar<bool>(path, r["fill_holes"], "repair.fill_holes");
+    if (r["stitch_borders"])
+      o.repair.stitch_borders =
+          ReadScalar<bool>(path, r["stitch_borders"], "repair.stitch_borders");
+    if (r["max_hole_edges"])
+      o.repair.max_hole_edges = ReadScalar<int>(path, r["max_hole_edges"], "repair.max_hole_edges");
     if (r["max_hole_area_fraction"]) {
       o.repair.max_hole_area_fraction =
           ReadDouble(path, r["max_hole_area_fraction"], "repair.max_hole_area_fraction");
@@ -203,7 +207,8 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
                      ToString(workspace.max) + " in every coordinate");
     }
   }
-  const std::string name = root["name"] ? ReadScalar<std::string>(path, root["name"], "name") : path;
+  const std::string name =
+      root["name"] ? ReadScalar<std::string>(path, root["name"], "name") : path;
   return MakeWorld(name, std::move(repaired.mesh), std::move(repaired.report), std::move(obstacles),
                    ground_z, workspace, o.workspace_margin);
 }
@@ -214,6 +219,11 @@ World LoadWorld(const std::string& scene_or_file, const WorldOptions& options) {
   if (IsBuiltinScene(scene_or_file)) return MakeBuiltinScene(scene_or_file);
   if (IsWorldFile(scene_or_file)) return LoadWorldFile(scene_or_file, options);
   std::error_code ec;
+  const bool looks_like_path = scene_or_file.find('/') != std::string::npos ||
+                               std::filesystem::path(scene_or_file).has_extension();
+  if (looks_like_path && !std::filesystem::exists(scene_or_file, ec)) {
+    throw MeshLoadError(scene_or_file + ": no such file");
+  }
   if (!std::filesystem::exists(scene_or_file, ec)) {
     std::string names;
     for (const std::string& n : BuiltinSceneNames()) names += (names.empty() ? "" : ", ") + n;

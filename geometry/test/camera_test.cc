@@ -17,9 +17,9 @@ Eigen::Vector4d ClipSpace(const FrustumCamera& cam, const CameraPose& pose, cons
   P(2, 2) = (-cn - cf) / (cn - cf);
   P(2, 3) = 2.0 * cf * cn / (cn - cf);
   P(3, 2) = 1.0;
-  const Eigen::Matrix3d R = (Eigen::AngleAxisd(pose.yaw, Vec3::UnitZ()) *
-                             Eigen::AngleAxisd(pose.pitch, Vec3::UnitY()))
-                                .toRotationMatrix();  // (2), roll 0
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(pose.yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(pose.pitch, Vec3::UnitY()))
+          .toRotationMatrix();                       // (2), roll 0
   Eigen::Matrix4d Tc = Eigen::Matrix4d::Identity();  // (3): world to camera body
   Tc.block<3, 3>(0, 0) = R.inverse();
   Tc.block<3, 1>(0, 3) = -R.inverse() * pose.position;
@@ -39,7 +39,8 @@ TEST(FrustumCamera, DefaultsValidAndBadValuesNamed) {
   c.near = 5;
   c.far = 2;
   EXPECT_FALSE(c.IsValid(&why));
-  EXPECT_NE(why.find("near (5.000000) must be > 0 and below far (2.000000)"), std::string::npos) << why;
+  EXPECT_NE(why.find("near (5.000000) must be > 0 and below far (2.000000)"), std::string::npos)
+      << why;
 }
 
 TEST(Frustum, ContainsMatchesTheHomogeneousProjection) {

@@ -17,7 +17,8 @@ Ellipsoid Make(const Vec3& centre, const Vec3& radii, const Vec3& rpy = Vec3::Ze
 }
 
 Vec3 SurfacePoint(const Ellipsoid& e, double theta, double phi) {
-  const Vec3 unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+  const Vec3 unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
+                  std::cos(theta));
   return e.centre + e.rotation * unit.cwiseProduct(e.radii);
 }
 
@@ -56,10 +57,10 @@ TEST(Ellipsoid, SignedDistanceMatchesBruteForce) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 40; ++trial) {
-    const Ellipsoid e = Make(Vec3(u(rng), u(rng), u(rng)),
-                             Vec3(0.3 + 2 * std::abs(u(rng)), 0.3 + 2 * std::abs(u(rng)),
-                                  0.3 + 2 * std::abs(u(rng))),
-                             3.0 * Vec3(u(rng), u(rng), u(rng)));
+    const Ellipsoid e = Make(
+        Vec3(u(rng), u(rng), u(rng)),
+        Vec3(0.3 + 2 * std::abs(u(rng)), 0.3 + 2 * std::abs(u(rng)), 0.3 + 2 * std::abs(u(rng))),
+        3.0 * Vec3(u(rng), u(rng), u(rng)));
     const Vec3 p = e.centre + 3.0 * Vec3(u(rng), u(rng), u(rng));
     EXPECT_NEAR(e.SignedDistance(p), BruteForceDistance(e, p), 1e-6) << "trial " << trial;
     EXPECT_NEAR(e.Level(e.ClosestPoint(p)), 1.0, 1e-9);
@@ -100,7 +101,8 @@ TEST(Ellipsoid, SegmentDistanceMatchesSampling) {
   for (int trial = 0; trial < 30; ++trial) {
     const Vec3 a(u(rng), u(rng), u(rng)), b(u(rng), u(rng), u(rng));
     double reference = kInfinity;
-    for (int i = 0; i <= 2000; ++i) reference = std::min(reference, e.SignedDistance(a + (b - a) * (i / 2000.0)));
+    for (int i = 0; i <= 2000; ++i)
+      reference = std::min(reference, e.SignedDistance(a + (b - a) * (i / 2000.0)));
     const double d = e.SegmentSignedDistance(a, b);
     EXPECT_LE(d, reference + 1e-9);
     // The distance is 1-Lipschitz: the true minimum is within half a sample step of a sample.
@@ -128,8 +130,9 @@ TEST(Ellipsoid, ValidateNamesTheProblem) {
     e.Validate();
     FAIL() << "negative radius accepted";
   } catch (const std::invalid_argument& err) {
-    EXPECT_NE(std::string(err.what()).find("ellipsoid 'person': radii [1, -1, 1] must be finite and > 0"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(err.what()).find("ellipsoid 'person': radii [1, -1, 1] must be finite and > 0"),
+        std::string::npos)
         << err.what();
   }
   e.radii = Vec3(1, 1, 1);

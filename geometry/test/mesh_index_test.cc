@@ -34,7 +34,7 @@ TEST_F(CubeIndex, RayHitsAreAnalytic) {
   ASSERT_TRUE(top);
   EXPECT_NEAR(top->point.z(), 5.0, 1e-12);
   EXPECT_NEAR(top->distance, 4.0 * dir.norm(), 1e-9);
-  EXPECT_FALSE(index_.FirstHit(Vec3(10, 0, 2), Vec3(1, 0, 0)));            // points away
+  EXPECT_FALSE(index_.FirstHit(Vec3(10, 0, 2), Vec3(1, 0, 0)));             // points away
   EXPECT_FALSE(index_.FirstHit(Vec3(10, 0, 2), Vec3(-1, 0, 0), 7.4));       // too short
   EXPECT_FALSE(index_.FirstHit(Vec3(10, 3.0, 2), Vec3(-1, 0, 0)));          // passes beside
   const auto from_inside = index_.FirstHit(Vec3(0, 0, 1), Vec3(0, 0, -1));  // inside, down
@@ -62,7 +62,8 @@ TEST_F(CubeIndex, SignIsRightNearEdgesAndCorners) {
                         Vec3(2.5 + 1e-6, 2.5 + 1e-6, 2.5), Vec3(1.25, 2.6, 5.1)}) {
     EXPECT_GT(index_.SignedDistance(p), 0.0) << ToString(p);
   }
-  for (const Vec3& p : {Vec3(2.4, 2.4, 4.9), Vec3(-2.49, -2.49, 0.01), Vec3(1.25, 2.4999, 4.9999)}) {
+  for (const Vec3& p :
+       {Vec3(2.4, 2.4, 4.9), Vec3(-2.49, -2.49, 0.01), Vec3(1.25, 2.4999, 4.9999)}) {
     EXPECT_LT(index_.SignedDistance(p), 0.0) << ToString(p);
   }
 }
@@ -110,11 +111,13 @@ TEST_F(CubeIndex, ConcurrentReadersGetTheSerialAnswers) {
   std::uniform_real_distribution<double> u(-6.0, 6.0);
   for (int i = 0; i < 4000; ++i) points.emplace_back(u(rng), u(rng), u(rng) + 2.5);
   std::vector<double> serial;
-  for (const Vec3& p : points) serial.push_back(index_.SignedDistance(p) + index_.SweptSphereClearance(p, Vec3(8, 8, 8), 0.2));
+  for (const Vec3& p : points)
+    serial.push_back(index_.SignedDistance(p) + index_.SweptSphereClearance(p, Vec3(8, 8, 8), 0.2));
   std::vector<double> a(points.size()), b(points.size());
   auto work = [&](std::vector<double>* out) {
     for (size_t i = 0; i < points.size(); ++i) {
-      (*out)[i] = index_.SignedDistance(points[i]) + index_.SweptSphereClearance(points[i], Vec3(8, 8, 8), 0.2);
+      (*out)[i] = index_.SignedDistance(points[i]) +
+                  index_.SweptSphereClearance(points[i], Vec3(8, 8, 8), 0.2);
     }
   };
   std::thread t1(work, &a), t2(work, &b);
@@ -141,7 +144,8 @@ TEST(MeshIndexOpen, OpenSurfaceUsesTheNormalsSideAndUnsignedCollision) {
 TEST(MeshIndexErrors, EmptyAndDegenerateMeshesAreRejected) {
   EXPECT_THROW(MeshIndex(std::make_shared<const TriangleMesh>(), true), std::invalid_argument);
   auto flat = std::make_shared<const TriangleMesh>(
-      std::vector<Vec3>{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(2, 0, 0)}, std::vector<Face>{Face{0, 1, 2}});
+      std::vector<Vec3>{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(2, 0, 0)},
+      std::vector<Face>{Face{0, 1, 2}});
   try {
     MeshIndex index(flat, false);
     FAIL();

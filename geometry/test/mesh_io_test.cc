@@ -13,7 +13,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string TempPath(const std::string& name) { return (fs::path(::testing::TempDir()) / name).string(); }
+std::string TempPath(const std::string& name) {
+  return (fs::path(::testing::TempDir()) / name).string();
+}
 
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
@@ -51,7 +53,8 @@ INSTANTIATE_TEST_SUITE_P(Formats, RoundTrip, ::testing::Values(".stl", ".obj", "
 TEST(MeshIo, UnitsAndUpAxisAreApplied) {
   // A tetrahedron in millimetres, Y up: its apex (0, 1000, 0) must end up at z = 1 m.
   const std::string path = TempPath("tet_mm.obj");
-  WriteText(path, "v 0 0 0\nv 1000 0 0\nv 0 0 -1000\nv 0 1000 0\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n");
+  WriteText(path,
+            "v 0 0 0\nv 1000 0 0\nv 0 0 -1000\nv 0 1000 0\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n");
   MeshLoadOptions o;
   o.unit_scale = ParseUnitScale("mm");
   o.up_axis = UpAxis::kY;
@@ -93,7 +96,8 @@ TEST(MeshIo, UnusableFilesGetErrorsNamingFileAndProblem) {
   EXPECT_NE(LoadError(garbage).find(garbage + ": "), std::string::npos);
   const std::string unknown = TempPath("mesh.xyzzy");
   WriteText(unknown, "solid nothing\n");
-  EXPECT_NE(LoadError(unknown).find("unknown mesh format '.xyzzy'"), std::string::npos) << LoadError(unknown);
+  EXPECT_NE(LoadError(unknown).find("unknown mesh format '.xyzzy'"), std::string::npos)
+      << LoadError(unknown);
   const std::string nan = TempPath("nan.obj");
   WriteText(nan, "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n");
   EXPECT_NE(LoadError(nan).find("non-finite coordinate"), std::string::npos) << LoadError(nan);
@@ -109,10 +113,11 @@ TEST(MeshIo, UnusableFilesGetErrorsNamingFileAndProblem) {
 // The broken models that ship with assimp-testmodels: each gets a clear error, none crashes.
 TEST(AssimpTestModels, BrokenModelsGetClearErrors) {
   const fs::path root = INSP_ASSIMP_MODELS;
-  if (!fs::exists(root)) GTEST_FAIL() << root << " missing: install assimp-testmodels (deploy/install-deps.sh)";
-  for (const char* name : {"invalid/empty.off", "invalid/empty.ply", "invalid/empty.obj",
-                           "invalid/empty.3ds", "invalid/empty.x", "OFF/invalid.off",
-                           "glTF2/MissingBin/BoxTextured.gltf"}) {
+  if (!fs::exists(root))
+    GTEST_FAIL() << root << " missing: install assimp-testmodels (deploy/install-deps.sh)";
+  for (const char* name :
+       {"invalid/empty.off", "invalid/empty.ply", "invalid/empty.obj", "invalid/empty.3ds",
+        "invalid/empty.x", "OFF/invalid.off", "glTF2/MissingBin/BoxTextured.gltf"}) {
     const std::string path = (root / name).string();
     if (!fs::exists(path)) continue;  // not every package version carries every file
     const std::string error = LoadError(path);

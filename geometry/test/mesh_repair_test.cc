@@ -54,7 +54,8 @@ TEST(Repair, FlippedFacesAreReorientedOutward) {
   EXPECT_NEAR(SignedVolume(r.mesh), 125.0, 1e-9);
   EXPECT_GT(r.report.faces_reoriented, 0);
   // Every face normal points away from the cube's centre.
-  for (const Triangle& t : r.mesh.triangles()) EXPECT_GT(t.normal.dot(t.centroid - Vec3(0, 0, 2.5)), 0);
+  for (const Triangle& t : r.mesh.triangles())
+    EXPECT_GT(t.normal.dot(t.centroid - Vec3(0, 0, 2.5)), 0);
 }
 
 TEST(Repair, AnInsideOutCubeIsTurnedOutward) {
@@ -69,7 +70,8 @@ TEST(Repair, AnInsideOutCubeIsTurnedOutward) {
 TEST(Repair, AMissingFaceIsAHoleThatGetsFilled) {
   std::vector<Face> faces;
   for (int i = 0; i < Cube().num_triangles(); ++i) {
-    if (Cube().triangle(i).normal.z() < 0.9) faces.push_back(Cube().faces()[static_cast<size_t>(i)]);
+    if (Cube().triangle(i).normal.z() < 0.9)
+      faces.push_back(Cube().faces()[static_cast<size_t>(i)]);
   }
   const RepairedMesh r = RepairMesh(WithFaces(Cube(), faces));
   EXPECT_EQ(r.report.boundary_edges, 16);  // the rim of the top face: 4 sides × 4 edges
@@ -85,7 +87,8 @@ TEST(Repair, LargeHolesStayOpenWithAWarningAndKeepTheNormalsSide) {
   // Only the top face: an open plate. Filling its rim would invent a surface.
   std::vector<Face> faces;
   for (int i = 0; i < Cube().num_triangles(); ++i) {
-    if (Cube().triangle(i).normal.z() > 0.9) faces.push_back(Cube().faces()[static_cast<size_t>(i)]);
+    if (Cube().triangle(i).normal.z() > 0.9)
+      faces.push_back(Cube().faces()[static_cast<size_t>(i)]);
   }
   std::vector<Face> flipped = faces;
   for (size_t i = 0; i < 5; ++i) std::swap(flipped[i][1], flipped[i][2]);  // a minority flipped
@@ -95,7 +98,8 @@ TEST(Repair, LargeHolesStayOpenWithAWarningAndKeepTheNormalsSide) {
   EXPECT_EQ(r.report.holes_left, 1);
   ASSERT_FALSE(r.report.warnings.empty());
   EXPECT_NE(r.report.warnings[0].find("not closed"), std::string::npos);
-  for (const Triangle& t : r.mesh.triangles()) EXPECT_NEAR(t.normal.z(), 1.0, 1e-12);  // majority kept
+  for (const Triangle& t : r.mesh.triangles())
+    EXPECT_NEAR(t.normal.z(), 1.0, 1e-12);  // majority kept
 }
 
 TEST(Repair, DuplicateAndDegenerateFacesAreRemoved) {

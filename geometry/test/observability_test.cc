@@ -131,7 +131,8 @@ TEST(Observability, PlanesHaveUnitNormalsThroughTheirPoints) {
   EXPECT_NEAR(planes.Margin(3, tri.c), 0.0, 1e-12);
   // Each incidence plane makes the angle δ with the triangle's normal direction.
   for (int j = 2; j < 8; ++j) {
-    EXPECT_NEAR(planes.normal[static_cast<size_t>(j)].dot(tri.normal), std::sin(o.max_incidence), 1e-12);
+    EXPECT_NEAR(planes.normal[static_cast<size_t>(j)].dot(tri.normal), std::sin(o.max_incidence),
+                1e-12);
   }
 }
 
@@ -139,7 +140,8 @@ TEST(Observability, PlanesHaveUnitNormalsThroughTheirPoints) {
 double MinLevelOnSegment(const Ellipsoid& e, const Vec3& a, const Vec3& b) {
   double level = kInfinity;
   constexpr int kSamples = 4000;
-  for (int i = 0; i <= kSamples; ++i) level = std::min(level, e.Level(a + (b - a) * (1.0 * i / kSamples)));
+  for (int i = 0; i <= kSamples; ++i)
+    level = std::min(level, e.Level(a + (b - a) * (1.0 * i / kSamples)));
   return level;
 }
 

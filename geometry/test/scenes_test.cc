@@ -14,7 +14,8 @@ namespace {
 bool EveryEdgeHasItsTwin(const TriangleMesh& mesh) {
   std::map<std::pair<int, int>, int> directed;
   for (const Face& f : mesh.faces()) {
-    for (int k = 0; k < 3; ++k) ++directed[{f[static_cast<size_t>(k)], f[static_cast<size_t>((k + 1) % 3)]}];
+    for (int k = 0; k < 3; ++k)
+      ++directed[{f[static_cast<size_t>(k)], f[static_cast<size_t>((k + 1) % 3)]}];
   }
   for (const auto& [edge, count] : directed) {
     if (count != 1) return false;
@@ -42,13 +43,15 @@ TEST_P(Scene, ClosedOutwardAndValid) {
     for (int i = 0; i <= 20; ++i) {
       for (int j = 0; j < 40; ++j) {
         const double theta = M_PI * i / 20, phi = M_PI * j / 20;
-        const Vec3 unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+        const Vec3 unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
+                        std::cos(theta));
         const Vec3 q = e.centre + e.rotation * unit.cwiseProduct(e.radii);
         ASSERT_GT(w.index->SignedDistance(q), 0.0) << e.name << " touches the structure";
       }
     }
     EXPECT_TRUE(w.workspace.Contains(e.centre)) << e.name;
-    EXPECT_LT((w.index->Closest(e.centre).point - e.centre).norm(), 8.0) << e.name << " is too far to matter";
+    EXPECT_LT((w.index->Closest(e.centre).point - e.centre).norm(), 8.0)
+        << e.name << " is too far to matter";
   }
 }
 
@@ -71,10 +74,10 @@ TEST(Scenes, AircraftHasRealisticSizeAndDetail) {
   const World w = MakeBuiltinScene("aircraft");
   const Vec3 size = w.mesh->bounding_box().Size();
   EXPECT_GE(w.mesh->num_triangles(), 20000);
-  EXPECT_NEAR(size.x(), 37.0, 2.0);   // length
-  EXPECT_NEAR(size.y(), 34.0, 2.0);   // span
+  EXPECT_NEAR(size.x(), 37.0, 2.0);                        // length
+  EXPECT_NEAR(size.y(), 34.0, 2.0);                        // span
   EXPECT_NEAR(w.mesh->bounding_box().max.z(), 12.0, 1.0);  // height above the ground
-  EXPECT_GT(w.mesh->bounding_box().min.z(), 0.5);  // no part touches the ground
+  EXPECT_GT(w.mesh->bounding_box().min.z(), 0.5);          // no part touches the ground
   const World tail = MakeBuiltinScene("aircraft-tail");
   EXPECT_LT(tail.mesh->num_triangles(), w.mesh->num_triangles());
   EXPECT_GT(tail.mesh->num_triangles(), 1000);
@@ -87,21 +90,24 @@ TEST(Scenes, Deterministic) {
     EXPECT_EQ(a.mesh->vertices(), b.mesh->vertices()) << name;
     EXPECT_EQ(a.mesh->faces(), b.mesh->faces()) << name;
     ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
-    for (size_t i = 0; i < a.obstacles.size(); ++i) EXPECT_EQ(a.obstacles[i].centre, b.obstacles[i].centre);
+    for (size_t i = 0; i < a.obstacles.size(); ++i)
+      EXPECT_EQ(a.obstacles[i].centre, b.obstacles[i].centre);
   }
 }
 
 TEST(Scenes, SavedFilesLoadBackAsTheSameSolid) {
   const World w = MakeBuiltinScene("aircraft-tail");
   for (const std::string ext : {".stl", ".obj", ".ply"}) {
-    const std::string path = (std::filesystem::path(::testing::TempDir()) / ("tail" + ext)).string();
+    const std::string path =
+        (std::filesystem::path(::testing::TempDir()) / ("tail" + ext)).string();
     WriteMeshFile(*w.mesh, path);
     MeshLoadOptions o;
     o.up_axis = UpAxis::kZ;
     const RepairedMesh back = LoadMesh(path, o);
     EXPECT_EQ(back.mesh.num_triangles(), w.mesh->num_triangles()) << ext;
     EXPECT_TRUE(back.report.closed) << ext;
-    EXPECT_NEAR(back.mesh.surface_area(), w.mesh->surface_area(), 1e-3 * w.mesh->surface_area()) << ext;
+    EXPECT_NEAR(back.mesh.surface_area(), w.mesh->surface_area(), 1e-3 * w.mesh->surface_area())
+        << ext;
   }
 }
 

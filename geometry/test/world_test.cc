@@ -78,7 +78,8 @@ TEST_F(WorldFile, MistakesAreNamed) {
             std::string::npos);
   EXPECT_NE(Error("units: mm\n").find("missing key 'mesh'"), std::string::npos);
   EXPECT_NE(Error("mesh: nowhere.stl\n").find("nowhere.stl: no such file"), std::string::npos);
-  EXPECT_NE(Error("mesh: cube_mm.stl\nunits: parsecs\n").find("unknown unit 'parsecs'"), std::string::npos);
+  EXPECT_NE(Error("mesh: cube_mm.stl\nunits: parsecs\n").find("unknown unit 'parsecs'"),
+            std::string::npos);
   const std::string radii = Error(
       "mesh: cube_mm.stl\nobstacles:\n  - {name: cart, centre: [9, 0, 1], radii: [1, 0, 1]}\n");
   EXPECT_NE(radii.find("obstacles[0]: ellipsoid 'cart': radii"), std::string::npos) << radii;
@@ -103,7 +104,8 @@ TEST(LoadWorld, SceneNamesMeshFilesAndErrors) {
     LoadWorld("no-such-scene");
     FAIL();
   } catch (const MeshLoadError& e) {
-    EXPECT_NE(std::string(e.what()).find("neither a built-in scene (cube, cube-clutter"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("neither a built-in scene (cube, cube-clutter"),
+              std::string::npos);
   }
 }
 

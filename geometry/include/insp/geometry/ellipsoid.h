@@ -10,7 +10,8 @@ namespace insp::geometry {
 struct Ellipsoid {
   Vec3 centre = Vec3::Zero();
   Vec3 radii = Vec3::Ones();
-  /// Columns are the ellipsoid's axes in the world frame (identity: axis-aligned, as in the thesis).
+  /// Columns are the ellipsoid's axes in the world frame (identity: axis-aligned, as in the
+  /// thesis).
   Mat3 rotation = Mat3::Identity();
   std::string name;
 

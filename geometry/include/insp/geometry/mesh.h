@@ -12,7 +12,7 @@ namespace insp::geometry {
 /// outside, outward unit normal n_i, area A(T_i) and centroid (the "centre" of §4-3-2).
 struct Triangle {
   Vec3 a, b, c;
-  Vec3 normal;    // zero for a degenerate triangle
+  Vec3 normal;  // zero for a degenerate triangle
   Vec3 centroid;
   double area = 0.0;
 };

@@ -48,9 +48,9 @@ class MeshLoadError : public std::runtime_error {
 /// Counts of what reading did before any repair.
 struct MeshReadStats {
   int sub_meshes = 0;
-  int input_vertices = 0;   // over all sub-meshes, before welding
-  int input_faces = 0;      // triangles after assimp triangulation
-  int welded_vertices = 0;  // vertices removed by welding
+  int input_vertices = 0;      // over all sub-meshes, before welding
+  int input_faces = 0;         // triangles after assimp triangulation
+  int welded_vertices = 0;     // vertices removed by welding
   int skipped_primitives = 0;  // points and lines, which carry no surface
 };
 

@@ -30,19 +30,19 @@ struct MeshReport {
   // Found in the input soup.
   int input_vertices = 0;
   int input_faces = 0;
-  int degenerate_faces = 0;      // zero area or a repeated vertex
-  int duplicate_faces = 0;       // same three vertices as another face (either orientation)
-  int boundary_edges = 0;        // edges with one face
-  int non_manifold_edges = 0;    // edges with three or more faces
-  int holes = 0;                 // boundary cycles after stitching
+  int degenerate_faces = 0;    // zero area or a repeated vertex
+  int duplicate_faces = 0;     // same three vertices as another face (either orientation)
+  int boundary_edges = 0;      // edges with one face
+  int non_manifold_edges = 0;  // edges with three or more faces
+  int holes = 0;               // boundary cycles after stitching
   // What repair did.
   int duplicate_vertices_merged = 0;
-  int faces_removed = 0;         // degenerate and duplicate faces dropped
+  int faces_removed = 0;  // degenerate and duplicate faces dropped
   int non_manifold_vertices_split = 0;
-  int borders_stitched = 0;      // pairs of border halfedges glued together
+  int borders_stitched = 0;  // pairs of border halfedges glued together
   int holes_filled = 0;
-  int faces_added = 0;           // by hole filling
-  int faces_reoriented = 0;      // faces whose winding was flipped
+  int faces_added = 0;       // by hole filling
+  int faces_reoriented = 0;  // faces whose winding was flipped
   // The result.
   int vertices = 0;
   int faces = 0;

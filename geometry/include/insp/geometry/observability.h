@@ -13,8 +13,8 @@
 namespace insp::geometry {
 
 struct ObservabilityOptions {
-  double d_min = 1.0;                      // m, minimum height above the triangle's plane
-  double d_max = 6.0;                      // m, maximum height
+  double d_min = 1.0;                          // m, minimum height above the triangle's plane
+  double d_max = 6.0;                          // m, maximum height
   double max_incidence = 60.0 * M_PI / 180.0;  // rad, δ
 
   bool IsValid(std::string* why) const;

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# `insp world info/save` end to end: JSON fields, saving and reloading, error exits.
+set -euo pipefail
+insp=$1
+dir=$2
+mkdir -p "$dir"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+"$insp" world info cube --json > "$dir/cube.json"
+python3 - "$dir/cube.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+for key in ("triangles", "area_m2", "closed", "bbox_min", "bbox_max", "obstacles"):
+    assert key in d, key
+assert d["triangles"] == 192, d["triangles"]
+assert abs(d["area_m2"] - 150.0) < 1e-9
+assert d["closed"] is True
+assert d["bbox_min"] == [-2.5, -2.5, 0.0] and d["bbox_max"] == [2.5, 2.5, 5.0]
+assert d["obstacles"] == []
+PY
+
+"$insp" world info cube-clutter --json | python3 -c \
+  'import json,sys; d=json.load(sys.stdin); assert len(d["obstacles"]) == 4, d["obstacles"]'
+
+# Save in each format, then inspect the saved file as a user's own mesh.
+for ext in stl obj ply off; do
+  "$insp" world save aircraft-tail "$dir/tail.$ext" > /dev/null
+  "$insp" world info "$dir/tail.$ext" --up-axis z --json | python3 -c \
+    'import json,sys; d=json.load(sys.stdin); assert d["closed"] and d["triangles"] > 1000, d'
+done
+
+# A world file around the saved mesh, in millimetres.
+python3 - "$dir" <<'PY'
+import sys
+d = sys.argv[1]
+open(f"{d}/tail_mm.obj", "w").write("".join(
+    (f"v {float(a)*1000} {float(b)*1000} {float(c)*1000}\n" if l.startswith("v ") else l)
+    for l in open(f"{d}/tail.obj") for (a, b, c) in [(l.split() + ["0"] * 4)[1:4]]))
+open(f"{d}/site.yaml", "w").write(
+    "mesh: tail_mm.obj\nunits: mm\nup_axis: z\nobstacles:\n"
+    "  - {name: mast, centre: [-14, 9, 5], radii: [0.3, 0.3, 5]}\n")
+PY
+"$insp" world info "$dir/site.yaml" --json | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+assert d["closed"] and len(d["obstacles"]) == 1, d
+assert abs(d["bbox_max"][2] - 11.95) < 0.01, d["bbox_max"]'
+
+# Errors: a clear message on stderr and exit status 1, never a crash.
+if "$insp" world info "$dir/missing.stl" 2> "$dir/err"; then fail "missing file accepted"; fi
+grep -q "missing.stl: no such file" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+if "$insp" world info not-a-scene 2> "$dir/err"; then fail "unknown scene accepted"; fi
+grep -q "neither a built-in scene" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+printf 'mesh: tail.obj\nobstacles: [{centre: [0, 0, 0], radii: [1, -1, 1]}]\n' > "$dir/bad.yaml"
+if "$insp" world info "$dir/bad.yaml" 2> "$dir/err"; then fail "negative radius accepted"; fi
+grep -q "radii" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+echo "cli world tests passed"
