@@ -1,5 +1,7 @@
 #include "insp/geometry/mesh_io.h"
 
+#include "text_internal.h"
+
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <algorithm>
@@ -23,15 +25,8 @@
 namespace insp::geometry {
 namespace {
 
-std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
-
-std::string Extension(const std::string& path) {
-  return Lower(std::filesystem::path(path).extension().string());
-}
+using internal::Extension;
+using internal::Lower;
 
 // Rotation taking the file's up axis to +Z (a proper rotation: handedness is kept).
 Vec3 ToZUp(const Vec3& p, UpAxis up) {

@@ -90,23 +90,25 @@ int CycleLength(const SurfaceMesh& mesh, HalfedgeIndex h, double* area) {
   return n;
 }
 
-double FaceSignedVolume(const SurfaceMesh& mesh, FaceIndex f) {
+// The three corners of a (triangular) face, in winding order.
+std::array<Vec3, 3> FacePoints(const SurfaceMesh& mesh, FaceIndex f) {
   std::array<Vec3, 3> p;
   int k = 0;
   for (auto v : CGAL::vertices_around_face(mesh.halfedge(f), mesh)) {
     if (k < 3) p[static_cast<size_t>(k)] = ToVec(mesh.point(v));
     ++k;
   }
+  return p;
+}
+
+double FaceSignedVolume(const SurfaceMesh& mesh, FaceIndex f) {
+  const std::array<Vec3, 3> p = FacePoints(mesh, f);
   return p[0].dot(p[1].cross(p[2])) / 6.0;
 }
 
+// Twice-area normal (not normalised).
 Vec3 FaceNormal(const SurfaceMesh& mesh, FaceIndex f) {
-  std::array<Vec3, 3> p;
-  int k = 0;
-  for (auto v : CGAL::vertices_around_face(mesh.halfedge(f), mesh)) {
-    if (k < 3) p[static_cast<size_t>(k)] = ToVec(mesh.point(v));
-    ++k;
-  }
+  const std::array<Vec3, 3> p = FacePoints(mesh, f);
   return (p[1] - p[0]).cross(p[2] - p[0]);
 }
 

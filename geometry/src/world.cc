@@ -9,18 +9,13 @@
 #include <stdexcept>
 
 #include "insp/geometry/scenes.h"
+#include "text_internal.h"
 
 namespace insp::geometry {
 namespace {
 
-std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
-
 bool IsWorldFile(const std::string& path) {
-  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  const std::string ext = internal::Extension(path);
   return ext == ".yaml" || ext == ".yml";
 }
 

@@ -85,7 +85,7 @@ TEST(Scenes, AircraftHasRealisticSizeAndDetail) {
 }
 
 TEST(Scenes, Deterministic) {
-  for (const std::string name : {"cube-clutter", "aircraft-tail"}) {
+  for (const std::string name : {"cube-clutter", "aircraft-tail", "aircraft"}) {
     const World a = MakeBuiltinScene(name), b = MakeBuiltinScene(name);
     EXPECT_EQ(a.mesh->vertices(), b.mesh->vertices()) << name;
     EXPECT_EQ(a.mesh->faces(), b.mesh->faces()) << name;
