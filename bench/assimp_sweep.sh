@@ -15,10 +15,11 @@ loaded=0 rejected=0 failed=0 n=0
 echo "[" > "$out"
 while IFS= read -r -d '' file; do
   n=$((n + 1))
-  start=$(date +%s.%N)
+  start=$(date +%s%N)
   timeout 180 "$insp" world info --json "$file" > "$tmp/out" 2> "$tmp/err"
   rc=$?
-  secs=$(printf "%.3f" "$(echo "$(date +%s.%N) - $start" | bc)")
+  ms=$(( ($(date +%s%N) - start) / 1000000 ))
+  secs=$(printf "%d.%03d" $((ms / 1000)) $((ms % 1000)))
   if [ $rc -eq 0 ]; then
     status=loaded; loaded=$((loaded + 1))
     detail=$(grep -m1 '"triangles"' "$tmp/out" | tr -dc '0-9')

@@ -6,7 +6,7 @@ set -euo pipefail
 
 packages=(
   # toolchain
-  build-essential cmake ninja-build pkg-config git clang-format
+  build-essential cmake ninja-build pkg-config git clang-format python3
   # geometry core
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev libeigen3-dev libfcl-dev libccd-dev
   libassimp-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libtbb-dev

@@ -66,6 +66,10 @@ void CheckInputs(const CameraPose& pose, const CoverageOptions& options) {
 bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
                const CameraPose& pose, const CoverageOptions& options) {
   CheckInputs(pose, options);
+  if (id < 0 || id >= index.mesh().num_triangles()) {
+    throw std::invalid_argument("triangle " + std::to_string(id) + " is not in the mesh (" +
+                                std::to_string(index.mesh().num_triangles()) + " triangles)");
+  }
   const Frustum frustum(options.frustum, pose);
   const Triangle& t = index.mesh().triangle(id);
   return Photographable(t, pose, options, &frustum) &&

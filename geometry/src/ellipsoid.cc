@@ -51,8 +51,9 @@ void Ellipsoid::Validate() const {
   const std::string who = name.empty() ? std::string("ellipsoid") : "ellipsoid '" + name + "'";
   if (!IsFinite(centre))
     throw std::invalid_argument(who + ": centre " + ToString(centre) + " is not finite");
-  if (!IsFinite(radii) || (radii.array() <= 0.0).any()) {
-    throw std::invalid_argument(who + ": radii " + ToString(radii) + " must be finite and > 0");
+  if (!IsFinite(radii) || (radii.array() <= 0.0).any() || (radii.array() > 1e6).any()) {
+    throw std::invalid_argument(who + ": radii " + ToString(radii) +
+                                " must be finite, > 0 and at most 1e6 m");
   }
   if (!rotation.allFinite() || (rotation.transpose() * rotation - Mat3::Identity()).norm() > 1e-6 ||
       rotation.determinant() < 0.0) {
@@ -65,6 +66,8 @@ Vec3 Ellipsoid::ToUnitSpace(const Vec3& p) const {
 }
 
 Vec3 Ellipsoid::ClosestPoint(const Vec3& p) const {
+  if (!IsFinite(p))
+    throw std::invalid_argument("ellipsoid distance: point " + ToString(p) + " is not finite");
   const Vec3 local = rotation.transpose() * (p - centre);
   return centre + rotation * ClosestOnAxisAligned(radii, local);
 }
@@ -101,6 +104,10 @@ double Ellipsoid::SegmentSignedDistance(const Vec3& a, const Vec3& b, double tol
 }
 
 bool Ellipsoid::SegmentIntersects(const Vec3& a, const Vec3& b) const {
+  if (!IsFinite(a) || !IsFinite(b)) {
+    throw std::invalid_argument("ellipsoid segment test: " + ToString(a) + " .. " + ToString(b) +
+                                " is not finite");
+  }
   const Vec3 p = ToUnitSpace(a);
   const Vec3 d = ToUnitSpace(b) - p;
   // |p + s d|² = 1, s in [0, 1]: the minimum of the quadratic over [0, 1] below 1.
@@ -117,6 +124,11 @@ Box Ellipsoid::BoundingBox() const {
 }
 
 Ellipsoid Ellipsoid::Inflated(double margin) const {
+  if (!std::isfinite(margin) || margin < 0.0) {
+    throw std::invalid_argument("inflation margin " + std::to_string(margin) +
+                                " must be finite and >= 0");
+  }
+  if (margin == 0.0) return *this;
   // Containment of convex sets is an inequality of support functions: E' ⊇ E ⊕ B(m) iff
   // h_E'(u) ≥ h_E(u) + m for every unit u. With w_i = (Rᵀu)_i² on the simplex,
   // h_E(u) = sqrt(Σ r_i² w_i) =: φ(w), which is concave; any tangent plane of φ lies above it:

@@ -149,6 +149,16 @@ MeshIndex::MeshIndex(std::shared_ptr<const TriangleMesh> mesh, bool closed)
 
 MeshIndex::~MeshIndex() = default;
 
+namespace {
+
+// Queries that decide collisions must not quietly answer "clear" for a NaN position.
+void RequireFinite(const Vec3& p, const char* what) {
+  if (!IsFinite(p))
+    throw std::invalid_argument(std::string(what) + ": point " + ToString(p) + " is not finite");
+}
+
+}  // namespace
+
 std::optional<RayHit> MeshIndex::FirstHit(const Vec3& origin, const Vec3& direction,
                                           double max_distance) const {
   const double norm = direction.norm();
@@ -172,11 +182,14 @@ std::optional<RayHit> MeshIndex::FirstHit(const Vec3& origin, const Vec3& direct
 }
 
 bool MeshIndex::SegmentClear(const Vec3& a, const Vec3& b) const {
+  RequireFinite(a, "SegmentClear");
+  RequireFinite(b, "SegmentClear");
   if (a == b) return UnsignedDistance(a) > 0.0;
   return !impl_->tree_.do_intersect(Kernel::Segment_3(ToPoint(a), ToPoint(b)));
 }
 
 ClosestPoint MeshIndex::Closest(const Vec3& p) const {
+  RequireFinite(p, "mesh distance");
   const auto [point, id] = impl_->tree_.closest_point_and_primitive(ToPoint(p));
   const Vec3 c = ToVec(point);
   return ClosestPoint{c, impl_->Id(id), (c - p).norm()};
@@ -190,6 +203,8 @@ double MeshIndex::SignedDistance(const Vec3& p) const {
 }
 
 double MeshIndex::SphereClearance(const Vec3& c, double r) const {
+  if (!std::isfinite(r) || r < 0.0)
+    throw std::invalid_argument("sphere radius " + std::to_string(r) + " must be finite and >= 0");
   return (closed_ ? SignedDistance(c) : UnsignedDistance(c)) - r;
 }
 

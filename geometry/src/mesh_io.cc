@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <unordered_map>
 
 #include <fcntl.h>
@@ -257,8 +258,16 @@ void WriteValue(int fd, const T& value) {
 [[noreturn]] void ChildImport(int fd, const std::string& path, const MeshLoadOptions& options) {
   const int devnull = ::open("/dev/null", O_WRONLY);
   if (devnull >= 0) ::dup2(devnull, STDERR_FILENO);  // assimp's assert messages
-  // A header that claims billions of vertices must fail fast, not exhaust the machine.
-  const rlim_t limit = static_cast<rlim_t>(options.import_memory_limit_mb) << 20;
+  // A header that claims billions of vertices must fail fast, not exhaust the machine. The
+  // child inherits the parent's address space, so the limit is on top of what it has now.
+  rlim_t current = 0;
+  if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
+    unsigned long pages = 0;
+    if (std::fscanf(statm, "%lu", &pages) == 1)
+      current = static_cast<rlim_t>(pages) * ::sysconf(_SC_PAGESIZE);
+    std::fclose(statm);
+  }
+  const rlim_t limit = current + (static_cast<rlim_t>(options.import_memory_limit_mb) << 20);
   const rlimit as_limit{limit, limit};
   ::setrlimit(RLIMIT_AS, &as_limit);
   uint8_t status = 0;
@@ -293,6 +302,13 @@ void WriteValue(int fd, const T& value) {
 class Reader {
  public:
   explicit Reader(const std::string& bytes) : bytes_(bytes) {}
+  size_t Left() const { return bytes_.size() - pos_; }
+  /// A count of `item_size`-byte items that must fit in what is left.
+  size_t Count(size_t item_size) {
+    const uint64_t n = Value<uint64_t>();
+    if (n > Left() / item_size) throw std::runtime_error("bad count");
+    return static_cast<size_t>(n);
+  }
   template <typename T>
   T Value() {
     T v;
@@ -312,7 +328,9 @@ class Reader {
 
 RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) {
   int fds[2];
-  if (::pipe(fds) != 0) throw std::runtime_error("cannot create a pipe for the mesh importer");
+  // Close-on-exec keeps concurrent imports from holding each other's pipes open.
+  if (::pipe2(fds, O_CLOEXEC) != 0)
+    throw std::runtime_error("cannot create a pipe for the mesh importer");
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fds[0]);
@@ -325,6 +343,19 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
   }
   ::close(fds[1]);
   std::string bytes;
+  // Whatever happens while reading, the child is stopped and reaped (no zombie, no leak).
+  struct ChildGuard {
+    pid_t pid;
+    int fd;
+    bool done = false;
+    ~ChildGuard() {
+      if (done) return;
+      ::close(fd);
+      ::kill(pid, SIGKILL);
+      while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
+      }
+    }
+  } guard{pid, fds[0]};
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::duration<double>(options.import_timeout_s);
   bool timed_out = false;
@@ -345,33 +376,38 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
     if (n <= 0) break;
     bytes.append(buffer, static_cast<size_t>(n));
   }
+  guard.done = true;
   ::close(fds[0]);
   if (timed_out) ::kill(pid, SIGKILL);
   int wstatus = 0;
   while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
   }
   if (timed_out) {
-    throw MeshLoadError(path + ": reading took longer than " +
-                        std::to_string(static_cast<int>(options.import_timeout_s)) +
+    std::ostringstream seconds;
+    seconds << options.import_timeout_s;
+    throw MeshLoadError(path + ": reading took longer than " + seconds.str() +
                         " s and was stopped");
   }
   if (WIFSIGNALED(wstatus)) {
     const int sig = WTERMSIG(wstatus);
     throw MeshLoadError(path + ": the importer crashed on this file (signal " +
-                        std::to_string(sig) + ", " + strsignal(sig) +
+                        std::to_string(sig) +
+                        (sig == SIGABRT   ? ", aborted"
+                         : sig == SIGSEGV ? ", segmentation fault"
+                                          : "") +
                         "): the file is malformed or uses a feature assimp cannot read");
   }
   try {
     Reader in(bytes);
     if (in.Value<uint8_t>() != 0) {
-      std::string message(in.Value<uint64_t>(), '\0');
+      std::string message(in.Count(1), '\0');
       in.Copy(message.data(), message.size());
       throw MeshLoadError(message);
     }
     RawSoup soup;
-    soup.points.resize(in.Value<uint64_t>());
+    soup.points.resize(in.Count(3 * sizeof(double)));
     for (Vec3& p : soup.points) in.Copy(p.data(), 3 * sizeof(double));
-    soup.faces.resize(in.Value<uint64_t>());
+    soup.faces.resize(in.Count(sizeof(Face)));
     in.Copy(soup.faces.data(), soup.faces.size() * sizeof(Face));
     soup.stats = in.Value<MeshReadStats>();
     return soup;

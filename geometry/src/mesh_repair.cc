@@ -3,6 +3,7 @@
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/connected_components.h>
+#include <CGAL/Polygon_mesh_processing/manifoldness.h>
 #include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
 #include <CGAL/Polygon_mesh_processing/orientation.h>
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
@@ -243,20 +244,24 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
       ++report.faces_reoriented;
     }
   }
-  // Degenerate faces can only appear from stitching; remove them (best effort).
-  PMP::remove_degenerate_faces(mesh);
-  mesh.collect_garbage();
-
   const std::vector<HalfedgeIndex> cycles = BorderCycles(mesh);
   report.holes = static_cast<int>(cycles.size());
-  double surface_area = 0.0;
-  for (FaceIndex f : mesh.faces()) surface_area += 0.5 * FaceNormal(mesh, f).norm();
-  const double max_area = options.max_hole_area_fraction * surface_area;
+  // A hole is judged against the piece it is in: a missing panel of a body is small next to
+  // the body, while the rim of a stray sheet (a lone triangle, a wing modelled as one surface)
+  // spans the whole sheet and must not be capped into a zero-volume shell.
+  auto piece = mesh.add_property_map<FaceIndex, std::size_t>("f:hole_cc", 0).first;
+  const std::size_t pieces = PMP::connected_components(mesh, piece);
+  std::vector<double> piece_area(pieces, 0.0);
+  for (FaceIndex f : mesh.faces()) piece_area[piece[f]] += 0.5 * FaceNormal(mesh, f).norm();
   if (options.fill_holes) {
     for (HalfedgeIndex h : cycles) {
       double hole_area = 0.0;
       const int length = CycleLength(mesh, h, &hole_area);
-      if (length > options.max_hole_edges || hole_area > max_area) continue;
+      const double area_of_piece = piece_area[piece[mesh.face(mesh.opposite(h))]];
+      if (length > options.max_hole_edges ||
+          hole_area > options.max_hole_area_fraction * area_of_piece) {
+        continue;
+      }
       std::vector<FaceIndex> added;
       PMP::triangulate_hole(mesh, h, std::back_inserter(added));
       if (!added.empty()) {
@@ -264,6 +269,17 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
         report.faces_added += static_cast<int>(added.size());
       }
     }
+  }
+  mesh.remove_property_map(piece);
+  // Stitching and filling can leave zero-area faces (collinear border points): remove them.
+  PMP::remove_degenerate_faces(mesh);
+  mesh.collect_garbage();
+  // Stitching can pinch vertices; split them so the result is manifold.
+  std::vector<HalfedgeIndex> pinched;
+  PMP::non_manifold_vertices(mesh, std::back_inserter(pinched));
+  if (!pinched.empty()) {
+    report.non_manifold_vertices_split +=
+        static_cast<int>(PMP::duplicate_non_manifold_vertices(mesh));
   }
   // Components that filling closed may enclose negative volume: orient those by volume.
   report.faces_reoriented += OrientComponents(mesh, {});
@@ -275,7 +291,11 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
     if (mesh.is_border(h)) ++report.boundary_edges_left;
   }
   report.closed = CGAL::is_closed(mesh);
-  report.manifold = true;  // a Surface_mesh built from an oriented soup is manifold
+  {
+    std::vector<HalfedgeIndex> non_manifold;
+    PMP::non_manifold_vertices(mesh, std::back_inserter(non_manifold));
+    report.manifold = non_manifold.empty();
+  }
   {
     auto component = mesh.add_property_map<FaceIndex, std::size_t>("f:cc", 0).first;
     report.components = static_cast<int>(PMP::connected_components(mesh, component));
@@ -306,6 +326,12 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   report.vertices = result.mesh.num_vertices();
   report.faces = result.mesh.num_triangles();
   if (report.faces == 0) throw MeshLoadError("no usable faces remain after repair");
+  for (int f = 0; f < report.faces; ++f) {
+    if (result.mesh.triangle(f).area <= 0.0) {
+      throw MeshLoadError("repair left triangle " + std::to_string(f) + " with zero area at " +
+                          ToString(result.mesh.triangle(f).centroid));
+    }
+  }
 
   if (!report.closed) {
     report.warnings.push_back(

@@ -131,7 +131,7 @@ TEST(Ellipsoid, ValidateNamesTheProblem) {
     FAIL() << "negative radius accepted";
   } catch (const std::invalid_argument& err) {
     EXPECT_NE(
-        std::string(err.what()).find("ellipsoid 'person': radii [1, -1, 1] must be finite and > 0"),
+        std::string(err.what()).find("ellipsoid 'person': radii [1, -1, 1] must be finite, > 0"),
         std::string::npos)
         << err.what();
   }

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "insp/geometry/scenes.h"
@@ -152,6 +154,140 @@ TEST(MeshIndexErrors, EmptyAndDegenerateMeshesAreRejected) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("triangle 0 is degenerate"), std::string::npos);
   }
+}
+
+}  // namespace
+}  // namespace insp::geometry
+
+namespace insp::geometry {
+namespace {
+
+// A polycube: the boundary faces between filled and empty unit voxels, two triangles each,
+// outward, with vertices shared by integer coordinates. Concave edges and corners test the
+// pseudo-normals (a convex cube cannot: any adjacent face normal gives the right sign there).
+TriangleMesh Polycube(const std::vector<std::array<int, 3>>& voxels) {
+  std::set<std::array<int, 3>> filled(voxels.begin(), voxels.end());
+  std::map<std::array<int, 3>, int> ids;
+  std::vector<Vec3> vertices;
+  std::vector<Face> faces;
+  auto vertex = [&](const std::array<int, 3>& p) {
+    const auto [it, inserted] = ids.try_emplace(p, static_cast<int>(vertices.size()));
+    if (inserted) vertices.emplace_back(p[0], p[1], p[2]);
+    return it->second;
+  };
+  for (const auto& v : voxels) {
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int side : {-1, 1}) {
+        std::array<int, 3> n = v;
+        n[static_cast<size_t>(axis)] += side;
+        if (filled.count(n)) continue;
+        // Face square on the plane axis = v + (side > 0), spanned by the two other axes.
+        const int u = (axis + 1) % 3, w = (axis + 2) % 3;
+        std::array<std::array<int, 3>, 4> c;
+        for (int k = 0; k < 4; ++k) {
+          c[static_cast<size_t>(k)] = v;
+          c[static_cast<size_t>(k)][static_cast<size_t>(axis)] += side > 0 ? 1 : 0;
+        }
+        c[1][static_cast<size_t>(u)] += 1;
+        c[2][static_cast<size_t>(u)] += 1;
+        c[2][static_cast<size_t>(w)] += 1;
+        c[3][static_cast<size_t>(w)] += 1;
+        // u × w = axis direction: counter-clockwise seen from +axis; flip for the −axis side.
+        const int a = vertex(c[0]), b = vertex(c[1]), d = vertex(c[2]), e = vertex(c[3]);
+        if (side > 0) {
+          faces.push_back({a, b, d});
+          faces.push_back({a, d, e});
+        } else {
+          faces.push_back({a, d, b});
+          faces.push_back({a, e, d});
+        }
+      }
+    }
+  }
+  return TriangleMesh(std::move(vertices), std::move(faces));
+}
+
+TEST(MeshIndexConcave, SignedDistanceOfAnLShapeMatchesTheBoxUnion) {
+  // An L of three unit voxels: [0,2]×[0,1]×[0,1] ∪ [0,1]×[1,2]×[0,1]; concave edge along
+  // x = 1, y = 1.
+  const std::vector<std::array<int, 3>> voxels = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  auto mesh = std::make_shared<const TriangleMesh>(Polycube(voxels));
+  const MeshIndex index(mesh, true);
+  const std::vector<Box> boxes = {{Vec3(0, 0, 0), Vec3(2, 1, 1)}, {Vec3(0, 1, 0), Vec3(1, 2, 1)}};
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(-0.5, 2.5);
+  int near_concave = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Vec3 p(u(rng), u(rng), u(rng) - 0.5);
+    double outside = kInfinity;
+    bool inside = false;
+    for (const Box& b : boxes) {
+      const double d = testing::BoxSignedDistance(b, p);
+      outside = std::min(outside, std::max(d, 0.0));
+      inside = inside || d < 0.0;
+    }
+    if (inside) {
+      EXPECT_LT(index.SignedDistance(p), 0.0) << ToString(p);
+    } else {
+      if (outside < 1e-9) continue;
+      EXPECT_NEAR(index.SignedDistance(p), outside, 1e-9) << ToString(p);
+      // Outside, in the notch: the closest feature is the concave edge or its end corners.
+      if (p.x() > 1 && p.y() > 1 && (p - index.Closest(p).point).norm() > 0) ++near_concave;
+    }
+  }
+  EXPECT_GT(near_concave, 500);
+}
+
+}  // namespace
+}  // namespace insp::geometry
+
+namespace insp::geometry {
+namespace {
+
+TEST(MeshIndexErrors, NonFiniteQueriesAreErrorsNotClearAnswers) {
+  auto mesh = std::make_shared<const TriangleMesh>(MakeCubeMesh(Vec3(0, 0, 0), 1.0, 1));
+  const MeshIndex index(mesh, true);
+  const Vec3 nan(std::nan(""), 0, 0);
+  EXPECT_THROW(index.SignedDistance(nan), std::invalid_argument);
+  EXPECT_THROW(index.SphereCollides(nan, 0.3), std::invalid_argument);
+  EXPECT_THROW(index.SweptSphereClear(nan, Vec3(5, 5, 5), 0.3), std::invalid_argument);
+  EXPECT_THROW(index.SegmentClear(Vec3(5, 5, 5), nan), std::invalid_argument);
+  EXPECT_FALSE(index.FirstHit(nan, Vec3(1, 0, 0)));
+}
+
+}  // namespace
+}  // namespace insp::geometry
+
+namespace insp::geometry {
+namespace {
+
+TEST(MeshIndexSharp, SignNearAnAcuteEdgeComesFromThePseudoNormals) {
+  // A prism over the triangle (0,0), (1,0), (0,0.2): an 11° blade edge along x = 1, y = 0,
+  // like a wing's trailing edge. Near it, the normal of one adjacent face points away from
+  // the query point while the point is outside: a face normal alone gives the wrong sign.
+  const std::vector<Vec3> v = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 0.2, 0),
+                               Vec3(0, 0, 1), Vec3(1, 0, 1), Vec3(0, 0.2, 1)};
+  const std::vector<Face> f = {{0, 2, 1}, {3, 4, 5},   // bottom, top caps
+                               {0, 1, 4}, {0, 4, 3},   // y = 0 side
+                               {1, 2, 5}, {1, 5, 4},   // slanted side
+                               {2, 0, 3}, {2, 3, 5}};  // x = 0 side
+  auto mesh = std::make_shared<const TriangleMesh>(v, f);
+  const MeshIndex index(mesh, true);
+  // Reference: inside the convex prism iff on the inner side of all five planes.
+  auto inside = [](const Vec3& p) {
+    return p.z() > 0 && p.z() < 1 && p.y() > 0 && p.x() > 0 && 0.2 * p.x() + p.y() < 0.2;
+  };
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> ux(0.7, 1.3), uy(-0.15, 0.15), uz(0.1, 0.9);
+  int outside_near_edge = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Vec3 p(ux(rng), uy(rng), uz(rng));
+    const double d = index.SignedDistance(p);
+    if (std::abs(d) < 1e-9) continue;
+    EXPECT_EQ(d < 0, inside(p)) << ToString(p);
+    outside_near_edge += !inside(p) && p.x() > 1.0 ? 1 : 0;
+  }
+  EXPECT_GT(outside_near_edge, 1000);
 }
 
 }  // namespace

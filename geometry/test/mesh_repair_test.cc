@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "insp/geometry/mesh_index.h"
 #include "insp/geometry/scenes.h"
 
 namespace insp::geometry {
@@ -52,7 +53,7 @@ TEST(Repair, FlippedFacesAreReorientedOutward) {
   EXPECT_TRUE(r.report.closed);
   EXPECT_TRUE(r.report.outward_oriented);
   EXPECT_NEAR(SignedVolume(r.mesh), 125.0, 1e-9);
-  EXPECT_GT(r.report.faces_reoriented, 0);
+  EXPECT_EQ(r.report.faces_reoriented, flipped);
   // Every face normal points away from the cube's centre.
   for (const Triangle& t : r.mesh.triangles())
     EXPECT_GT(t.normal.dot(t.centroid - Vec3(0, 0, 2.5)), 0);
@@ -81,6 +82,27 @@ TEST(Repair, AMissingFaceIsAHoleThatGetsFilled) {
   EXPECT_TRUE(r.report.outward_oriented);
   EXPECT_NEAR(SignedVolume(r.mesh), 125.0, 1e-6);
   EXPECT_NEAR(r.mesh.surface_area(), 150.0, 1e-6);
+  // Every face is a real triangle: the result can be indexed and queried.
+  for (const Triangle& t : r.mesh.triangles()) EXPECT_GT(t.area, 0.0);
+  const MeshIndex index(std::make_shared<const TriangleMesh>(r.mesh), r.report.closed);
+  EXPECT_NEAR(index.SignedDistance(Vec3(0.3, 0.2, 6.0)), 1.0, 1e-9);
+  EXPECT_LT(index.SignedDistance(Vec3(0.3, 0.2, 4.9)), 0.0);
+}
+
+TEST(Repair, AStraySheetIsNotCappedIntoAShell) {
+  // The cube plus one loose triangle beside it: the triangle's rim is a 3-edge "hole" whose
+  // area is all of its piece. It stays an open sheet; the cube stays intact.
+  std::vector<Vec3> vertices = Cube().vertices();
+  std::vector<Face> faces = Cube().faces();
+  const int base = static_cast<int>(vertices.size());
+  vertices.insert(vertices.end(), {Vec3(4, 0, 0), Vec3(5, 0, 0), Vec3(4, 1, 0.5)});
+  faces.push_back({base, base + 1, base + 2});
+  const RepairedMesh r = RepairMesh(TriangleMesh(vertices, faces));
+  EXPECT_EQ(r.report.holes, 1);
+  EXPECT_EQ(r.report.holes_filled, 0);
+  EXPECT_EQ(r.mesh.num_triangles(), 193);
+  EXPECT_FALSE(r.report.closed);
+  EXPECT_EQ(r.report.components, 2);
 }
 
 TEST(Repair, LargeHolesStayOpenWithAWarningAndKeepTheNormalsSide) {
