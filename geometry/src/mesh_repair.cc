@@ -63,7 +63,7 @@ void CountSoupEdges(const TriangleMesh& soup, MeshReport* report) {
 // Border cycles of the mesh, one representative halfedge each, in a deterministic order.
 std::vector<HalfedgeIndex> BorderCycles(const SurfaceMesh& mesh) {
   std::vector<HalfedgeIndex> cycles;
-  std::vector<bool> visited(mesh.number_of_halfedges(), false);
+  std::vector<bool> visited(mesh.num_halfedges(), false);  // indices include removed ones
   for (HalfedgeIndex h : mesh.halfedges()) {
     if (!mesh.is_border(h) || visited[h.idx()]) continue;
     cycles.push_back(h);
@@ -244,6 +244,7 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
       ++report.faces_reoriented;
     }
   }
+  mesh.collect_garbage();  // stitching removed elements; later passes index by halfedge
   const std::vector<HalfedgeIndex> cycles = BorderCycles(mesh);
   report.holes = static_cast<int>(cycles.size());
   // A hole is judged against the piece it is in: a missing panel of a body is small next to
