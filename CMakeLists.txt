@@ -27,6 +27,7 @@ if(INSP_BUILD_TESTS)
 endif()
 
 add_subdirectory(geometry)
+add_subdirectory(planner)
 add_subdirectory(clients)
 if(INSP_BUILD_TESTS)
   add_subdirectory(tests)

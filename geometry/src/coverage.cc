@@ -33,16 +33,20 @@ namespace {
 bool Photographable(const Triangle& t, const CameraPose& pose, const CoverageOptions& o,
                     const Frustum* frustum) {
   if (o.camera == CameraModel::kWide) return IsObservable(t, pose.position, o.observability);
-  const Vec3 to_camera = pose.position - t.centroid;
-  const double dist = to_camera.norm();
-  if (!(dist > 0.0) || to_camera.dot(t.normal) < dist * std::cos(o.observability.max_incidence)) {
-    return false;
-  }
+  if (!WithinIncidence(t, pose.position, o.observability.max_incidence)) return false;
   return frustum->Contains(t.a) && frustum->Contains(t.b) && frustum->Contains(t.c);
 }
 
-bool Unoccluded(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
-                const Vec3& viewer, double pull) {
+}  // namespace
+
+bool WithinIncidence(const Triangle& t, const Vec3& viewer, double max_incidence) {
+  const Vec3 to_camera = viewer - t.centroid;
+  const double dist = to_camera.norm();
+  return dist > 0.0 && to_camera.dot(t.normal) >= dist * std::cos(max_incidence);
+}
+
+bool TriangleVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
+                     const Vec3& viewer, double pull) {
   const Triangle& t = index.mesh().triangle(id);
   const std::array<Vec3, 4> samples = {t.centroid, t.a + pull * (t.centroid - t.a),
                                        t.b + pull * (t.centroid - t.b),
@@ -52,6 +56,8 @@ bool Unoccluded(const MeshIndex& index, std::span<const Ellipsoid> obstacles, in
   }
   return true;
 }
+
+namespace {
 
 void CheckInputs(const CameraPose& pose, const CoverageOptions& options) {
   std::string why;
@@ -73,7 +79,7 @@ bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int
   const Frustum frustum(options.frustum, pose);
   const Triangle& t = index.mesh().triangle(id);
   return Photographable(t, pose, options, &frustum) &&
-         Unoccluded(index, obstacles, id, pose.position, options.inward_pull);
+         TriangleVisible(index, obstacles, id, pose.position, options.inward_pull);
 }
 
 Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
@@ -85,7 +91,7 @@ Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
   for (int id = 0; id < mesh.num_triangles(); ++id) {
     const Triangle& t = mesh.triangle(id);
     if (!Photographable(t, pose, options, &frustum)) continue;
-    if (!Unoccluded(index, obstacles, id, pose.position, options.inward_pull)) continue;
+    if (!TriangleVisible(index, obstacles, id, pose.position, options.inward_pull)) continue;
     photo.triangles.push_back(id);
     photo.area_m2 += t.area;
   }

@@ -44,6 +44,15 @@ bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int
 Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
                 const CameraPose& pose, const CoverageOptions& options);
 
+/// Whether the centroid and the vertices of triangle `id` (pulled `pull` of the way towards
+/// the centroid) are all seen from `viewer` (the occlusion half of IsCovered).
+bool TriangleVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
+                     const Vec3& viewer, double pull);
+
+/// Whether triangle t faces `viewer` within the incidence angle δ at its centroid (the
+/// frustum camera's incidence test).
+bool WithinIncidence(const Triangle& t, const Vec3& viewer, double max_incidence);
+
 /// Whether `point` on the surface of triangle `id` is seen from `viewer`: no other triangle
 /// before it along the ray and no obstacle on the segment.
 bool PointVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,

@@ -1,0 +1,68 @@
+// The global inspection plan (SPEC §5.2): viewpoints with gimbal angles in tour order, the
+// collision-free edges between them (with detours), the segment triangle sets m_k, M_gp and
+// what could not be observed and why. Plain data; JSON in plan_json.h.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "insp/geometry/types.h"
+
+namespace insp::planner {
+
+using geometry::Vec3;
+
+/// One viewpoint ν_k: position, gimbal yaw (rad, from +x) and pitch (rad, positive down).
+struct Viewpoint {
+  Vec3 position = Vec3::Zero();
+  double yaw = 0.0;
+  double pitch = 0.0;
+  std::vector<int> support;    // every triangle the photo from here covers (ascending)
+  std::vector<int> triangles;  // m_k: the triangles this segment is responsible for (§4-2)
+};
+
+/// A tour edge; `path` runs from `from` to `to` (indices into Plan::viewpoints, -1 = home).
+struct Edge {
+  int from = -1;
+  int to = -1;
+  std::vector<Vec3> path;  // polyline including both ends; 2 points when straight
+  double length_m = 0.0;
+  bool detour = false;          // the straight segment was blocked
+  bool collision_free = false;  // the swept drone sphere clears mesh and known obstacles
+};
+
+/// Why a triangle has no view (the first test that no candidate passed).
+enum class Unobservable {
+  kNoCandidateInRange,  // no free-space candidate within near..far of all its vertices
+  kIncidence,           // candidates in range, but all outside the incidence angle
+  kGimbalLimits,        // in range and facing, but no gimbal orientation frames it
+  kOccluded,            // framed, but the mesh or a known obstacle hides it from all
+};
+
+const char* ToString(Unobservable reason);
+
+struct UnobservableTriangle {
+  int triangle = -1;
+  Unobservable reason = Unobservable::kNoCandidateInRange;
+};
+
+struct Plan {
+  std::string scene;
+  Vec3 home = Vec3::Zero();
+  std::vector<Viewpoint> viewpoints;  // in tour order
+  std::vector<Edge> edges;            // home → ν_1 → … → ν_p → home
+  std::vector<int> m_gp;              // M_gp: every triangle some viewpoint covers
+  std::vector<int> selection;         // the triangles asked for (all, or a surface selection)
+  std::vector<UnobservableTriangle> unobservable;  // selected triangles not in M_gp
+  double coverage_mesh_pct = 0.0;                  // area of M_gp / mesh area
+  double coverage_selection_pct = 0.0;             // area of M_gp ∩ selection / selection area
+  double tour_length_m = 0.0;
+  double tour_cost = 0.0;
+  int candidates = 0;       // free-space candidate positions after pre-filtering
+  int candidate_views = 0;  // (position, orientation) pairs with a non-empty support
+  double planning_time_s = 0.0;
+  bool all_edges_collision_free = false;
+  bool time_budget_hit = false;  // support evaluation stopped early: the plan is partial
+};
+
+}  // namespace insp::planner

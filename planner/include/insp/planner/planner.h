@@ -1,0 +1,48 @@
+// The global inspection planner (Appendix A, Airviewtour, and better): candidate viewpoints
+// on a grid, exact support per gimbal orientation, lazy-greedy set cover, a TSP tour from and
+// back to home with collision-free edges and detours, and one segment per viewpoint.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "insp/geometry/camera.h"
+#include "insp/geometry/world.h"
+#include "insp/planner/plan.h"
+
+namespace insp::planner {
+
+struct PlannerOptions {
+  geometry::FrustumCamera camera;              // 60° vertical FOV, 16:9, near 1 m, far 10 m
+  double max_incidence = 60.0 * M_PI / 180.0;  // rad
+  double d_min = 1.0;                          // m, candidate distance to the mesh
+  double d_max = 6.0;                          // m
+  double cell = 1.0;                           // m, candidate grid spacing
+  double yaw_min = 0.0, yaw_max = 2.0 * M_PI, yaw_step = M_PI / 6.0;        // rad
+  double pitch_min = 0.0, pitch_max = M_PI / 2.0, pitch_step = M_PI / 6.0;  // rad, down > 0
+  int min_views = 1;              // distinct views per triangle
+  double drone_radius = 0.375;    // m
+  double clearance_margin = 0.1;  // m added to the drone radius on edges
+  double inward_pull = 0.02;      // coverage truth sample pull (coverage.h)
+  double w_distance = 1.0, w_altitude = 1.0, w_collision = 1000.0;  // pair cost (8)-(11)
+  std::optional<Vec3> home;  // default: a free point at the workspace edge
+  /// Surface selection: only these triangles need views (empty = all). Combined with the box.
+  std::vector<int> selection;
+  std::optional<geometry::Box> selection_box;  // triangles whose centroid lies inside
+  int threads = 0;                             // 0 = all hardware threads
+  double time_budget_s = 600.0;                // the planner returns its best plan by then
+
+  bool IsValid(std::string* why) const;
+};
+
+/// Progress of the long stages, for a progress bar: stage name and fraction done in [0, 1].
+using Progress = std::function<void(const std::string& stage, double fraction)>;
+
+/// Plans the inspection of `world` (its mesh and known obstacles). Throws
+/// std::invalid_argument for bad options (naming the field) or an empty selection.
+Plan PlanInspection(const geometry::World& world, const PlannerOptions& options,
+                    const Progress& progress = {});
+
+}  // namespace insp::planner

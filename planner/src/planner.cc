@@ -1,0 +1,533 @@
+#include "insp/planner/planner.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <queue>
+#include <set>
+#include <stdexcept>
+#include <thread>
+
+#include "insp/geometry/coverage.h"
+#include "insp/planner/set_cover.h"
+#include "insp/planner/tsp.h"
+
+namespace insp::planner {
+
+using geometry::Box;
+using geometry::Ellipsoid;
+using geometry::MeshIndex;
+using geometry::Triangle;
+using geometry::World;
+
+const char* ToString(Unobservable reason) {
+  switch (reason) {
+    case Unobservable::kNoCandidateInRange:
+      return "no free-space candidate within the camera's near..far range";
+    case Unobservable::kIncidence:
+      return "every candidate in range is outside the incidence angle";
+    case Unobservable::kGimbalLimits:
+      return "no gimbal orientation within the limits frames it";
+    case Unobservable::kOccluded:
+      return "occluded by the mesh or a known obstacle from every framing candidate";
+  }
+  return "unknown";
+}
+
+bool PlannerOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& text) {
+    *why = text;
+    return false;
+  };
+  if (!camera.IsValid(why)) return false;
+  if (!(max_incidence > 0.0 && max_incidence < M_PI / 2))
+    return fail("max_incidence must be in (0, 90) deg");
+  if (!(std::isfinite(d_min) && d_min >= 0.0))
+    return fail("d_min (" + std::to_string(d_min) + ") must be >= 0");
+  if (!(std::isfinite(d_max) && d_max > d_min)) {
+    return fail("d_min (" + std::to_string(d_min) + ") must be below d_max (" +
+                std::to_string(d_max) + ")");
+  }
+  if (!(std::isfinite(cell) && cell > 0.0))
+    return fail("cell (" + std::to_string(cell) + ") must be > 0");
+  if (!(yaw_step > 0.0) || !(yaw_max >= yaw_min))
+    return fail("yaw range/step: step must be > 0 and max >= min");
+  if (!(pitch_step > 0.0) || !(pitch_max >= pitch_min) || pitch_min < -M_PI / 2 ||
+      pitch_max > M_PI / 2) {
+    return fail("pitch range/step: step > 0, -90 <= min <= max <= 90 deg");
+  }
+  if (min_views < 1) return fail("min_views (" + std::to_string(min_views) + ") must be >= 1");
+  if (!(drone_radius > 0.0) || !(clearance_margin >= 0.0))
+    return fail("drone_radius must be > 0, clearance_margin >= 0");
+  if (d_min < drone_radius) {
+    return fail("d_min (" + std::to_string(d_min) + ") must be at least drone_radius (" +
+                std::to_string(drone_radius) + ")");
+  }
+  if (!(inward_pull > 0.0 && inward_pull < 1.0)) return fail("inward_pull must be in (0, 1)");
+  if (!(w_distance >= 0.0 && w_altitude >= 0.0 && w_collision >= 0.0))
+    return fail("pair cost weights must be >= 0");
+  if (home && !geometry::IsFinite(*home)) return fail("home is not finite");
+  if (threads < 0) return fail("threads must be >= 0");
+  if (!(time_budget_s > 0.0)) return fail("time_budget_s must be > 0");
+  return true;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Orientation {
+  double yaw, pitch;
+  geometry::Mat3 rotation;  // columns forward, left, up
+};
+
+std::vector<Orientation> Orientations(const PlannerOptions& o) {
+  std::vector<Orientation> out;
+  const int n_yaw =
+      std::max(1, static_cast<int>(std::floor((o.yaw_max - o.yaw_min) / o.yaw_step + 1e-9)));
+  const bool full_circle = o.yaw_max - o.yaw_min >= 2.0 * M_PI - 1e-9;
+  const int yaws = full_circle ? n_yaw : n_yaw + 1;
+  for (double pitch = o.pitch_min; pitch <= o.pitch_max + 1e-9; pitch += o.pitch_step) {
+    for (int k = 0; k < yaws; ++k) {
+      const double yaw = o.yaw_min + k * o.yaw_step;
+      out.push_back({yaw, pitch, geometry::RotationFromRollPitchYaw(0.0, pitch, yaw)});
+      if (std::abs(pitch - M_PI / 2) < 1e-9) break;  // straight down: yaw only turns the image
+    }
+  }
+  return out;
+}
+
+// Runs f(i) for i in [0, n) on `threads` threads; stops handing out work after `deadline`.
+template <typename F>
+bool ParallelFor(int n, int threads, Clock::time_point deadline, const F& f) {
+  std::atomic<int> next{0};
+  std::atomic<bool> late{false};
+  auto work = [&] {
+    for (int i; (i = next.fetch_add(1)) < n;) {
+      if (Clock::now() > deadline) {
+        late = true;
+        return;
+      }
+      f(i);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  return !late;
+}
+
+// Clearance of a point from the mesh and the known obstacles (negative inside either).
+double Clearance(const World& w, const Vec3& p) {
+  double c = w.mesh_report.closed ? w.index->SignedDistance(p) : w.index->UnsignedDistance(p);
+  for (const Ellipsoid& e : w.obstacles) c = std::min(c, e.SignedDistance(p));
+  return c;
+}
+
+// True when a sphere of radius r moved along [a, b] touches neither mesh nor obstacles.
+bool SegmentFree(const World& w, const Vec3& a, const Vec3& b, double r) {
+  if (!w.index->SweptSphereClear(a, b, r)) return false;
+  for (const Ellipsoid& e : w.obstacles) {
+    if (e.SegmentSignedDistance(a, b) <= r) return false;
+  }
+  return std::min(a.z(), b.z()) - r >= w.ground_z;
+}
+
+struct Grid {
+  Vec3 origin;
+  double cell;
+  int nx, ny, nz;
+  int Index(int i, int j, int k) const { return (k * ny + j) * nx + i; }
+  Vec3 Point(int idx) const {
+    const int i = idx % nx, j = (idx / nx) % ny, k = idx / (nx * ny);
+    return origin + cell * Vec3(i, j, k);
+  }
+  int size() const { return nx * ny * nz; }
+};
+
+Grid MakeGrid(const Box& box, double cell) {
+  Grid g{box.min, cell, 0, 0, 0};
+  g.nx = static_cast<int>(std::floor(box.Size().x() / cell)) + 1;
+  g.ny = static_cast<int>(std::floor(box.Size().y() / cell)) + 1;
+  g.nz = static_cast<int>(std::floor(box.Size().z() / cell)) + 1;
+  return g;
+}
+
+// A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
+// no path exists. Moves between grid nodes need no swept test: clearance is 1-Lipschitz, so
+// a move of length L between nodes with clearance >= r + L/2 stays clear.
+std::vector<Vec3> Detour(const World& w, const Grid& g, const std::vector<float>& clearance,
+                         const Vec3& a, const Vec3& b, double r) {
+  const int n = g.size();
+  auto near_nodes = [&](const Vec3& p) {
+    std::vector<int> out;
+    const Vec3 q = (p - g.origin) / g.cell;
+    for (int k = static_cast<int>(std::floor(q.z())) - 1;
+         k <= static_cast<int>(std::ceil(q.z())) + 1; ++k) {
+      for (int j = static_cast<int>(std::floor(q.y())) - 1;
+           j <= static_cast<int>(std::ceil(q.y())) + 1; ++j) {
+        for (int i = static_cast<int>(std::floor(q.x())) - 1;
+             i <= static_cast<int>(std::ceil(q.x())) + 1; ++i) {
+          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
+          const int idx = g.Index(i, j, k);
+          if (clearance[static_cast<size_t>(idx)] > r && SegmentFree(w, p, g.Point(idx), r))
+            out.push_back(idx);
+        }
+      }
+    }
+    return out;
+  };
+  const std::vector<int> starts = near_nodes(a), goals = near_nodes(b);
+  if (starts.empty() || goals.empty()) return {};
+  std::vector<char> is_goal(static_cast<size_t>(n), 0);
+  for (int gi : goals) is_goal[static_cast<size_t>(gi)] = 1;
+  std::vector<double> cost(static_cast<size_t>(n), geometry::kInfinity);
+  std::vector<int> parent(static_cast<size_t>(n), -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  for (int s : starts) {
+    cost[static_cast<size_t>(s)] = (g.Point(s) - a).norm();
+    open.push({cost[static_cast<size_t>(s)] + (g.Point(s) - b).norm(), s});
+  }
+  int reached = -1;
+  while (!open.empty()) {
+    const auto [f, u] = open.top();
+    open.pop();
+    const Vec3 pu = g.Point(u);
+    if (f > cost[static_cast<size_t>(u)] + (pu - b).norm() + 1e-9) continue;
+    if (is_goal[static_cast<size_t>(u)]) {
+      reached = u;
+      break;
+    }
+    const int ui = u % g.nx, uj = (u / g.nx) % g.ny, uk = u / (g.nx * g.ny);
+    for (int dk = -1; dk <= 1; ++dk) {
+      for (int dj = -1; dj <= 1; ++dj) {
+        for (int di = -1; di <= 1; ++di) {
+          if (!di && !dj && !dk) continue;
+          const int i = ui + di, j = uj + dj, k = uk + dk;
+          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
+          const int v = g.Index(i, j, k);
+          const double len = g.cell * std::sqrt(double(di * di + dj * dj + dk * dk));
+          const double need = r + 0.5 * len;
+          if (clearance[static_cast<size_t>(u)] < need || clearance[static_cast<size_t>(v)] < need)
+            continue;
+          const double c = cost[static_cast<size_t>(u)] + len;
+          if (c < cost[static_cast<size_t>(v)]) {
+            cost[static_cast<size_t>(v)] = c;
+            parent[static_cast<size_t>(v)] = u;
+            open.push({c + (g.Point(v) - b).norm(), v});
+          }
+        }
+      }
+    }
+  }
+  if (reached < 0) return {};
+  std::vector<Vec3> path = {b};
+  for (int v = reached; v >= 0; v = parent[static_cast<size_t>(v)]) path.push_back(g.Point(v));
+  path.push_back(a);
+  std::reverse(path.begin(), path.end());
+  // Shortcut: from each kept point, jump to the farthest point still reachable in a straight line.
+  std::vector<Vec3> pulled = {path.front()};
+  size_t i = 0;
+  while (i + 1 < path.size()) {
+    size_t j = path.size() - 1;
+    while (j > i + 1 && !SegmentFree(w, path[i], path[j], r)) --j;
+    pulled.push_back(path[j]);
+    i = j;
+  }
+  return pulled;
+}
+
+double PolylineLength(const std::vector<Vec3>& p) {
+  double l = 0.0;
+  for (size_t i = 1; i < p.size(); ++i) l += (p[i] - p[i - 1]).norm();
+  return l;
+}
+
+// What a candidate position contributes: its best orientations' supports, and how far each
+// triangle got through the tests (for the reasons of unobservable triangles).
+struct CandidateResult {
+  std::vector<std::pair<int, std::vector<int>>> views;  // (orientation, support)
+};
+
+constexpr int kMaxViewsPerPosition = 6;
+
+}  // namespace
+
+Plan PlanInspection(const World& world, const PlannerOptions& options, const Progress& progress) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
+  const auto start = Clock::now();
+  const auto deadline = start + std::chrono::duration_cast<Clock::duration>(
+                                    std::chrono::duration<double>(options.time_budget_s));
+  const auto report = [&](const std::string& stage, double f) {
+    if (progress) progress(stage, f);
+  };
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const geometry::TriangleMesh& mesh = *world.mesh;
+  const MeshIndex& index = *world.index;
+  const int n_tri = mesh.num_triangles();
+
+  // The surface selection.
+  std::vector<char> selected(static_cast<size_t>(n_tri), options.selection.empty() ? 1 : 0);
+  for (int id : options.selection) {
+    if (id < 0 || id >= n_tri) {
+      throw std::invalid_argument("selection: triangle " + std::to_string(id) +
+                                  " is not in the mesh (" + std::to_string(n_tri) + " triangles)");
+    }
+    selected[static_cast<size_t>(id)] = 1;
+  }
+  if (options.selection_box) {
+    for (int t = 0; t < n_tri; ++t) {
+      if (!options.selection_box->Contains(mesh.triangle(t).centroid))
+        selected[static_cast<size_t>(t)] = 0;
+    }
+  }
+  Plan plan;
+  plan.scene = world.name;
+  for (int t = 0; t < n_tri; ++t) {
+    if (selected[static_cast<size_t>(t)]) plan.selection.push_back(t);
+  }
+  if (plan.selection.empty()) throw std::invalid_argument("selection: no triangle is selected");
+
+  // Candidate positions: grid points in free space at d_min..d_max from the mesh.
+  const Grid grid = MakeGrid(world.workspace, options.cell);
+  std::vector<float> clearance(static_cast<size_t>(grid.size()));
+  ParallelFor(grid.size(), threads, Clock::time_point::max(), [&](int i) {
+    const Vec3 p = grid.Point(i);
+    double c = Clearance(world, p);
+    c = std::min(c, p.z() - world.ground_z);
+    clearance[static_cast<size_t>(i)] = static_cast<float>(c);
+  });
+  report("candidates", 1.0);
+  std::vector<Vec3> positions;
+  for (int i = 0; i < grid.size(); ++i) {
+    const Vec3 p = grid.Point(i);
+    const double d = index.SignedDistance(p);
+    if (d < options.d_min || d > options.d_max) continue;
+    if (clearance[static_cast<size_t>(i)] <= options.drone_radius) continue;
+    positions.push_back(p);
+  }
+  plan.candidates = static_cast<int>(positions.size());
+
+  // Support of every (position, orientation): exact coverage truth of the frustum camera.
+  const std::vector<Orientation> orientations = Orientations(options);
+  std::vector<double> reach(static_cast<size_t>(n_tri));
+  for (int t = 0; t < n_tri; ++t) {
+    const Triangle& tri = mesh.triangle(t);
+    reach[static_cast<size_t>(t)] =
+        std::max({(tri.a - tri.centroid).norm(), (tri.b - tri.centroid).norm(),
+                  (tri.c - tri.centroid).norm()});
+  }
+  const double tan_v = std::tan(0.5 * options.camera.vertical_fov);
+  const double tan_h = options.camera.aspect * tan_v;
+  std::vector<CandidateResult> results(positions.size());
+  std::vector<std::vector<uint8_t>> stage_by_thread;  // per worker slot, merged below
+  std::vector<uint8_t> stage(static_cast<size_t>(n_tri), 0);
+  std::mutex stage_mutex;
+  std::atomic<int> done{0};
+  const bool finished =
+      ParallelFor(static_cast<int>(positions.size()), threads, deadline, [&](int pi) {
+        const Vec3& p = positions[static_cast<size_t>(pi)];
+        std::vector<std::vector<int>> support(orientations.size());
+        std::vector<std::pair<int, uint8_t>> local_stage;
+        for (int t : plan.selection) {
+          const Triangle& tri = mesh.triangle(t);
+          const double dc = (tri.centroid - p).norm();
+          if (dc > options.camera.far + reach[static_cast<size_t>(t)]) continue;
+          const std::array<const Vec3*, 3> v = {&tri.a, &tri.b, &tri.c};
+          bool in_range = true;
+          for (const Vec3* q : v) {
+            const double d = (*q - p).norm();
+            in_range = in_range && d >= options.camera.near && d <= options.camera.far;
+          }
+          if (!in_range) continue;
+          uint8_t s = 1;
+          if (geometry::WithinIncidence(tri, p, options.max_incidence)) {
+            s = 2;
+            std::vector<int> framing;
+            for (size_t o = 0; o < orientations.size(); ++o) {
+              const geometry::Mat3& r = orientations[o].rotation;
+              bool inside = true;
+              for (const Vec3* q : v) {
+                const Vec3 l = r.transpose() * (*q - p);
+                inside = inside && l.x() >= options.camera.near && l.x() <= options.camera.far &&
+                         std::abs(l.y()) <= l.x() * tan_h && std::abs(l.z()) <= l.x() * tan_v;
+              }
+              if (inside) framing.push_back(static_cast<int>(o));
+            }
+            if (!framing.empty()) {
+              s = 3;
+              if (geometry::TriangleVisible(index, world.obstacles, t, p, options.inward_pull)) {
+                s = 4;
+                for (int o : framing) support[static_cast<size_t>(o)].push_back(t);
+              }
+            }
+          }
+          local_stage.push_back({t, s});
+        }
+        // Keep the orientations with the largest supports (distinct ones).
+        std::vector<int> order(orientations.size());
+        for (size_t o = 0; o < order.size(); ++o) order[o] = static_cast<int>(o);
+        std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+          return support[static_cast<size_t>(x)].size() > support[static_cast<size_t>(y)].size();
+        });
+        CandidateResult& out = results[static_cast<size_t>(pi)];
+        for (int o : order) {
+          auto& s = support[static_cast<size_t>(o)];
+          if (s.empty() || static_cast<int>(out.views.size()) >= kMaxViewsPerPosition) break;
+          bool duplicate = false;
+          for (const auto& kept : out.views) duplicate = duplicate || kept.second == s;
+          if (!duplicate) out.views.push_back({o, std::move(s)});
+        }
+        {
+          std::lock_guard<std::mutex> lock(stage_mutex);
+          for (const auto& [t, s] : local_stage) {
+            uint8_t& dst = stage[static_cast<size_t>(t)];
+            dst = std::max(dst, s);
+          }
+        }
+        const int k = ++done;
+        if (k % 64 == 0)
+          report("support", static_cast<double>(k) / static_cast<double>(positions.size()));
+      });
+  report("support", 1.0);
+
+  // Lazy greedy set cover over all candidate views.
+  std::vector<std::vector<int>> sets;
+  std::vector<std::pair<int, int>> owner;  // (position, orientation) of each set
+  for (size_t pi = 0; pi < results.size(); ++pi) {
+    for (auto& [o, s] : results[pi].views) {
+      sets.push_back(std::move(s));
+      owner.push_back({static_cast<int>(pi), o});
+    }
+  }
+  plan.candidate_views = static_cast<int>(sets.size());
+  std::vector<int> need(static_cast<size_t>(n_tri), 0);
+  for (int t : plan.selection) need[static_cast<size_t>(t)] = options.min_views;
+  const std::vector<int> chosen = LazyGreedyCover(sets, need);
+  report("selection", 1.0);
+
+  std::vector<int> views_of(static_cast<size_t>(n_tri), 0);
+  std::vector<Viewpoint> selected_views;
+  for (int s : chosen) {
+    Viewpoint v;
+    v.position = positions[static_cast<size_t>(owner[static_cast<size_t>(s)].first)];
+    const Orientation& o = orientations[static_cast<size_t>(owner[static_cast<size_t>(s)].second)];
+    v.yaw = o.yaw;
+    v.pitch = o.pitch;
+    v.support = sets[static_cast<size_t>(s)];
+    v.triangles = v.support;  // m_k: everything this view sees of the selection (§4-2)
+    for (int t : v.support) ++views_of[static_cast<size_t>(t)];
+    selected_views.push_back(std::move(v));
+  }
+  double mesh_area_seen = 0.0, selection_area = 0.0, selection_area_seen = 0.0;
+  for (int t = 0; t < n_tri; ++t) {
+    if (views_of[static_cast<size_t>(t)] > 0) {
+      plan.m_gp.push_back(t);
+      mesh_area_seen += mesh.triangle(t).area;
+    }
+  }
+  for (int t : plan.selection) {
+    selection_area += mesh.triangle(t).area;
+    if (views_of[static_cast<size_t>(t)] > 0) {
+      selection_area_seen += mesh.triangle(t).area;
+    } else {
+      const uint8_t s = stage[static_cast<size_t>(t)];
+      const Unobservable reason = s == 0   ? Unobservable::kNoCandidateInRange
+                                  : s == 1 ? Unobservable::kIncidence
+                                  : s == 2 ? Unobservable::kGimbalLimits
+                                           : Unobservable::kOccluded;
+      plan.unobservable.push_back({t, reason});
+    }
+  }
+  plan.coverage_mesh_pct = 100.0 * mesh_area_seen / mesh.surface_area();
+  plan.coverage_selection_pct = 100.0 * selection_area_seen / selection_area;
+
+  // Home: the requested point, or the free grid point nearest the middle of the workspace's
+  // west edge at 1.5 m.
+  const double r_edge = options.drone_radius + options.clearance_margin;
+  if (options.home) {
+    plan.home = *options.home;
+    if (Clearance(world, plan.home) <= options.drone_radius ||
+        plan.home.z() - options.drone_radius < world.ground_z) {
+      throw std::invalid_argument("home " + geometry::ToString(plan.home) +
+                                  " is not in free space");
+    }
+  } else {
+    const Vec3 wanted(world.workspace.min.x() + options.cell, world.workspace.Centre().y(),
+                      world.ground_z + 1.5);
+    double best = geometry::kInfinity;
+    for (int i = 0; i < grid.size(); ++i) {
+      if (clearance[static_cast<size_t>(i)] <= r_edge + options.cell) continue;
+      const double d = (grid.Point(i) - wanted).norm();
+      if (d < best) best = d, plan.home = grid.Point(i);
+    }
+    if (!(best < geometry::kInfinity))
+      throw std::invalid_argument("no free point for home in the workspace");
+  }
+
+  // Pair costs (8)–(11) with the straight-edge collision test.
+  const int n = static_cast<int>(selected_views.size()) + 1;
+  auto node = [&](int k) {
+    return k == 0 ? plan.home : selected_views[static_cast<size_t>(k - 1)].position;
+  };
+  Eigen::MatrixXd cost = Eigen::MatrixXd::Zero(n, n);
+  std::vector<char> blocked(static_cast<size_t>(n) * static_cast<size_t>(n), 0);
+  ParallelFor(n, threads, Clock::time_point::max(), [&](int i) {
+    for (int j = i + 1; j < n; ++j) {
+      const Vec3 a = node(i), b = node(j);
+      const bool free = SegmentFree(world, a, b, r_edge);
+      const double c = options.w_distance * (a - b).norm() +
+                       options.w_altitude * std::abs(a.z() - b.z()) +
+                       (free ? 0.0 : options.w_collision);
+      cost(i, j) = cost(j, i) = c;
+      blocked[static_cast<size_t>(i) * n + static_cast<size_t>(j)] = free ? 0 : 1;
+    }
+  });
+  report("edges", 1.0);
+  const std::vector<int> tour = SolveTsp(cost);
+  report("tour", 1.0);
+
+  // Viewpoints in tour order; edges with detours where the straight line is blocked.
+  for (size_t k = 1; k < tour.size(); ++k) {
+    plan.viewpoints.push_back(selected_views[static_cast<size_t>(tour[k] - 1)]);
+  }
+  plan.all_edges_collision_free = true;
+  for (size_t k = 0; k < tour.size(); ++k) {
+    const int a = tour[k], b = tour[(k + 1) % tour.size()];
+    Edge e;
+    e.from = static_cast<int>(k) - 1;
+    e.to = k + 1 < tour.size() ? static_cast<int>(k) : -1;
+    const int lo = std::min(a, b), hi = std::max(a, b);
+    if (blocked[static_cast<size_t>(lo) * n + static_cast<size_t>(hi)]) {
+      e.detour = true;
+      e.path = Detour(world, grid, clearance, node(a), node(b), r_edge);
+    }
+    if (e.path.empty()) e.path = {node(a), node(b)};
+    e.collision_free = true;
+    for (size_t s = 1; s < e.path.size(); ++s) {
+      e.collision_free =
+          e.collision_free && SegmentFree(world, e.path[s - 1], e.path[s], options.drone_radius);
+    }
+    e.length_m = PolylineLength(e.path);
+    plan.tour_length_m += e.length_m;
+    plan.tour_cost += options.w_distance * e.length_m +
+                      options.w_altitude * std::abs(node(a).z() - node(b).z()) +
+                      (e.collision_free ? 0.0 : options.w_collision);
+    plan.all_edges_collision_free = plan.all_edges_collision_free && e.collision_free;
+    plan.edges.push_back(std::move(e));
+    report("detours", static_cast<double>(k + 1) / static_cast<double>(tour.size()));
+  }
+  plan.time_budget_hit = !finished;
+  plan.planning_time_s = std::chrono::duration<double>(Clock::now() - start).count();
+  return plan;
+}
+
+}  // namespace insp::planner

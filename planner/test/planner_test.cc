@@ -1,0 +1,130 @@
+#include "insp/planner/planner.h"
+
+#include <gtest/gtest.h>
+
+#include "insp/geometry/coverage.h"
+#include "insp/geometry/scenes.h"
+
+namespace insp::planner {
+namespace {
+
+const geometry::World& Cube() {
+  static const geometry::World w = geometry::MakeBuiltinScene("cube");
+  return w;
+}
+
+const Plan& CubePlan() {
+  static const Plan p = PlanInspection(Cube(), PlannerOptions{});
+  return p;
+}
+
+TEST(PlannerOptions, DefaultsValidAndMistakesNamed) {
+  std::string why;
+  EXPECT_TRUE(PlannerOptions{}.IsValid(&why)) << why;
+  PlannerOptions o;
+  o.d_min = 6.0;
+  o.d_max = 2.0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "d_min (6.000000) must be below d_max (2.000000)");
+  o = {};
+  o.cell = 0.0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "cell (0.000000) must be > 0");
+  EXPECT_THROW(PlanInspection(Cube(), o), std::invalid_argument);
+  o = {};
+  o.selection_box = geometry::Box{Vec3(50, 50, 50), Vec3(60, 60, 60)};
+  try {
+    PlanInspection(Cube(), o);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "selection: no triangle is selected");
+  }
+}
+
+TEST(Planner, CubeCoversFiveFacesExactlyAndExplainsTheBottom) {
+  const Plan& plan = CubePlan();
+  // Airviewtour: 82.4 % with 5 of 6 faces; exact visibility must give the full 5/6.
+  EXPECT_NEAR(plan.coverage_mesh_pct, 100.0 * 5.0 / 6.0, 1e-9);
+  EXPECT_EQ(plan.m_gp.size(), 160u);
+  ASSERT_EQ(plan.unobservable.size(), 32u);
+  for (const UnobservableTriangle& u : plan.unobservable) {
+    EXPECT_LT(Cube().mesh->triangle(u.triangle).normal.z(), -0.99);  // the bottom face
+    EXPECT_EQ(u.reason, Unobservable::kIncidence) << ToString(u.reason);
+  }
+  EXPECT_FALSE(plan.time_budget_hit);
+}
+
+TEST(Planner, EveryViewpointSupportIsWhatAPhotoCovers) {
+  geometry::CoverageOptions truth;
+  truth.camera = geometry::CameraModel::kFrustum;
+  truth.frustum = PlannerOptions{}.camera;
+  truth.observability.max_incidence = PlannerOptions{}.max_incidence;
+  for (const Viewpoint& v : CubePlan().viewpoints) {
+    geometry::CameraPose pose;
+    pose.position = v.position;
+    pose.yaw = v.yaw;
+    pose.pitch = v.pitch;
+    EXPECT_EQ(v.support,
+              geometry::TakePhoto(*Cube().index, Cube().obstacles, pose, truth).triangles);
+    EXPECT_GE(Cube().index->SignedDistance(v.position), 1.0);
+    EXPECT_LE(Cube().index->SignedDistance(v.position), 6.0);
+  }
+}
+
+TEST(Planner, TourVisitsEveryViewpointOnceOverCollisionFreeEdges) {
+  const Plan& plan = CubePlan();
+  ASSERT_EQ(plan.edges.size(), plan.viewpoints.size() + 1);
+  EXPECT_EQ(plan.edges.front().from, -1);
+  EXPECT_EQ(plan.edges.back().to, -1);
+  double length = 0.0;
+  for (size_t k = 0; k < plan.edges.size(); ++k) {
+    const Edge& e = plan.edges[k];
+    EXPECT_EQ(e.from, static_cast<int>(k) - 1);
+    const Vec3 from =
+        e.from < 0 ? plan.home : plan.viewpoints[static_cast<size_t>(e.from)].position;
+    const Vec3 to = e.to < 0 ? plan.home : plan.viewpoints[static_cast<size_t>(e.to)].position;
+    EXPECT_TRUE(e.path.front().isApprox(from) && e.path.back().isApprox(to));
+    for (size_t s = 1; s < e.path.size(); ++s) {
+      EXPECT_TRUE(Cube().index->SweptSphereClear(e.path[s - 1], e.path[s], 0.375)) << "edge " << k;
+    }
+    EXPECT_TRUE(e.collision_free);
+    length += e.length_m;
+  }
+  EXPECT_TRUE(plan.all_edges_collision_free);
+  EXPECT_NEAR(plan.tour_length_m, length, 1e-9);
+}
+
+TEST(Planner, DeterministicAndDetoursAroundObstacles) {
+  PlannerOptions o;
+  o.threads = 1;
+  const Plan a = PlanInspection(Cube(), o);
+  EXPECT_EQ(a.m_gp, CubePlan().m_gp);
+  ASSERT_EQ(a.viewpoints.size(), CubePlan().viewpoints.size());
+  for (size_t k = 0; k < a.viewpoints.size(); ++k) {
+    EXPECT_EQ(a.viewpoints[k].position, CubePlan().viewpoints[k].position);
+    EXPECT_EQ(a.viewpoints[k].yaw, CubePlan().viewpoints[k].yaw);
+  }
+  const geometry::World clutter = geometry::MakeBuiltinScene("cube-clutter");
+  const Plan c = PlanInspection(clutter, PlannerOptions{});
+  EXPECT_TRUE(c.all_edges_collision_free);
+  for (const Edge& e : c.edges) {
+    for (size_t s = 1; s < e.path.size(); ++s) {
+      for (const geometry::Ellipsoid& ob : clutter.obstacles) {
+        EXPECT_GT(ob.SegmentSignedDistance(e.path[s - 1], e.path[s]), 0.375) << ob.name;
+      }
+    }
+  }
+}
+
+TEST(Planner, SurfaceSelectionRestrictsTheWork) {
+  PlannerOptions o;
+  o.selection_box = geometry::Box{Vec3(-3, -3, 4.9), Vec3(3, 3, 5.1)};  // the top face
+  const Plan plan = PlanInspection(Cube(), o);
+  EXPECT_EQ(plan.selection.size(), 32u);
+  EXPECT_NEAR(plan.coverage_selection_pct, 100.0, 1e-9);
+  EXPECT_NEAR(plan.coverage_mesh_pct, 100.0 / 6.0, 1e-9);
+  EXPECT_LT(plan.viewpoints.size(), CubePlan().viewpoints.size());
+}
+
+}  // namespace
+}  // namespace insp::planner
