@@ -3,3 +3,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_executable(insp-bench-geometry geometry_bench.cc)
 target_link_libraries(insp-bench-geometry PRIVATE insp::geometry nlohmann_json::nlohmann_json)
 insp_project_target(insp-bench-geometry)
+
+add_executable(insp-bench-planner planner_bench.cc)
+target_link_libraries(insp-bench-planner PRIVATE insp::planner nlohmann_json::nlohmann_json)
+insp_project_target(insp-bench-planner)

@@ -54,4 +54,25 @@ grep -q "neither a built-in scene" "$dir/err" || fail "unclear error: $(cat "$di
 printf 'mesh: tail.obj\nobstacles: [{centre: [0, 0, 0], radii: [1, -1, 1]}]\n' > "$dir/bad.yaml"
 if "$insp" world info "$dir/bad.yaml" 2> "$dir/err"; then fail "negative radius accepted"; fi
 grep -q "radii" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
-echo "cli world tests passed"
+
+# insp plan / insp export end to end on the cube.
+"$insp" plan cube --quiet --json --out "$dir/cube_plan.json" > "$dir/plan_summary.json"
+python3 - "$dir/plan_summary.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+for key in ("viewpoints", "tour_length_m", "coverage_mesh_pct", "observable_triangles",
+            "unobservable_triangles", "planning_time_s", "all_edges_collision_free"):
+    assert key in d, key
+assert abs(d["coverage_mesh_pct"] - 500 / 6) < 1e-6, d
+assert d["observable_triangles"] == 160 and d["unobservable_triangles"] == 32, d
+assert d["all_edges_collision_free"] is True
+PY
+"$insp" export "$dir/cube_plan.json" --format qgc --out "$dir/cube.plan" > /dev/null
+python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["fileType"] == "Plan" and d["mission"]["items"]' "$dir/cube.plan"
+"$insp" export "$dir/cube_plan.json" --format wpl --out "$dir/cube.txt" > /dev/null
+head -1 "$dir/cube.txt" | grep -q "^QGC WPL 110$" || fail "WPL header"
+"$insp" export "$dir/cube_plan.json" --format csv --out "$dir/cube.csv" > /dev/null
+[ "$(grep -c ',viewpoint,[0-9]' "$dir/cube.csv")" -ge 5 ] || fail "CSV viewpoints"
+if "$insp" plan cube --quiet --d-min 6 --d-max 2 2> "$dir/err"; then fail "d_min >= d_max accepted"; fi
+grep -q "d_min (6.000000) must be below d_max (2.000000)" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+echo "cli plan tests passed"

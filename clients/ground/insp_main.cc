@@ -3,12 +3,14 @@
 #include <exception>
 #include <iostream>
 
+#include "plan_commands.h"
 #include "world_commands.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"insp: plan, run and inspect drone inspections of a structure given as a mesh"};
   app.require_subcommand(1);
   insp::ground::AddWorldCommands(app);
+  insp::ground::AddPlanCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,52 @@
+// Global planner figures per scene: planning time, candidates, viewpoints, tour length,
+// coverage. Writes JSON:
+//   build/bin/insp-bench-planner [--json FILE] [--scenes cube,aircraft-tail,aircraft] [--cell 1.0]
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "insp/geometry/scenes.h"
+#include "insp/planner/planner.h"
+
+int main(int argc, char** argv) {
+  std::string out, scenes = "cube,cube-clutter,aircraft-tail,aircraft";
+  insp::planner::PlannerOptions options;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
+      out = argv[++i];
+    else if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc)
+      scenes = argv[++i];
+    else if (!std::strcmp(argv[i], "--cell") && i + 1 < argc)
+      options.cell = std::atof(argv[++i]);
+    else {
+      std::cerr << "usage: insp-bench-planner [--json FILE] [--scenes a,b] [--cell M]\n";
+      return 2;
+    }
+  }
+  nlohmann::json rows = nlohmann::json::array();
+  std::stringstream list(scenes);
+  for (std::string name; std::getline(list, name, ',');) {
+    const insp::geometry::World world = insp::geometry::MakeBuiltinScene(name);
+    const insp::planner::Plan p = insp::planner::PlanInspection(world, options);
+    int detours = 0;
+    for (const auto& e : p.edges) detours += e.detour ? 1 : 0;
+    const nlohmann::json row = {{"scene", name},
+                                {"triangles", world.mesh->num_triangles()},
+                                {"cell_m", options.cell},
+                                {"planning_time_s", p.planning_time_s},
+                                {"candidates", p.candidates},
+                                {"candidate_views", p.candidate_views},
+                                {"viewpoints", p.viewpoints.size()},
+                                {"tour_length_m", p.tour_length_m},
+                                {"detours", detours},
+                                {"coverage_mesh_pct", p.coverage_mesh_pct},
+                                {"unobservable_triangles", p.unobservable.size()},
+                                {"all_edges_collision_free", p.all_edges_collision_free}};
+    std::cout << row.dump() << "\n";
+    rows.push_back(row);
+  }
+  if (!out.empty()) std::ofstream(out) << rows.dump(2) << "\n";
+  return 0;
+}

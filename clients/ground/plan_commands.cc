@@ -1,0 +1,183 @@
+#include "plan_commands.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "insp/geometry/mesh_io.h"
+#include "insp/geometry/world.h"
+#include "insp/planner/export.h"
+#include "insp/planner/planner.h"
+
+namespace insp::ground {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct PlanArgs {
+  std::string scene, out, units = "m", up_axis = "auto";
+  bool json = false, quiet = false;
+  planner::PlannerOptions o;
+  double vfov_deg = 60, incidence_deg = 60, yaw_step_deg = 30, pitch_min_deg = 0,
+         pitch_max_deg = 90, pitch_step_deg = 30;
+  std::vector<double> home, box;
+};
+
+// A one-line progress bar on stderr (only when stderr is a terminal, so logs stay clean).
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool enabled) : enabled_(enabled && ::isatty(STDERR_FILENO)) {}
+  void operator()(const std::string& stage, double f) {
+    if (!enabled_) return;
+    const int width = 30, filled = static_cast<int>(std::round(f * width));
+    std::cerr << "\r" << std::left << std::setw(11) << stage << " [" << std::string(filled, '#')
+              << std::string(width - filled, ' ') << "] " << std::right << std::setw(3)
+              << static_cast<int>(100 * f) << "%" << std::flush;
+  }
+  ~ProgressBar() {
+    if (enabled_) std::cerr << "\r" << std::string(60, ' ') << "\r" << std::flush;
+  }
+
+ private:
+  bool enabled_;
+};
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  if (!out) throw std::runtime_error(path + ": cannot write");
+}
+
+}  // namespace
+
+void AddPlanCommands(CLI::App& app) {
+  auto a = std::make_shared<PlanArgs>();
+  CLI::App* plan = app.add_subcommand("plan", "compute a global inspection tour for a scene");
+  plan->add_option("scene", a->scene, "built-in scene, mesh file or world file (.yaml)")
+      ->required();
+  plan->add_option("--out", a->out, "write the plan as JSON to this file");
+  plan->add_flag("--json", a->json, "print a JSON summary instead of the one-line summary");
+  plan->add_flag("--quiet", a->quiet, "no progress bar");
+  plan->add_option("--units", a->units, "units of a mesh file");
+  plan->add_option("--up-axis", a->up_axis, "up axis of a mesh file: auto, x, y, z");
+  plan->add_option("--cell", a->o.cell, "candidate grid spacing (m)")->capture_default_str();
+  plan->add_option("--d-min", a->o.d_min, "minimum distance to the mesh (m)")
+      ->capture_default_str();
+  plan->add_option("--d-max", a->o.d_max, "maximum distance to the mesh (m)")
+      ->capture_default_str();
+  plan->add_option("--fov", a->vfov_deg, "vertical field of view (deg)")->capture_default_str();
+  plan->add_option("--aspect", a->o.camera.aspect, "image aspect ratio")->capture_default_str();
+  plan->add_option("--near", a->o.camera.near, "camera near plane (m)")->capture_default_str();
+  plan->add_option("--far", a->o.camera.far, "camera far plane (m)")->capture_default_str();
+  plan->add_option("--incidence", a->incidence_deg, "maximum incidence angle (deg)")
+      ->capture_default_str();
+  plan->add_option("--yaw-step", a->yaw_step_deg, "gimbal yaw step (deg)")->capture_default_str();
+  plan->add_option("--pitch-min", a->pitch_min_deg, "gimbal pitch lower limit (deg, down > 0)")
+      ->capture_default_str();
+  plan->add_option("--pitch-max", a->pitch_max_deg, "gimbal pitch upper limit (deg)")
+      ->capture_default_str();
+  plan->add_option("--pitch-step", a->pitch_step_deg, "gimbal pitch step (deg)")
+      ->capture_default_str();
+  plan->add_option("--min-views", a->o.min_views, "distinct views per triangle")
+      ->capture_default_str();
+  plan->add_option("--home", a->home, "home position x y z (m)")->expected(3);
+  plan->add_option("--select-box", a->box,
+                   "only triangles with centroid in this box: xmin ymin zmin xmax ymax zmax")
+      ->expected(6);
+  plan->add_option("--threads", a->o.threads, "worker threads (0 = all cores)")
+      ->capture_default_str();
+  plan->add_option("--time-budget", a->o.time_budget_s,
+                   "seconds before the planner returns its best")
+      ->capture_default_str();
+  plan->callback([a] {
+    geometry::WorldOptions wo;
+    wo.load.unit_scale = geometry::ParseUnitScale(a->units);
+    wo.load.up_axis = geometry::ParseUpAxis(a->up_axis);
+    wo.workspace_margin = a->o.d_max;
+    const geometry::World world = geometry::LoadWorld(a->scene, wo);
+    planner::PlannerOptions o = a->o;
+    o.camera.vertical_fov = a->vfov_deg * kDeg;
+    o.max_incidence = a->incidence_deg * kDeg;
+    o.yaw_step = a->yaw_step_deg * kDeg;
+    o.pitch_min = a->pitch_min_deg * kDeg;
+    o.pitch_max = a->pitch_max_deg * kDeg;
+    o.pitch_step = a->pitch_step_deg * kDeg;
+    if (!a->home.empty()) o.home = geometry::Vec3(a->home[0], a->home[1], a->home[2]);
+    if (!a->box.empty()) {
+      o.selection_box = geometry::Box{geometry::Vec3(a->box[0], a->box[1], a->box[2]),
+                                      geometry::Vec3(a->box[3], a->box[4], a->box[5])};
+    }
+    planner::Plan p;
+    {
+      ProgressBar bar(!a->quiet);
+      p = planner::PlanInspection(world, o, [&bar](const std::string& s, double f) { bar(s, f); });
+    }
+    if (!a->out.empty()) WriteFile(a->out, planner::PlanToJson(p));
+    if (a->json) {
+      const nlohmann::json j = {{"scene", p.scene},
+                                {"viewpoints", p.viewpoints.size()},
+                                {"tour_length_m", p.tour_length_m},
+                                {"coverage_mesh_pct", p.coverage_mesh_pct},
+                                {"coverage_selection_pct", p.coverage_selection_pct},
+                                {"observable_triangles", p.m_gp.size()},
+                                {"unobservable_triangles", p.unobservable.size()},
+                                {"candidates", p.candidates},
+                                {"candidate_views", p.candidate_views},
+                                {"planning_time_s", p.planning_time_s},
+                                {"all_edges_collision_free", p.all_edges_collision_free},
+                                {"time_budget_hit", p.time_budget_hit},
+                                {"out", a->out}};
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::cout << std::fixed << std::setprecision(1) << p.scene << ": " << p.viewpoints.size()
+                << " viewpoints, tour " << p.tour_length_m << " m, coverage " << p.coverage_mesh_pct
+                << " % of the mesh (" << p.m_gp.size() << " triangles observable, "
+                << p.unobservable.size() << " not), edges "
+                << (p.all_edges_collision_free ? "all collision-free" : "NOT all collision-free")
+                << ", planned in " << std::setprecision(2) << p.planning_time_s << " s"
+                << (p.time_budget_hit ? " (time budget hit: partial)" : "")
+                << (a->out.empty() ? "" : ", written to " + a->out) << "\n";
+    }
+  });
+
+  auto e = std::make_shared<std::tuple<std::string, std::string, std::string, planner::GeoHome>>();
+  CLI::App* exp = app.add_subcommand("export", "export a plan for a ground station");
+  exp->add_option("plan", std::get<0>(*e), "plan JSON written by `insp plan --out`")->required();
+  exp->add_option("--format", std::get<1>(*e), "qgc (.plan), wpl (QGC WPL 110) or csv")
+      ->required()
+      ->check(CLI::IsMember({"qgc", "wpl", "csv"}));
+  exp->add_option("--out", std::get<2>(*e), "output file")->required();
+  exp->add_option("--home-lat", std::get<3>(*e).latitude_deg, "latitude of the local origin (deg)")
+      ->capture_default_str();
+  exp->add_option("--home-lon", std::get<3>(*e).longitude_deg,
+                  "longitude of the local origin (deg)")
+      ->capture_default_str();
+  exp->add_option("--home-alt", std::get<3>(*e).altitude_m,
+                  "ellipsoidal height of the local origin (m)")
+      ->capture_default_str();
+  exp->callback([e] {
+    const auto& [in, format, out, home] = *e;
+    const planner::Plan p = planner::PlanFromJson(ReadFile(in));
+    const std::string text = format == "qgc"   ? planner::ExportQgcPlan(p, home)
+                             : format == "wpl" ? planner::ExportWpl(p, home)
+                                               : planner::ExportCsv(p, home);
+    WriteFile(out, text);
+    std::cout << "wrote " << p.viewpoints.size() << " viewpoints to " << out << "\n";
+  });
+}
+
+}  // namespace insp::ground
