@@ -14,7 +14,7 @@ packages=(
   coinor-libipopt-dev libompl-dev libgeographiclib-dev libzmq3-dev cppzmq-dev
   libprotobuf-dev protobuf-compiler libsqlite3-dev
   # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev assimp-testmodels
+  libgtest-dev libgmock-dev libbenchmark-dev assimp-testmodels libglpk-dev
 )
 
 missing=()

@@ -256,56 +256,18 @@ struct CandidateResult {
 
 constexpr int kMaxViewsPerPosition = 6;
 
-}  // namespace
-
-Plan PlanInspection(const World& world, const PlannerOptions& options, const Progress& progress) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
-  const auto start = Clock::now();
-  const auto deadline = start + std::chrono::duration_cast<Clock::duration>(
-                                    std::chrono::duration<double>(options.time_budget_s));
-  const auto report = [&](const std::string& stage, double f) {
-    if (progress) progress(stage, f);
+// The candidate evaluation on a precomputed clearance grid (shared with the detour search).
+CandidateSet Evaluate(const World& world, const PlannerOptions& options, const std::vector<int>& selection,
+                      const Grid& grid, const std::vector<float>& clearance, int threads,
+                      Clock::time_point deadline, const Progress& progress) {
+  const auto report = [&](const std::string& stage_name, double f) {
+    if (progress) progress(stage_name, f);
   };
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const geometry::TriangleMesh& mesh = *world.mesh;
   const MeshIndex& index = *world.index;
   const int n_tri = mesh.num_triangles();
-
-  // The surface selection.
-  std::vector<char> selected(static_cast<size_t>(n_tri), options.selection.empty() ? 1 : 0);
-  for (int id : options.selection) {
-    if (id < 0 || id >= n_tri) {
-      throw std::invalid_argument("selection: triangle " + std::to_string(id) +
-                                  " is not in the mesh (" + std::to_string(n_tri) + " triangles)");
-    }
-    selected[static_cast<size_t>(id)] = 1;
-  }
-  if (options.selection_box) {
-    for (int t = 0; t < n_tri; ++t) {
-      if (!options.selection_box->Contains(mesh.triangle(t).centroid))
-        selected[static_cast<size_t>(t)] = 0;
-    }
-  }
-  Plan plan;
-  plan.scene = world.name;
-  for (int t = 0; t < n_tri; ++t) {
-    if (selected[static_cast<size_t>(t)]) plan.selection.push_back(t);
-  }
-  if (plan.selection.empty()) throw std::invalid_argument("selection: no triangle is selected");
-
+  CandidateSet out;
   // Candidate positions: grid points in free space at d_min..d_max from the mesh.
-  const Grid grid = MakeGrid(world.workspace, options.cell);
-  std::vector<float> clearance(static_cast<size_t>(grid.size()));
-  ParallelFor(grid.size(), threads, Clock::time_point::max(), [&](int i) {
-    const Vec3 p = grid.Point(i);
-    double c = Clearance(world, p);
-    c = std::min(c, p.z() - world.ground_z);
-    clearance[static_cast<size_t>(i)] = static_cast<float>(c);
-  });
-  report("candidates", 1.0);
   std::vector<Vec3> positions;
   for (int i = 0; i < grid.size(); ++i) {
     const Vec3 p = grid.Point(i);
@@ -314,7 +276,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     if (clearance[static_cast<size_t>(i)] <= options.drone_radius) continue;
     positions.push_back(p);
   }
-  plan.candidates = static_cast<int>(positions.size());
+  out.positions = static_cast<int>(positions.size());
 
   // Support of every (position, orientation): exact coverage truth of the frustum camera.
   const std::vector<Orientation> orientations = Orientations(options);
@@ -328,8 +290,8 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   const double tan_v = std::tan(0.5 * options.camera.vertical_fov);
   const double tan_h = options.camera.aspect * tan_v;
   std::vector<CandidateResult> results(positions.size());
-  std::vector<std::vector<uint8_t>> stage_by_thread;  // per worker slot, merged below
-  std::vector<uint8_t> stage(static_cast<size_t>(n_tri), 0);
+  std::vector<uint8_t>& stage = out.stage;
+  stage.assign(static_cast<size_t>(n_tri), 0);
   std::mutex stage_mutex;
   std::atomic<int> done{0};
   const bool finished =
@@ -337,7 +299,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
         const Vec3& p = positions[static_cast<size_t>(pi)];
         std::vector<std::vector<int>> support(orientations.size());
         std::vector<std::pair<int, uint8_t>> local_stage;
-        for (int t : plan.selection) {
+        for (int t : selection) {
           const Triangle& tri = mesh.triangle(t);
           const double dc = (tri.centroid - p).norm();
           if (dc > options.camera.far + reach[static_cast<size_t>(t)]) continue;
@@ -378,13 +340,13 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
         std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
           return support[static_cast<size_t>(x)].size() > support[static_cast<size_t>(y)].size();
         });
-        CandidateResult& out = results[static_cast<size_t>(pi)];
+        CandidateResult& kept_views = results[static_cast<size_t>(pi)];
         for (int o : order) {
           auto& s = support[static_cast<size_t>(o)];
-          if (s.empty() || static_cast<int>(out.views.size()) >= kMaxViewsPerPosition) break;
+          if (s.empty() || static_cast<int>(kept_views.views.size()) >= kMaxViewsPerPosition) break;
           bool duplicate = false;
-          for (const auto& kept : out.views) duplicate = duplicate || kept.second == s;
-          if (!duplicate) out.views.push_back({o, std::move(s)});
+          for (const auto& kept : kept_views.views) duplicate = duplicate || kept.second == s;
+          if (!duplicate) kept_views.views.push_back({o, std::move(s)});
         }
         {
           std::lock_guard<std::mutex> lock(stage_mutex);
@@ -399,16 +361,97 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
       });
   report("support", 1.0);
 
-  // Lazy greedy set cover over all candidate views.
-  std::vector<std::vector<int>> sets;
-  std::vector<std::pair<int, int>> owner;  // (position, orientation) of each set
   for (size_t pi = 0; pi < results.size(); ++pi) {
     for (auto& [o, s] : results[pi].views) {
-      sets.push_back(std::move(s));
-      owner.push_back({static_cast<int>(pi), o});
+      const Orientation& orientation = orientations[static_cast<size_t>(o)];
+      out.views.push_back({positions[pi], orientation.yaw, orientation.pitch, std::move(s)});
     }
   }
-  plan.candidate_views = static_cast<int>(sets.size());
+  out.complete = finished;
+  return out;
+}
+
+std::vector<float> ClearanceGrid(const World& world, const Grid& grid, int threads) {
+  std::vector<float> clearance(static_cast<size_t>(grid.size()));
+  ParallelFor(grid.size(), threads, Clock::time_point::max(), [&](int i) {
+    const Vec3 p = grid.Point(i);
+    clearance[static_cast<size_t>(i)] =
+        static_cast<float>(std::min(Clearance(world, p), p.z() - world.ground_z));
+  });
+  return clearance;
+}
+
+int ThreadCount(const PlannerOptions& o) {
+  return o.threads > 0 ? o.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+std::vector<int> Selection(const geometry::TriangleMesh& mesh, const PlannerOptions& options) {
+  const int n_tri = mesh.num_triangles();
+  std::vector<char> selected(static_cast<size_t>(n_tri), options.selection.empty() ? 1 : 0);
+  for (int id : options.selection) {
+    if (id < 0 || id >= n_tri) {
+      throw std::invalid_argument("selection: triangle " + std::to_string(id) + " is not in the mesh (" +
+                                  std::to_string(n_tri) + " triangles)");
+    }
+    selected[static_cast<size_t>(id)] = 1;
+  }
+  if (options.selection_box) {
+    for (int t = 0; t < n_tri; ++t) {
+      if (!options.selection_box->Contains(mesh.triangle(t).centroid)) selected[static_cast<size_t>(t)] = 0;
+    }
+  }
+  std::vector<int> out;
+  for (int t = 0; t < n_tri; ++t) {
+    if (selected[static_cast<size_t>(t)]) out.push_back(t);
+  }
+  if (out.empty()) throw std::invalid_argument("selection: no triangle is selected");
+  return out;
+}
+
+}  // namespace
+
+CandidateSet EvaluateCandidates(const World& world, const PlannerOptions& options, const Progress& progress) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
+  const int threads = ThreadCount(options);
+  const Grid grid = MakeGrid(world.workspace, options.cell);
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(options.time_budget_s));
+  return Evaluate(world, options, Selection(*world.mesh, options), grid, ClearanceGrid(world, grid, threads),
+                  threads, deadline, progress);
+}
+
+Plan PlanInspection(const World& world, const PlannerOptions& options, const Progress& progress) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
+  const auto start = Clock::now();
+  const auto deadline = start + std::chrono::duration_cast<Clock::duration>(
+                                    std::chrono::duration<double>(options.time_budget_s));
+  const auto report = [&](const std::string& stage, double f) {
+    if (progress) progress(stage, f);
+  };
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const geometry::TriangleMesh& mesh = *world.mesh;
+  const int n_tri = mesh.num_triangles();
+
+  Plan plan;
+  plan.scene = world.name;
+  plan.selection = Selection(mesh, options);
+
+  const Grid grid = MakeGrid(world.workspace, options.cell);
+  const std::vector<float> clearance = ClearanceGrid(world, grid, threads);
+  report("candidates", 1.0);
+  CandidateSet candidates =
+      Evaluate(world, options, plan.selection, grid, clearance, threads, deadline, progress);
+  const bool finished = candidates.complete;
+  const std::vector<uint8_t>& stage = candidates.stage;
+  plan.candidates = candidates.positions;
+  plan.candidate_views = static_cast<int>(candidates.views.size());
+  std::vector<std::vector<int>> sets;
+  sets.reserve(candidates.views.size());
+  for (CandidateView& v : candidates.views) sets.push_back(std::move(v.support));
   std::vector<int> need(static_cast<size_t>(n_tri), 0);
   for (int t : plan.selection) need[static_cast<size_t>(t)] = options.min_views;
   const std::vector<int> chosen = LazyGreedyCover(sets, need);
@@ -418,10 +461,9 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   std::vector<Viewpoint> selected_views;
   for (int s : chosen) {
     Viewpoint v;
-    v.position = positions[static_cast<size_t>(owner[static_cast<size_t>(s)].first)];
-    const Orientation& o = orientations[static_cast<size_t>(owner[static_cast<size_t>(s)].second)];
-    v.yaw = o.yaw;
-    v.pitch = o.pitch;
+    v.position = candidates.views[static_cast<size_t>(s)].position;
+    v.yaw = candidates.views[static_cast<size_t>(s)].yaw;
+    v.pitch = candidates.views[static_cast<size_t>(s)].pitch;
     v.support = sets[static_cast<size_t>(s)];
     v.triangles = v.support;  // m_k: everything this view sees of the selection (§4-2)
     for (int t : v.support) ++views_of[static_cast<size_t>(t)];

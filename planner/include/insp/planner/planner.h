@@ -3,6 +3,7 @@
 // back to home with collision-free edges and detours, and one segment per viewpoint.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -39,6 +40,27 @@ struct PlannerOptions {
 
 /// Progress of the long stages, for a progress bar: stage name and fraction done in [0, 1].
 using Progress = std::function<void(const std::string& stage, double fraction)>;
+
+/// One candidate view: position, gimbal angles and its exact support (frustum coverage truth).
+struct CandidateView {
+  Vec3 position;
+  double yaw = 0.0, pitch = 0.0;
+  std::vector<int> support;
+};
+
+/// Every candidate view with a non-empty support (at most a few distinct orientations per
+/// position, the largest supports), and per triangle the furthest test some candidate passed:
+/// 0 none in range, 1 in range, 2 within incidence, 3 framed by a gimbal orientation, 4 seen.
+struct CandidateSet {
+  std::vector<CandidateView> views;
+  int positions = 0;
+  std::vector<uint8_t> stage;
+  bool complete = true;  // false when the time budget stopped the evaluation
+};
+
+/// The first half of PlanInspection: candidates and their supports for the selection.
+CandidateSet EvaluateCandidates(const geometry::World& world, const PlannerOptions& options,
+                                const Progress& progress = {});
 
 /// Plans the inspection of `world` (its mesh and known obstacles). Throws
 /// std::invalid_argument for bad options (naming the field) or an empty selection.
