@@ -21,12 +21,17 @@ int main(int argc, char** argv) {
   insp::planner::PlannerOptions options;
   double time_limit_s = 120;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--json") && i + 1 < argc) out = argv[++i];
-    else if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc) scenes = argv[++i];
-    else if (!std::strcmp(argv[i], "--cell") && i + 1 < argc) options.cell = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--time-limit") && i + 1 < argc) time_limit_s = std::atof(argv[++i]);
+    if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
+      out = argv[++i];
+    else if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc)
+      scenes = argv[++i];
+    else if (!std::strcmp(argv[i], "--cell") && i + 1 < argc)
+      options.cell = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--time-limit") && i + 1 < argc)
+      time_limit_s = std::atof(argv[++i]);
     else {
-      std::cerr << "usage: insp-bench-setcover [--json FILE] [--scenes a,b] [--cell M] [--time-limit S]\n";
+      std::cerr << "usage: insp-bench-setcover [--json FILE] [--scenes a,b] [--cell M] "
+                   "[--time-limit S]\n";
       return 2;
     }
   }
@@ -39,7 +44,8 @@ int main(int argc, char** argv) {
     std::vector<std::vector<int>> sets;
     for (const auto& v : c.views) sets.push_back(v.support);
     const int n_tri = world.mesh->num_triangles();
-    const auto greedy = insp::planner::LazyGreedyCover(sets, std::vector<int>(static_cast<size_t>(n_tri), 1));
+    const auto greedy =
+        insp::planner::LazyGreedyCover(sets, std::vector<int>(static_cast<size_t>(n_tri), 1));
 
     std::vector<std::vector<int>> covering(static_cast<size_t>(n_tri));
     for (size_t s = 0; s < sets.size(); ++s) {
@@ -69,7 +75,8 @@ int main(int argc, char** argv) {
     params.tm_lim = static_cast<int>(time_limit_s * 1000);
     const auto start = std::chrono::steady_clock::now();
     const int rc = glp_intopt(lp, &params);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const int status = glp_mip_status(lp);
     const double best = glp_mip_obj_val(lp);
     // The LP relaxation bound (from the root) proves how far the incumbent can be from optimal.
@@ -80,15 +87,16 @@ int main(int argc, char** argv) {
     const double lp_bound = glp_get_obj_val(lp);
     glp_delete_prob(lp);
     const bool optimal = rc == 0 && status == GLP_OPT;
-    const nlohmann::json r = {{"scene", name},
-                              {"candidate_views", sets.size()},
-                              {"elements", row},
-                              {"greedy_views", greedy.size()},
-                              {"ilp_views", best},
-                              {"ilp_optimal", optimal},
-                              {"lp_lower_bound", lp_bound},
-                              {"gap_pct", 100.0 * (static_cast<double>(greedy.size()) - best) / best},
-                              {"ilp_time_s", seconds}};
+    const nlohmann::json r = {
+        {"scene", name},
+        {"candidate_views", sets.size()},
+        {"elements", row},
+        {"greedy_views", greedy.size()},
+        {"ilp_views", best},
+        {"ilp_optimal", optimal},
+        {"lp_lower_bound", lp_bound},
+        {"gap_pct", 100.0 * (static_cast<double>(greedy.size()) - best) / best},
+        {"ilp_time_s", seconds}};
     std::cout << r.dump() << "\n";
     rows.push_back(r);
   }

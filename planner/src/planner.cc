@@ -257,9 +257,10 @@ struct CandidateResult {
 constexpr int kMaxViewsPerPosition = 6;
 
 // The candidate evaluation on a precomputed clearance grid (shared with the detour search).
-CandidateSet Evaluate(const World& world, const PlannerOptions& options, const std::vector<int>& selection,
-                      const Grid& grid, const std::vector<float>& clearance, int threads,
-                      Clock::time_point deadline, const Progress& progress) {
+CandidateSet Evaluate(const World& world, const PlannerOptions& options,
+                      const std::vector<int>& selection, const Grid& grid,
+                      const std::vector<float>& clearance, int threads, Clock::time_point deadline,
+                      const Progress& progress) {
   const auto report = [&](const std::string& stage_name, double f) {
     if (progress) progress(stage_name, f);
   };
@@ -382,7 +383,8 @@ std::vector<float> ClearanceGrid(const World& world, const Grid& grid, int threa
 }
 
 int ThreadCount(const PlannerOptions& o) {
-  return o.threads > 0 ? o.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  return o.threads > 0 ? o.threads
+                       : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
 std::vector<int> Selection(const geometry::TriangleMesh& mesh, const PlannerOptions& options) {
@@ -390,14 +392,15 @@ std::vector<int> Selection(const geometry::TriangleMesh& mesh, const PlannerOpti
   std::vector<char> selected(static_cast<size_t>(n_tri), options.selection.empty() ? 1 : 0);
   for (int id : options.selection) {
     if (id < 0 || id >= n_tri) {
-      throw std::invalid_argument("selection: triangle " + std::to_string(id) + " is not in the mesh (" +
-                                  std::to_string(n_tri) + " triangles)");
+      throw std::invalid_argument("selection: triangle " + std::to_string(id) +
+                                  " is not in the mesh (" + std::to_string(n_tri) + " triangles)");
     }
     selected[static_cast<size_t>(id)] = 1;
   }
   if (options.selection_box) {
     for (int t = 0; t < n_tri; ++t) {
-      if (!options.selection_box->Contains(mesh.triangle(t).centroid)) selected[static_cast<size_t>(t)] = 0;
+      if (!options.selection_box->Contains(mesh.triangle(t).centroid))
+        selected[static_cast<size_t>(t)] = 0;
     }
   }
   std::vector<int> out;
@@ -410,15 +413,16 @@ std::vector<int> Selection(const geometry::TriangleMesh& mesh, const PlannerOpti
 
 }  // namespace
 
-CandidateSet EvaluateCandidates(const World& world, const PlannerOptions& options, const Progress& progress) {
+CandidateSet EvaluateCandidates(const World& world, const PlannerOptions& options,
+                                const Progress& progress) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
   const int threads = ThreadCount(options);
   const Grid grid = MakeGrid(world.workspace, options.cell);
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(options.time_budget_s));
-  return Evaluate(world, options, Selection(*world.mesh, options), grid, ClearanceGrid(world, grid, threads),
-                  threads, deadline, progress);
+  return Evaluate(world, options, Selection(*world.mesh, options), grid,
+                  ClearanceGrid(world, grid, threads), threads, deadline, progress);
 }
 
 Plan PlanInspection(const World& world, const PlannerOptions& options, const Progress& progress) {
