@@ -128,3 +128,35 @@ TEST(Planner, SurfaceSelectionRestrictsTheWork) {
 
 }  // namespace
 }  // namespace insp::planner
+
+namespace insp::planner {
+namespace {
+
+TEST(Planner, BlockedEdgesGetCollisionFreeDetours) {
+  // Inspect only the +x face from a home behind the -x face: the straight line from home to
+  // any view of that face passes through the cube, both ways.
+  PlannerOptions o;
+  o.selection_box = geometry::Box{Vec3(2.4, -3, -1), Vec3(2.6, 3, 6)};
+  o.home = Vec3(-6.0, 0.0, 2.5);
+  const Plan plan = PlanInspection(Cube(), o);
+  EXPECT_NEAR(plan.coverage_selection_pct, 100.0, 1e-9);
+  ASSERT_GE(plan.edges.size(), 2u);
+  int detours = 0;
+  for (const Edge& e : plan.edges) {
+    const Vec3 a = e.path.front(), b = e.path.back();
+    if (!e.detour) continue;
+    ++detours;
+    EXPECT_FALSE(Cube().index->SegmentClear(a, b) && Cube().index->SweptSphereClear(a, b, 0.475));
+    EXPECT_GT(e.path.size(), 2u);
+    EXPECT_GT(e.length_m, (b - a).norm());
+    for (size_t s = 1; s < e.path.size(); ++s) {
+      EXPECT_TRUE(Cube().index->SweptSphereClear(e.path[s - 1], e.path[s], 0.375));
+    }
+    EXPECT_TRUE(e.collision_free);
+  }
+  EXPECT_GE(detours, 2);  // leaving home and coming back
+  EXPECT_TRUE(plan.all_edges_collision_free);
+}
+
+}  // namespace
+}  // namespace insp::planner
