@@ -28,6 +28,7 @@ endif()
 
 add_subdirectory(geometry)
 add_subdirectory(planner)
+add_subdirectory(mpc)
 add_subdirectory(clients)
 if(INSP_BUILD_TESTS)
   add_subdirectory(tests)

@@ -1,0 +1,11 @@
+add_library(insp_mpc STATIC src/dynamics.cc src/information_cost.cc src/parameters.cc)
+add_library(insp::mpc ALIAS insp_mpc)
+target_include_directories(insp_mpc PUBLIC include PRIVATE src)
+target_link_libraries(insp_mpc PUBLIC insp::geometry Eigen3::Eigen)
+insp_project_target(insp_mpc)
+
+if(INSP_BUILD_TESTS)
+  foreach(name dynamics information_cost)
+    insp_add_test(NAME mpc_${name}_test SOURCES test/${name}_test.cc LIBS insp::mpc)
+  endforeach()
+endif()

@@ -1,0 +1,31 @@
+// Dynamics (1-3) in ENU with the standard Z-Y-X attitude (SPEC §7) and yaw held constant:
+//   p̈ = (F/m) R(φ, θ, ψ) e_z − g e_z,  R e_z = [cψ sθ cφ + sψ sφ, sψ sθ cφ − cψ sφ, cφ cθ].
+// The acceleration depends on the input only, so with the input held over a step (zero-order
+// hold) the discretisation is exact: p⁺ = p + h v + h²/2 a(u), v⁺ = v + h a(u).
+#pragma once
+
+#include <array>
+
+#include <Eigen/Core>
+
+namespace insp::mpc {
+
+using State = Eigen::Matrix<double, 6, 1>;  // x y z vx vy vz
+using Input = Eigen::Vector3d;              // F (N), roll φ, pitch θ (rad); yaw is a parameter
+
+struct Acceleration {
+  Eigen::Vector3d value;
+  Eigen::Matrix3d jacobian;                // ∂a/∂u
+  std::array<Eigen::Matrix3d, 3> hessian;  // ∂²a_i/∂u²
+};
+
+/// a(u) and its derivatives for yaw ψ.
+Acceleration ComputeAcceleration(const Input& u, double yaw, double mass, double gravity);
+
+/// One exact zero-order-hold step of length h.
+State Step(const State& x, const Input& u, double yaw, double h, double mass, double gravity);
+
+/// The thrust that hovers with zero roll and pitch: m g.
+inline double HoverThrust(double mass, double gravity) { return mass * gravity; }
+
+}  // namespace insp::mpc

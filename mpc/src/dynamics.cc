@@ -1,0 +1,43 @@
+#include "insp/mpc/dynamics.h"
+
+#include <cmath>
+
+namespace insp::mpc {
+
+Acceleration ComputeAcceleration(const Input& u, double yaw, double mass, double gravity) {
+  const double f = u[0] / mass, phi = u[1], theta = u[2];
+  const double cf = std::cos(phi), sf = std::sin(phi), ct = std::cos(theta), st = std::sin(theta);
+  const double cy = std::cos(yaw), sy = std::sin(yaw);
+  // Direction of thrust d(φ, θ) = R e_z and its derivatives.
+  const Eigen::Vector3d d(cy * st * cf + sy * sf, sy * st * cf - cy * sf, cf * ct);
+  const Eigen::Vector3d d_phi(-cy * st * sf + sy * cf, -sy * st * sf - cy * cf, -sf * ct);
+  const Eigen::Vector3d d_theta(cy * ct * cf, sy * ct * cf, -cf * st);
+  const Eigen::Vector3d d_phiphi(-cy * st * cf - sy * sf, -sy * st * cf + cy * sf, -cf * ct);
+  const Eigen::Vector3d d_thetatheta(-cy * st * cf, -sy * st * cf, -cf * ct);
+  const Eigen::Vector3d d_phitheta(-cy * ct * sf, -sy * ct * sf, sf * st);
+  Acceleration a;
+  a.value = f * d - Eigen::Vector3d(0, 0, gravity);
+  a.jacobian.col(0) = d / mass;
+  a.jacobian.col(1) = f * d_phi;
+  a.jacobian.col(2) = f * d_theta;
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Matrix3d& H = a.hessian[static_cast<size_t>(i)];
+    H.setZero();
+    H(0, 1) = H(1, 0) = d_phi[i] / mass;
+    H(0, 2) = H(2, 0) = d_theta[i] / mass;
+    H(1, 1) = f * d_phiphi[i];
+    H(2, 2) = f * d_thetatheta[i];
+    H(1, 2) = H(2, 1) = f * d_phitheta[i];
+  }
+  return a;
+}
+
+State Step(const State& x, const Input& u, double yaw, double h, double mass, double gravity) {
+  const Eigen::Vector3d a = ComputeAcceleration(u, yaw, mass, gravity).value;
+  State next;
+  next.head<3>() = x.head<3>() + h * x.tail<3>() + 0.5 * h * h * a;
+  next.tail<3>() = x.tail<3>() + h * a;
+  return next;
+}
+
+}  // namespace insp::mpc

@@ -1,0 +1,143 @@
+#include "insp/mpc/information_cost.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "insp/geometry/scenes.h"
+
+namespace insp::mpc {
+namespace {
+
+using Eigen::Vector3d;
+
+geometry::Triangle MakeTriangle(const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+  return geometry::TriangleMesh({a, b, c}, {geometry::Face{0, 1, 2}}).triangle(0);
+}
+
+// The 32 triangles of one 5 m face (the top of the thesis' cube): normal +z, centre (0, 0, 5).
+std::vector<geometry::Triangle> TopFace() {
+  const geometry::TriangleMesh cube = geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4);
+  std::vector<geometry::Triangle> face;
+  for (const geometry::Triangle& t : cube.triangles()) {
+    if (t.normal.z() > 0.99) face.push_back(t);
+  }
+  return face;
+}
+
+void ExpectDerivativesMatch(const InformationCost& cost, const Vector3d& p) {
+  const Evaluation e = cost.Evaluate(p);
+  const double step = 1e-5;
+  for (int j = 0; j < 3; ++j) {
+    Vector3d plus = p, minus = p;
+    plus[j] += step;
+    minus[j] -= step;
+    const Evaluation ep = cost.Evaluate(plus), em = cost.Evaluate(minus);
+    const double fd = (ep.value - em.value) / (2 * step);
+    EXPECT_NEAR(fd, e.gradient[j], 1e-6 * (1 + std::abs(fd))) << "at " << p.transpose();
+    const Vector3d fd2 = (ep.gradient - em.gradient) / (2 * step);
+    EXPECT_LT((fd2 - e.hessian.col(j)).norm(), 1e-5 * (1 + fd2.norm())) << "at " << p.transpose();
+  }
+  EXPECT_TRUE(e.hessian.isApprox(e.hessian.transpose(), 1e-12));
+}
+
+// Brute-force minimiser: a coarse grid, then finer grids around the best point.
+Vector3d GridMinimum(const InformationCost& cost, Vector3d lo, Vector3d hi, int n = 24) {
+  Vector3d best = lo;
+  for (int level = 0; level < 4; ++level) {
+    double best_v = 1e300;
+    const Vector3d step = (hi - lo) / n;
+    for (int i = 0; i <= n; ++i) {
+      for (int j = 0; j <= n; ++j) {
+        for (int k = 0; k <= n; ++k) {
+          const Vector3d p = lo + Vector3d(i * step.x(), j * step.y(), k * step.z());
+          const double v = cost.Evaluate(p).value;
+          if (v < best_v) best_v = v, best = p;
+        }
+      }
+    }
+    lo = best - 2 * step;
+    hi = best + 2 * step;
+  }
+  return best;
+}
+
+TEST(InformationCost, DerivativesMatchFiniteDifferences) {
+  geometry::Ellipsoid ob;
+  ob.centre = Vector3d(0.5, -0.3, 6.5);
+  ob.radii = Vector3d(0.6, 0.4, 0.8);
+  ob.rotation = geometry::RotationFromRollPitchYaw(0.3, -0.2, 0.7);
+  const InformationCost cost(TopFace(), {ob}, MpcParameters{});
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 40; ++trial) {
+    const Vector3d p(4 * u(rng), 4 * u(rng), 5.0 + 0.4 + 4 * std::abs(u(rng)));
+    if (ob.Level(p) < 1.2) continue;
+    ExpectDerivativesMatch(cost, p);
+  }
+}
+
+TEST(InformationCost, FiniteAndSmoothWhereTheIncidenceSlopeIsSingular) {
+  // (5-20) is singular at h tan δ = 2L/3 and changes sign below; the guarded slope is smooth.
+  const geometry::Triangle t =
+      MakeTriangle(Vector3d(0, 0, 0), Vector3d(3, 0, 0), Vector3d(0, 3, 0));
+  const InformationCost cost({t}, {}, MpcParameters{});
+  const double L = 3.0 / std::sqrt(2.0);  // height over the hypotenuse
+  for (double h : {-1.0, -0.01, 0.0, 0.01, L / 3 / std::tan(M_PI / 3),
+                   2 * L / 3 / std::tan(M_PI / 3), 1.3, 3.0}) {
+    const Vector3d p(1.0, 1.0, h);
+    const Evaluation e = cost.Evaluate(p);
+    EXPECT_TRUE(std::isfinite(e.value) && e.gradient.allFinite() && e.hessian.allFinite()) << h;
+    ExpectDerivativesMatch(cost, p + Vector3d(0.013, -0.007, 0.0));
+  }
+}
+
+TEST(InformationCost, OneTriangleIsBestSeenFromJustAboveItsCentroid) {
+  // §7-1: with d_min 1, d_max 6, d_opt 0.02 the optimum lies above the centroid ~1.1 m out.
+  const geometry::Triangle t =
+      MakeTriangle(Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(0.3, 0.9, 0));
+  const InformationCost cost({t}, {}, MpcParameters{});
+  const Vector3d best = GridMinimum(cost, Vector3d(-2, -2, 0.2), Vector3d(3, 3, 7));
+  EXPECT_LT((best.head<2>() - t.centroid.head<2>()).norm(), 0.05) << best.transpose();
+  EXPECT_GT(best.z(), 1.0);
+  EXPECT_LT(best.z(), 1.3) << best.transpose();
+  RecordProperty("optimum_height_m", std::to_string(best.z()));
+}
+
+TEST(InformationCost, SquareFaceIsBestSeenFromItsAxis) {
+  // Appendix C-1: 32 triangles of a square face; the optimum is on the axis through its centre.
+  const InformationCost cost(TopFace(), {}, MpcParameters{});
+  const Vector3d best = GridMinimum(cost, Vector3d(-4, -4, 5.2), Vector3d(4, 4, 12));
+  EXPECT_LT(best.head<2>().norm(), 0.05) << best.transpose();
+  EXPECT_GT(best.z(), 6.0);  // above d_min over the face
+}
+
+TEST(InformationCost, AnObstacleOnTheLineOfSightMovesTheOptimumAside) {
+  // Appendix C-2: a ball between the face and its optimum pushes the optimum off the axis.
+  const InformationCost free_cost(TopFace(), {}, MpcParameters{});
+  const Vector3d free_best = GridMinimum(free_cost, Vector3d(-4, -4, 5.2), Vector3d(4, 4, 12));
+  geometry::Ellipsoid ball;
+  ball.centre = Vector3d(0, 0, 5.0 + 0.6 * (free_best.z() - 5.0));
+  ball.radii = Vector3d::Constant(0.5);
+  const InformationCost cost(TopFace(), {ball}, MpcParameters{});
+  const Vector3d best = GridMinimum(cost, Vector3d(-4, -4, 5.2), Vector3d(4, 4, 12));
+  // Off the axis by more than the ball's radius: the centre is no longer hidden.
+  EXPECT_GT(best.head<2>().norm(), 0.5) << best.transpose();
+  EXPECT_GT(cost.Occlusion(free_best).value, 10 * cost.Occlusion(best).value);
+}
+
+TEST(InformationCost, BadParametersAreNamed) {
+  MpcParameters p;
+  p.d_opt = 1.5;
+  try {
+    InformationCost cost(TopFace(), {}, p);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "MPC parameters: d_opt (1.500000) must be in (0, 1)");
+  }
+  std::string why;
+  EXPECT_TRUE(MpcParameters{}.IsValid(&why)) << why;
+}
+
+}  // namespace
+}  // namespace insp::mpc
