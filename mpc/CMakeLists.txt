@@ -1,11 +1,16 @@
-add_library(insp_mpc STATIC src/dynamics.cc src/information_cost.cc src/parameters.cc)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+add_library(insp_mpc STATIC src/controller.cc src/dynamics.cc src/information_cost.cc src/parameters.cc
+                            src/problem.cc)
 add_library(insp::mpc ALIAS insp_mpc)
 target_include_directories(insp_mpc PUBLIC include PRIVATE src)
-target_link_libraries(insp_mpc PUBLIC insp::geometry Eigen3::Eigen)
+target_link_libraries(insp_mpc PUBLIC insp::geometry Eigen3::Eigen PRIVATE PkgConfig::IPOPT Threads::Threads)
 insp_project_target(insp_mpc)
 
 if(INSP_BUILD_TESTS)
-  foreach(name dynamics information_cost)
+  foreach(name controller dynamics information_cost problem)
     insp_add_test(NAME mpc_${name}_test SOURCES test/${name}_test.cc LIBS insp::mpc)
   endforeach()
+  target_include_directories(mpc_problem_test PRIVATE src)
 endif()

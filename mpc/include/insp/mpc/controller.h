@@ -1,0 +1,76 @@
+// The MPC (4-30)–(4-34) solved with Ipopt: cost = information cost of the segment's unseen
+// triangles (terminal stage or every stage) + obstacle potential (4-25) + mesh potential
+// (4-27, from the exact nearest mesh distance) + input cost (6-4) + optional P2P cost (6-6);
+// hard constraints at every stage: dynamics, the drone sphere outside every known ellipsoid
+// (conservatively inflated) and at least r_drone from the mesh, speed, climb/descent, thrust
+// and tilt limits, workspace box. Warm-started from the shifted previous solution (primal and
+// dual); a wall-clock budget per solve with a safe fallback command.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "insp/geometry/ellipsoid.h"
+#include "insp/geometry/mesh_index.h"
+#include "insp/mpc/dynamics.h"
+#include "insp/mpc/information_cost.h"
+#include "insp/mpc/parameters.h"
+
+namespace insp::mpc {
+
+struct MpcOptions {
+  MpcParameters params;
+  int horizon = 20;              // N stages of h
+  double time_budget_s = 0.045;  // wall clock per solve (under one 50 ms period)
+  int max_iterations = 200;
+  bool information_all_stages = false;  // false: terminal stage only (the thesis' fix)
+  double tolerance = 1e-5;
+  geometry::Box workspace;  // empty = unbounded
+  double yaw = 0.0;         // held constant (§6-1)
+
+  bool IsValid(std::string* why) const;
+};
+
+enum class SolveStatus { kConverged, kAcceptable, kBudgetHit, kInfeasible, kFailed };
+const char* ToString(SolveStatus s);
+
+struct MpcSummary {
+  SolveStatus status = SolveStatus::kFailed;
+  int iterations = 0;
+  double solve_time_s = 0.0;
+  double cost = 0.0;
+  double constraint_violation = 0.0;
+  bool fallback = false;  // the command is the shifted previous plan or hover, not this solve
+  std::string message;
+};
+
+class MpcController {
+ public:
+  /// `mesh` may be null (no structure). Throws std::invalid_argument for bad options/obstacles.
+  MpcController(const MpcOptions& options, std::shared_ptr<const geometry::MeshIndex> mesh,
+                std::vector<geometry::Ellipsoid> obstacles);
+  ~MpcController();
+  MpcController(const MpcController&) = delete;
+  MpcController& operator=(const MpcController&) = delete;
+
+  /// The information cost to minimise (null: none).
+  void SetInformation(std::shared_ptr<const InformationCost> information);
+  /// A P2P target (6-6) with zero velocity (nullopt: none).
+  void SetTarget(std::optional<Eigen::Vector3d> target);
+  void SetObstacles(std::vector<geometry::Ellipsoid> obstacles);
+
+  /// One MPC iteration from the measured state: the input to apply now (F, roll, pitch).
+  /// Throws std::invalid_argument for a non-finite state.
+  Input Solve(const State& x, MpcSummary* summary = nullptr);
+
+  /// The predicted states x_0..x_N of the last solve (or fallback).
+  const std::vector<State>& predicted_states() const;
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace insp::mpc

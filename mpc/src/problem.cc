@@ -1,0 +1,318 @@
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "problem_internal.h"
+
+namespace insp::mpc::internal {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+constexpr double kInf = 2e19;  // Ipopt's infinity
+
+// The repulsive potential (4-25)/(4-27) φ(d) = ½ (1/d − 1/D)² for d < D, saturated for
+// d ≤ 0 by a smooth positive part so that it stays finite inside (SPEC §7).
+struct Potential {
+  double v, d1, d2;
+};
+Potential RepulsivePotential(double d, double D) {
+  constexpr double kEps = 0.05;
+  const double r = std::sqrt(d * d + kEps * kEps);
+  const double s = 0.5 * (d + r), s1 = 0.5 * (1 + d / r), s2 = 0.5 * kEps * kEps / (r * r * r);
+  if (s >= D) return {0, 0, 0};
+  const double e = 1.0 / s - 1.0 / D;
+  const double p1 = -e / (s * s);                                   // dφ/ds
+  const double p2 = 1.0 / (s * s * s * s) + 2.0 * e / (s * s * s);  // d²φ/ds²
+  return {0.5 * e * e, p1 * s1, p2 * s1 * s1 + p1 * s2};
+}
+
+}  // namespace
+
+MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mesh,
+                       const std::vector<geometry::Ellipsoid>& obstacles,
+                       const InformationCost* information, std::optional<Vector3d> target,
+                       const State& x0)
+    : options_(options),
+      mesh_(mesh),
+      obstacles_(obstacles),
+      information_(information),
+      target_(target),
+      x0_(x0) {
+  N_ = options.horizon;
+  n_ = 6 * (N_ + 1) + 3 * N_;
+  per_stage_ = static_cast<int>(obstacles_.size()) + (mesh_ ? 1 : 0) + 1;
+  m_ = 6 * N_ + N_ * per_stage_;
+  for (const geometry::Ellipsoid& e : obstacles_) {
+    const geometry::Ellipsoid big = e.Inflated(options.params.drone_radius);
+    const Matrix3d M = big.radii.cwiseInverse().asDiagonal() * big.rotation.transpose();
+    inflated_metric_.push_back(M.transpose() * M);
+  }
+  stages_.resize(static_cast<size_t>(N_ + 1));
+  accel_.resize(static_cast<size_t>(N_));
+  BuildStructure();
+}
+
+void MpcProblem::BuildStructure() {
+  const double h = options_.params.h;
+  (void)h;
+  for (int k = 0; k < N_; ++k) {
+    const int r = 6 * k;
+    for (int i = 0; i < 6; ++i) jac_rows_.push_back(r + i), jac_cols_.push_back(X(k + 1) + i);
+    for (int i = 0; i < 6; ++i) jac_rows_.push_back(r + i), jac_cols_.push_back(X(k) + i);
+    for (int i = 0; i < 3; ++i) jac_rows_.push_back(r + i), jac_cols_.push_back(X(k) + 3 + i);
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j < 3; ++j) jac_rows_.push_back(r + i), jac_cols_.push_back(U(k) + j);
+    }
+  }
+  for (int k = 1; k <= N_; ++k) {
+    const int r = 6 * N_ + (k - 1) * per_stage_;
+    const int rows = per_stage_;
+    for (int c = 0; c < rows; ++c) {
+      const bool speed = c == rows - 1;
+      for (int j = 0; j < 3; ++j)
+        jac_rows_.push_back(r + c), jac_cols_.push_back(X(k) + (speed ? 3 : 0) + j);
+    }
+  }
+  for (int k = 0; k <= N_; ++k) {
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j <= i; ++j) hess_rows_.push_back(X(k) + i), hess_cols_.push_back(X(k) + j);
+    }
+  }
+  for (int k = 0; k < N_; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j <= i; ++j) hess_rows_.push_back(U(k) + i), hess_cols_.push_back(U(k) + j);
+    }
+  }
+}
+
+int MpcProblem::HessState(int k, int i, int j) const {
+  if (i < j) std::swap(i, j);
+  return 21 * k + i * (i + 1) / 2 + j;
+}
+int MpcProblem::HessInput(int k, int i, int j) const {
+  if (i < j) std::swap(i, j);
+  return 21 * (N_ + 1) + 6 * k + i * (i + 1) / 2 + j;
+}
+
+void MpcProblem::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) const {
+  const MpcParameters& p = options_.params;
+  for (int k = 0; k <= N_; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      const bool box = !options_.workspace.IsEmpty();
+      x_l[X(k) + i] = box ? options_.workspace.min[i] : -kInf;
+      x_u[X(k) + i] = box ? options_.workspace.max[i] : kInf;
+      x_l[X(k) + 3 + i] = i < 2 ? -p.max_speed : -p.max_descent;
+      x_u[X(k) + 3 + i] = i < 2 ? p.max_speed : p.max_climb;
+    }
+  }
+  for (int i = 0; i < 6; ++i) x_l[X(0) + i] = x_u[X(0) + i] = x0_[i];  // (4-31)
+  for (int k = 0; k < N_; ++k) {
+    x_l[U(k)] = 0.0;
+    x_u[U(k)] = p.max_thrust;
+    for (int j = 1; j < 3; ++j) x_l[U(k) + j] = -p.max_tilt, x_u[U(k) + j] = p.max_tilt;
+  }
+  for (int i = 0; i < 6 * N_; ++i) g_l[i] = g_u[i] = 0.0;
+  for (int k = 1; k <= N_; ++k) {
+    const int r = 6 * N_ + (k - 1) * per_stage_;
+    int c = 0;
+    for (size_t q = 0; q < obstacles_.size(); ++q, ++c) g_l[r + c] = 1.0, g_u[r + c] = kInf;
+    if (mesh_) g_l[r + c] = p.drone_radius, g_u[r + c] = kInf, ++c;
+    g_l[r + c] = -kInf, g_u[r + c] = p.max_speed * p.max_speed;
+  }
+}
+
+void MpcProblem::Update(const double* z) {
+  if (!z_cache_.empty() && std::equal(z_cache_.begin(), z_cache_.end(), z)) return;
+  z_cache_.assign(z, z + n_);
+  const MpcParameters& p = options_.params;
+  for (int k = 0; k < N_; ++k) {
+    accel_[static_cast<size_t>(k)] = ComputeAcceleration(Input(z[U(k)], z[U(k) + 1], z[U(k) + 2]),
+                                                         options_.yaw, p.mass, p.gravity);
+  }
+  const double D = p.activation + p.drone_radius;
+  for (int k = 1; k <= N_; ++k) {
+    StageCache& s = stages_[static_cast<size_t>(k)];
+    const Vector3d pos(z[X(k)], z[X(k) + 1], z[X(k) + 2]);
+    s.objective = Evaluation{};
+    if (information_ && (options_.information_all_stages || k == N_))
+      s.objective += information_->Evaluate(pos);
+    // Obstacle potential (4-25) with d = r_min (‖M(P − O_c)‖ − 1): smooth, exact for a sphere.
+    for (const geometry::Ellipsoid& e : obstacles_) {
+      const Matrix3d M = e.radii.cwiseInverse().asDiagonal() * e.rotation.transpose();
+      const Vector3d u = M * (pos - e.centre);
+      const double nu = std::max(u.norm(), 1e-9);
+      const Vector3d g = M.transpose() * u / nu;
+      const Matrix3d H = M.transpose() * M / nu - g * g.transpose() / nu;
+      const double rmin = e.radii.minCoeff();
+      const Potential f = RepulsivePotential(rmin * (nu - 1.0), D);
+      s.objective.value += p.w_obstacle * f.v;
+      s.objective.gradient += p.w_obstacle * f.d1 * rmin * g;
+      s.objective.hessian +=
+          p.w_obstacle * (f.d2 * rmin * rmin * g * g.transpose() + f.d1 * rmin * H);
+    }
+    s.obstacle_level.clear();
+    s.obstacle_grad.clear();
+    for (size_t q = 0; q < obstacles_.size(); ++q) {
+      const Vector3d w = pos - obstacles_[q].centre;
+      s.obstacle_level.push_back(w.dot(inflated_metric_[q] * w));
+      s.obstacle_grad.push_back(2.0 * inflated_metric_[q] * w);
+    }
+    if (mesh_) {
+      // Mesh potential (4-27) from the exact nearest distance (one AABB query per stage
+      // instead of a term per triangle); ∇d is the unit vector from the closest point.
+      const geometry::ClosestPoint c = mesh_->Closest(pos);
+      const double signed_d = mesh_->closed() ? mesh_->SignedDistance(pos) : c.distance;
+      const double sign = signed_d < 0 ? -1.0 : 1.0;
+      s.mesh_distance = signed_d;
+      s.mesh_grad =
+          c.distance > 1e-12 ? Vector3d(sign * (pos - c.point) / c.distance) : Vector3d::UnitZ();
+      const Potential f = RepulsivePotential(signed_d, D);
+      s.objective.value += p.w_mesh * f.v;
+      s.objective.gradient += p.w_mesh * f.d1 * s.mesh_grad;
+      s.objective.hessian +=
+          p.w_mesh * f.d2 * s.mesh_grad * s.mesh_grad.transpose();  // curvature of d dropped
+    }
+  }
+}
+
+double MpcProblem::F(const double* z) {
+  Update(z);
+  const MpcParameters& p = options_.params;
+  const double hover = HoverThrust(p.mass, p.gravity);
+  double f = 0.0;
+  for (int k = 1; k <= N_; ++k) {
+    f += stages_[static_cast<size_t>(k)].objective.value;
+    if (target_) {
+      for (int i = 0; i < 6; ++i) {
+        const double ref = i < 3 ? (*target_)[i] : 0.0;
+        f += p.q * (z[X(k) + i] - ref) * (z[X(k) + i] - ref);
+      }
+    }
+  }
+  for (int k = 0; k < N_; ++k) {  // (6-4): roll, pitch, thrust deviation from hover
+    const double dF = z[U(k)] - hover;
+    f += p.r_diag[2] * dF * dF + p.r_diag[0] * z[U(k) + 1] * z[U(k) + 1] +
+         p.r_diag[1] * z[U(k) + 2] * z[U(k) + 2];
+  }
+  return f;
+}
+
+void MpcProblem::GradF(const double* z, double* grad) {
+  Update(z);
+  const MpcParameters& p = options_.params;
+  std::fill(grad, grad + n_, 0.0);
+  for (int k = 1; k <= N_; ++k) {
+    for (int i = 0; i < 3; ++i)
+      grad[X(k) + i] += stages_[static_cast<size_t>(k)].objective.gradient[i];
+    if (target_) {
+      for (int i = 0; i < 6; ++i)
+        grad[X(k) + i] += 2.0 * p.q * (z[X(k) + i] - (i < 3 ? (*target_)[i] : 0.0));
+    }
+  }
+  const double hover = HoverThrust(p.mass, p.gravity);
+  for (int k = 0; k < N_; ++k) {
+    grad[U(k)] += 2.0 * p.r_diag[2] * (z[U(k)] - hover);
+    grad[U(k) + 1] += 2.0 * p.r_diag[0] * z[U(k) + 1];
+    grad[U(k) + 2] += 2.0 * p.r_diag[1] * z[U(k) + 2];
+  }
+}
+
+void MpcProblem::G(const double* z, double* g) {
+  Update(z);
+  const double h = options_.params.h;
+  for (int k = 0; k < N_; ++k) {  // (4-32): x_{k+1} − f(x_k, u_k) = 0
+    const Vector3d& a = accel_[static_cast<size_t>(k)].value;
+    for (int i = 0; i < 3; ++i) {
+      g[6 * k + i] = z[X(k + 1) + i] - (z[X(k) + i] + h * z[X(k) + 3 + i] + 0.5 * h * h * a[i]);
+      g[6 * k + 3 + i] = z[X(k + 1) + 3 + i] - (z[X(k) + 3 + i] + h * a[i]);
+    }
+  }
+  for (int k = 1; k <= N_; ++k) {
+    const StageCache& s = stages_[static_cast<size_t>(k)];
+    const int r = 6 * N_ + (k - 1) * per_stage_;
+    int c = 0;
+    for (double level : s.obstacle_level) g[r + c++] = level;
+    if (mesh_) g[r + c++] = s.mesh_distance;
+    double v2 = 0.0;
+    for (int i = 3; i < 6; ++i) v2 += z[X(k) + i] * z[X(k) + i];
+    g[r + c] = v2;
+  }
+}
+
+void MpcProblem::JacobianStructure(int* rows, int* cols) const {
+  std::copy(jac_rows_.begin(), jac_rows_.end(), rows);
+  std::copy(jac_cols_.begin(), jac_cols_.end(), cols);
+}
+
+void MpcProblem::JacobianValues(const double* z, double* v) {
+  Update(z);
+  const double h = options_.params.h;
+  int idx = 0;
+  for (int k = 0; k < N_; ++k) {
+    const Matrix3d& J = accel_[static_cast<size_t>(k)].jacobian;
+    for (int i = 0; i < 6; ++i) v[idx++] = 1.0;
+    for (int i = 0; i < 6; ++i) v[idx++] = -1.0;
+    for (int i = 0; i < 3; ++i) v[idx++] = -h;
+    for (int i = 0; i < 6; ++i) {
+      const double c = i < 3 ? 0.5 * h * h : h;
+      for (int j = 0; j < 3; ++j) v[idx++] = -c * J(i % 3, j);
+    }
+  }
+  for (int k = 1; k <= N_; ++k) {
+    const StageCache& s = stages_[static_cast<size_t>(k)];
+    for (const Vector3d& g : s.obstacle_grad) {
+      for (int j = 0; j < 3; ++j) v[idx++] = g[j];
+    }
+    if (mesh_) {
+      for (int j = 0; j < 3; ++j) v[idx++] = s.mesh_grad[j];
+    }
+    for (int j = 0; j < 3; ++j) v[idx++] = 2.0 * z[X(k) + 3 + j];
+  }
+}
+
+void MpcProblem::HessianStructure(int* rows, int* cols) const {
+  std::copy(hess_rows_.begin(), hess_rows_.end(), rows);
+  std::copy(hess_cols_.begin(), hess_cols_.end(), cols);
+}
+
+void MpcProblem::HessianValues(const double* z, double sigma, const double* lambda, double* v) {
+  Update(z);
+  const MpcParameters& p = options_.params;
+  std::fill(v, v + HessianNonZeros(), 0.0);
+  const double h = p.h;
+  for (int k = 1; k <= N_; ++k) {
+    const StageCache& s = stages_[static_cast<size_t>(k)];
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j <= i; ++j) v[HessState(k, i, j)] += sigma * s.objective.hessian(i, j);
+    }
+    if (target_) {
+      for (int i = 0; i < 6; ++i) v[HessState(k, i, i)] += sigma * 2.0 * p.q;
+    }
+    const int r = 6 * N_ + (k - 1) * per_stage_;
+    int c = 0;
+    for (size_t q = 0; q < obstacles_.size(); ++q, ++c) {
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j <= i; ++j)
+          v[HessState(k, i, j)] += lambda[r + c] * 2.0 * inflated_metric_[q](i, j);
+      }
+    }
+    if (mesh_) ++c;  // ∇²d = 0 on faces (curvature at edges and vertices is not modelled)
+    for (int i = 3; i < 6; ++i) v[HessState(k, i, i)] += lambda[r + c] * 2.0;
+  }
+  for (int k = 0; k < N_; ++k) {
+    v[HessInput(k, 0, 0)] += sigma * 2.0 * p.r_diag[2];
+    v[HessInput(k, 1, 1)] += sigma * 2.0 * p.r_diag[0];
+    v[HessInput(k, 2, 2)] += sigma * 2.0 * p.r_diag[1];
+    const Acceleration& a = accel_[static_cast<size_t>(k)];
+    for (int row = 0; row < 6; ++row) {
+      const double c = -(row < 3 ? 0.5 * h * h : h) * lambda[6 * k + row];
+      const Matrix3d& H = a.hessian[static_cast<size_t>(row % 3)];
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j <= i; ++j) v[HessInput(k, i, j)] += c * H(i, j);
+      }
+    }
+  }
+}
+
+}  // namespace insp::mpc::internal

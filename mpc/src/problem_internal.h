@@ -1,0 +1,69 @@
+// The MPC's nonlinear program in plain arrays (no Ipopt types): variables, bounds,
+// constraints, exact sparse first and second derivatives. The Ipopt TNLP adapter in
+// controller.cc forwards to it; tests check it against finite differences.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "insp/geometry/ellipsoid.h"
+#include "insp/geometry/mesh_index.h"
+#include "insp/mpc/controller.h"
+
+namespace insp::mpc::internal {
+
+class MpcProblem {
+ public:
+  MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mesh,
+             const std::vector<geometry::Ellipsoid>& obstacles, const InformationCost* information,
+             std::optional<Eigen::Vector3d> target, const State& x0);
+
+  int n() const { return n_; }
+  int m() const { return m_; }
+  int X(int k) const { return 6 * k; }
+  int U(int k) const { return 6 * (N_ + 1) + 3 * k; }
+  int horizon() const { return N_; }
+
+  void Bounds(double* x_l, double* x_u, double* g_l, double* g_u) const;
+  double F(const double* z);
+  void GradF(const double* z, double* grad);
+  void G(const double* z, double* g);
+  int JacobianNonZeros() const { return static_cast<int>(jac_rows_.size()); }
+  void JacobianStructure(int* rows, int* cols) const;
+  void JacobianValues(const double* z, double* values);
+  int HessianNonZeros() const { return static_cast<int>(hess_rows_.size()); }
+  void HessianStructure(int* rows, int* cols) const;
+  /// Lower triangle of σ ∇²f + Σ λ_i ∇²g_i.
+  void HessianValues(const double* z, double sigma, const double* lambda, double* values);
+
+ private:
+  struct StageCache {
+    Evaluation objective;  // position part of the objective at p_k
+    std::vector<double> obstacle_level;
+    std::vector<Eigen::Vector3d> obstacle_grad;
+    double mesh_distance = 0.0;
+    Eigen::Vector3d mesh_grad = Eigen::Vector3d::Zero();
+  };
+  void Update(const double* z);
+  void BuildStructure();
+  int HessState(int k, int i, int j) const;  // index into the values of the state block entry
+  int HessInput(int k, int i, int j) const;
+
+  MpcOptions options_;
+  const geometry::MeshIndex* mesh_;
+  std::vector<geometry::Ellipsoid> obstacles_;    // as given (potential)
+  std::vector<Eigen::Matrix3d> inflated_metric_;  // M'ᵀM' of the inflated ellipsoids
+  const InformationCost* information_;
+  std::optional<Eigen::Vector3d> target_;
+  State x0_;
+  int N_, n_, m_, per_stage_;
+  std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
+  std::vector<double> z_cache_;
+  std::vector<StageCache> stages_;
+  std::vector<Acceleration> accel_;
+};
+
+}  // namespace insp::mpc::internal

@@ -1,0 +1,85 @@
+#include "insp/mpc/controller.h"
+
+#include <gtest/gtest.h>
+
+#include "insp/geometry/scenes.h"
+
+namespace insp::mpc {
+namespace {
+
+using Eigen::Vector3d;
+
+TEST(MpcController, BadOptionsAndNanStatesAreErrors) {
+  MpcOptions o;
+  o.horizon = 0;
+  EXPECT_THROW(MpcController(o, nullptr, {}), std::invalid_argument);
+  MpcController c(MpcOptions{}, nullptr, {});
+  State x = State::Zero();
+  x[2] = std::nan("");
+  try {
+    c.Solve(x);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("is not finite"), std::string::npos);
+  }
+}
+
+// Appendix C-3: the P2P MPC takes the drone from rest through a 10 m step and settles
+// (error < 0.1 m, speed < 0.1 m/s) within 11 s with under 5 % overshoot.
+TEST(MpcController, PointToPointStepSettlesWithoutOvershoot) {
+  MpcOptions o;
+  o.time_budget_s = 1.0;  // correctness here, not speed (the benchmark measures speed)
+  MpcController c(o, nullptr, {});
+  const Vector3d target(10.0, 0.0, 5.0);
+  c.SetTarget(target);
+  State x = State::Zero();
+  x[2] = 5.0;
+  double max_x = 0.0, settled_at = -1.0;
+  for (int k = 0; k < 300; ++k) {
+    MpcSummary s;
+    const Input u = c.Solve(x, &s);
+    EXPECT_FALSE(s.fallback) << s.message << " at step " << k;
+    x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
+    max_x = std::max(max_x, x[0]);
+    const bool in = (x.head<3>() - target).norm() < 0.1 && x.tail<3>().norm() < 0.1;
+    if (in && settled_at < 0) settled_at = (k + 1) * o.params.h;
+    if (!in) settled_at = -1.0;
+  }
+  EXPECT_GT(settled_at, 0.0);
+  EXPECT_LT(settled_at, 11.0);
+  EXPECT_LT(max_x, 10.0 * 1.05);
+  RecordProperty("settling_time_s", std::to_string(settled_at));
+  RecordProperty("overshoot_pct", std::to_string(10.0 * (max_x - 10.0)));
+}
+
+// Hard constraints: flying at a target behind an obstacle, starting right next to it, no
+// predicted stage of any solve enters the inflated obstacle or comes within r_drone of the mesh.
+TEST(MpcController, HardConstraintsHoldFromAStartNextToAnObstacle) {
+  auto mesh = std::make_shared<const geometry::TriangleMesh>(
+      geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
+  auto index = std::make_shared<const geometry::MeshIndex>(mesh, true);
+  geometry::Ellipsoid ob;
+  ob.centre = Vector3d(5.0, 0.0, 2.5);
+  ob.radii = Vector3d(0.4, 0.4, 1.2);
+  MpcOptions o;
+  o.time_budget_s = 1.0;
+  MpcController c(o, index, {ob});
+  c.SetTarget(Vector3d(6.5, 0.0, 2.5));  // just behind the obstacle, seen from the start
+  State x = State::Zero();
+  x.head<3>() =
+      Vector3d(3.5, 0.0, 2.5);  // 1 m from the face, 0.1 m outside the drone-inflated obstacle
+  const geometry::Ellipsoid inflated = ob.Inflated(o.params.drone_radius);
+  for (int k = 0; k < 120; ++k) {
+    MpcSummary s;
+    const Input u = c.Solve(x, &s);
+    for (const State& p : c.predicted_states()) {
+      EXPECT_GE(ob.SignedDistance(p.head<3>()), o.params.drone_radius - 1e-3) << "step " << k;
+      EXPECT_GE(index->SignedDistance(p.head<3>()), o.params.drone_radius - 1e-3) << "step " << k;
+    }
+    x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
+    EXPECT_GE(inflated.Level(x.head<3>()), 1.0 - 1e-6);
+  }
+}
+
+}  // namespace
+}  // namespace insp::mpc

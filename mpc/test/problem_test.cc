@@ -1,0 +1,101 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "insp/geometry/scenes.h"
+#include "problem_internal.h"
+
+namespace insp::mpc::internal {
+namespace {
+
+using Eigen::Vector3d;
+
+// Finite differences of f, g and of the Lagrangian's gradient against the exact sparse
+// derivatives, at random points near a hover trajectory in front of a cube face, with an
+// obstacle, the information cost of the face and a P2P target all active.
+TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
+  auto mesh = std::make_shared<const geometry::TriangleMesh>(
+      geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
+  const geometry::MeshIndex index(mesh, true);
+  std::vector<geometry::Triangle> face;
+  for (const auto& t : mesh->triangles()) {
+    if (t.normal.x() > 0.99) face.push_back(t);
+  }
+  geometry::Ellipsoid ob;
+  ob.centre = Vector3d(4.6, 0.8, 2.6);
+  ob.radii = Vector3d(0.3, 0.4, 0.9);
+  MpcOptions o;
+  o.horizon = 5;
+  o.information_all_stages = true;
+  const InformationCost info(face, {ob}, o.params);
+  State x0;
+  x0 << 3.4, 0.1, 2.4, 0.2, -0.1, 0.05;
+  MpcProblem p(o, &index, {ob}, &info, Vector3d(4.0, -0.5, 2.0), x0);
+  const int n = p.n(), m = p.m();
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<double> z(static_cast<size_t>(n));
+    for (int k = 0; k <= o.horizon; ++k) {
+      // 0.9–1.9 m in front of the +x face (its potential and the face region are active).
+      z[p.X(k)] = 3.4 + 0.5 * std::abs(u(rng));
+      z[p.X(k) + 1] = 1.0 * u(rng);
+      z[p.X(k) + 2] = 2.5 + 1.0 * u(rng);
+      for (int i = 3; i < 6; ++i) z[p.X(k) + i] = 0.5 * u(rng);
+    }
+    for (int k = 0; k < o.horizon; ++k) {
+      z[p.U(k)] = 24.5 + 5 * u(rng);
+      z[p.U(k) + 1] = 0.2 * u(rng);
+      z[p.U(k) + 2] = 0.2 * u(rng);
+    }
+    std::vector<double> lambda(static_cast<size_t>(m));
+    for (double& l : lambda) l = u(rng);
+    const double sigma = 0.7;
+    std::vector<double> grad(n), g(m), jac(p.JacobianNonZeros()), hess(p.HessianNonZeros());
+    p.GradF(z.data(), grad.data());
+    p.JacobianValues(z.data(), jac.data());
+    p.HessianValues(z.data(), sigma, lambda.data(), hess.data());
+    std::vector<int> jr(jac.size()), jc(jac.size()), hr(hess.size()), hc(hess.size());
+    p.JacobianStructure(jr.data(), jc.data());
+    p.HessianStructure(hr.data(), hc.data());
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, n), H = Eigen::MatrixXd::Zero(n, n);
+    for (size_t i = 0; i < jac.size(); ++i) J(jr[i], jc[i]) += jac[i];
+    for (size_t i = 0; i < hess.size(); ++i) {
+      H(hr[i], hc[i]) += hess[i];
+      if (hr[i] != hc[i]) H(hc[i], hr[i]) += hess[i];
+    }
+    // ∇L = σ ∇f + Jᵀ λ, differentiated numerically.
+    auto lagrangian_gradient = [&](std::vector<double> zz) {
+      std::vector<double> gf(n), jv(jac.size());
+      p.GradF(zz.data(), gf.data());
+      p.JacobianValues(zz.data(), jv.data());
+      Eigen::VectorXd out = sigma * Eigen::Map<Eigen::VectorXd>(gf.data(), n);
+      for (size_t i = 0; i < jv.size(); ++i)
+        out[jc[i]] += lambda[static_cast<size_t>(jr[i])] * jv[i];
+      return out;
+    };
+    const double step = 1e-6;
+    for (int j = 0; j < n; ++j) {
+      std::vector<double> zp = z, zm = z;
+      zp[j] += step;
+      zm[j] -= step;
+      const double dfd = (p.F(zp.data()) - p.F(zm.data())) / (2 * step);
+      EXPECT_NEAR(dfd, grad[j], 1e-4 * (1 + std::abs(dfd))) << "variable " << j;
+      std::vector<double> gp(m), gm(m);
+      p.G(zp.data(), gp.data());
+      p.G(zm.data(), gm.data());
+      for (int i = 0; i < m; ++i) {
+        const double d = (gp[i] - gm[i]) / (2 * step);
+        EXPECT_NEAR(d, J(i, j), 1e-4 * (1 + std::abs(d)))
+            << "constraint " << i << " variable " << j;
+      }
+      const Eigen::VectorXd dl = (lagrangian_gradient(zp) - lagrangian_gradient(zm)) / (2 * step);
+      for (int i = 0; i < n; ++i) {
+        EXPECT_NEAR(dl[i], H(i, j), 1e-3 * (1 + std::abs(dl[i]))) << "hessian " << i << "," << j;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace insp::mpc::internal
