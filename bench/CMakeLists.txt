@@ -14,3 +14,7 @@ if(GLPK_LIBRARY)
   target_link_libraries(insp-bench-setcover PRIVATE insp::planner ${GLPK_LIBRARY} nlohmann_json::nlohmann_json)
   insp_project_target(insp-bench-setcover)
 endif()
+
+add_executable(insp-bench-mpc mpc_bench.cc)
+target_link_libraries(insp-bench-mpc PRIVATE insp::mpc nlohmann_json::nlohmann_json)
+insp_project_target(insp-bench-mpc)

@@ -172,7 +172,8 @@ class MpcController::Impl {
   std::vector<geometry::Ellipsoid> obstacles;
   std::shared_ptr<const InformationCost> information;
   std::optional<Eigen::Vector3d> target;
-  Iterate last;  // previous solution (for shifting)
+  Iterate last;             // latest Ipopt iterate (for the warm start), even when it was not used
+  std::vector<Input> plan;  // inputs of the last accepted solution, for the fallback
   std::vector<State> predicted;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
 
@@ -272,6 +273,7 @@ void MpcController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
   for (const geometry::Ellipsoid& e : obstacles) e.Validate();
   impl_->obstacles = std::move(obstacles);
   impl_->last = {};  // the constraint layout changed
+  impl_->plan.clear();
 }
 
 const std::vector<State>& MpcController::predicted_states() const { return impl_->predicted; }
@@ -334,24 +336,24 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
         s.constraint_violation < 1e-4)) &&
       adapter->result.valid();
   std::vector<Input> inputs;
+  if (adapter->result.valid()) impl_->last = adapter->result;  // warm start either way
   if (usable) {
-    impl_->last = adapter->result;
     for (int k = 0; k < o.horizon; ++k) {
       const double* u = impl_->last.z.data() + problem.U(k);
       inputs.emplace_back(u[0], u[1], u[2]);
     }
+    impl_->plan = inputs;
     s.message = ToString(s.status);
   } else {
-    // Fallback: the previous plan shifted by one step, else hover.
+    // Fallback: the last accepted plan shifted by one step (it was feasible then), else hover.
     s.fallback = true;
-    if (impl_->last.valid()) {
-      for (int k = 0; k < o.horizon; ++k) {
-        const double* u = impl_->last.z.data() + problem.U(std::min(k + 1, o.horizon - 1));
-        inputs.emplace_back(u[0], u[1], u[2]);
-      }
-      impl_->last = {};
+    if (impl_->plan.size() > 1) {
+      impl_->plan.erase(impl_->plan.begin());
+      inputs = impl_->plan;
+      while (static_cast<int>(inputs.size()) < o.horizon) inputs.push_back(inputs.back());
       s.message = std::string(ToString(s.status)) + ": using the shifted previous plan";
     } else {
+      impl_->plan.clear();
       inputs.assign(static_cast<size_t>(o.horizon),
                     Input(HoverThrust(o.params.mass, o.params.gravity), 0, 0));
       s.message = std::string(ToString(s.status)) + ": hovering";
