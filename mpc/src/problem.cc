@@ -54,8 +54,6 @@ MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mes
 }
 
 void MpcProblem::BuildStructure() {
-  const double h = options_.params.h;
-  (void)h;
   for (int k = 0; k < N_; ++k) {
     const int r = 6 * k;
     for (int i = 0; i < 6; ++i) jac_rows_.push_back(r + i), jac_cols_.push_back(X(k + 1) + i);
