@@ -44,8 +44,9 @@ int main(int argc, char** argv) {
     std::vector<std::vector<int>> sets;
     for (const auto& v : c.views) sets.push_back(v.support);
     const int n_tri = world.mesh->num_triangles();
-    const auto greedy =
-        insp::planner::LazyGreedyCover(sets, std::vector<int>(static_cast<size_t>(n_tri), 1));
+    const std::vector<int> need(static_cast<size_t>(n_tri), 1);
+    const auto plain = insp::planner::LazyGreedyCover(sets, need);
+    const auto greedy = insp::planner::RemoveRedundant(sets, plain, need);
 
     std::vector<std::vector<int>> covering(static_cast<size_t>(n_tri));
     for (size_t s = 0; s < sets.size(); ++s) {
@@ -91,7 +92,8 @@ int main(int argc, char** argv) {
         {"scene", name},
         {"candidate_views", sets.size()},
         {"elements", row},
-        {"greedy_views", greedy.size()},
+        {"greedy_views", plain.size()},
+        {"greedy_pruned_views", greedy.size()},
         {"ilp_views", best},
         {"ilp_optimal", optimal},
         {"lp_lower_bound", lp_bound},

@@ -458,7 +458,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   for (CandidateView& v : candidates.views) sets.push_back(std::move(v.support));
   std::vector<int> need(static_cast<size_t>(n_tri), 0);
   for (int t : plan.selection) need[static_cast<size_t>(t)] = options.min_views;
-  const std::vector<int> chosen = LazyGreedyCover(sets, need);
+  const std::vector<int> chosen = RemoveRedundant(sets, LazyGreedyCover(sets, need), need);
   report("selection", 1.0);
 
   std::vector<int> views_of(static_cast<size_t>(n_tri), 0);

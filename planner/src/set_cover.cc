@@ -36,4 +36,33 @@ std::vector<int> LazyGreedyCover(const std::vector<std::vector<int>>& sets, std:
   return chosen;
 }
 
+std::vector<int> RemoveRedundant(const std::vector<std::vector<int>>& sets,
+                                 const std::vector<int>& chosen, const std::vector<int>& need) {
+  std::vector<int> count(need.size(), 0);
+  for (int s : chosen) {
+    for (int e : sets[static_cast<size_t>(s)]) ++count[static_cast<size_t>(e)];
+  }
+  std::vector<bool> keep(chosen.size(), true);
+  for (size_t i = chosen.size(); i-- > 0;) {
+    const auto& set = sets[static_cast<size_t>(chosen[i])];
+    bool redundant = true;
+    for (int e : set) {
+      // Without this set, e would fall below what it needs (or below what it had, if less).
+      if (need[static_cast<size_t>(e)] > 0 &&
+          count[static_cast<size_t>(e)] <= need[static_cast<size_t>(e)]) {
+        redundant = false;
+        break;
+      }
+    }
+    if (!redundant) continue;
+    keep[i] = false;
+    for (int e : set) --count[static_cast<size_t>(e)];
+  }
+  std::vector<int> out;
+  for (size_t i = 0; i < chosen.size(); ++i) {
+    if (keep[i]) out.push_back(chosen[i]);
+  }
+  return out;
+}
+
 }  // namespace insp::planner

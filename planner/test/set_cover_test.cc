@@ -80,6 +80,34 @@ TEST(LazyGreedy, CoversEveryCoverableElementWithTheRequiredViews) {
     EXPECT_GE(have[static_cast<size_t>(e)], std::min(2, avail[static_cast<size_t>(e)]));
 }
 
+TEST(RemoveRedundant, KeepsTheCoverAndNeverGrowsIt) {
+  std::mt19937 rng(7);
+  int removed = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    const auto sets = RandomSets(rng, 40, 60);
+    const std::vector<int> need(60, 1 + trial % 2);
+    const std::vector<int> greedy = LazyGreedyCover(sets, need);
+    const std::vector<int> pruned = RemoveRedundant(sets, greedy, need);
+    EXPECT_LE(pruned.size(), greedy.size());
+    removed += static_cast<int>(greedy.size() - pruned.size());
+    // Same coverage count per element, capped at the need.
+    std::vector<int> a(60, 0), b(60, 0);
+    for (int s : greedy)
+      for (int e : sets[static_cast<size_t>(s)]) ++a[static_cast<size_t>(e)];
+    for (int s : pruned)
+      for (int e : sets[static_cast<size_t>(s)]) ++b[static_cast<size_t>(e)];
+    for (int e = 0; e < 60; ++e) EXPECT_GE(b[e], std::min(a[e], need[e])) << "element " << e;
+    // A set covering nothing extra is always dropped.
+    std::vector<std::vector<int>> with_dup = sets;
+    with_dup.push_back(sets[static_cast<size_t>(greedy[0])]);
+    std::vector<int> chosen = greedy;
+    chosen.push_back(static_cast<int>(with_dup.size()) - 1);
+    EXPECT_EQ(RemoveRedundant(with_dup, chosen, std::vector<int>(60, 1)).size(),
+              RemoveRedundant(sets, greedy, std::vector<int>(60, 1)).size());
+  }
+  RecordProperty("removed", std::to_string(removed));
+}
+
 TEST(LazyGreedy, GapToTheExactCoverIsSmallAndWithinTheLogBound) {
   std::mt19937 rng(6);
   int greedy_total = 0, exact_total = 0;

@@ -12,4 +12,9 @@ namespace insp::planner {
 /// still needs (0 = ignore). Returns the chosen set indices in the order chosen.
 std::vector<int> LazyGreedyCover(const std::vector<std::vector<int>>& sets, std::vector<int> need);
 
+/// Drops chosen sets, latest first, whose elements all keep `need` views without them.
+/// Returns the kept sets in their original order (a subset of `chosen`).
+std::vector<int> RemoveRedundant(const std::vector<std::vector<int>>& sets,
+                                 const std::vector<int>& chosen, const std::vector<int>& need);
+
 }  // namespace insp::planner
