@@ -1,20 +1,21 @@
 find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
 
 add_executable(insp-bench-geometry geometry_bench.cc)
-target_link_libraries(insp-bench-geometry PRIVATE insp::geometry nlohmann_json::nlohmann_json)
+target_link_libraries(insp-bench-geometry PRIVATE insp::geometry nlohmann_json::nlohmann_json CLI11::CLI11)
 insp_project_target(insp-bench-geometry)
 
 add_executable(insp-bench-planner planner_bench.cc)
-target_link_libraries(insp-bench-planner PRIVATE insp::planner nlohmann_json::nlohmann_json)
+target_link_libraries(insp-bench-planner PRIVATE insp::planner nlohmann_json::nlohmann_json CLI11::CLI11)
 insp_project_target(insp-bench-planner)
 
 find_library(GLPK_LIBRARY NAMES glpk)
 if(GLPK_LIBRARY)
   add_executable(insp-bench-setcover setcover_gap.cc)
-  target_link_libraries(insp-bench-setcover PRIVATE insp::planner ${GLPK_LIBRARY} nlohmann_json::nlohmann_json)
+  target_link_libraries(insp-bench-setcover PRIVATE insp::planner ${GLPK_LIBRARY} nlohmann_json::nlohmann_json CLI11::CLI11)
   insp_project_target(insp-bench-setcover)
 endif()
 
 add_executable(insp-bench-mpc mpc_bench.cc)
-target_link_libraries(insp-bench-mpc PRIVATE insp::mpc nlohmann_json::nlohmann_json)
+target_link_libraries(insp-bench-mpc PRIVATE insp::mpc nlohmann_json::nlohmann_json CLI11::CLI11)
 insp_project_target(insp-bench-mpc)

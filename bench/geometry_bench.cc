@@ -2,9 +2,9 @@
 //   build/bin/insp-bench-geometry [--scene aircraft] [--json FILE] [--queries N]
 // Each figure is the median (and p90) over repeated batches of N random queries, in µs per
 // query, single thread; the machine is shared and noisy, so compare runs made together.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
-#include <cstring>
 #include <fstream>
 #include <functional>
 #include <iostream>
@@ -41,18 +41,13 @@ Stats Measure(int n, int repeats, const std::function<double()>& batch, double* 
 int main(int argc, char** argv) {
   std::string scene = "aircraft", out;
   int n = 2000, repeats = 15;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--scene") && i + 1 < argc)
-      scene = argv[++i];
-    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
-      out = argv[++i];
-    else if (!std::strcmp(argv[i], "--queries") && i + 1 < argc)
-      n = std::max(10, std::atoi(argv[++i]));
-    else {
-      std::cerr << "usage: insp-bench-geometry [--scene NAME] [--json FILE] [--queries N]\n";
-      return 2;
-    }
-  }
+  CLI::App app{"Query times of the geometry core on a built-in scene (JSON)"};
+  app.add_option("--scene", scene, "built-in scene")->capture_default_str();
+  app.add_option("--json", out, "write the results to this file");
+  app.add_option("--queries", n, "queries per batch")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 10000000));
+  CLI11_PARSE(app, argc, argv);
   const auto t0 = Clock::now();
   const insp::geometry::World world = insp::geometry::MakeBuiltinScene(scene);
   const double build_s = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -4,9 +4,9 @@
 //                            [--horizon 20] [--steps 60]
 // Each configuration: the drone starts 5 m out from the patch, every solve warm-started
 // from the previous one while the drone moves (exact dynamics), the budget at 45 ms.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -17,13 +17,6 @@
 #include "insp/mpc/controller.h"
 
 namespace {
-
-std::vector<int> ParseList(const std::string& s) {
-  std::vector<int> out;
-  std::stringstream in(s);
-  for (std::string item; std::getline(in, item, ',');) out.push_back(std::stoi(item));
-  return out;
-}
 
 double Percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
@@ -36,23 +29,17 @@ int main(int argc, char** argv) {
   std::string out;
   std::vector<int> triangles = {1, 16, 32, 186, 1000, 5000}, obstacles = {0, 1, 8};
   int horizon = 20, steps = 60;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
-      out = argv[++i];
-    else if (!std::strcmp(argv[i], "--triangles") && i + 1 < argc)
-      triangles = ParseList(argv[++i]);
-    else if (!std::strcmp(argv[i], "--obstacles") && i + 1 < argc)
-      obstacles = ParseList(argv[++i]);
-    else if (!std::strcmp(argv[i], "--horizon") && i + 1 < argc)
-      horizon = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--steps") && i + 1 < argc)
-      steps = std::atoi(argv[++i]);
-    else {
-      std::cerr << "usage: insp-bench-mpc --json FILE [--triangles a,b] [--obstacles a,b] "
-                   "[--horizon N] [--steps K]\n";
-      return 2;
-    }
-  }
+  CLI::App app{"Per-iteration MPC solve time, closed loop, on-line method (JSON)"};
+  app.add_option("--json", out, "write the results to this file");
+  app.add_option("--triangles", triangles, "triangle counts")
+      ->delimiter(',')
+      ->capture_default_str();
+  app.add_option("--obstacles", obstacles, "obstacle counts")
+      ->delimiter(',')
+      ->capture_default_str();
+  app.add_option("--horizon", horizon, "MPC horizon (stages)")->capture_default_str();
+  app.add_option("--steps", steps, "closed-loop steps per configuration")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
   using insp::geometry::Vec3;
   const insp::geometry::World world = insp::geometry::MakeBuiltinScene("aircraft");
   const auto& mesh = *world.mesh;

@@ -1,7 +1,7 @@
 // Global planner figures per scene: planning time, candidates, viewpoints, tour length,
 // coverage. Writes JSON:
 //   build/bin/insp-bench-planner [--json FILE] [--scenes cube,aircraft-tail,aircraft] [--cell 1.0]
-#include <cstring>
+#include <CLI/CLI.hpp>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -13,18 +13,11 @@
 int main(int argc, char** argv) {
   std::string out, scenes = "cube,cube-clutter,aircraft-tail,aircraft";
   insp::planner::PlannerOptions options;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
-      out = argv[++i];
-    else if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc)
-      scenes = argv[++i];
-    else if (!std::strcmp(argv[i], "--cell") && i + 1 < argc)
-      options.cell = std::atof(argv[++i]);
-    else {
-      std::cerr << "usage: insp-bench-planner [--json FILE] [--scenes a,b] [--cell M]\n";
-      return 2;
-    }
-  }
+  CLI::App app{"Global planner figures per scene (JSON)"};
+  app.add_option("--json", out, "write the results to this file");
+  app.add_option("--scenes", scenes, "comma-separated built-in scenes")->capture_default_str();
+  app.add_option("--cell", options.cell, "candidate grid spacing (m)")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
   nlohmann::json rows = nlohmann::json::array();
   std::stringstream list(scenes);
   for (std::string name; std::getline(list, name, ',');) {

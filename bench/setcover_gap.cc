@@ -5,8 +5,8 @@
 // The ILP: min Σ x_v  s.t.  Σ_{v ∋ t} x_v ≥ 1 for every triangle some view sees, x binary.
 #include <glpk.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -20,21 +20,14 @@ int main(int argc, char** argv) {
   std::string out, scenes = "cube,cube-clutter";
   insp::planner::PlannerOptions options;
   double time_limit_s = 120;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
-      out = argv[++i];
-    else if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc)
-      scenes = argv[++i];
-    else if (!std::strcmp(argv[i], "--cell") && i + 1 < argc)
-      options.cell = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--time-limit") && i + 1 < argc)
-      time_limit_s = std::atof(argv[++i]);
-    else {
-      std::cerr << "usage: insp-bench-setcover [--json FILE] [--scenes a,b] [--cell M] "
-                   "[--time-limit S]\n";
-      return 2;
-    }
-  }
+  CLI::App app{
+      "Greedy set cover against the exact optimum (GLPK MIP) on the planner's candidate views"};
+  app.add_option("--json", out, "write the results to this file");
+  app.add_option("--scenes", scenes, "comma-separated built-in scenes")->capture_default_str();
+  app.add_option("--cell", options.cell, "candidate grid spacing (m)")->capture_default_str();
+  app.add_option("--time-limit", time_limit_s, "GLPK time limit per scene (s)")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
   glp_term_out(GLP_OFF);
   nlohmann::json rows = nlohmann::json::array();
   std::stringstream list(scenes);
