@@ -2,11 +2,14 @@
 // the aircraft's faces, terminal stage), for triangle counts × obstacle counts. Writes JSON:
 //   build/bin/insp-bench-mpc --json FILE [--triangles 1,16,32,186,1000,5000] [--obstacles 0,1,8]
 //                            [--horizon 20] [--steps 60]
-// Each configuration: the drone starts 5 m out from the patch, every solve warm-started
-// from the previous one while the drone moves (exact dynamics), the budget at 45 ms.
+// Each configuration: the drone starts 5 m out from the patch at rest; the first solve is
+// cold (from hover, its own budget) and reported apart; every later solve is warm-started
+// from the previous one while the drone moves (exact dynamics), the budget at 45 ms; the
+// statistics are over those warm solves.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -40,6 +43,10 @@ int main(int argc, char** argv) {
   app.add_option("--horizon", horizon, "MPC horizon (stages)")->capture_default_str();
   app.add_option("--steps", steps, "closed-loop steps per configuration")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (steps < 2) {
+    std::cerr << "--steps must be >= 2 (the first, cold solve is reported on its own)\n";
+    return 2;
+  }
   using insp::geometry::Vec3;
   const insp::geometry::World world = insp::geometry::MakeBuiltinScene("aircraft");
   const auto& mesh = *world.mesh;
@@ -82,22 +89,46 @@ int main(int argc, char** argv) {
       o.horizon = horizon;
       o.workspace = world.workspace;
       insp::mpc::MpcController c(o, world.index, obs);
-      c.SetInformation(std::make_shared<insp::mpc::InformationCost>(patch, obs, o.params));
+      const auto information = std::make_shared<insp::mpc::InformationCost>(patch, obs, o.params);
+      c.SetInformation(information);
       insp::mpc::State x = insp::mpc::State::Zero();
       x.head<3>() = centre + 5.0 * normal;
       for (const auto& e : obs) {
         if (e.Inflated(o.params.drone_radius).Level(x.head<3>()) < 1.2)
           x.head<3>() += Vec3(0, 0, 2.5);
       }
+      // The information cost alone at points around the start (value + derivatives, value).
+      std::vector<double> eval_us, value_us;
+      double sink = 0.0;
+      for (int r = 0; r < 200; ++r) {
+        const Vec3 p = x.head<3>() + Vec3(0.01 * r, -0.005 * r, 0.002 * r);
+        auto t0 = std::chrono::steady_clock::now();
+        sink += information->Evaluate(p).value;
+        auto t1 = std::chrono::steady_clock::now();
+        sink += information->Value(p);
+        auto t2 = std::chrono::steady_clock::now();
+        eval_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+        value_us.push_back(std::chrono::duration<double, std::micro>(t2 - t1).count());
+      }
+      if (!std::isfinite(sink)) return 1;
       std::vector<double> ms;
+      std::vector<int> its;
       double iterations = 0.0;
       int fallbacks = 0;
+      double first_ms = 0.0;
+      int first_iterations = 0;
       for (int k = 0; k < steps; ++k) {
         insp::mpc::MpcSummary s;
         const insp::mpc::Input in = c.Solve(x, &s);
-        ms.push_back(1e3 * s.solve_time_s);
-        iterations += s.iterations;
         fallbacks += s.fallback ? 1 : 0;
+        if (k == 0) {  // cold: from hover, no previous iterate (reported on its own)
+          first_ms = 1e3 * s.solve_time_s;
+          first_iterations = s.iterations;
+        } else {
+          ms.push_back(1e3 * s.solve_time_s);
+          its.push_back(s.iterations);
+          iterations += s.iterations;
+        }
         x = insp::mpc::Step(x, in, o.yaw, o.params.h, o.params.mass, o.params.gravity);
       }
       const nlohmann::json row = {{"triangles", static_cast<int>(patch.size())},
@@ -108,8 +139,14 @@ int main(int argc, char** argv) {
                                   {"p90_ms", Percentile(ms, 0.9)},
                                   {"p99_ms", Percentile(ms, 0.99)},
                                   {"max_ms", *std::max_element(ms.begin(), ms.end())},
-                                  {"mean_iterations", iterations / steps},
-                                  {"fallbacks", fallbacks}};
+                                  {"mean_iterations", iterations / (steps - 1)},
+                                  {"fallbacks", fallbacks},
+                                  {"first_solve_ms", first_ms},
+                                  {"first_solve_iterations", first_iterations},
+                                  {"information_eval_us", Percentile(eval_us, 0.5)},
+                                  {"information_value_us", Percentile(value_us, 0.5)},
+                                  {"solve_ms", ms},
+                                  {"iterations", its}};
       std::cout << row.dump() << std::endl;
       rows.push_back(row);
     }

@@ -196,7 +196,12 @@ ClosestPoint MeshIndex::Closest(const Vec3& p) const {
 }
 
 double MeshIndex::SignedDistance(const Vec3& p) const {
-  const ClosestPoint c = Closest(p);
+  ClosestPoint c;
+  return SignedDistance(p, &c);
+}
+
+double MeshIndex::SignedDistance(const Vec3& p, ClosestPoint* closest) const {
+  const ClosestPoint& c = *closest = Closest(p);
   if (c.distance == 0.0) return 0.0;
   const Vec3 n = impl_->PseudoNormal(*mesh_, c.triangle, c.point);
   return (p - c.point).dot(n) < 0.0 ? -c.distance : c.distance;

@@ -29,10 +29,22 @@ struct Iterate {
   bool valid() const { return !z.empty(); }
 };
 
+// One adapter per problem structure, kept across solves so that Ipopt can re-optimise it
+// (ReOptimizeTNLP needs the same TNLP object) and MUMPS keeps its symbolic analysis.
 class Adapter : public Ipopt::TNLP {
  public:
-  Adapter(internal::MpcProblem* problem, const Iterate* warm, Clock::time_point deadline)
-      : p_(problem), warm_(warm), deadline_(deadline) {}
+  explicit Adapter(internal::MpcProblem* problem) : p_(problem) {}
+
+  // Before each solve: the warm start and the wall-clock deadline; clears the outcome.
+  void Prepare(const Iterate* warm, Clock::time_point deadline) {
+    warm_ = warm;
+    deadline_ = deadline;
+    status_ = Ipopt::INTERNAL_ERROR;
+    cost_ = last_violation_ = 0.0;
+    iterations_ = 0;
+    budget_hit_ = false;
+    result = {};
+  }
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
                     IndexStyleEnum& style) override {
@@ -126,9 +138,52 @@ class Adapter : public Ipopt::TNLP {
 
  private:
   internal::MpcProblem* p_;
-  const Iterate* warm_;
+  const Iterate* warm_ = nullptr;
   Clock::time_point deadline_;
 };
+
+// Two applications: Ipopt builds its algorithm objects (barrier strategy included) on the
+// first OptimizeTNLP and keeps them for ReOptimizeTNLP, so the strategies cannot be switched
+// per solve on one application.
+//  - cold: from hover, the adaptive barrier from μ = 0.1 (robust far from the solution);
+//  - warm: from the shifted previous primal–dual iterate, a monotone barrier from μ = 1e-5
+//    with small bound pushes (the adaptive strategy's quality-function oracle costs several
+//    extra factorisations per iteration, most of the solve time here), re-optimised on the
+//    same structure.
+Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const MpcOptions& options, bool warm) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  Ipopt::OptionsList& o = *app->Options();
+  o.SetIntegerValue("print_level", 0);
+  o.SetStringValue("sb", "yes");
+  o.SetNumericValue("tol", options.tolerance);
+  if (options.acceptable_tolerance > 0.0) {
+    o.SetNumericValue("acceptable_tol", options.acceptable_tolerance);
+    o.SetNumericValue("acceptable_constr_viol_tol", options.acceptable_violation);
+    o.SetIntegerValue("acceptable_iter", 1);
+  } else {
+    o.SetIntegerValue("acceptable_iter", 0);  // never stop at "acceptable"
+  }
+  o.SetIntegerValue("max_iter", options.max_iterations);
+  o.SetStringValue("linear_solver", "mumps");
+  if (warm) {
+    o.SetStringValue("mu_strategy", "monotone");
+    o.SetNumericValue("mu_init", 1e-5);
+    o.SetStringValue("warm_start_init_point", "yes");
+    o.SetNumericValue("warm_start_bound_push", 1e-6);
+    o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
+  } else {
+    o.SetStringValue("mu_strategy", "adaptive");
+    o.SetNumericValue("mu_init", 0.1);
+    o.SetStringValue("warm_start_init_point", "no");
+  }
+  if (app->Initialize() != Ipopt::Solve_Succeeded)
+    throw std::runtime_error("Ipopt did not initialise");
+  return app;
+}
+
+bool SameEllipsoid(const geometry::Ellipsoid& a, const geometry::Ellipsoid& b) {
+  return a.centre == b.centre && a.radii == b.radii && a.rotation == b.rotation;
+}
 
 }  // namespace
 
@@ -154,8 +209,13 @@ bool MpcOptions::IsValid(std::string* why) const {
     *why = "horizon (" + std::to_string(horizon) + ") must be in [1, 200]";
     return false;
   }
-  if (!(time_budget_s > 0.0) || max_iterations < 1 || !(tolerance > 0.0)) {
-    *why = "time_budget_s, max_iterations and tolerance must be > 0";
+  if (!(time_budget_s > 0.0) || !(cold_time_budget_s > 0.0) || max_iterations < 1 ||
+      !(tolerance > 0.0)) {
+    *why = "time_budget_s, cold_time_budget_s, max_iterations and tolerance must be > 0";
+    return false;
+  }
+  if (!(acceptable_tolerance >= 0.0) || !(acceptable_violation > 0.0)) {
+    *why = "acceptable_tolerance must be >= 0 and acceptable_violation > 0";
     return false;
   }
   if (!std::isfinite(yaw)) {
@@ -175,52 +235,57 @@ class MpcController::Impl {
   Iterate last;             // latest Ipopt iterate (for the warm start), even when it was not used
   std::vector<Input> plan;  // inputs of the last accepted solution, for the fallback
   std::vector<State> predicted;
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> cold, warm;  // see MakeApplication
+  // The NLP and its adapter live as long as the structure (obstacles, mesh) is unchanged.
+  std::unique_ptr<internal::MpcProblem> problem;
+  Ipopt::SmartPtr<Adapter> adapter;
+  bool warm_solved_once = false;  // `warm` holds this adapter's structure: re-optimise it
 
-  // Initial guess: the previous solution shifted by one stage, else hover at x0.
+  // Initial guess: the previous iterate shifted by one stage (primal, and the bound and
+  // constraint multipliers when the constraint layout is unchanged), else hover at x0.
   Iterate WarmStart(const internal::MpcProblem& p, const State& x0) const {
     const int N = options.horizon;
     Iterate w;
-    w.z.assign(static_cast<size_t>(p.n()), 0.0);
-    const double hover = HoverThrust(options.params.mass, options.params.gravity);
-    if (last.valid() && last.z.size() == w.z.size()) {
-      auto shift = [&](const std::vector<double>& from, std::vector<double>& to, double fill) {
-        to.assign(from.size(), fill);
-        for (int k = 0; k <= N; ++k) {
-          const int src = std::min(k + 1, N);
-          for (int i = 0; i < 6; ++i)
-            to[static_cast<size_t>(p.X(k) + i)] = from[static_cast<size_t>(p.X(src) + i)];
-        }
-        for (int k = 0; k < N; ++k) {
-          const int src = std::min(k + 1, N - 1);
-          for (int i = 0; i < 3; ++i)
-            to[static_cast<size_t>(p.U(k) + i)] = from[static_cast<size_t>(p.U(src) + i)];
-        }
-      };
-      shift(last.z, w.z, 0.0);
-      shift(last.z_l, w.z_l, 0.0);
-      shift(last.z_u, w.z_u, 0.0);
-      w.lambda = last.lambda;  // multipliers: same layout per stage; shifting by block
-      if (w.lambda.size() == static_cast<size_t>(p.m())) {
+    // Stage k takes stage k + 1 (the last stage repeats) of a per-variable vector.
+    auto shift = [&](const std::vector<double>& from) {
+      std::vector<double> to(from.size(), 0.0);
+      for (int k = 0; k <= N; ++k) {
+        const int src = std::min(k + 1, N);
+        for (int i = 0; i < 6; ++i)
+          to[static_cast<size_t>(p.X(k) + i)] = from[static_cast<size_t>(p.X(src) + i)];
+      }
+      for (int k = 0; k < N; ++k) {
+        const int src = std::min(k + 1, N - 1);
+        for (int i = 0; i < 3; ++i)
+          to[static_cast<size_t>(p.U(k) + i)] = from[static_cast<size_t>(p.U(src) + i)];
+      }
+      return to;
+    };
+    const auto n = static_cast<size_t>(p.n()), m = static_cast<size_t>(p.m());
+    if (last.valid() && last.z.size() == n) {
+      w.z = shift(last.z);
+      if (last.z_l.size() == n && last.z_u.size() == n && last.lambda.size() == m) {
+        w.z_l = shift(last.z_l);
+        w.z_u = shift(last.z_u);
+        // Constraint multipliers: the dynamics rows (6 per stage), then per_stage rows per stage.
         const int per = (p.m() - 6 * N) / N;
-        std::vector<double> l(w.lambda.size(), 0.0);
+        w.lambda.assign(m, 0.0);
         for (int k = 0; k < N; ++k) {
           const int src = std::min(k + 1, N - 1);
           for (int i = 0; i < 6; ++i)
-            l[static_cast<size_t>(6 * k + i)] = w.lambda[static_cast<size_t>(6 * src + i)];
+            w.lambda[static_cast<size_t>(6 * k + i)] =
+                last.lambda[static_cast<size_t>(6 * src + i)];
           for (int c = 0; c < per; ++c) {
-            l[static_cast<size_t>(6 * N + k * per + c)] =
-                w.lambda[static_cast<size_t>(6 * N + src * per + c)];
+            w.lambda[static_cast<size_t>(6 * N + k * per + c)] =
+                last.lambda[static_cast<size_t>(6 * N + src * per + c)];
           }
         }
-        w.lambda = l;
-      } else {
-        w.lambda.clear();
-        w.z_l.clear();
       }
     } else {
+      w.z.assign(n, 0.0);
+      const double hover = HoverThrust(options.params.mass, options.params.gravity);
       for (int k = 0; k <= N; ++k) {
-        for (int i = 0; i < 6; ++i) w.z[static_cast<size_t>(p.X(k) + i)] = i < 3 ? x0[i] : 0.0;
+        for (int i = 0; i < 3; ++i) w.z[static_cast<size_t>(p.X(k) + i)] = x0[i];
       }
       for (int k = 0; k < N; ++k) w.z[static_cast<size_t>(p.U(k))] = hover;
     }
@@ -247,17 +312,8 @@ MpcController::MpcController(const MpcOptions& options,
   impl_->options = options;
   impl_->mesh = std::move(mesh);
   SetObstacles(std::move(obstacles));
-  impl_->app = IpoptApplicationFactory();
-  Ipopt::OptionsList& o = *impl_->app->Options();
-  o.SetIntegerValue("print_level", 0);
-  o.SetStringValue("sb", "yes");
-  o.SetNumericValue("tol", options.tolerance);
-  o.SetNumericValue("acceptable_tol", 1e-3);
-  o.SetIntegerValue("max_iter", options.max_iterations);
-  o.SetStringValue("linear_solver", "mumps");
-  o.SetStringValue("mu_strategy", "adaptive");
-  if (impl_->app->Initialize() != Ipopt::Solve_Succeeded)
-    throw std::runtime_error("Ipopt did not initialise");
+  impl_->cold = MakeApplication(options, /*warm=*/false);
+  impl_->warm = MakeApplication(options, /*warm=*/true);
 }
 
 MpcController::~MpcController() = default;
@@ -271,9 +327,40 @@ void MpcController::SetTarget(std::optional<Eigen::Vector3d> target) {
 }
 void MpcController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
   for (const geometry::Ellipsoid& e : obstacles) e.Validate();
+  // The constraint layout changes: keep the primal iterate and the bound multipliers, and
+  // carry each stage's constraint multipliers over by obstacle (0 for a new one), so that
+  // the next solve is still warm.
+  Iterate& last = impl_->last;
+  const int N = impl_->options.horizon;
+  const int extra = (impl_->mesh ? 1 : 0) + 1;  // mesh clearance, speed
+  const auto old_n = static_cast<int>(impl_->obstacles.size());
+  const auto new_n = static_cast<int>(obstacles.size());
+  if (last.lambda.size() == static_cast<size_t>(6 * N + N * (old_n + extra))) {
+    std::vector<double> lambda(static_cast<size_t>(6 * N + N * (new_n + extra)), 0.0);
+    std::copy(last.lambda.begin(), last.lambda.begin() + 6 * N, lambda.begin());
+    for (int k = 0; k < N; ++k) {
+      const double* from = last.lambda.data() + 6 * N + k * (old_n + extra);
+      double* to = lambda.data() + 6 * N + k * (new_n + extra);
+      for (int j = 0; j < new_n; ++j) {
+        for (int i = 0; i < old_n; ++i) {
+          if (SameEllipsoid(obstacles[static_cast<size_t>(j)],
+                            impl_->obstacles[static_cast<size_t>(i)])) {
+            to[j] = from[i];
+            break;
+          }
+        }
+      }
+      for (int e = 0; e < extra; ++e) to[new_n + e] = from[old_n + e];
+    }
+    last.lambda = std::move(lambda);
+  } else {
+    last.lambda.clear();
+  }
   impl_->obstacles = std::move(obstacles);
-  impl_->last = {};  // the constraint layout changed
-  impl_->plan.clear();
+  impl_->plan.clear();  // the fallback plan was verified against the old obstacles only
+  impl_->adapter = nullptr;
+  impl_->problem.reset();
+  impl_->warm_solved_once = false;
 }
 
 const std::vector<State>& MpcController::predicted_states() const { return impl_->predicted; }
@@ -286,27 +373,34 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
   }
   const MpcOptions& o = impl_->options;
   const auto start = Clock::now();
-  internal::MpcProblem problem(o, impl_->mesh.get(), impl_->obstacles, impl_->information.get(),
-                               impl_->target, x);
+  if (!impl_->problem) {
+    impl_->problem = std::make_unique<internal::MpcProblem>(
+        o, impl_->mesh.get(), impl_->obstacles, impl_->information.get(), impl_->target, x);
+    impl_->adapter = new Adapter(impl_->problem.get());
+    impl_->warm_solved_once = false;
+  }
+  internal::MpcProblem& problem = *impl_->problem;
+  problem.Reset(x, impl_->target, impl_->information.get());
   const Iterate warm = impl_->WarmStart(problem, x);
   const bool duals = !warm.lambda.empty() && !warm.z_l.empty();
-  Ipopt::OptionsList& opts = *impl_->app->Options();
-  opts.SetStringValue("warm_start_init_point", duals ? "yes" : "no");
-  if (duals) {
-    opts.SetNumericValue("mu_init", 1e-5);
-    opts.SetNumericValue("warm_start_bound_push", 1e-6);
-    opts.SetNumericValue("warm_start_mult_bound_push", 1e-6);
-  } else {
-    opts.SetNumericValue("mu_init", 0.1);
-  }
-  Ipopt::SmartPtr<Adapter> adapter =
-      new Adapter(&problem, &warm,
-                  start + std::chrono::duration_cast<Clock::duration>(
-                              std::chrono::duration<double>(o.time_budget_s)));
+  Adapter* adapter = GetRawPtr(impl_->adapter);
+  adapter->Prepare(
+      &warm, start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                         impl_->last.valid() ? o.time_budget_s : o.cold_time_budget_s)));
   Ipopt::ApplicationReturnStatus rc;
   {
     std::lock_guard<std::mutex> lock(IpoptMutex());
-    rc = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(adapter)));
+    const Ipopt::SmartPtr<Ipopt::TNLP> tnlp(adapter);
+    if (!duals) {
+      rc = impl_->cold->OptimizeTNLP(tnlp);
+    } else if (impl_->warm_solved_once) {
+      rc = impl_->warm->ReOptimizeTNLP(tnlp);
+    } else {
+      impl_->warm->Options()->SetStringValue("warm_start_same_structure", "no");
+      rc = impl_->warm->OptimizeTNLP(tnlp);
+      impl_->warm->Options()->SetStringValue("warm_start_same_structure", "yes");
+      impl_->warm_solved_once = true;
+    }
   }
   MpcSummary s;
   s.iterations = adapter->iterations_;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <tbb/parallel_for.h>
+
 #include "insp/geometry/observability.h"
 
 namespace insp::mpc {
@@ -29,15 +31,10 @@ Sigmoid S(double z) {
   return {s, -q, q * (1.0 - 2.0 * s)};
 }
 
-// S(z(P)) given ∇z and ∇²z: value, gradient, Hessian (chain rule).
-Evaluation Compose(double z, const Vector3d& dz, const Matrix3d& ddz) {
-  const Sigmoid s = S(z);
-  Evaluation e;
-  e.value = s.s;
-  e.gradient = s.d1 * dz;
-  e.hessian = s.d2 * dz * dz.transpose() + s.d1 * ddz;
-  return e;
-}
+// Beyond |z| = 30 the sigmoid is flat to e^-30 relative (S' = −S(1 − S), S'' likewise):
+// its derivatives are skipped, and a product factor below e^-30 drops the whole term.
+constexpr double kFlat = 30.0;
+bool Flat(double z) { return std::abs(z) > kFlat; }
 
 // Smooth positive part 0.5 (x + sqrt(x² + ε²)) and its derivatives: the guard of (5-20).
 struct Smooth {
@@ -98,76 +95,98 @@ InformationCost::InformationCost(const std::vector<geometry::Triangle>& triangle
     ob.slope = logit * e.radii.minCoeff() / params.occlusion_width;
     obstacles_.push_back(ob);
   }
+  for (const Obstacle& ob : obstacles_) {
+    for (const Term& t : terms_)
+      centroid_to_obstacle_.push_back(-ob.to_unit * (t.centroid - ob.centre));
+  }
 }
 
-Evaluation InformationCost::TriangleOcclusion(const Term& t, const Vector3d& p) const {
-  Evaluation total;
-  for (const Obstacle& ob : obstacles_) {
-    const Matrix3d& M = ob.to_unit;
-    const Vector3d to = -M * (t.centroid - ob.centre);  // T_i O_c in unit space (O_c at 0)
-    const Vector3d pp = M * (p - ob.centre);            // O_c P in unit space
-    const double tau2 = to.squaredNorm();
-    if (tau2 <= 1.0 + 1e-9) {  // the centre of the triangle is inside the obstacle: hidden
-      total.value += 1.0;
-      continue;
+template <bool kDerivatives>
+void InformationCost::AddOcclusion(const Vector3d& p, double scale, size_t begin, size_t end,
+                                   Evaluation* out) const {
+  const size_t n_tri = terms_.size();
+  for (size_t q = 0; q < obstacles_.size(); ++q) {
+    const Obstacle& ob = obstacles_[q];
+    const Vector3d pp = ob.to_unit * (p - ob.centre);  // O_c P in unit space
+    const double pp2 = pp.squaredNorm();
+    double value = 0.0;
+    Vector3d g = Vector3d::Zero();  // unit-space sums, mapped to world space once per obstacle
+    Matrix3d H = Matrix3d::Zero();
+    for (size_t i = begin; i < end; ++i) {
+      const double w = scale * terms_[i].area;
+      const Vector3d& to = centroid_to_obstacle_[q * n_tri + i];
+      const double tau2 = to.squaredNorm();
+      if (tau2 <= 1.0 + 1e-9) {  // the centre of the triangle is inside the obstacle: hidden
+        value += w;
+        continue;
+      }
+      const double tau = std::sqrt(tau2);
+      // Horizon plane (5-23)–(5-25): margin (P − h)·n = P'·n + 1/|TO|, > 0 behind the plane.
+      const double pt = pp.dot(to);
+      const double zh = -ob.slope * (pt / tau + 1.0 / tau);
+      if (zh > kFlat) continue;  // far in front of the horizon: s_occl < e^-30
+      // Occlusion cone (5-33)–(5-35), with ‖PW‖ = |O_cP × T_iO_c| / sqrt(|TO|² − 1) and the
+      // norm smoothed on the axis: k = 1 + P'·TO/τ² − (s0/τ²) q, where
+      // q² = |P' × TO|² + ε² = τ²|P'|² − (P'·TO)² + ε².
+      constexpr double kAxisEps = 1e-3;
+      const double q_norm = std::sqrt(std::max(tau2 * pp2 - pt * pt, 0.0) + kAxisEps * kAxisEps);
+      const double s0 = std::sqrt(tau2 - 1.0);
+      const double zc = -ob.slope * (1.0 + pt / tau2 - s0 / tau2 * q_norm);
+      if (zc > kFlat) continue;  // far outside the cone
+      const Sigmoid sh = S(zh), sc = S(zc);
+      value += w * sh.s * sc.s;  // (5-36)
+      if constexpr (kDerivatives) {
+        if (Flat(zh) && Flat(zc)) continue;
+        const Vector3d dzh = -ob.slope / tau * to;
+        const Vector3d dq = (tau2 * pp - pt * to) / q_norm;  // KᵀK P' / q with KᵀK = τ²I − TO TOᵀ
+        const Matrix3d ddq =
+            (tau2 * Matrix3d::Identity() - to * to.transpose() - dq * dq.transpose()) / q_norm;
+        const Vector3d dzc = -ob.slope * (to / tau2 - s0 / tau2 * dq);
+        const Matrix3d ddzc = ob.slope * s0 / tau2 * ddq;
+        const Vector3d gh = sh.d1 * dzh, gc = sc.d1 * dzc;
+        g += w * (sh.s * gc + sc.s * gh);
+        H += w * (sh.s * (sc.d2 * dzc * dzc.transpose() + sc.d1 * ddzc) +
+                  sc.s * sh.d2 * dzh * dzh.transpose() + gh * gc.transpose() + gc * gh.transpose());
+      }
     }
-    const double tau = std::sqrt(tau2);
-    // Horizon plane (5-23)–(5-25): margin (P − h)·n = P'·n + 1/|TO|, > 0 behind the plane.
-    const Vector3d n = to / tau;
-    const double horizon = pp.dot(n) + 1.0 / tau;
-    const Evaluation sh = Compose(-ob.slope * horizon, -ob.slope * n, Matrix3d::Zero());
-    // Occlusion cone (5-33)–(5-35), with ‖PW‖ = |O_cP × T_iO_c| / sqrt(|TO|² − 1) and the
-    // norm smoothed on the axis: k = 1 + P'·TO/τ² − (s0/τ²) q.
-    Matrix3d K;  // w = P' × TO = K P'
-    K << 0, to.z(), -to.y(), -to.z(), 0, to.x(), to.y(), -to.x(), 0;
-    const Matrix3d KtK = K.transpose() * K;
-    constexpr double kAxisEps = 1e-3;
-    const Vector3d ktkp = KtK * pp;
-    const double q = std::sqrt(pp.dot(ktkp) + kAxisEps * kAxisEps);
-    const Vector3d dq = ktkp / q;
-    const Matrix3d ddq = KtK / q - dq * dq.transpose() / q;
-    const double s0 = std::sqrt(tau2 - 1.0);
-    const double k = 1.0 + pp.dot(to) / tau2 - s0 / tau2 * q;
-    const Vector3d dk = to / tau2 - s0 / tau2 * dq;
-    const Matrix3d ddk = -s0 / tau2 * ddq;
-    const Evaluation sc = Compose(-ob.slope * k, -ob.slope * dk, -ob.slope * ddk);
-    // (5-36): the product, then back to world space (∇_P = Mᵀ ∇_P', ∇²_P = Mᵀ ∇² M).
-    const Vector3d g = sh.value * sc.gradient + sc.value * sh.gradient;
-    const Matrix3d H = sh.value * sc.hessian + sc.value * sh.hessian +
-                       sh.gradient * sc.gradient.transpose() +
-                       sc.gradient * sh.gradient.transpose();
-    total.value += sh.value * sc.value;
-    total.gradient += M.transpose() * g;
-    total.hessian += M.transpose() * H * M;
+    out->value += value;
+    if constexpr (kDerivatives) {  // ∇_P = Mᵀ ∇_P', ∇²_P = Mᵀ ∇²_P' M
+      out->gradient += ob.to_unit.transpose() * g;
+      out->hessian += ob.to_unit.transpose() * H * ob.to_unit;
+    }
   }
-  return total;
 }
 
 Evaluation InformationCost::Occlusion(const Vector3d& p) const {
   Evaluation total;
-  for (const Term& t : terms_) {
-    Evaluation e = TriangleOcclusion(t, p);
-    total.value += t.area * e.value;
-    total.gradient += t.area * e.gradient;
-    total.hessian += t.area * e.hessian;
-  }
+  AddOcclusion<true>(p, 1.0, 0, terms_.size(), &total);
   return total;
 }
 
-Evaluation InformationCost::Evaluate(const Vector3d& p) const {
+template <bool kDerivatives>
+void InformationCost::AddSurface(const Vector3d& p, size_t begin, size_t end,
+                                 Evaluation* out) const {
   const double logit = params_.LogitLevel();
   const double tan_d = std::tan(params_.max_incidence), cos_d = std::cos(params_.max_incidence);
-  Evaluation total;
-  for (const Term& t : terms_) {
-    Evaluation tri;
+  Evaluation& total = *out;
+  // Adds weight · S(z) with ∇z = dz and ∇²z = ddz() (computed only when it matters).
+  auto add = [&total](double weight, double z, const Vector3d& dz, auto&& ddz) {
+    const Sigmoid s = S(z);
+    total.value += weight * s.s;
+    if constexpr (kDerivatives) {
+      if (Flat(z)) return;
+      total.gradient += weight * s.d1 * dz;
+      total.hessian += weight * (s.d2 * dz * dz.transpose() + s.d1 * ddz());
+    }
+  };
+  for (size_t i = begin; i < end; ++i) {
+    const Term& t = terms_[i];
+    const double w = params_.w_information * t.area;
     // Height (5-13), (5-14): z = η · margin.
     for (const auto& [plane, eta] :
          {std::pair{&t.height_min, eta_min_}, std::pair{&t.height_max, eta_max_}}) {
       const double m = plane->normal.dot(p) - plane->offset;
-      Evaluation e = Compose(eta * m, eta * plane->normal, Matrix3d::Zero());
-      tri.value += params_.w_height * e.value;
-      tri.gradient += params_.w_height * e.gradient;
-      tri.hessian += params_.w_height * e.hessian;
+      add(w * params_.w_height, eta * m, eta * plane->normal, [] { return Matrix3d::Zero(); });
     }
     // Incidence (5-20)–(5-22): the slope depends on the height h = (P − A)·n so that the
     // sigmoid is at its optimum level directly above the centroid at any height:
@@ -177,31 +196,48 @@ Evaluation InformationCost::Evaluate(const Vector3d& p) const {
       const double eps = 0.05 * plane.width + 1e-3;
       const Smooth d = SmoothPositive(h * tan_d - plane.fraction * plane.width, eps);
       const double eta = logit / (cos_d * d.v);
-      const double deta = -logit / cos_d * d.d1 * tan_d / (d.v * d.v);
-      const double ddeta = -logit / cos_d * tan_d * tan_d *
-                           (d.d2 / (d.v * d.v) - 2.0 * d.d1 * d.d1 / (d.v * d.v * d.v));
       const double m = plane.normal.dot(p) - plane.offset;
-      const Vector3d dz = deta * m * t.normal + eta * plane.normal;
-      const Matrix3d ddz =
-          ddeta * m * t.normal * t.normal.transpose() +
-          deta * (t.normal * plane.normal.transpose() + plane.normal * t.normal.transpose());
-      Evaluation e = Compose(eta * m, dz, ddz);
-      tri.value += params_.w_incidence * e.value;
-      tri.gradient += params_.w_incidence * e.gradient;
-      tri.hessian += params_.w_incidence * e.hessian;
+      if constexpr (!kDerivatives) {
+        add(w * params_.w_incidence, eta * m, Vector3d::Zero(), [] { return Matrix3d::Zero(); });
+      } else {
+        const double deta = -logit / cos_d * d.d1 * tan_d / (d.v * d.v);
+        const Vector3d dz = deta * m * t.normal + eta * plane.normal;
+        add(w * params_.w_incidence, eta * m, dz, [&] {
+          const double ddeta = -logit / cos_d * tan_d * tan_d *
+                               (d.d2 / (d.v * d.v) - 2.0 * d.d1 * d.d1 / (d.v * d.v * d.v));
+          return Matrix3d(
+              ddeta * m * t.normal * t.normal.transpose() +
+              deta * (t.normal * plane.normal.transpose() + plane.normal * t.normal.transpose()));
+        });
+      }
     }
-    if (!obstacles_.empty()) {
-      const Evaluation occ = TriangleOcclusion(t, p);
-      tri.value += params_.w_occlusion * occ.value;
-      tri.gradient += params_.w_occlusion * occ.gradient;
-      tri.hessian += params_.w_occlusion * occ.hessian;
-    }
-    const double w = params_.w_information * t.area;
-    total.value += w * tri.value;
-    total.gradient += w * tri.gradient;
-    total.hessian += w * tri.hessian;
   }
+}
+
+template <bool kDerivatives>
+Evaluation InformationCost::Sum(const Vector3d& p) const {
+  auto range = [&](size_t begin, size_t end) {
+    Evaluation e;
+    AddSurface<kDerivatives>(p, begin, end, &e);
+    AddOcclusion<kDerivatives>(p, params_.w_information * params_.w_occlusion, begin, end, &e);
+    return e;
+  };
+  // Large sets are split in blocks over TBB's shared pool (deterministic: fixed blocks, summed
+  // in block order); small ones stay on the calling thread.
+  constexpr size_t kBlock = 256;
+  const size_t n = terms_.size();
+  if (n < 2 * kBlock) return range(0, n);
+  const size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<Evaluation> parts(blocks);
+  tbb::parallel_for(size_t{0}, blocks,
+                    [&](size_t b) { parts[b] = range(b * kBlock, std::min(n, (b + 1) * kBlock)); });
+  Evaluation total;
+  for (const Evaluation& e : parts) total += e;
   return total;
 }
+
+Evaluation InformationCost::Evaluate(const Vector3d& p) const { return Sum<true>(p); }
+
+double InformationCost::Value(const Vector3d& p) const { return Sum<false>(p).value; }
 
 }  // namespace insp::mpc

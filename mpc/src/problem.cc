@@ -53,6 +53,14 @@ MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mes
   BuildStructure();
 }
 
+void MpcProblem::Reset(const State& x0, std::optional<Vector3d> target,
+                       const InformationCost* information) {
+  x0_ = x0;
+  target_ = target;
+  information_ = information;
+  z_cache_.clear();
+}
+
 void MpcProblem::BuildStructure() {
   for (int k = 0; k < N_; ++k) {
     const int r = 6 * k;
@@ -120,35 +128,26 @@ void MpcProblem::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) cons
   }
 }
 
-void MpcProblem::Update(const double* z) {
-  if (!z_cache_.empty() && std::equal(z_cache_.begin(), z_cache_.end(), z)) return;
-  z_cache_.assign(z, z + n_);
+void MpcProblem::Update(const double* z, Need need) {
+  if (z_cache_.empty() || !std::equal(z_cache_.begin(), z_cache_.end(), z)) {
+    z_cache_.assign(z, z + n_);
+    have_ = Need::kConstraints;
+    UpdateConstraints(z);
+  }
+  if (need <= have_) return;
+  UpdateObjective(z, need == Need::kDerivatives);
+  have_ = need;
+}
+
+void MpcProblem::UpdateConstraints(const double* z) {
   const MpcParameters& p = options_.params;
   for (int k = 0; k < N_; ++k) {
     accel_[static_cast<size_t>(k)] = ComputeAcceleration(Input(z[U(k)], z[U(k) + 1], z[U(k) + 2]),
                                                          options_.yaw, p.mass, p.gravity);
   }
-  const double D = p.activation + p.drone_radius;
   for (int k = 1; k <= N_; ++k) {
     StageCache& s = stages_[static_cast<size_t>(k)];
     const Vector3d pos(z[X(k)], z[X(k) + 1], z[X(k) + 2]);
-    s.objective = Evaluation{};
-    if (information_ && (options_.information_all_stages || k == N_))
-      s.objective += information_->Evaluate(pos);
-    // Obstacle potential (4-25) with d = r_min (‖M(P − O_c)‖ − 1): smooth, exact for a sphere.
-    for (const geometry::Ellipsoid& e : obstacles_) {
-      const Matrix3d M = e.radii.cwiseInverse().asDiagonal() * e.rotation.transpose();
-      const Vector3d u = M * (pos - e.centre);
-      const double nu = std::max(u.norm(), 1e-9);
-      const Vector3d g = M.transpose() * u / nu;
-      const Matrix3d H = M.transpose() * M / nu - g * g.transpose() / nu;
-      const double rmin = e.radii.minCoeff();
-      const Potential f = RepulsivePotential(rmin * (nu - 1.0), D);
-      s.objective.value += p.w_obstacle * f.v;
-      s.objective.gradient += p.w_obstacle * f.d1 * rmin * g;
-      s.objective.hessian +=
-          p.w_obstacle * (f.d2 * rmin * rmin * g * g.transpose() + f.d1 * rmin * H);
-    }
     s.obstacle_level.clear();
     s.obstacle_grad.clear();
     for (size_t q = 0; q < obstacles_.size(); ++q) {
@@ -157,16 +156,52 @@ void MpcProblem::Update(const double* z) {
       s.obstacle_grad.push_back(2.0 * inflated_metric_[q] * w);
     }
     if (mesh_) {
-      // Mesh potential (4-27) from the exact nearest distance (one AABB query per stage
-      // instead of a term per triangle); ∇d is the unit vector from the closest point.
-      const geometry::ClosestPoint c = mesh_->Closest(pos);
-      const double signed_d = mesh_->closed() ? mesh_->SignedDistance(pos) : c.distance;
+      // One exact AABB query per stage (instead of a term per triangle) for the clearance
+      // constraint and the mesh potential; ∇d is the unit vector from the closest point.
+      geometry::ClosestPoint c;
+      const double signed_d =
+          mesh_->closed() ? mesh_->SignedDistance(pos, &c) : (c = mesh_->Closest(pos)).distance;
       const double sign = signed_d < 0 ? -1.0 : 1.0;
       s.mesh_distance = signed_d;
       s.mesh_grad =
           c.distance > 1e-12 ? Vector3d(sign * (pos - c.point) / c.distance) : Vector3d::UnitZ();
-      const Potential f = RepulsivePotential(signed_d, D);
+    }
+  }
+}
+
+void MpcProblem::UpdateObjective(const double* z, bool derivatives) {
+  const MpcParameters& p = options_.params;
+  const double D = p.activation + p.drone_radius;
+  for (int k = 1; k <= N_; ++k) {
+    StageCache& s = stages_[static_cast<size_t>(k)];
+    const Vector3d pos(z[X(k)], z[X(k) + 1], z[X(k) + 2]);
+    s.objective = Evaluation{};
+    if (information_ && (options_.information_all_stages || k == N_)) {
+      if (derivatives) {
+        s.objective += information_->Evaluate(pos);
+      } else {
+        s.objective.value += information_->Value(pos);
+      }
+    }
+    // Obstacle potential (4-25) with d = r_min (‖M(P − O_c)‖ − 1): smooth, exact for a sphere.
+    for (const geometry::Ellipsoid& e : obstacles_) {
+      const Matrix3d M = e.radii.cwiseInverse().asDiagonal() * e.rotation.transpose();
+      const Vector3d u = M * (pos - e.centre);
+      const double nu = std::max(u.norm(), 1e-9);
+      const double rmin = e.radii.minCoeff();
+      const Potential f = RepulsivePotential(rmin * (nu - 1.0), D);
+      s.objective.value += p.w_obstacle * f.v;
+      if (!derivatives || f.d1 == 0.0) continue;
+      const Vector3d g = M.transpose() * u / nu;
+      const Matrix3d H = M.transpose() * M / nu - g * g.transpose() / nu;
+      s.objective.gradient += p.w_obstacle * f.d1 * rmin * g;
+      s.objective.hessian +=
+          p.w_obstacle * (f.d2 * rmin * rmin * g * g.transpose() + f.d1 * rmin * H);
+    }
+    if (mesh_) {  // mesh potential (4-27)
+      const Potential f = RepulsivePotential(s.mesh_distance, D);
       s.objective.value += p.w_mesh * f.v;
+      if (!derivatives) continue;
       s.objective.gradient += p.w_mesh * f.d1 * s.mesh_grad;
       s.objective.hessian +=
           p.w_mesh * f.d2 * s.mesh_grad * s.mesh_grad.transpose();  // curvature of d dropped
@@ -175,7 +210,7 @@ void MpcProblem::Update(const double* z) {
 }
 
 double MpcProblem::F(const double* z) {
-  Update(z);
+  Update(z, Need::kValue);
   const MpcParameters& p = options_.params;
   const double hover = HoverThrust(p.mass, p.gravity);
   double f = 0.0;
@@ -197,7 +232,7 @@ double MpcProblem::F(const double* z) {
 }
 
 void MpcProblem::GradF(const double* z, double* grad) {
-  Update(z);
+  Update(z, Need::kDerivatives);
   const MpcParameters& p = options_.params;
   std::fill(grad, grad + n_, 0.0);
   for (int k = 1; k <= N_; ++k) {
@@ -217,7 +252,7 @@ void MpcProblem::GradF(const double* z, double* grad) {
 }
 
 void MpcProblem::G(const double* z, double* g) {
-  Update(z);
+  Update(z, Need::kConstraints);
   const double h = options_.params.h;
   for (int k = 0; k < N_; ++k) {  // (4-32): x_{k+1} − f(x_k, u_k) = 0
     const Vector3d& a = accel_[static_cast<size_t>(k)].value;
@@ -244,7 +279,7 @@ void MpcProblem::JacobianStructure(int* rows, int* cols) const {
 }
 
 void MpcProblem::JacobianValues(const double* z, double* v) {
-  Update(z);
+  Update(z, Need::kConstraints);
   const double h = options_.params.h;
   int idx = 0;
   for (int k = 0; k < N_; ++k) {
@@ -275,7 +310,7 @@ void MpcProblem::HessianStructure(int* rows, int* cols) const {
 }
 
 void MpcProblem::HessianValues(const double* z, double sigma, const double* lambda, double* v) {
-  Update(z);
+  Update(z, Need::kDerivatives);
   const MpcParameters& p = options_.params;
   std::fill(v, v + HessianNonZeros(), 0.0);
   const double h = p.h;

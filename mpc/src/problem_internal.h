@@ -26,6 +26,10 @@ class MpcProblem {
   int X(int k) const { return 6 * k; }
   int U(int k) const { return 6 * (N_ + 1) + 3 * k; }
   int horizon() const { return N_; }
+  /// A new MPC iteration on the same structure (same obstacles and mesh): new initial
+  /// state, target and information cost; the derivative caches are dropped.
+  void Reset(const State& x0, std::optional<Eigen::Vector3d> target,
+             const InformationCost* information);
 
   void Bounds(double* x_l, double* x_u, double* g_l, double* g_u) const;
   double F(const double* z);
@@ -47,7 +51,12 @@ class MpcProblem {
     double mesh_distance = 0.0;
     Eigen::Vector3d mesh_grad = Eigen::Vector3d::Zero();
   };
-  void Update(const double* z);
+  // What is cached for z_cache_: constraints (dynamics, clearances), + objective value,
+  // + objective gradient and Hessian. Line-search trial points need only the first two.
+  enum class Need { kConstraints, kValue, kDerivatives };
+  void Update(const double* z, Need need);
+  void UpdateConstraints(const double* z);
+  void UpdateObjective(const double* z, bool derivatives);
   void BuildStructure();
   int HessState(int k, int i, int j) const;  // index into the values of the state block entry
   int HessInput(int k, int i, int j) const;
@@ -62,6 +71,7 @@ class MpcProblem {
   int N_, n_, m_, per_stage_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
   std::vector<double> z_cache_;
+  Need have_ = Need::kConstraints;
   std::vector<StageCache> stages_;
   std::vector<Acceleration> accel_;
 };

@@ -126,6 +126,38 @@ TEST(InformationCost, AnObstacleOnTheLineOfSightMovesTheOptimumAside) {
   EXPECT_GT(cost.Occlusion(free_best).value, 10 * cost.Occlusion(best).value);
 }
 
+TEST(InformationCost, LargeSetsEqualTheSumOfTheirTriangles) {
+  // Sets of 512+ triangles are reduced in parallel blocks, with negligible sigmoids skipped:
+  // the result must equal the sum of one-triangle costs (each evaluated on its own), and the
+  // value-only path must agree with the full one.
+  const geometry::World world = geometry::MakeBuiltinScene("aircraft-tail");
+  std::vector<geometry::Triangle> set;
+  for (int t = 0; t < world.mesh->num_triangles() && set.size() < 700; t += 7)
+    set.push_back(world.mesh->triangle(t));
+  std::vector<geometry::Ellipsoid> obstacles(2);
+  obstacles[0].centre = set[10].centroid + 3.0 * set[10].normal;
+  obstacles[0].radii = Vector3d(0.5, 0.7, 0.4);
+  obstacles[1].centre = set[300].centroid + 2.0 * set[300].normal;
+  obstacles[1].radii = Vector3d::Constant(0.6);
+  const MpcParameters params;
+  const InformationCost cost(set, obstacles, params);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 4; ++trial) {
+    const Vector3d p = set[static_cast<size_t>(100 * trial)].centroid +
+                       set[static_cast<size_t>(100 * trial)].normal * 3.0 +
+                       Vector3d(u(rng), u(rng), u(rng));
+    Evaluation sum;
+    for (const geometry::Triangle& t : set)
+      sum += InformationCost({t}, obstacles, params).Evaluate(p);
+    const Evaluation e = cost.Evaluate(p);
+    EXPECT_NEAR(e.value, sum.value, 1e-9 * (1 + std::abs(sum.value)));
+    EXPECT_LT((e.gradient - sum.gradient).norm(), 1e-9 * (1 + sum.gradient.norm()));
+    EXPECT_LT((e.hessian - sum.hessian).norm(), 1e-9 * (1 + sum.hessian.norm()));
+    EXPECT_NEAR(cost.Value(p), e.value, 1e-12 * (1 + std::abs(e.value)));
+  }
+}
+
 TEST(InformationCost, BadParametersAreNamed) {
   MpcParameters p;
   p.d_opt = 1.5;

@@ -47,6 +47,9 @@ class MeshIndex {
   double UnsignedDistance(const Vec3& p) const { return Closest(p).distance; }
   /// Positive outside (the normals' side), negative inside; exact for closed manifold meshes.
   double SignedDistance(const Vec3& p) const;
+  /// The same from one query, also returning the closest point (for a distance and its
+  /// gradient together).
+  double SignedDistance(const Vec3& p, ClosestPoint* closest) const;
   bool Inside(const Vec3& p) const { return SignedDistance(p) < 0.0; }
 
   /// Clearance of a sphere (centre c, radius r) from the mesh: distance minus r; negative

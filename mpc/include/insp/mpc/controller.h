@@ -24,9 +24,17 @@ struct MpcOptions {
   MpcParameters params;
   int horizon = 20;              // N stages of h
   double time_budget_s = 0.045;  // wall clock per solve (under one 50 ms period)
+  // The first solve has no previous iterate to start from (a new controller, the drone at
+  // rest): it may take longer to converge from hover.
+  double cold_time_budget_s = 0.5;
   int max_iterations = 200;
   bool information_all_stages = false;  // false: terminal stage only (the thesis' fix)
   double tolerance = 1e-5;
+  // Real-time iteration: a warm solve stops at its first iterate with a (scaled) KKT error
+  // below this and every constraint within acceptable_violation; the next solve continues
+  // from it. 0 disables the early stop (solve to `tolerance`).
+  double acceptable_tolerance = 1e-3;
+  double acceptable_violation = 1e-4;
   geometry::Box workspace;  // empty = unbounded
   double yaw = 0.0;         // held constant (§6-1)
 

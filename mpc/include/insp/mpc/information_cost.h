@@ -37,6 +37,8 @@ class InformationCost {
 
   /// w_I Σ_i s_i(P) of (5-37). Finite and smooth everywhere (SPEC §7 guards).
   Evaluation Evaluate(const Eigen::Vector3d& p) const;
+  /// The value of Evaluate alone (for line-search trial points).
+  double Value(const Eigen::Vector3d& p) const;
   /// Only the occlusion part, Σ_i A_i Σ_q s_occl (5-36), for inspection and tests.
   Evaluation Occlusion(const Eigen::Vector3d& p) const;
 
@@ -60,11 +62,22 @@ class InformationCost {
     Eigen::Vector3d centre;
     double slope;  // η in unit space
   };
-  Evaluation TriangleOcclusion(const Term& t, const Eigen::Vector3d& p) const;
+  template <bool kDerivatives>
+  Evaluation Sum(const Eigen::Vector3d& p) const;
+  /// Adds w_I Σ_i A_i (height and incidence sigmoids) over triangles [begin, end) to *out.
+  template <bool kDerivatives>
+  void AddSurface(const Eigen::Vector3d& p, size_t begin, size_t end, Evaluation* out) const;
+  /// Adds scale · Σ_i A_i Σ_q s_occl,i,q(P) over triangles [begin, end) to *out.
+  template <bool kDerivatives>
+  void AddOcclusion(const Eigen::Vector3d& p, double scale, size_t begin, size_t end,
+                    Evaluation* out) const;
 
   MpcParameters params_;
   std::vector<Term> terms_;
   std::vector<Obstacle> obstacles_;
+  // T_i O_c in obstacle q's unit space (O_c at the origin), at [q · triangles + i]: it depends
+  // on the triangle and the obstacle only.
+  std::vector<Eigen::Vector3d> centroid_to_obstacle_;
   double eta_min_, eta_max_;  // (5-11), (5-12)
 };
 
