@@ -2,11 +2,15 @@
 #include "insp/mpc/controller.h"
 
 #include <IpIpoptApplication.hpp>
+#include <IpJournalist.hpp>
 #include <IpTNLP.hpp>
 
 #include <chrono>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
 #include <mutex>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 
@@ -185,7 +189,60 @@ bool SameEllipsoid(const geometry::Ellipsoid& a, const geometry::Ellipsoid& b) {
   return a.centre == b.centre && a.radii == b.radii && a.rotation == b.rotation;
 }
 
+// Collects Ipopt's output (for the derivative checker's report).
+class CaptureJournal : public Ipopt::Journal {
+ public:
+  explicit CaptureJournal(std::string* text)
+      : Journal("capture", Ipopt::J_ITERSUMMARY), text_(text) {}
+
+ private:
+  void PrintImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* str) override {
+    *text_ += str;
+  }
+  void PrintfImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* format,
+                  va_list ap) override {
+    char buffer[4096];
+    std::vsnprintf(buffer, sizeof buffer, format, ap);
+    *text_ += buffer;
+  }
+  void FlushBufferImpl() override {}
+  std::string* text_;
+};
+
 }  // namespace
+
+namespace internal {
+
+int IpoptDerivativeCheck(MpcProblem* problem, const std::vector<double>& z0, std::string* log) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Jnlst()->DeleteAllJournals();
+  std::string text;
+  app->Jnlst()->AddJournal(new CaptureJournal(&text));
+  Ipopt::OptionsList& o = *app->Options();
+  o.SetStringValue("derivative_test", "second-order");
+  o.SetNumericValue("derivative_test_tol", 1e-4);
+  o.SetNumericValue("point_perturbation_radius", 0.0);
+  o.SetIntegerValue("max_iter", 0);
+  o.SetStringValue("sb", "yes");
+  if (app->Initialize() != Ipopt::Solve_Succeeded)
+    throw std::runtime_error("Ipopt did not initialise");
+  Iterate start;
+  start.z = z0;
+  Ipopt::SmartPtr<Adapter> adapter = new Adapter(problem);
+  adapter->Prepare(&start, Clock::now() + std::chrono::seconds(60));
+  {
+    std::lock_guard<std::mutex> lock(IpoptMutex());
+    app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(adapter)));
+  }
+  *log += text;
+  if (text.find("No errors detected by derivative checker") != std::string::npos) return 0;
+  std::smatch match;
+  if (std::regex_search(text, match, std::regex("Derivative checker detected ([0-9]+) error")))
+    return std::stoi(match[1]);
+  throw std::runtime_error("Ipopt's derivative checker did not report:\n" + text);
+}
+
+}  // namespace internal
 
 const char* ToString(SolveStatus s) {
   switch (s) {

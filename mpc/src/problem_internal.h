@@ -76,4 +76,8 @@ class MpcProblem {
   std::vector<Acceleration> accel_;
 };
 
+/// Ipopt's own derivative checker (second order, at z0, no perturbation of the point) on
+/// this problem: the number of errors it reports; its report is appended to *log.
+int IpoptDerivativeCheck(MpcProblem* problem, const std::vector<double>& z0, std::string* log);
+
 }  // namespace insp::mpc::internal

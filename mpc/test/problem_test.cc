@@ -97,5 +97,44 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
   }
 }
 
+// Ipopt's own second-order derivative checker on a full problem (obstacle, mesh, the face's
+// information cost on every stage, P2P target) at a point where the closest mesh features
+// are faces (the mesh distance's curvature at edges is not modelled, see problem.cc).
+TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
+  auto mesh = std::make_shared<const geometry::TriangleMesh>(
+      geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
+  const geometry::MeshIndex index(mesh, true);
+  std::vector<geometry::Triangle> face;
+  for (const auto& t : mesh->triangles()) {
+    if (t.normal.x() > 0.99) face.push_back(t);
+  }
+  geometry::Ellipsoid ob;
+  ob.centre = Vector3d(5.6, 0.8, 2.6);
+  ob.radii = Vector3d(0.3, 0.4, 0.9);
+  MpcOptions o;
+  o.horizon = 6;
+  o.information_all_stages = true;
+  const InformationCost info(face, {ob}, o.params);
+  State x0;
+  x0 << 4.0, 0.1, 2.4, 0.2, -0.1, 0.05;
+  MpcProblem p(o, &index, {ob}, &info, Vector3d(4.5, -0.5, 2.0), x0);
+  std::vector<double> z(static_cast<size_t>(p.n()));
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k <= o.horizon; ++k) {
+    const Vector3d pos(3.6 + 0.3 * std::abs(u(rng)), 0.8 * u(rng), 2.5 + 0.8 * u(rng));
+    for (int i = 0; i < 3; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : pos[i];
+    for (int i = 3; i < 6; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : 0.4 * u(rng);
+  }
+  for (int k = 0; k < o.horizon; ++k) {
+    z[p.U(k)] = 24.5 + 4 * u(rng);
+    z[p.U(k) + 1] = 0.15 * u(rng);
+    z[p.U(k) + 2] = 0.15 * u(rng);
+  }
+  std::string log;
+  EXPECT_EQ(IpoptDerivativeCheck(&p, z, &log), 0) << log;
+  EXPECT_NE(log.find("Starting derivative checker"), std::string::npos) << log;
+}
+
 }  // namespace
 }  // namespace insp::mpc::internal
