@@ -21,12 +21,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// MUMPS in Debian's Ipopt 3.11.9 is not thread-safe: one solve at a time per process.
-std::mutex& IpoptMutex() {
-  static std::mutex m;
-  return m;
-}
-
 // Primal and dual iterate kept between solves for the warm start.
 struct Iterate {
   std::vector<double> z, z_l, z_u, lambda;
@@ -213,6 +207,11 @@ class CaptureJournal : public Ipopt::Journal {
 
 namespace internal {
 
+std::mutex& IpoptMutex() {
+  static std::mutex m;
+  return m;
+}
+
 int IpoptDerivativeCheck(MpcProblem* problem, const std::vector<double>& z0, std::string* log) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Jnlst()->DeleteAllJournals();
@@ -231,7 +230,7 @@ int IpoptDerivativeCheck(MpcProblem* problem, const std::vector<double>& z0, std
   Ipopt::SmartPtr<Adapter> adapter = new Adapter(problem);
   adapter->Prepare(&start, Clock::now() + std::chrono::seconds(60));
   {
-    std::lock_guard<std::mutex> lock(IpoptMutex());
+    std::lock_guard<std::mutex> lock(internal::IpoptMutex());
     app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(adapter)));
   }
   *log += text;
@@ -446,7 +445,7 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
                          impl_->last.valid() ? o.time_budget_s : o.cold_time_budget_s)));
   Ipopt::ApplicationReturnStatus rc;
   {
-    std::lock_guard<std::mutex> lock(IpoptMutex());
+    std::lock_guard<std::mutex> lock(internal::IpoptMutex());
     const Ipopt::SmartPtr<Ipopt::TNLP> tnlp(adapter);
     if (!duals) {
       rc = impl_->cold->OptimizeTNLP(tnlp);

@@ -5,17 +5,9 @@
 #include "problem_internal.h"
 
 namespace insp::mpc::internal {
-namespace {
-
-using Eigen::Matrix3d;
-using Eigen::Vector3d;
-constexpr double kInf = 2e19;  // Ipopt's infinity
 
 // The repulsive potential (4-25)/(4-27) φ(d) = ½ (1/d − 1/D)² for d < D, saturated for
 // d ≤ 0 by a smooth positive part so that it stays finite inside (SPEC §7).
-struct Potential {
-  double v, d1, d2;
-};
 Potential RepulsivePotential(double d, double D) {
   constexpr double kEps = 0.05;
   const double r = std::sqrt(d * d + kEps * kEps);
@@ -27,7 +19,56 @@ Potential RepulsivePotential(double d, double D) {
   return {0.5 * e * e, p1 * s1, p2 * s1 * s1 + p1 * s2};
 }
 
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+constexpr double kInf = 2e19;  // Ipopt's infinity
+
 }  // namespace
+
+void AddPotentials(const Vector3d& pos, const std::vector<geometry::Ellipsoid>& obstacles,
+                   const double* mesh_distance, const Vector3d& mesh_grad, const MpcParameters& p,
+                   bool derivatives, Evaluation* out) {
+  const double D = p.activation + p.drone_radius;
+  // Obstacle potential (4-25) with d = r_min (‖M(P − O_c)‖ − 1): smooth, exact for a sphere.
+  for (const geometry::Ellipsoid& e : obstacles) {
+    const Matrix3d M = e.radii.cwiseInverse().asDiagonal() * e.rotation.transpose();
+    const Vector3d u = M * (pos - e.centre);
+    const double nu = std::max(u.norm(), 1e-9);
+    const double rmin = e.radii.minCoeff();
+    const Potential f = RepulsivePotential(rmin * (nu - 1.0), D);
+    out->value += p.w_obstacle * f.v;
+    if (!derivatives || f.d1 == 0.0) continue;
+    const Vector3d g = M.transpose() * u / nu;
+    const Matrix3d H = M.transpose() * M / nu - g * g.transpose() / nu;
+    out->gradient += p.w_obstacle * f.d1 * rmin * g;
+    out->hessian += p.w_obstacle * (f.d2 * rmin * rmin * g * g.transpose() + f.d1 * rmin * H);
+  }
+  if (mesh_distance) {  // mesh potential (4-27)
+    const Potential f = RepulsivePotential(*mesh_distance, D);
+    out->value += p.w_mesh * f.v;
+    if (!derivatives) return;
+    out->gradient += p.w_mesh * f.d1 * mesh_grad;
+    out->hessian += p.w_mesh * f.d2 * mesh_grad * mesh_grad.transpose();  // curvature dropped
+  }
+}
+
+Eigen::Matrix3d InflatedMetric(const geometry::Ellipsoid& e, double drone_radius) {
+  const geometry::Ellipsoid big = e.Inflated(drone_radius);
+  const Matrix3d M = big.radii.cwiseInverse().asDiagonal() * big.rotation.transpose();
+  return M.transpose() * M;
+}
+
+MeshClearance MeasureMeshClearance(const geometry::MeshIndex& mesh, const Vector3d& pos) {
+  // One exact AABB query (instead of a term per triangle); ∇d is the unit vector from the
+  // closest point (signed for a closed mesh).
+  geometry::ClosestPoint c;
+  const double d = mesh.closed() ? mesh.SignedDistance(pos, &c) : (c = mesh.Closest(pos)).distance;
+  const double sign = d < 0 ? -1.0 : 1.0;
+  return {d,
+          c.distance > 1e-12 ? Vector3d(sign * (pos - c.point) / c.distance) : Vector3d::UnitZ()};
+}
 
 MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mesh,
                        const std::vector<geometry::Ellipsoid>& obstacles,
@@ -43,11 +84,8 @@ MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mes
   n_ = 6 * (N_ + 1) + 3 * N_;
   per_stage_ = static_cast<int>(obstacles_.size()) + (mesh_ ? 1 : 0) + 1;
   m_ = 6 * N_ + N_ * per_stage_;
-  for (const geometry::Ellipsoid& e : obstacles_) {
-    const geometry::Ellipsoid big = e.Inflated(options.params.drone_radius);
-    const Matrix3d M = big.radii.cwiseInverse().asDiagonal() * big.rotation.transpose();
-    inflated_metric_.push_back(M.transpose() * M);
-  }
+  for (const geometry::Ellipsoid& e : obstacles_)
+    inflated_metric_.push_back(InflatedMetric(e, options.params.drone_radius));
   stages_.resize(static_cast<size_t>(N_ + 1));
   accel_.resize(static_cast<size_t>(N_));
   BuildStructure();
@@ -156,22 +194,15 @@ void MpcProblem::UpdateConstraints(const double* z) {
       s.obstacle_grad.push_back(2.0 * inflated_metric_[q] * w);
     }
     if (mesh_) {
-      // One exact AABB query per stage (instead of a term per triangle) for the clearance
-      // constraint and the mesh potential; ∇d is the unit vector from the closest point.
-      geometry::ClosestPoint c;
-      const double signed_d =
-          mesh_->closed() ? mesh_->SignedDistance(pos, &c) : (c = mesh_->Closest(pos)).distance;
-      const double sign = signed_d < 0 ? -1.0 : 1.0;
-      s.mesh_distance = signed_d;
-      s.mesh_grad =
-          c.distance > 1e-12 ? Vector3d(sign * (pos - c.point) / c.distance) : Vector3d::UnitZ();
+      const MeshClearance c = MeasureMeshClearance(*mesh_, pos);
+      s.mesh_distance = c.distance;
+      s.mesh_grad = c.gradient;
     }
   }
 }
 
 void MpcProblem::UpdateObjective(const double* z, bool derivatives) {
   const MpcParameters& p = options_.params;
-  const double D = p.activation + p.drone_radius;
   for (int k = 1; k <= N_; ++k) {
     StageCache& s = stages_[static_cast<size_t>(k)];
     const Vector3d pos(z[X(k)], z[X(k) + 1], z[X(k) + 2]);
@@ -183,29 +214,8 @@ void MpcProblem::UpdateObjective(const double* z, bool derivatives) {
         s.objective.value += information_->Value(pos);
       }
     }
-    // Obstacle potential (4-25) with d = r_min (‖M(P − O_c)‖ − 1): smooth, exact for a sphere.
-    for (const geometry::Ellipsoid& e : obstacles_) {
-      const Matrix3d M = e.radii.cwiseInverse().asDiagonal() * e.rotation.transpose();
-      const Vector3d u = M * (pos - e.centre);
-      const double nu = std::max(u.norm(), 1e-9);
-      const double rmin = e.radii.minCoeff();
-      const Potential f = RepulsivePotential(rmin * (nu - 1.0), D);
-      s.objective.value += p.w_obstacle * f.v;
-      if (!derivatives || f.d1 == 0.0) continue;
-      const Vector3d g = M.transpose() * u / nu;
-      const Matrix3d H = M.transpose() * M / nu - g * g.transpose() / nu;
-      s.objective.gradient += p.w_obstacle * f.d1 * rmin * g;
-      s.objective.hessian +=
-          p.w_obstacle * (f.d2 * rmin * rmin * g * g.transpose() + f.d1 * rmin * H);
-    }
-    if (mesh_) {  // mesh potential (4-27)
-      const Potential f = RepulsivePotential(s.mesh_distance, D);
-      s.objective.value += p.w_mesh * f.v;
-      if (!derivatives) continue;
-      s.objective.gradient += p.w_mesh * f.d1 * s.mesh_grad;
-      s.objective.hessian +=
-          p.w_mesh * f.d2 * s.mesh_grad * s.mesh_grad.transpose();  // curvature of d dropped
-    }
+    AddPotentials(pos, obstacles_, mesh_ ? &s.mesh_distance : nullptr, s.mesh_grad, p, derivatives,
+                  &s.objective);
   }
 }
 

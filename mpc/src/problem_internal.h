@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <vector>
 
@@ -14,6 +15,34 @@
 #include "insp/mpc/controller.h"
 
 namespace insp::mpc::internal {
+
+/// MUMPS in Debian's Ipopt 3.11.9 is not thread-safe: every Ipopt solve in the process holds
+/// this lock.
+std::mutex& IpoptMutex();
+
+/// The repulsive potential φ(d) of (4-25)/(4-27) with dφ/dd and d²φ/dd².
+struct Potential {
+  double v, d1, d2;
+};
+Potential RepulsivePotential(double d, double D);
+
+/// Adds the obstacle potentials (4-25) and, when mesh_distance is given, the mesh potential
+/// (4-27) at `pos` (mesh_grad: ∇ of the mesh distance) to *out; value only unless
+/// `derivatives`.
+void AddPotentials(const Eigen::Vector3d& pos, const std::vector<geometry::Ellipsoid>& obstacles,
+                   const double* mesh_distance, const Eigen::Vector3d& mesh_grad,
+                   const MpcParameters& p, bool derivatives, Evaluation* out);
+
+/// M'ᵀM' of the conservatively inflated ellipsoid: (P − O)ᵀ M'ᵀM' (P − O) ≥ 1 keeps the
+/// drone sphere outside.
+Eigen::Matrix3d InflatedMetric(const geometry::Ellipsoid& e, double drone_radius);
+
+/// Distance to the mesh (signed when closed) and its gradient.
+struct MeshClearance {
+  double distance;
+  Eigen::Vector3d gradient;
+};
+MeshClearance MeasureMeshClearance(const geometry::MeshIndex& mesh, const Eigen::Vector3d& pos);
 
 class MpcProblem {
  public:

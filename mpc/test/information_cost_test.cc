@@ -5,25 +5,15 @@
 #include <random>
 
 #include "insp/geometry/scenes.h"
+#include "test_helpers.h"
 
 namespace insp::mpc {
 namespace {
 
 using Eigen::Vector3d;
-
-geometry::Triangle MakeTriangle(const Vector3d& a, const Vector3d& b, const Vector3d& c) {
-  return geometry::TriangleMesh({a, b, c}, {geometry::Face{0, 1, 2}}).triangle(0);
-}
-
-// The 32 triangles of one 5 m face (the top of the thesis' cube): normal +z, centre (0, 0, 5).
-std::vector<geometry::Triangle> TopFace() {
-  const geometry::TriangleMesh cube = geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4);
-  std::vector<geometry::Triangle> face;
-  for (const geometry::Triangle& t : cube.triangles()) {
-    if (t.normal.z() > 0.99) face.push_back(t);
-  }
-  return face;
-}
+using test::GridMinimum;
+using test::MakeTriangle;
+using test::TopFace;
 
 void ExpectDerivativesMatch(const InformationCost& cost, const Vector3d& p) {
   const Evaluation e = cost.Evaluate(p);
@@ -39,27 +29,6 @@ void ExpectDerivativesMatch(const InformationCost& cost, const Vector3d& p) {
     EXPECT_LT((fd2 - e.hessian.col(j)).norm(), 1e-5 * (1 + fd2.norm())) << "at " << p.transpose();
   }
   EXPECT_TRUE(e.hessian.isApprox(e.hessian.transpose(), 1e-12));
-}
-
-// Brute-force minimiser: a coarse grid, then finer grids around the best point.
-Vector3d GridMinimum(const InformationCost& cost, Vector3d lo, Vector3d hi, int n = 24) {
-  Vector3d best = lo;
-  for (int level = 0; level < 4; ++level) {
-    double best_v = 1e300;
-    const Vector3d step = (hi - lo) / n;
-    for (int i = 0; i <= n; ++i) {
-      for (int j = 0; j <= n; ++j) {
-        for (int k = 0; k <= n; ++k) {
-          const Vector3d p = lo + Vector3d(i * step.x(), j * step.y(), k * step.z());
-          const double v = cost.Evaluate(p).value;
-          if (v < best_v) best_v = v, best = p;
-        }
-      }
-    }
-    lo = best - 2 * step;
-    hi = best + 2 * step;
-  }
-  return best;
 }
 
 TEST(InformationCost, DerivativesMatchFiniteDifferences) {
