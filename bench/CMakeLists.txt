@@ -18,4 +18,5 @@ endif()
 
 add_executable(insp-bench-mpc mpc_bench.cc)
 target_link_libraries(insp-bench-mpc PRIVATE insp::mpc nlohmann_json::nlohmann_json CLI11::CLI11)
+target_compile_definitions(insp-bench-mpc PRIVATE INSP_REPORT_DIR="${PROJECT_SOURCE_DIR}/clients/report")
 insp_project_target(insp-bench-mpc)

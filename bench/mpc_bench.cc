@@ -1,11 +1,15 @@
 // Per-iteration MPC solve time, closed loop, on-line method (information cost of a patch of
 // the aircraft's faces, terminal stage), for triangle counts × obstacle counts. Writes JSON:
-//   build/bin/insp-bench-mpc --json FILE [--triangles 1,16,32,186,1000,5000] [--obstacles 0,1,8]
-//                            [--horizon 20] [--steps 60]
+//   build/bin/insp-bench-mpc --json FILE [--plot FILE.png] [--triangles 1,16,32,186,1000,5000]
+//                            [--obstacles 0,1,8] [--horizon 20] [--steps 60]
+// --plot draws the box plot (like the thesis' Fig. 7-4) with clients/report/plot_mpc_bench.py
+// under /usr/bin/python3 (python3-matplotlib).
 // Each configuration: the drone starts 5 m out from the patch at rest; the first solve is
 // cold (from hover, its own budget) and reported apart; every later solve is warm-started
 // from the previous one while the drone moves (exact dynamics), the budget at 45 ms; the
 // statistics are over those warm solves.
+#include <spawn.h>
+#include <sys/wait.h>
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -21,6 +25,18 @@
 
 namespace {
 
+// Runs argv (no shell) and returns its exit status, -1 when it could not start.
+int Run(std::vector<std::string> args) {
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  if (waitpid(pid, &status, 0) < 0) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 double Percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
@@ -33,7 +49,9 @@ int main(int argc, char** argv) {
   std::vector<int> triangles = {1, 16, 32, 186, 1000, 5000}, obstacles = {0, 1, 8};
   int horizon = 20, steps = 60;
   CLI::App app{"Per-iteration MPC solve time, closed loop, on-line method (JSON)"};
+  std::string plot;
   app.add_option("--json", out, "write the results to this file");
+  app.add_option("--plot", plot, "draw a box plot of the solve times to this PNG (needs --json)");
   app.add_option("--triangles", triangles, "triangle counts")
       ->delimiter(',')
       ->capture_default_str();
@@ -43,6 +61,10 @@ int main(int argc, char** argv) {
   app.add_option("--horizon", horizon, "MPC horizon (stages)")->capture_default_str();
   app.add_option("--steps", steps, "closed-loop steps per configuration")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (!plot.empty() && out.empty()) {
+    std::cerr << "--plot needs --json (the plot is drawn from that file)\n";
+    return 2;
+  }
   if (steps < 2) {
     std::cerr << "--steps must be >= 2 (the first, cold solve is reported on its own)\n";
     return 2;
@@ -151,6 +173,21 @@ int main(int argc, char** argv) {
       rows.push_back(row);
     }
   }
-  if (!out.empty()) std::ofstream(out) << rows.dump(2) << "\n";
+  if (!out.empty()) {
+    std::ofstream file(out);
+    file << rows.dump(2) << "\n";
+    if (!file) {
+      std::cerr << "cannot write " << out << "\n";
+      return 1;
+    }
+  }
+  if (!plot.empty()) {
+    const int rc = Run({"/usr/bin/python3", INSP_REPORT_DIR "/plot_mpc_bench.py", out, plot});
+    if (rc != 0) {
+      std::cerr << "plotting failed (exit " << rc << "); is python3-matplotlib installed?\n";
+      return 1;
+    }
+    std::cout << "plot: " << plot << std::endl;
+  }
   return 0;
 }

@@ -15,6 +15,8 @@ packages=(
   libprotobuf-dev protobuf-compiler libsqlite3-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev assimp-testmodels libglpk-dev
+  # reports and plots (run with /usr/bin/python3)
+  python3-matplotlib python3-numpy python3-zmq
 )
 
 missing=()

@@ -483,7 +483,7 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
   const bool usable =
       (s.status == SolveStatus::kConverged || s.status == SolveStatus::kAcceptable ||
        ((s.status == SolveStatus::kBudgetHit || rc == Ipopt::Maximum_Iterations_Exceeded) &&
-        s.constraint_violation < 1e-4)) &&
+        s.constraint_violation <= o.acceptable_violation)) &&
       adapter->result.valid();
   std::vector<Input> inputs;
   if (adapter->result.valid()) impl_->last = adapter->result;  // warm start either way

@@ -160,8 +160,11 @@ void MpcProblem::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) cons
   for (int k = 1; k <= N_; ++k) {
     const int r = 6 * N_ + (k - 1) * per_stage_;
     int c = 0;
-    for (size_t q = 0; q < obstacles_.size(); ++q, ++c) g_l[r + c] = 1.0, g_u[r + c] = kInf;
-    if (mesh_) g_l[r + c] = p.drone_radius, g_u[r + c] = kInf, ++c;
+    // Tightened by the violation an accepted iterate may have, so that it still keeps the
+    // drone sphere outside (level ≥ 1) and r_drone from the mesh.
+    const double slack = options_.acceptable_violation;
+    for (size_t q = 0; q < obstacles_.size(); ++q, ++c) g_l[r + c] = 1.0 + slack, g_u[r + c] = kInf;
+    if (mesh_) g_l[r + c] = p.drone_radius + slack, g_u[r + c] = kInf, ++c;
     g_l[r + c] = -kInf, g_u[r + c] = p.max_speed * p.max_speed;
   }
 }

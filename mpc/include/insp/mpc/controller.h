@@ -32,9 +32,11 @@ struct MpcOptions {
   double tolerance = 1e-5;
   // Real-time iteration: a warm solve stops at its first iterate with a (scaled) KKT error
   // below this and every constraint within acceptable_violation; the next solve continues
-  // from it. 0 disables the early stop (solve to `tolerance`).
-  double acceptable_tolerance = 1e-3;
-  double acceptable_violation = 1e-4;
+  // from it. 0 disables the early stop (solve to `tolerance`). The clearance constraints are
+  // tightened by acceptable_violation (m for the mesh, level units for obstacles), so an
+  // accepted iterate still keeps the drone sphere clear.
+  double acceptable_tolerance = 5e-3;
+  double acceptable_violation = 1e-3;
   geometry::Box workspace;  // empty = unbounded
   double yaw = 0.0;         // held constant (§6-1)
 
