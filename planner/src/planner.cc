@@ -14,8 +14,19 @@
 #include "insp/geometry/coverage.h"
 #include "insp/planner/set_cover.h"
 #include "insp/planner/tsp.h"
+#include "path_internal.h"
 
 namespace insp::planner {
+
+using internal::Clearance;
+using internal::ClearanceGrid;
+using internal::Clock;
+using internal::Detour;
+using internal::Grid;
+using internal::MakeGrid;
+using internal::ParallelFor;
+using internal::PolylineLength;
+using internal::SegmentFree;
 
 using geometry::Box;
 using geometry::Ellipsoid;
@@ -77,8 +88,6 @@ bool PlannerOptions::IsValid(std::string* why) const {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
 struct Orientation {
   double yaw, pitch;
   geometry::Mat3 rotation;  // columns forward, left, up
@@ -98,154 +107,6 @@ std::vector<Orientation> Orientations(const PlannerOptions& o) {
     }
   }
   return out;
-}
-
-// Runs f(i) for i in [0, n) on `threads` threads; stops handing out work after `deadline`.
-template <typename F>
-bool ParallelFor(int n, int threads, Clock::time_point deadline, const F& f) {
-  std::atomic<int> next{0};
-  std::atomic<bool> late{false};
-  auto work = [&] {
-    for (int i; (i = next.fetch_add(1)) < n;) {
-      if (Clock::now() > deadline) {
-        late = true;
-        return;
-      }
-      f(i);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
-  return !late;
-}
-
-// Clearance of a point from the mesh and the known obstacles (negative inside either).
-double Clearance(const World& w, const Vec3& p) {
-  double c = w.mesh_report.closed ? w.index->SignedDistance(p) : w.index->UnsignedDistance(p);
-  for (const Ellipsoid& e : w.obstacles) c = std::min(c, e.SignedDistance(p));
-  return c;
-}
-
-// True when a sphere of radius r moved along [a, b] touches neither mesh nor obstacles.
-bool SegmentFree(const World& w, const Vec3& a, const Vec3& b, double r) {
-  if (!w.index->SweptSphereClear(a, b, r)) return false;
-  for (const Ellipsoid& e : w.obstacles) {
-    if (e.SegmentSignedDistance(a, b) <= r) return false;
-  }
-  return std::min(a.z(), b.z()) - r >= w.ground_z;
-}
-
-struct Grid {
-  Vec3 origin;
-  double cell;
-  int nx, ny, nz;
-  int Index(int i, int j, int k) const { return (k * ny + j) * nx + i; }
-  Vec3 Point(int idx) const {
-    const int i = idx % nx, j = (idx / nx) % ny, k = idx / (nx * ny);
-    return origin + cell * Vec3(i, j, k);
-  }
-  int size() const { return nx * ny * nz; }
-};
-
-Grid MakeGrid(const Box& box, double cell) {
-  Grid g{box.min, cell, 0, 0, 0};
-  g.nx = static_cast<int>(std::floor(box.Size().x() / cell)) + 1;
-  g.ny = static_cast<int>(std::floor(box.Size().y() / cell)) + 1;
-  g.nz = static_cast<int>(std::floor(box.Size().z() / cell)) + 1;
-  return g;
-}
-
-// A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
-// no path exists. Moves between grid nodes need no swept test: clearance is 1-Lipschitz, so
-// a move of length L between nodes with clearance >= r + L/2 stays clear.
-std::vector<Vec3> Detour(const World& w, const Grid& g, const std::vector<float>& clearance,
-                         const Vec3& a, const Vec3& b, double r) {
-  const int n = g.size();
-  auto near_nodes = [&](const Vec3& p) {
-    std::vector<int> out;
-    const Vec3 q = (p - g.origin) / g.cell;
-    for (int k = static_cast<int>(std::floor(q.z())) - 1;
-         k <= static_cast<int>(std::ceil(q.z())) + 1; ++k) {
-      for (int j = static_cast<int>(std::floor(q.y())) - 1;
-           j <= static_cast<int>(std::ceil(q.y())) + 1; ++j) {
-        for (int i = static_cast<int>(std::floor(q.x())) - 1;
-             i <= static_cast<int>(std::ceil(q.x())) + 1; ++i) {
-          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
-          const int idx = g.Index(i, j, k);
-          if (clearance[static_cast<size_t>(idx)] > r && SegmentFree(w, p, g.Point(idx), r))
-            out.push_back(idx);
-        }
-      }
-    }
-    return out;
-  };
-  const std::vector<int> starts = near_nodes(a), goals = near_nodes(b);
-  if (starts.empty() || goals.empty()) return {};
-  std::vector<char> is_goal(static_cast<size_t>(n), 0);
-  for (int gi : goals) is_goal[static_cast<size_t>(gi)] = 1;
-  std::vector<double> cost(static_cast<size_t>(n), geometry::kInfinity);
-  std::vector<int> parent(static_cast<size_t>(n), -1);
-  using Item = std::pair<double, int>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
-  for (int s : starts) {
-    cost[static_cast<size_t>(s)] = (g.Point(s) - a).norm();
-    open.push({cost[static_cast<size_t>(s)] + (g.Point(s) - b).norm(), s});
-  }
-  int reached = -1;
-  while (!open.empty()) {
-    const auto [f, u] = open.top();
-    open.pop();
-    const Vec3 pu = g.Point(u);
-    if (f > cost[static_cast<size_t>(u)] + (pu - b).norm() + 1e-9) continue;
-    if (is_goal[static_cast<size_t>(u)]) {
-      reached = u;
-      break;
-    }
-    const int ui = u % g.nx, uj = (u / g.nx) % g.ny, uk = u / (g.nx * g.ny);
-    for (int dk = -1; dk <= 1; ++dk) {
-      for (int dj = -1; dj <= 1; ++dj) {
-        for (int di = -1; di <= 1; ++di) {
-          if (!di && !dj && !dk) continue;
-          const int i = ui + di, j = uj + dj, k = uk + dk;
-          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
-          const int v = g.Index(i, j, k);
-          const double len = g.cell * std::sqrt(double(di * di + dj * dj + dk * dk));
-          const double need = r + 0.5 * len;
-          if (clearance[static_cast<size_t>(u)] < need || clearance[static_cast<size_t>(v)] < need)
-            continue;
-          const double c = cost[static_cast<size_t>(u)] + len;
-          if (c < cost[static_cast<size_t>(v)]) {
-            cost[static_cast<size_t>(v)] = c;
-            parent[static_cast<size_t>(v)] = u;
-            open.push({c + (g.Point(v) - b).norm(), v});
-          }
-        }
-      }
-    }
-  }
-  if (reached < 0) return {};
-  std::vector<Vec3> path = {b};
-  for (int v = reached; v >= 0; v = parent[static_cast<size_t>(v)]) path.push_back(g.Point(v));
-  path.push_back(a);
-  std::reverse(path.begin(), path.end());
-  // Shortcut: from each kept point, jump to the farthest point still reachable in a straight line.
-  std::vector<Vec3> pulled = {path.front()};
-  size_t i = 0;
-  while (i + 1 < path.size()) {
-    size_t j = path.size() - 1;
-    while (j > i + 1 && !SegmentFree(w, path[i], path[j], r)) --j;
-    pulled.push_back(path[j]);
-    i = j;
-  }
-  return pulled;
-}
-
-double PolylineLength(const std::vector<Vec3>& p) {
-  double l = 0.0;
-  for (size_t i = 1; i < p.size(); ++i) l += (p[i] - p[i - 1]).norm();
-  return l;
 }
 
 // What a candidate position contributes: its best orientations' supports, and how far each
@@ -370,16 +231,6 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   }
   out.complete = finished;
   return out;
-}
-
-std::vector<float> ClearanceGrid(const World& world, const Grid& grid, int threads) {
-  std::vector<float> clearance(static_cast<size_t>(grid.size()));
-  ParallelFor(grid.size(), threads, Clock::time_point::max(), [&](int i) {
-    const Vec3 p = grid.Point(i);
-    clearance[static_cast<size_t>(i)] =
-        static_cast<float>(std::min(Clearance(world, p), p.z() - world.ground_z));
-  });
-  return clearance;
 }
 
 int ThreadCount(const PlannerOptions& o) {

@@ -1,0 +1,199 @@
+#include "insp/planner/path.h"
+
+#include <algorithm>
+#include <cmath>
+#include <queue>
+#include <stdexcept>
+
+#include "path_internal.h"
+
+namespace insp::planner {
+namespace internal {
+
+using geometry::Box;
+using geometry::Ellipsoid;
+using geometry::World;
+
+// Clearance of a point from the mesh and the known obstacles (negative inside either).
+double Clearance(const World& w, const Vec3& p) {
+  double c = w.mesh_report.closed ? w.index->SignedDistance(p) : w.index->UnsignedDistance(p);
+  for (const Ellipsoid& e : w.obstacles) c = std::min(c, e.SignedDistance(p));
+  return c;
+}
+
+// True when a sphere of radius r moved along [a, b] touches neither mesh nor obstacles.
+bool SegmentFree(const World& w, const Vec3& a, const Vec3& b, double r) {
+  if (!w.index->SweptSphereClear(a, b, r)) return false;
+  for (const Ellipsoid& e : w.obstacles) {
+    if (e.SegmentSignedDistance(a, b) <= r) return false;
+  }
+  return std::min(a.z(), b.z()) - r >= w.ground_z;
+}
+
+Grid MakeGrid(const Box& box, double cell) {
+  Grid g{box.min, cell, 0, 0, 0};
+  g.nx = static_cast<int>(std::floor(box.Size().x() / cell)) + 1;
+  g.ny = static_cast<int>(std::floor(box.Size().y() / cell)) + 1;
+  g.nz = static_cast<int>(std::floor(box.Size().z() / cell)) + 1;
+  return g;
+}
+
+// A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
+// no path exists. Moves between grid nodes need no swept test: clearance is 1-Lipschitz, so
+// a move of length L between nodes with clearance >= r + L/2 stays clear.
+std::vector<Vec3> Detour(const World& w, const Grid& g, const std::vector<float>& clearance,
+                         const Vec3& a, const Vec3& b, double r) {
+  const int n = g.size();
+  auto near_nodes = [&](const Vec3& p) {
+    std::vector<int> out;
+    const Vec3 q = (p - g.origin) / g.cell;
+    for (int k = static_cast<int>(std::floor(q.z())) - 1;
+         k <= static_cast<int>(std::ceil(q.z())) + 1; ++k) {
+      for (int j = static_cast<int>(std::floor(q.y())) - 1;
+           j <= static_cast<int>(std::ceil(q.y())) + 1; ++j) {
+        for (int i = static_cast<int>(std::floor(q.x())) - 1;
+             i <= static_cast<int>(std::ceil(q.x())) + 1; ++i) {
+          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
+          const int idx = g.Index(i, j, k);
+          if (clearance[static_cast<size_t>(idx)] > r && SegmentFree(w, p, g.Point(idx), r))
+            out.push_back(idx);
+        }
+      }
+    }
+    return out;
+  };
+  const std::vector<int> starts = near_nodes(a), goals = near_nodes(b);
+  if (starts.empty() || goals.empty()) return {};
+  std::vector<char> is_goal(static_cast<size_t>(n), 0);
+  for (int gi : goals) is_goal[static_cast<size_t>(gi)] = 1;
+  std::vector<double> cost(static_cast<size_t>(n), geometry::kInfinity);
+  std::vector<int> parent(static_cast<size_t>(n), -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  for (int s : starts) {
+    cost[static_cast<size_t>(s)] = (g.Point(s) - a).norm();
+    open.push({cost[static_cast<size_t>(s)] + (g.Point(s) - b).norm(), s});
+  }
+  int reached = -1;
+  while (!open.empty()) {
+    const auto [f, u] = open.top();
+    open.pop();
+    const Vec3 pu = g.Point(u);
+    if (f > cost[static_cast<size_t>(u)] + (pu - b).norm() + 1e-9) continue;
+    if (is_goal[static_cast<size_t>(u)]) {
+      reached = u;
+      break;
+    }
+    const int ui = u % g.nx, uj = (u / g.nx) % g.ny, uk = u / (g.nx * g.ny);
+    for (int dk = -1; dk <= 1; ++dk) {
+      for (int dj = -1; dj <= 1; ++dj) {
+        for (int di = -1; di <= 1; ++di) {
+          if (!di && !dj && !dk) continue;
+          const int i = ui + di, j = uj + dj, k = uk + dk;
+          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
+          const int v = g.Index(i, j, k);
+          const double len = g.cell * std::sqrt(double(di * di + dj * dj + dk * dk));
+          const double need = r + 0.5 * len;
+          if (clearance[static_cast<size_t>(u)] < need || clearance[static_cast<size_t>(v)] < need)
+            continue;
+          const double c = cost[static_cast<size_t>(u)] + len;
+          if (c < cost[static_cast<size_t>(v)]) {
+            cost[static_cast<size_t>(v)] = c;
+            parent[static_cast<size_t>(v)] = u;
+            open.push({c + (g.Point(v) - b).norm(), v});
+          }
+        }
+      }
+    }
+  }
+  if (reached < 0) return {};
+  std::vector<Vec3> path = {b};
+  for (int v = reached; v >= 0; v = parent[static_cast<size_t>(v)]) path.push_back(g.Point(v));
+  path.push_back(a);
+  std::reverse(path.begin(), path.end());
+  // Shortcut: from each kept point, jump to the farthest point still reachable in a straight line.
+  std::vector<Vec3> pulled = {path.front()};
+  size_t i = 0;
+  while (i + 1 < path.size()) {
+    size_t j = path.size() - 1;
+    while (j > i + 1 && !SegmentFree(w, path[i], path[j], r)) --j;
+    pulled.push_back(path[j]);
+    i = j;
+  }
+  return pulled;
+}
+
+double PolylineLength(const std::vector<Vec3>& p) {
+  double l = 0.0;
+  for (size_t i = 1; i < p.size(); ++i) l += (p[i] - p[i - 1]).norm();
+  return l;
+}
+
+std::vector<float> ClearanceGrid(const World& world, const Grid& grid, int threads) {
+  std::vector<float> clearance(static_cast<size_t>(grid.size()));
+  ParallelFor(grid.size(), threads, Clock::time_point::max(), [&](int i) {
+    const Vec3 p = grid.Point(i);
+    clearance[static_cast<size_t>(i)] =
+        static_cast<float>(std::min(Clearance(world, p), p.z() - world.ground_z));
+  });
+  return clearance;
+}
+
+}  // namespace internal
+
+struct PathPlanner::Impl {
+  geometry::World world;
+  double radius;
+  internal::Grid grid;
+  std::vector<float> clearance;
+};
+
+PathPlanner::PathPlanner(geometry::World world, double radius, double cell, int threads)
+    : impl_(std::make_unique<Impl>()) {
+  if (!(radius > 0.0) || !std::isfinite(radius))
+    throw std::invalid_argument("path planner radius must be finite and > 0");
+  if (!(cell > 0.0) || !std::isfinite(cell))
+    throw std::invalid_argument("path planner cell must be finite and > 0");
+  if (threads <= 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  impl_->world = std::move(world);
+  impl_->radius = radius;
+  impl_->grid = internal::MakeGrid(impl_->world.workspace, cell);
+  impl_->clearance = internal::ClearanceGrid(impl_->world, impl_->grid, threads);
+}
+
+PathPlanner::~PathPlanner() = default;
+PathPlanner::PathPlanner(PathPlanner&&) noexcept = default;
+PathPlanner& PathPlanner::operator=(PathPlanner&&) noexcept = default;
+
+void PathPlanner::AddObstacle(const geometry::Ellipsoid& obstacle) {
+  obstacle.Validate();
+  impl_->world.obstacles.push_back(obstacle);
+  for (int i = 0; i < impl_->grid.size(); ++i) {
+    float& c = impl_->clearance[static_cast<size_t>(i)];
+    c = std::min(c, static_cast<float>(obstacle.SignedDistance(impl_->grid.Point(i))));
+  }
+}
+
+const geometry::World& PathPlanner::world() const { return impl_->world; }
+double PathPlanner::radius() const { return impl_->radius; }
+
+bool PathPlanner::SegmentFree(const Vec3& a, const Vec3& b) const {
+  return internal::SegmentFree(impl_->world, a, b, impl_->radius);
+}
+
+bool PathPlanner::PathFree(const std::vector<Vec3>& path) const {
+  for (size_t i = 1; i < path.size(); ++i) {
+    if (!SegmentFree(path[i - 1], path[i])) return false;
+  }
+  return true;
+}
+
+std::vector<Vec3> PathPlanner::Path(const Vec3& a, const Vec3& b) const {
+  if (SegmentFree(a, b)) return {a, b};
+  std::vector<Vec3> path =
+      internal::Detour(impl_->world, impl_->grid, impl_->clearance, a, b, impl_->radius);
+  if (!path.empty() && !PathFree(path)) return {};  // verified segment by segment
+  return path;
+}
+
+}  // namespace insp::planner

@@ -1,0 +1,69 @@
+// Free-space geometry shared by the planner and the path planner: clearance, the swept-sphere
+// segment test, the clearance grid and grid A* detours (internal: not part of the API).
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+#include <vector>
+
+#include "insp/geometry/world.h"
+
+namespace insp::planner::internal {
+
+using Clock = std::chrono::steady_clock;
+using geometry::Vec3;
+
+// Runs f(i) for i in [0, n) on `threads` threads; stops handing out work after `deadline`.
+template <typename F>
+bool ParallelFor(int n, int threads, Clock::time_point deadline, const F& f) {
+  std::atomic<int> next{0};
+  std::atomic<bool> late{false};
+  auto work = [&] {
+    for (int i; (i = next.fetch_add(1)) < n;) {
+      if (Clock::now() > deadline) {
+        late = true;
+        return;
+      }
+      f(i);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  return !late;
+}
+
+// Clearance of a point from the mesh and the known obstacles (negative inside either).
+double Clearance(const geometry::World& w, const Vec3& p);
+
+// True when a sphere of radius r moved along [a, b] touches neither mesh, obstacles nor ground.
+bool SegmentFree(const geometry::World& w, const Vec3& a, const Vec3& b, double r);
+
+struct Grid {
+  Vec3 origin;
+  double cell;
+  int nx, ny, nz;
+  int Index(int i, int j, int k) const { return (k * ny + j) * nx + i; }
+  Vec3 Point(int idx) const {
+    const int i = idx % nx, j = (idx / nx) % ny, k = idx / (nx * ny);
+    return origin + cell * Vec3(i, j, k);
+  }
+  int size() const { return nx * ny * nz; }
+};
+
+Grid MakeGrid(const geometry::Box& box, double cell);
+
+// Per grid node: min(clearance, height above the ground).
+std::vector<float> ClearanceGrid(const geometry::World& world, const Grid& grid, int threads);
+
+// A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
+// no path exists.
+std::vector<Vec3> Detour(const geometry::World& w, const Grid& g,
+                         const std::vector<float>& clearance, const Vec3& a, const Vec3& b,
+                         double r);
+
+double PolylineLength(const std::vector<Vec3>& p);
+
+}  // namespace insp::planner::internal
