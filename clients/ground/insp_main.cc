@@ -3,6 +3,7 @@
 #include <exception>
 #include <iostream>
 
+#include "mission_commands.h"
 #include "plan_commands.h"
 #include "world_commands.h"
 
@@ -11,6 +12,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   insp::ground::AddWorldCommands(app);
   insp::ground::AddPlanCommands(app);
+  insp::ground::AddMissionCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,5 +1,7 @@
 #include "plan_commands.h"
 
+#include "cli_util.h"
+
 #include <unistd.h>
 
 #include <cmath>
@@ -28,39 +30,6 @@ struct PlanArgs {
          pitch_max_deg = 90, pitch_step_deg = 30;
   std::vector<double> home, box;
 };
-
-// A one-line progress bar on stderr (only when stderr is a terminal, so logs stay clean).
-class ProgressBar {
- public:
-  explicit ProgressBar(bool enabled) : enabled_(enabled && ::isatty(STDERR_FILENO)) {}
-  void operator()(const std::string& stage, double f) {
-    if (!enabled_) return;
-    const int width = 30, filled = static_cast<int>(std::round(f * width));
-    std::cerr << "\r" << std::left << std::setw(11) << stage << " [" << std::string(filled, '#')
-              << std::string(width - filled, ' ') << "] " << std::right << std::setw(3)
-              << static_cast<int>(100 * f) << "%" << std::flush;
-  }
-  ~ProgressBar() {
-    if (enabled_) std::cerr << "\r" << std::string(60, ' ') << "\r" << std::flush;
-  }
-
- private:
-  bool enabled_;
-};
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void WriteFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw std::runtime_error(path + ": cannot write");
-}
 
 }  // namespace
 

@@ -270,6 +270,10 @@ bool MpcOptions::IsValid(std::string* why) const {
     *why = "time_budget_s, cold_time_budget_s, max_iterations and tolerance must be > 0";
     return false;
   }
+  if (!(velocity_weight >= 0.0) || !std::isfinite(velocity_weight)) {
+    *why = "velocity_weight must be finite and >= 0";
+    return false;
+  }
   if (!(acceptable_tolerance >= 0.0) || !(acceptable_violation > 0.0)) {
     *why = "acceptable_tolerance must be >= 0 and acceptable_violation > 0";
     return false;

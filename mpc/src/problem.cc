@@ -229,6 +229,7 @@ double MpcProblem::F(const double* z) {
   double f = 0.0;
   for (int k = 1; k <= N_; ++k) {
     f += stages_[static_cast<size_t>(k)].objective.value;
+    for (int i = 3; i < 6; ++i) f += options_.velocity_weight * z[X(k) + i] * z[X(k) + i];
     if (target_) {
       for (int i = 0; i < 6; ++i) {
         const double ref = i < 3 ? (*target_)[i] : 0.0;
@@ -251,6 +252,7 @@ void MpcProblem::GradF(const double* z, double* grad) {
   for (int k = 1; k <= N_; ++k) {
     for (int i = 0; i < 3; ++i)
       grad[X(k) + i] += stages_[static_cast<size_t>(k)].objective.gradient[i];
+    for (int i = 3; i < 6; ++i) grad[X(k) + i] += 2.0 * options_.velocity_weight * z[X(k) + i];
     if (target_) {
       for (int i = 0; i < 6; ++i)
         grad[X(k) + i] += 2.0 * p.q * (z[X(k) + i] - (i < 3 ? (*target_)[i] : 0.0));
@@ -332,6 +334,7 @@ void MpcProblem::HessianValues(const double* z, double sigma, const double* lamb
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j <= i; ++j) v[HessState(k, i, j)] += sigma * s.objective.hessian(i, j);
     }
+    for (int i = 3; i < 6; ++i) v[HessState(k, i, i)] += sigma * 2.0 * options_.velocity_weight;
     if (target_) {
       for (int i = 0; i < 6; ++i) v[HessState(k, i, i)] += sigma * 2.0 * p.q;
     }

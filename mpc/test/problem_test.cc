@@ -27,6 +27,7 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
   MpcOptions o;
   o.horizon = 5;
   o.information_all_stages = true;
+  o.velocity_weight = 0.7;
   const InformationCost info(face, {ob}, o.params);
   State x0;
   x0 << 3.4, 0.1, 2.4, 0.2, -0.1, 0.05;

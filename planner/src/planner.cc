@@ -48,6 +48,13 @@ const char* ToString(Unobservable reason) {
   return "unknown";
 }
 
+Unobservable ReasonForStage(uint8_t stage) {
+  return stage == 0   ? Unobservable::kNoCandidateInRange
+         : stage == 1 ? Unobservable::kIncidence
+         : stage == 2 ? Unobservable::kGimbalLimits
+                      : Unobservable::kOccluded;
+}
+
 bool PlannerOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& text) {
     *why = text;
@@ -336,12 +343,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     if (views_of[static_cast<size_t>(t)] > 0) {
       selection_area_seen += mesh.triangle(t).area;
     } else {
-      const uint8_t s = stage[static_cast<size_t>(t)];
-      const Unobservable reason = s == 0   ? Unobservable::kNoCandidateInRange
-                                  : s == 1 ? Unobservable::kIncidence
-                                  : s == 2 ? Unobservable::kGimbalLimits
-                                           : Unobservable::kOccluded;
-      plan.unobservable.push_back({t, reason});
+      plan.unobservable.push_back({t, ReasonForStage(stage[static_cast<size_t>(t)])});
     }
   }
   plan.coverage_mesh_pct = 100.0 * mesh_area_seen / mesh.surface_area();

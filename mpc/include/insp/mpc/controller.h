@@ -30,6 +30,8 @@ struct MpcOptions {
   int max_iterations = 200;
   bool information_all_stages = false;  // false: terminal stage only (the thesis' fix)
   double tolerance = 1e-5;
+  // w_v Σ_k ‖v_k‖²: damping that lets a flat information minimum settle (0 = the thesis).
+  double velocity_weight = 0.0;
   // Real-time iteration: a warm solve stops at its first iterate with a (scaled) KKT error
   // below this and every constraint within acceptable_violation; the next solve continues
   // from it. 0 disables the early stop (solve to `tolerance`). The clearance constraints are

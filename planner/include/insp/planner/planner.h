@@ -58,6 +58,9 @@ struct CandidateSet {
   bool complete = true;  // false when the time budget stopped the evaluation
 };
 
+/// Why a triangle whose furthest passed test is `stage` (< 4) has no view.
+Unobservable ReasonForStage(uint8_t stage);
+
 /// The first half of PlanInspection: candidates and their supports for the selection.
 CandidateSet EvaluateCandidates(const geometry::World& world, const PlannerOptions& options,
                                 const Progress& progress = {});

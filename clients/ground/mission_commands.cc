@@ -1,0 +1,200 @@
+#include "mission_commands.h"
+
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <map>
+
+#include "cli_util.h"
+#include "insp/geometry/world.h"
+#include "insp/mission/run.h"
+#include "insp/planner/export.h"
+
+extern char** environ;
+
+namespace insp::ground {
+namespace {
+
+struct MissionArgs {
+  std::string scene, method = "online", out, plan_file;
+  bool quiet = false, known_obstacles = false, no_plots = false;
+  double time_budget_s = 3600.0, wind_n = 0.0;
+  unsigned seed = 1;
+  int threads = 0;
+};
+
+// Runs /usr/bin/python3 with a report script; false when it could not run or failed.
+bool RunPlotter(const std::string& script, const std::vector<std::string>& args) {
+  std::vector<std::string> all = {"/usr/bin/python3", std::string(INSP_REPORT_DIR) + "/" + script};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return false;
+  int status = 0;
+  return waitpid(pid, &status, 0) >= 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+struct Outcome {
+  mission::MissionReport report;
+  std::string dir;
+};
+
+// Plans on the model (the scene without its obstacles unless they are known) and flies the
+// mission against the truth (the scene with all of them); writes plan.json, report.json and
+// the plots into `dir`.
+Outcome RunOne(const MissionArgs& a, const std::string& dir) {
+  mission::Method method;
+  if (!mission::ParseMethod(a.method, &method))
+    throw std::invalid_argument("method '" + a.method + "': use p2p, offline or online");
+  auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
+  geometry::World model = *truth;
+  if (!a.known_obstacles) model.obstacles.clear();
+  mission::RunOptions o;
+  o.executive.method = method;
+  o.executive.time_budget_s = a.time_budget_s;
+  o.executive.planner.threads = a.threads;
+  o.simulator.wind_force_sigma_n = a.wind_n;
+  o.simulator.seed = a.seed;
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("mission options: " + why);
+  std::filesystem::create_directories(dir);
+  ProgressBar bar(!a.quiet);
+  planner::Plan plan;
+  if (!a.plan_file.empty()) {
+    plan = planner::PlanFromJson(ReadFile(a.plan_file));
+  } else {
+    plan = planner::PlanInspection(model, o.executive.planner,
+                                   [&bar](const std::string& s, double f) { bar("plan " + s, f); });
+  }
+  WriteFile(dir + "/plan.json", planner::PlanToJson(plan));
+  std::ostringstream label;
+  label << a.scene << " " << a.method;
+  mission::MissionReport r =
+      mission::RunSimulatedMission(truth, model, plan, o, [&](const mission::MissionReport& p) {
+        std::ostringstream s;
+        s << std::fixed << std::setprecision(1) << label.str() << "  t " << p.duration_s
+          << " s  coverage " << p.coverage_gp_pct << " %  photos " << p.photos;
+        bar.Line(s.str());
+      });
+  WriteFile(dir + "/report.json", mission::ReportToJson(r));
+  if (!a.no_plots && !RunPlotter("plot_mission.py", {dir + "/report.json", dir})) {
+    std::cerr << "insp: warning: plots not drawn (is python3-matplotlib installed?)\n";
+  }
+  return {std::move(r), dir};
+}
+
+void PrintSummary(const Outcome& o) {
+  const mission::MissionReport& r = o.report;
+  std::cout << std::fixed << std::setprecision(1) << r.scene << " " << r.method << ": "
+            << (r.complete ? "complete" : r.end) << ", coverage " << r.coverage_gp_pct
+            << " % of M_gp (" << r.coverage_feasible_pct << " % of the feasible set, "
+            << r.infeasible_triangles << " infeasible), " << r.duration_s << " s, " << r.collisions
+            << " collisions, min clearance obstacles " << std::setprecision(3)
+            << r.min_obstacle_clearance_m << " m / mesh " << r.min_mesh_clearance_m
+            << " m, solve median " << std::setprecision(2) << r.solve.median_ms << " ms p99 "
+            << r.solve.p99_ms << " ms max " << r.solve.max_ms << " ms, report " << o.dir
+            << "/report.json\n";
+}
+
+}  // namespace
+
+void AddMissionCommands(CLI::App& app) {
+  CLI::App* mission = app.add_subcommand("mission", "simulated inspection missions");
+  mission->require_subcommand(1);
+  auto a = std::make_shared<MissionArgs>();
+  CLI::App* run = mission->add_subcommand(
+      "run", "plan a scene and fly it in the simulator (in process), write report.json + plots");
+  run->add_option("scene", a->scene, "built-in scene, mesh file or world file")->required();
+  run->add_option("--method", a->method, "p2p, offline or online")->capture_default_str();
+  run->add_option("--out", a->out, "report directory (default: mission-SCENE-METHOD)");
+  run->add_option("--plan", a->plan_file, "fly this plan (JSON from `insp plan --out`)");
+  run->add_flag("--known-obstacles", a->known_obstacles,
+                "the planner and the executive know the scene's obstacles from the start");
+  run->add_option("--time-budget", a->time_budget_s, "simulated seconds")->capture_default_str();
+  run->add_option("--wind", a->wind_n, "wind force std per axis (N)")->capture_default_str();
+  run->add_option("--seed", a->seed, "wind seed")->capture_default_str();
+  run->add_option("--threads", a->threads, "planner threads (0 = all cores)");
+  run->add_flag("--no-plots", a->no_plots, "skip the PNG plots");
+  run->add_flag("--quiet", a->quiet, "no progress line");
+  run->callback([a] {
+    const std::string dir = a->out.empty() ? "mission-" + a->scene + "-" + a->method : a->out;
+    const Outcome o = RunOne(*a, dir);
+    PrintSummary(o);
+    if (!o.report.complete || o.report.collisions > 0) throw std::runtime_error("mission failed");
+  });
+
+  auto e = std::make_shared<MissionArgs>();
+  auto scenes = std::make_shared<std::vector<std::string>>(std::vector<std::string>{
+      "cube", "cube-clutter", "aircraft-tail", "aircraft", "aircraft-clutter"});
+  CLI::App* exp = app.add_subcommand("experiment", "reproduce the thesis' experiments");
+  exp->require_subcommand(1);
+  CLI::App* thesis = exp->add_subcommand(
+      "thesis",
+      "Table 7-1 and Fig. 7-7…7-11 for cube and cube-clutter with all three methods, "
+      "then the aircraft scenes on-line; writes DIR/table.md");
+  thesis->add_option("--out", e->out, "output directory")->required();
+  thesis->add_option("--scenes", *scenes, "scenes (cube scenes run all methods)")
+      ->delimiter(',')
+      ->capture_default_str();
+  thesis->add_flag("--no-plots", e->no_plots, "skip the PNG plots");
+  thesis->add_flag("--quiet", e->quiet, "no progress line");
+  thesis->callback([e, scenes] {
+    struct Row {
+      std::string scene, method;
+      mission::MissionReport r;
+    };
+    std::vector<Row> rows;
+    for (const std::string& scene : *scenes) {
+      const bool cube = scene.rfind("cube", 0) == 0;
+      for (const std::string& method : cube ? std::vector<std::string>{"p2p", "offline", "online"}
+                                           : std::vector<std::string>{"online"}) {
+        MissionArgs one = *e;
+        one.scene = scene;
+        one.method = method;
+        const Outcome o = RunOne(one, e->out + "/" + scene + "-" + method);
+        PrintSummary(o);
+        rows.push_back({scene, method, o.report});
+      }
+    }
+    // The thesis' Table 7-1 (cube: score, time) next to ours.
+    const std::map<std::pair<std::string, std::string>, std::pair<double, double>> thesis_rows = {
+        {{"cube", "p2p"}, {266.64, 87.19}},
+        {{"cube", "offline"}, {384.52, 123.52}},
+        {{"cube", "online"}, {364.48, 95.00}},
+        {{"cube-clutter", "p2p"}, {187.11, 87.19}},
+        {{"cube-clutter", "offline"}, {384.23, 263.68}},
+        {{"cube-clutter", "online"}, {366.78, 120.14}}};
+    std::ostringstream md;
+    md << "# Experiments (insp experiment thesis)\n\n"
+       << "| scene | method | coverage of M_gp % | of the feasible set % | infeasible | "
+          "time s | thesis time s | score | thesis score | collisions | min obstacle "
+          "clearance m | min mesh clearance m | solve median / p99 / max ms | photos |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    md << std::fixed;
+    for (const Row& row : rows) {
+      const auto t = thesis_rows.find({row.scene, row.method});
+      const mission::MissionReport& r = row.r;
+      md << "| " << row.scene << " | " << row.method << " | " << std::setprecision(2)
+         << r.coverage_gp_pct << " | " << r.coverage_feasible_pct << " | " << r.infeasible_triangles
+         << " | " << std::setprecision(1) << r.duration_s << " | "
+         << (t == thesis_rows.end() ? std::string("—") : std::to_string(t->second.second)) << " | "
+         << r.score << " | "
+         << (t == thesis_rows.end() ? std::string("—") : std::to_string(t->second.first)) << " | "
+         << r.collisions << " | " << std::setprecision(3)
+         << (r.min_obstacle_clearance_m > 999 ? 0.0 : r.min_obstacle_clearance_m) << " | "
+         << r.min_mesh_clearance_m << " | " << std::setprecision(2) << r.solve.median_ms << " / "
+         << r.solve.p99_ms << " / " << r.solve.max_ms << " | " << r.photos << " |\n";
+    }
+    md << "\nThe thesis' collisions: off-line 0.353 m and on-line 0.272 m from an obstacle's "
+          "surface with a 0.375 m drone radius (§7-4-2). Clearances here are of the drone "
+          "sphere (negative = contact).\n";
+    WriteFile(e->out + "/table.md", md.str());
+    std::cout << "table: " << e->out << "/table.md\n";
+  });
+}
+
+}  // namespace insp::ground

@@ -1,0 +1,133 @@
+// The mission executive of Algorithm 1 for one drone (SPEC §5.4), with repair: for each
+// segment k of the global plan it builds J from m_k minus what is already inspected and the
+// known obstacles, moves with the chosen method until hovering (6-3), asks for a photo,
+// removes what the photo covered and repeats; triangles a segment leaves get new candidate
+// views computed with the obstacles known by then (the planner's candidate machinery), and
+// only a triangle that no free-space candidate sees is declared infeasible, with the reason.
+//
+// It is a step function: the caller (in-process runner, server session) gives the time and
+// the measured state and gets the command; a requested photo's truth comes back through
+// ReportPhoto, sensed obstacles through ReportObstacles; events say what happened.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "insp/geometry/coverage.h"
+#include "insp/geometry/world.h"
+#include "insp/mpc/controller.h"
+#include "insp/planner/plan.h"
+#include "insp/planner/planner.h"
+
+namespace insp::mission {
+
+using geometry::Vec3;
+
+/// How the drone moves to the next view (thesis §6-2).
+enum class Method {
+  kP2p,      // fly to the global planner's viewpoint (6-6)
+  kOffline,  // optimise J statically first, then P2P to that point (Algorithm 2)
+  kOnline,   // the MPC minimises J while moving (Algorithm 3)
+};
+const char* ToString(Method m);
+/// "p2p", "offline", "online"; false for anything else.
+bool ParseMethod(const std::string& text, Method* out);
+
+struct ExecutiveOptions {
+  Method method = Method::kOnline;
+  mpc::MpcOptions mpc;              // the workspace is taken from the world
+  planner::PlannerOptions planner;  // camera, distances, gimbal grid: photos and repair
+  double hover_epsilon = 0.1;       // (6-3): ‖x_k − x_{k−d}‖ ≤ ε over the window
+  double hover_window_s = 1.0;
+  double waypoint_radius_m = 1.0;  // a path waypoint counts as reached within this
+  double goal_radius_m = 0.5;      // P2P moves hover-check only this close to the goal
+  double handover_m = 3.0;         // on-line: J takes over this close to the viewpoint
+  double path_margin_m = 0.1;      // paths keep r_drone + this from mesh and obstacles
+  double carrot_m = 4.0;           // the P2P target runs at most this far ahead on the path
+  double velocity_weight = 1.0;    // MPC velocity damping (lets J's flat minimum settle)
+  double move_timeout_s = 40.0;    // a move not settled by then photographs anyway
+  int online_attempts = 2;         // J moves per segment before the repair
+  // d_opt of the segments' information cost J (5-9), (5-10). The thesis' 0.02 puts the
+  // optimum ~1.1 m from the surface, right for its 270° camera; with the planner's frustum
+  // camera (60° vertical) that frames too little, so the optimum is put at d_min + 0.4
+  // (d_max − d_min) = 3 m by default.
+  double information_d_opt = 0.4;
+  int repair_rounds = 3;          // candidate searches for what a segment leaves
+  double time_budget_s = 3600.0;  // simulated mission time
+
+  bool IsValid(std::string* why) const;
+};
+
+struct Event {
+  enum class Type {
+    kPhoto,            // triangles: newly covered; pose
+    kSegmentDone,      // segment: k
+    kObstacleLearned,  // detail: centre and radii
+    kRepairPlanned,    // triangles: what the repair views are for; detail: how many views
+    kInfeasible,       // triangles; detail: the reason
+    kMissionDone,      // detail: "complete" or "time budget spent"
+  };
+  Type type = Type::kPhoto;
+  double time_s = 0.0;
+  int segment = -1;
+  std::vector<int> triangles;
+  geometry::CameraPose pose;
+  std::string detail;
+};
+const char* ToString(Event::Type t);
+
+struct InfeasibleTriangle {
+  int triangle = -1;
+  std::string reason;
+};
+
+struct Command {
+  mpc::Input input = mpc::Input::Zero();
+  std::optional<geometry::CameraPose> photo;  // take a photo from here now (ReportPhoto)
+  mpc::MpcSummary solve;
+  bool done = false;
+};
+
+class Executive {
+ public:
+  /// `model`: the executive's world (mesh and the obstacles known at the start).
+  /// Throws std::invalid_argument for bad options or a plan that does not fit the mesh.
+  Executive(const geometry::World& model, planner::Plan plan, const ExecutiveOptions& options);
+  ~Executive();
+  Executive(const Executive&) = delete;
+  Executive& operator=(const Executive&) = delete;
+
+  /// One control period at `time_s` from the measured state. Throws std::invalid_argument
+  /// for a non-finite state or time.
+  Command Step(double time_s, const mpc::State& x);
+  /// The truth of the photo the last Step asked for.
+  void ReportPhoto(const geometry::Photo& photo);
+  /// Obstacles sensed since the last report (validated; duplicates ignored).
+  void ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacles);
+  /// Events since the last call.
+  std::vector<Event> TakeEvents();
+
+  bool done() const;
+  int segment() const;  // the segment being flown (0-based), segments() when done
+  int segments() const;
+  const planner::Plan& plan() const;
+  const std::vector<geometry::Ellipsoid>& known_obstacles() const;
+  /// Per mesh triangle: covered by some photo.
+  const std::vector<char>& covered() const;
+  const std::vector<InfeasibleTriangle>& infeasible() const;
+  double coverage_gp_pct() const;        // area of covered ∩ M_gp / area of M_gp
+  double coverage_feasible_pct() const;  // the same over M_gp minus the declared infeasible
+  double coverage_mesh_pct() const;      // covered area / mesh area
+  double score() const;                  // accumulated (4-20) over the photos
+  int photos() const;
+  /// The MPC's predicted states of the last step.
+  const std::vector<mpc::State>& predicted_states() const;
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace insp::mission

@@ -1,0 +1,140 @@
+#include "insp/mission/simulator.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace insp::mission {
+
+using Eigen::Vector3d;
+using mpc::Input;
+using mpc::State;
+
+bool SimulatorOptions::IsValid(std::string* why) const {
+  if (!params.IsValid(why)) return false;
+  auto fail = [&](const std::string& text) {
+    *why = text;
+    return false;
+  };
+  if (!std::isfinite(yaw)) return fail("yaw must be finite");
+  if (!(integration_step_s > 0.0) || integration_step_s > params.h)
+    return fail("integration_step_s must be in (0, h]");
+  if (!(sensor_range_m >= 0.0) || !std::isfinite(sensor_range_m))
+    return fail("sensor_range_m must be finite and >= 0");
+  if (!(drag_coefficient >= 0.0) || !std::isfinite(drag_coefficient))
+    return fail("drag_coefficient must be finite and >= 0");
+  if (!(wind_force_sigma_n >= 0.0) || !std::isfinite(wind_force_sigma_n))
+    return fail("wind_force_sigma_n must be finite and >= 0");
+  if (!(wind_time_constant_s > 0.0) || !std::isfinite(wind_time_constant_s))
+    return fail("wind_time_constant_s must be finite and > 0");
+  return true;
+}
+
+Simulator::Simulator(std::shared_ptr<const geometry::World> truth, const State& x0,
+                     const SimulatorOptions& options)
+    : truth_(std::move(truth)), options_(options), x_(x0), rng_(options.seed) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("simulator options: " + why);
+  if (!x0.allFinite()) {
+    std::ostringstream s;
+    s << x0.transpose();
+    throw std::invalid_argument("simulator start state [" + s.str() + "] is not finite");
+  }
+  applied_ = Input(mpc::HoverThrust(options.params.mass, options.params.gravity), 0.0, 0.0);
+  sensed_.assign(truth_->obstacles.size(), 0);
+  min_mesh_ = mesh_clearance();
+  min_obstacle_ = obstacle_clearance();
+  CheckContacts();
+}
+
+void Simulator::Command(const Input& u, double latency_s) {
+  if (!u.allFinite() || !std::isfinite(latency_s) || latency_s < 0.0)
+    throw std::invalid_argument("simulator command or latency is not finite");
+  const mpc::MpcParameters& p = options_.params;
+  const Input clamped(std::clamp(u[0], 0.0, p.max_thrust),
+                      std::clamp(u[1], -p.max_tilt, p.max_tilt),
+                      std::clamp(u[2], -p.max_tilt, p.max_tilt));
+  const double dt = options_.integration_step_s;
+  const double delay = std::ceil(latency_s / dt - 1e-9) * dt;
+  pending_.emplace_back(time_ + delay, clamped);
+}
+
+State Simulator::Derivative(const State& x, const Input& u) const {
+  const mpc::MpcParameters& p = options_.params;
+  const mpc::Acceleration a = mpc::ComputeAcceleration(u, options_.yaw, p.mass, p.gravity);
+  const Vector3d v = x.tail<3>();
+  const Vector3d drag = -options_.drag_coefficient * v.norm() * v;
+  State d;
+  d.head<3>() = v;
+  d.tail<3>() = a.value + (drag + wind_) / p.mass;
+  return d;
+}
+
+void Simulator::Advance(double duration_s) {
+  if (!(duration_s >= 0.0) || !std::isfinite(duration_s))
+    throw std::invalid_argument("simulator duration must be finite and >= 0");
+  const double dt = options_.integration_step_s;
+  const long steps = std::lround(duration_s / dt);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const double tau = options_.wind_time_constant_s, sigma = options_.wind_force_sigma_n;
+  const double decay = std::exp(-dt / tau), kick = sigma * std::sqrt(1.0 - decay * decay);
+  for (long s = 0; s < steps; ++s) {
+    while (!pending_.empty() && pending_.front().first <= time_ + 1e-12) {
+      applied_ = pending_.front().second;
+      pending_.pop_front();
+    }
+    if (sigma > 0.0) {  // exact discretisation of the OU process
+      for (int i = 0; i < 3; ++i) wind_[i] = decay * wind_[i] + kick * gauss(rng_);
+    }
+    // RK4 (the input and the wind are held over the step).
+    const State k1 = Derivative(x_, applied_);
+    const State k2 = Derivative(x_ + 0.5 * dt * k1, applied_);
+    const State k3 = Derivative(x_ + 0.5 * dt * k2, applied_);
+    const State k4 = Derivative(x_ + dt * k3, applied_);
+    x_ += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    time_ += dt;
+    CheckContacts();
+  }
+}
+
+double Simulator::mesh_clearance() const {
+  return truth_->index->SphereClearance(x_.head<3>(), options_.params.drone_radius);
+}
+
+double Simulator::obstacle_clearance() const {
+  double c = geometry::kInfinity;
+  for (const geometry::Ellipsoid& e : truth_->obstacles)
+    c = std::min(c, e.SignedDistance(x_.head<3>()) - options_.params.drone_radius);
+  return c;
+}
+
+void Simulator::CheckContacts() {
+  const double mesh = mesh_clearance(), obstacle = obstacle_clearance();
+  min_mesh_ = std::min(min_mesh_, mesh);
+  min_obstacle_ = std::min(min_obstacle_, obstacle);
+  const bool contact = mesh < 0.0 || obstacle < 0.0;
+  if (contact && !in_contact_) ++collisions_;
+  in_contact_ = contact;
+  const bool ground = x_.z() - options_.params.drone_radius < truth_->ground_z;
+  if (ground && !on_ground_) ++ground_contacts_;
+  on_ground_ = ground;
+}
+
+std::vector<int> Simulator::NewlySensed() {
+  std::vector<int> out;
+  for (size_t q = 0; q < truth_->obstacles.size(); ++q) {
+    if (sensed_[q]) continue;
+    if (truth_->obstacles[q].SignedDistance(x_.head<3>()) <= options_.sensor_range_m) {
+      sensed_[q] = 1;
+      out.push_back(static_cast<int>(q));
+    }
+  }
+  return out;
+}
+
+geometry::Photo Simulator::TakePhoto(const geometry::CameraPose& pose,
+                                     const geometry::CoverageOptions& options) const {
+  return geometry::TakePhoto(*truth_->index, truth_->obstacles, pose, options);
+}
+
+}  // namespace insp::mission
