@@ -8,7 +8,8 @@ target_link_libraries(insp_mission PUBLIC insp::planner insp::mpc insp::geometry
 insp_project_target(insp_mission)
 
 if(INSP_BUILD_TESTS)
-  foreach(name simulator)
+  foreach(name simulator executive)
     insp_add_test(NAME mission_${name}_test SOURCES test/${name}_test.cc LIBS insp::mission)
   endforeach()
+  target_link_libraries(mission_executive_test PRIVATE nlohmann_json::nlohmann_json)
 endif()
