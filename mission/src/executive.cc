@@ -31,6 +31,8 @@ struct Move {
   double information_since = 0.0;
   std::optional<CameraPose> pose;  // the planned orientation (else aimed at the targets)
   double started = 0.0;
+  double goal_area = -1.0;     // predicted target area from the goal (planned views), once
+  double settled_since = 0.0;  // when it first settled near the goal
   std::shared_ptr<const mpc::InformationCost> information_cost;  // J of the targets
   size_t information_obstacles = 0;  // the known obstacles J was built with
 };
@@ -110,6 +112,9 @@ bool ExecutiveOptions::IsValid(std::string* why) const {
     return fail("path_margin_m must be finite and >= 0");
   if (!positive(move_timeout_s)) return fail("move_timeout_s must be finite and > 0");
   if (!positive(carrot_m)) return fail("carrot_m must be finite and > 0");
+  if (!positive(precise_radius_m)) return fail("precise_radius_m must be finite and > 0");
+  if (!(precise_wait_s >= 0.0) || !std::isfinite(precise_wait_s))
+    return fail("precise_wait_s must be finite and >= 0");
   if (!(velocity_weight >= 0.0) || !std::isfinite(velocity_weight))
     return fail("velocity_weight must be finite and >= 0");
   if (online_attempts < 1) return fail("online_attempts must be >= 1");
@@ -405,7 +410,17 @@ class Executive::Impl {
   // The gimbal orientation for a photo from `pos`: the planned one, aims at the targets'
   // centre and the planner's orientation grid, scored by the executive's prediction (known
   // obstacles) of the target area covered.
-  CameraPose ChoosePose(const Vec3& pos, const Move& m) const {
+  // Area of `targets` a photo from `pose` covers, by the executive's model.
+  double PredictedArea(const CameraPose& pose, const std::vector<int>& targets) const {
+    double seen = 0.0;
+    for (int t : targets) {
+      if (geometry::IsCovered(*model().index, model().obstacles, t, pose, coverage))
+        seen += mesh().triangle(t).area;
+    }
+    return seen;
+  }
+
+  CameraPose ChoosePose(const Vec3& pos, const Move& m, double* predicted) const {
     const planner::PlannerOptions& po = options.planner;
     std::vector<CameraPose> candidates;
     auto add = [&](double yaw, double pitch) {
@@ -435,13 +450,10 @@ class Executive::Impl {
     double best_area = -1.0;
     CameraPose best = candidates.front();
     for (const CameraPose& c : candidates) {
-      double seen = 0.0;
-      for (int t : targets) {
-        if (geometry::IsCovered(*model().index, model().obstacles, t, c, coverage))
-          seen += mesh().triangle(t).area;
-      }
+      const double seen = PredictedArea(c, targets);
       if (seen > best_area + 1e-12) best_area = seen, best = c;
     }
+    *predicted = std::max(0.0, best_area);
     return best;
   }
 
@@ -548,11 +560,27 @@ Command Executive::Step(double time_s, const State& x) {
                        (m.in_information ? time_s - m.information_since >= s.options.hover_window_s
                                          : m.next + 1 >= m.path.size() &&
                                                (pos - m.goal).norm() <= s.options.goal_radius_m);
-  if (settled || time_s - m.started > s.options.move_timeout_s) {
-    s.photo_pose = s.ChoosePose(pos, m);
-    s.awaiting_photo = true;
-    cmd.photo = s.photo_pose;
+  const bool late = time_s - m.started > s.options.move_timeout_s;
+  if (!settled && !late) return cmd;
+  double predicted = 0.0;
+  const CameraPose pose = s.ChoosePose(pos, m, &predicted);
+  if (!late && m.pose && !m.in_information) {
+    // Hovering a few centimetres off a planned view can lose a triangle at the edge of its
+    // frustum or incidence cone: while the view from the goal predicts more of the targets,
+    // hold on and converge (up to precise_wait_s).
+    if (m.goal_area < 0.0) {
+      CameraPose at_goal = *m.pose;
+      at_goal.position = m.goal;
+      m.goal_area = s.PredictedArea(at_goal, s.Remaining(m.targets));
+      m.settled_since = time_s;
+    }
+    if (predicted < m.goal_area - 1e-9 && (pos - m.goal).norm() > s.options.precise_radius_m &&
+        time_s - m.settled_since < s.options.precise_wait_s)
+      return cmd;
   }
+  s.photo_pose = pose;
+  s.awaiting_photo = true;
+  cmd.photo = s.photo_pose;
   return cmd;
 }
 

@@ -45,6 +45,8 @@ struct ExecutiveOptions {
   double goal_radius_m = 0.5;      // P2P moves hover-check only this close to the goal
   double handover_m = 3.0;         // on-line: J takes over this close to the viewpoint
   double path_margin_m = 0.1;      // paths keep r_drone + this from mesh and obstacles
+  double precise_radius_m = 0.01;  // a planned view loses nothing this close to its goal
+  double precise_wait_s = 8.0;     // longest hold to get there (see Step)
   double carrot_m = 4.0;           // the P2P target runs at most this far ahead on the path
   double velocity_weight = 1.0;    // MPC velocity damping (lets J's flat minimum settle)
   double move_timeout_s = 40.0;    // a move not settled by then photographs anyway
