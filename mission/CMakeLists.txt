@@ -1,15 +1,23 @@
 find_package(nlohmann_json 3 REQUIRED)
 
-add_library(insp_mission STATIC src/executive.cc src/run.cc src/simulator.cc)
+# What simulator clients link (SPEC §3: never the solvers): events, reports, the simulator.
+add_library(insp_mission_core STATIC src/events.cc src/report.cc src/simulator.cc)
+add_library(insp::mission_core ALIAS insp_mission_core)
+target_include_directories(insp_mission_core PUBLIC include)
+target_link_libraries(insp_mission_core PUBLIC insp::geometry insp::mpc_model Eigen3::Eigen
+                                        PRIVATE nlohmann_json::nlohmann_json)
+insp_project_target(insp_mission_core)
+
+# The executive of Algorithm 1 and the in-process runner (MPC, planner).
+add_library(insp_mission STATIC src/executive.cc src/run.cc)
 add_library(insp::mission ALIAS insp_mission)
 target_include_directories(insp_mission PUBLIC include PRIVATE src)
-target_link_libraries(insp_mission PUBLIC insp::planner insp::mpc insp::geometry Eigen3::Eigen
-                                   PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(insp_mission PUBLIC insp::mission_core insp::planner insp::mpc)
 insp_project_target(insp_mission)
 
 if(INSP_BUILD_TESTS)
-  foreach(name simulator executive)
-    insp_add_test(NAME mission_${name}_test SOURCES test/${name}_test.cc LIBS insp::mission)
-  endforeach()
+  insp_add_test(NAME mission_simulator_test SOURCES test/simulator_test.cc
+                LIBS insp::mission_core)
+  insp_add_test(NAME mission_executive_test SOURCES test/executive_test.cc LIBS insp::mission)
   target_link_libraries(mission_executive_test PRIVATE nlohmann_json::nlohmann_json)
 endif()

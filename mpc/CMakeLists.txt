@@ -2,11 +2,18 @@ find_package(PkgConfig REQUIRED)
 find_package(TBB REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
-add_library(insp_mpc STATIC src/controller.cc src/dynamics.cc src/information_cost.cc src/parameters.cc
-                            src/problem.cc src/static_optimizer.cc)
+# The model alone (dynamics, parameters): no solver, for simulator clients.
+add_library(insp_mpc_model STATIC src/dynamics.cc src/parameters.cc)
+add_library(insp::mpc_model ALIAS insp_mpc_model)
+target_include_directories(insp_mpc_model PUBLIC include)
+target_link_libraries(insp_mpc_model PUBLIC Eigen3::Eigen)
+insp_project_target(insp_mpc_model)
+
+add_library(insp_mpc STATIC src/controller.cc src/information_cost.cc src/problem.cc
+                            src/static_optimizer.cc)
 add_library(insp::mpc ALIAS insp_mpc)
 target_include_directories(insp_mpc PUBLIC include PRIVATE src)
-target_link_libraries(insp_mpc PUBLIC insp::geometry Eigen3::Eigen PRIVATE PkgConfig::IPOPT TBB::tbb Threads::Threads)
+target_link_libraries(insp_mpc PUBLIC insp::mpc_model insp::geometry Eigen3::Eigen PRIVATE PkgConfig::IPOPT TBB::tbb Threads::Threads)
 insp_project_target(insp_mpc)
 
 if(INSP_BUILD_TESTS)

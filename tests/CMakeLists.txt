@@ -1,3 +1,5 @@
+find_package(nlohmann_json 3 REQUIRED)
+
 # Integration tests of the command-line tools, over real processes and files.
 add_test(NAME cli_world_info
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_world_test.sh $<TARGET_FILE:insp>
@@ -9,3 +11,16 @@ add_test(NAME assimp_testmodels_sweep
          COMMAND ${CMAKE_SOURCE_DIR}/bench/assimp_sweep.sh $<TARGET_FILE:insp>
                  ${CMAKE_CURRENT_BINARY_DIR}/assimp_sweep.json)
 set_tests_properties(assimp_testmodels_sweep PROPERTIES TIMEOUT 1200)
+
+# inspectord over real sockets (one server per test process; see the file).
+add_executable(service_socket_test service_socket_test.cc)
+target_link_libraries(service_socket_test PRIVATE insp::client nlohmann_json::nlohmann_json
+                                                  GTest::gtest GTest::gtest_main Threads::Threads)
+insp_project_target(service_socket_test)
+target_compile_definitions(service_socket_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"
+                                                       INSP_SIM="$<TARGET_FILE:insp-sim>")
+set_target_properties(service_socket_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(service_socket_test inspectord insp-sim)
+# One process for the whole file: the tests share the server and end with its SIGTERM.
+add_test(NAME service_socket_test COMMAND service_socket_test)
+set_tests_properties(service_socket_test PROPERTIES TIMEOUT 300)

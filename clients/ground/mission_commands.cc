@@ -94,10 +94,12 @@ void PrintSummary(const Outcome& o) {
             << " % of M_gp (" << r.coverage_feasible_pct << " % of the feasible set, "
             << r.infeasible_triangles << " infeasible), " << r.duration_s << " s, " << r.collisions
             << " collisions, min clearance obstacles " << std::setprecision(3)
-            << r.min_obstacle_clearance_m << " m / mesh " << r.min_mesh_clearance_m
-            << " m, solve median " << std::setprecision(2) << r.solve.median_ms << " ms p99 "
-            << r.solve.p99_ms << " ms max " << r.solve.max_ms << " ms, report " << o.dir
-            << "/report.json\n";
+            << (r.min_obstacle_clearance_m > 999
+                    ? std::string("(none)")
+                    : std::to_string(r.min_obstacle_clearance_m) + " m")
+            << " / mesh " << r.min_mesh_clearance_m << " m, solve median " << std::setprecision(2)
+            << r.solve.median_ms << " ms p99 " << r.solve.p99_ms << " ms max " << r.solve.max_ms
+            << " ms, report " << o.dir << "/report.json\n";
 }
 
 }  // namespace
@@ -151,7 +153,7 @@ void AddMissionCommands(CLI::App& app) {
     for (const std::string& scene : *scenes) {
       const bool cube = scene.rfind("cube", 0) == 0;
       for (const std::string& method : cube ? std::vector<std::string>{"p2p", "offline", "online"}
-                                           : std::vector<std::string>{"online"}) {
+                                            : std::vector<std::string>{"online"}) {
         MissionArgs one = *e;
         one.scene = scene;
         one.method = method;
@@ -174,20 +176,25 @@ void AddMissionCommands(CLI::App& app) {
           "time s | thesis time s | score | thesis score | collisions | min obstacle "
           "clearance m | min mesh clearance m | solve median / p99 / max ms | photos |\n"
        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    md << std::fixed;
+    auto number = [](double v, int digits) {
+      std::ostringstream s;
+      s << std::fixed << std::setprecision(digits) << v;
+      return s.str();
+    };
     for (const Row& row : rows) {
       const auto t = thesis_rows.find({row.scene, row.method});
+      const bool known = t != thesis_rows.end();
       const mission::MissionReport& r = row.r;
-      md << "| " << row.scene << " | " << row.method << " | " << std::setprecision(2)
-         << r.coverage_gp_pct << " | " << r.coverage_feasible_pct << " | " << r.infeasible_triangles
-         << " | " << std::setprecision(1) << r.duration_s << " | "
-         << (t == thesis_rows.end() ? std::string("—") : std::to_string(t->second.second)) << " | "
-         << r.score << " | "
-         << (t == thesis_rows.end() ? std::string("—") : std::to_string(t->second.first)) << " | "
-         << r.collisions << " | " << std::setprecision(3)
-         << (r.min_obstacle_clearance_m > 999 ? 0.0 : r.min_obstacle_clearance_m) << " | "
-         << r.min_mesh_clearance_m << " | " << std::setprecision(2) << r.solve.median_ms << " / "
-         << r.solve.p99_ms << " / " << r.solve.max_ms << " | " << r.photos << " |\n";
+      md << "| " << row.scene << " | " << row.method << " | " << number(r.coverage_gp_pct, 2)
+         << " | " << number(r.coverage_feasible_pct, 2) << " | " << r.infeasible_triangles << " | "
+         << number(r.duration_s, 1) << " | "
+         << (known ? number(t->second.second, 2) : std::string("—")) << " | " << number(r.score, 1)
+         << " | " << (known ? number(t->second.first, 2) : "—") << " | " << r.collisions << " | "
+         << (r.min_obstacle_clearance_m > 999 ? std::string("no obstacles")
+                                              : number(r.min_obstacle_clearance_m, 3))
+         << " | " << number(r.min_mesh_clearance_m, 3) << " | " << number(r.solve.median_ms, 2)
+         << " / " << number(r.solve.p99_ms, 2) << " / " << number(r.solve.max_ms, 2) << " | "
+         << r.photos << " |\n";
     }
     md << "\nThe thesis' collisions: off-line 0.353 m and on-line 0.272 m from an obstacle's "
           "surface with a 0.375 m drone radius (§7-4-2). Clearances here are of the drone "

@@ -161,4 +161,14 @@ Mat3 RotationFromRollPitchYaw(double roll, double pitch, double yaw) {
       .toRotationMatrix();
 }
 
+Vec3 RollPitchYawFromRotation(const Mat3& r) {
+  // R = Rz(ψ) Ry(θ) Rx(φ): r20 = −sin θ, r21 = cos θ sin φ, r22 = cos θ cos φ,
+  // r10 = cos θ sin ψ, r00 = cos θ cos ψ.
+  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+  if (std::abs(r(2, 0)) > 1.0 - 1e-12) {  // gimbal lock: roll folded into yaw
+    return Vec3(0.0, pitch, std::atan2(-r(0, 1), r(1, 1)));
+  }
+  return Vec3(std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0)));
+}
+
 }  // namespace insp::geometry

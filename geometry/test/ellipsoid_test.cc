@@ -142,3 +142,22 @@ TEST(Ellipsoid, ValidateNamesTheProblem) {
 
 }  // namespace
 }  // namespace insp::geometry
+
+namespace insp::geometry {
+namespace {
+
+TEST(Ellipsoid, RollPitchYawRoundTripsThroughTheRotation) {
+  for (const Vec3& rpy :
+       {Vec3(0.3, -0.2, 0.7), Vec3(-2.5, 1.2, -3.0), Vec3(0, 0, 0), Vec3(1.0, 0.0, 2.0)}) {
+    const Mat3 r = RotationFromRollPitchYaw(rpy.x(), rpy.y(), rpy.z());
+    const Vec3 back = RollPitchYawFromRotation(r);
+    EXPECT_LT((back - rpy).norm(), 1e-12) << rpy.transpose();
+  }
+  // At the gimbal lock the angles are not unique, but the rotation is.
+  const Mat3 lock = RotationFromRollPitchYaw(0.4, M_PI / 2, 0.1);
+  const Vec3 a = RollPitchYawFromRotation(lock);
+  EXPECT_LT((RotationFromRollPitchYaw(a.x(), a.y(), a.z()) - lock).norm(), 1e-9);
+}
+
+}  // namespace
+}  // namespace insp::geometry

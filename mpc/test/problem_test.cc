@@ -10,25 +10,36 @@ namespace {
 
 using Eigen::Vector3d;
 
+// A cube's +x face in front of the drone with one obstacle: the mesh, its index, the face's
+// triangles and the obstacle, shared by the derivative tests.
+struct FaceScene {
+  std::shared_ptr<const geometry::TriangleMesh> mesh = std::make_shared<geometry::TriangleMesh>(
+      geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
+  geometry::MeshIndex index{mesh, true};
+  std::vector<geometry::Triangle> face;
+  geometry::Ellipsoid obstacle;
+
+  explicit FaceScene(const Vector3d& obstacle_centre) {
+    for (const auto& t : mesh->triangles()) {
+      if (t.normal.x() > 0.99) face.push_back(t);
+    }
+    obstacle.centre = obstacle_centre;
+    obstacle.radii = Vector3d(0.3, 0.4, 0.9);
+  }
+};
+
 // Finite differences of f, g and of the Lagrangian's gradient against the exact sparse
 // derivatives, at random points near a hover trajectory in front of a cube face, with an
 // obstacle, the information cost of the face and a P2P target all active.
 TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
-  auto mesh = std::make_shared<const geometry::TriangleMesh>(
-      geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
-  const geometry::MeshIndex index(mesh, true);
-  std::vector<geometry::Triangle> face;
-  for (const auto& t : mesh->triangles()) {
-    if (t.normal.x() > 0.99) face.push_back(t);
-  }
-  geometry::Ellipsoid ob;
-  ob.centre = Vector3d(4.6, 0.8, 2.6);
-  ob.radii = Vector3d(0.3, 0.4, 0.9);
+  const FaceScene scene(Vector3d(4.6, 0.8, 2.6));
+  const geometry::MeshIndex& index = scene.index;
+  const geometry::Ellipsoid& ob = scene.obstacle;
   MpcOptions o;
   o.horizon = 5;
   o.information_all_stages = true;
   o.velocity_weight = 0.7;
-  const InformationCost info(face, {ob}, o.params);
+  const InformationCost info(scene.face, {ob}, o.params);
   State x0;
   x0 << 3.4, 0.1, 2.4, 0.2, -0.1, 0.05;
   MpcProblem p(o, &index, {ob}, &info, Vector3d(4.0, -0.5, 2.0), x0);
@@ -102,20 +113,13 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
 // information cost on every stage, P2P target) at a point where the closest mesh features
 // are faces (the mesh distance's curvature at edges is not modelled, see problem.cc).
 TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
-  auto mesh = std::make_shared<const geometry::TriangleMesh>(
-      geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
-  const geometry::MeshIndex index(mesh, true);
-  std::vector<geometry::Triangle> face;
-  for (const auto& t : mesh->triangles()) {
-    if (t.normal.x() > 0.99) face.push_back(t);
-  }
-  geometry::Ellipsoid ob;
-  ob.centre = Vector3d(5.6, 0.8, 2.6);
-  ob.radii = Vector3d(0.3, 0.4, 0.9);
+  const FaceScene scene(Vector3d(5.6, 0.8, 2.6));
+  const geometry::MeshIndex& index = scene.index;
+  const geometry::Ellipsoid& ob = scene.obstacle;
   MpcOptions o;
   o.horizon = 6;
   o.information_all_stages = true;
-  const InformationCost info(face, {ob}, o.params);
+  const InformationCost info(scene.face, {ob}, o.params);
   State x0;
   x0 << 4.0, 0.1, 2.4, 0.2, -0.1, 0.05;
   MpcProblem p(o, &index, {ob}, &info, Vector3d(4.5, -0.5, 2.0), x0);

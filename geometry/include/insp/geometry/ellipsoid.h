@@ -45,5 +45,7 @@ struct Ellipsoid {
 
 /// Rotation from roll, pitch, yaw (Z-Y-X, radians): R = Rz(yaw) Ry(pitch) Rx(roll).
 Mat3 RotationFromRollPitchYaw(double roll, double pitch, double yaw);
+/// The inverse: (roll, pitch, yaw) of a proper rotation, pitch in [−π/2, π/2].
+Vec3 RollPitchYawFromRotation(const Mat3& rotation);
 
 }  // namespace insp::geometry

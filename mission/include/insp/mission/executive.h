@@ -20,20 +20,11 @@
 #include "insp/mpc/controller.h"
 #include "insp/planner/plan.h"
 #include "insp/planner/planner.h"
+#include "insp/mission/events.h"
 
 namespace insp::mission {
 
 using geometry::Vec3;
-
-/// How the drone moves to the next view (thesis §6-2).
-enum class Method {
-  kP2p,      // fly to the global planner's viewpoint (6-6)
-  kOffline,  // optimise J statically first, then P2P to that point (Algorithm 2)
-  kOnline,   // the MPC minimises J while moving (Algorithm 3)
-};
-const char* ToString(Method m);
-/// "p2p", "offline", "online"; false for anything else.
-bool ParseMethod(const std::string& text, Method* out);
 
 struct ExecutiveOptions {
   Method method = Method::kOnline;
@@ -60,29 +51,6 @@ struct ExecutiveOptions {
   double time_budget_s = 3600.0;  // simulated mission time
 
   bool IsValid(std::string* why) const;
-};
-
-struct Event {
-  enum class Type {
-    kPhoto,            // triangles: newly covered; pose
-    kSegmentDone,      // segment: k
-    kObstacleLearned,  // detail: centre and radii
-    kRepairPlanned,    // triangles: what the repair views are for; detail: how many views
-    kInfeasible,       // triangles; detail: the reason
-    kMissionDone,      // detail: "complete" or "time budget spent"
-  };
-  Type type = Type::kPhoto;
-  double time_s = 0.0;
-  int segment = -1;
-  std::vector<int> triangles;
-  geometry::CameraPose pose;
-  std::string detail;
-};
-const char* ToString(Event::Type t);
-
-struct InfeasibleTriangle {
-  int triangle = -1;
-  std::string reason;
 };
 
 struct Command {

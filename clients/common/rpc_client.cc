@@ -1,0 +1,103 @@
+#include "rpc_client.h"
+
+#include <atomic>
+#include <chrono>
+#include <random>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+namespace insp::client {
+
+class RpcClient::Impl {
+ public:
+  Impl(const std::string& endpoint, double timeout_s, int retries)
+      : endpoint_(endpoint), timeout_s_(timeout_s), retries_(retries) {
+    std::random_device rd;
+    prefix_ = std::to_string(rd()) + "-";
+    Connect();
+  }
+
+  void Connect() {
+    socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
+    socket_->set(zmq::sockopt::linger, 0);
+    socket_->connect(endpoint_);
+  }
+
+  std::string NextId() { return prefix_ + std::to_string(++counter_); }
+
+  // Sends `bytes`, waits for a reply that `accept`s; reconnects and resends on timeout.
+  template <typename Accept>
+  std::string Exchange(const std::string& bytes, double timeout_s, int* retries_used,
+                       const Accept& accept) {
+    const double timeout = timeout_s > 0.0 ? timeout_s : timeout_s_;
+    for (int attempt = 0; attempt <= retries_; ++attempt) {
+      if (attempt > 0) {
+        ++*retries_used;
+        Connect();  // Lazy Pirate: a fresh socket, the same request
+      }
+      socket_->send(zmq::buffer(bytes), zmq::send_flags::none);
+      const auto deadline = std::chrono::steady_clock::now() +
+                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(timeout));
+      while (true) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            deadline - std::chrono::steady_clock::now());
+        if (left.count() <= 0) break;
+        zmq::pollitem_t item{socket_->handle(), 0, ZMQ_POLLIN, 0};
+        zmq::poll(&item, 1, left);
+        if (!(item.revents & ZMQ_POLLIN)) break;
+        std::vector<zmq::message_t> parts;
+        if (!zmq::recv_multipart(*socket_, std::back_inserter(parts))) continue;
+        if (parts.empty()) continue;
+        std::string reply = parts.back().to_string();
+        if (accept(reply)) return reply;  // else a stale reply of an earlier request
+      }
+    }
+    throw std::runtime_error("no reply from " + endpoint_ + " after " +
+                             std::to_string(retries_ + 1) + " attempts");
+  }
+
+ private:
+  zmq::context_t context_;
+  std::unique_ptr<zmq::socket_t> socket_;
+  std::string endpoint_, prefix_;
+  double timeout_s_;
+  int retries_;
+  std::atomic<uint64_t> counter_{0};
+};
+
+RpcClient::RpcClient(const std::string& endpoint, double timeout_s, int retries)
+    : impl_(std::make_unique<Impl>(endpoint, timeout_s, retries)) {}
+RpcClient::~RpcClient() = default;
+
+v1::ReplyEnvelope RpcClient::Exchange(const v1::RequestEnvelope& request, double timeout_s) {
+  const std::string id = request.request_id();
+  const std::string reply = impl_->Exchange(
+      request.SerializeAsString(), timeout_s, &retries_used_, [&](const std::string& bytes) {
+        v1::ReplyEnvelope r;
+        return r.ParseFromString(bytes) && (r.request_id() == id || r.request_id().empty());
+      });
+  v1::ReplyEnvelope r;
+  r.ParseFromString(reply);
+  return r;
+}
+
+std::string RpcClient::ExchangeBytes(const std::string& bytes, double timeout_s) {
+  return impl_->Exchange(bytes, timeout_s, &retries_used_, [](const std::string&) { return true; });
+}
+
+void RpcClient::Call(const std::string& method, const google::protobuf::Message& request,
+                     google::protobuf::Message* reply, double timeout_s) {
+  v1::RequestEnvelope e;
+  e.set_method(method);
+  e.set_request_id(impl_->NextId());
+  e.set_session(session_);
+  e.set_api_version(1);
+  e.set_payload(request.SerializeAsString());
+  const v1::ReplyEnvelope r = Exchange(e, timeout_s);
+  if (r.code() != v1::OK) throw RpcFailure(r.code(), r.message());
+  if (!reply->ParseFromString(r.payload()))
+    throw std::runtime_error(method + ": the reply is not a valid " + reply->GetTypeName());
+}
+
+}  // namespace insp::client

@@ -1,0 +1,55 @@
+// A client of inspectord: protobuf requests in the insp.v1 envelope over a ZeroMQ DEALER
+// socket, with the Lazy Pirate pattern: wait for the reply up to a timeout, then close the
+// socket, reconnect and resend the same request (same request_id, so the server answers a
+// retried request from its cache instead of running it twice), a given number of times.
+#pragma once
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include <google/protobuf/message.h>
+
+#include "insp/v1/common.pb.h"
+
+namespace insp::client {
+
+/// The server answered with an error status.
+class RpcFailure : public std::runtime_error {
+ public:
+  RpcFailure(v1::Code code, const std::string& message)
+      : std::runtime_error(v1::Code_Name(code) + ": " + message), code_(code) {}
+  v1::Code code() const { return code_; }
+
+ private:
+  v1::Code code_;
+};
+
+class RpcClient {
+ public:
+  RpcClient(const std::string& endpoint, double timeout_s = 10.0, int retries = 3);
+  ~RpcClient();
+  RpcClient(const RpcClient&) = delete;
+  RpcClient& operator=(const RpcClient&) = delete;
+
+  /// Calls `method` ("/insp.v1.Mission/Step"); throws RpcFailure for an error status and
+  /// std::runtime_error when no reply came after the retries.
+  void Call(const std::string& method, const google::protobuf::Message& request,
+            google::protobuf::Message* reply, double timeout_s = 0.0);
+  /// The raw exchange: an envelope out, the reply envelope back (no status check).
+  v1::ReplyEnvelope Exchange(const v1::RequestEnvelope& request, double timeout_s = 0.0);
+  /// Sends raw bytes as one frame and returns the raw reply (for tests of bad input).
+  std::string ExchangeBytes(const std::string& bytes, double timeout_s = 0.0);
+
+  void set_session(const std::string& session) { session_ = session; }
+  const std::string& session() const { return session_; }
+  int retries_used() const { return retries_used_; }
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+  std::string session_;
+  int retries_used_ = 0;
+};
+
+}  // namespace insp::client

@@ -1,0 +1,226 @@
+// insp-sim: the simulator loop of SPEC §2 over sockets. It holds the true world (all of the
+// scene's obstacles), integrates the true dynamics, reports obstacles within sensor range,
+// asks inspectord for each command at 20 Hz of simulated time and applies it after the
+// measured solve time, takes the photos the server asks for on the true world, and writes
+// the mission report.
+//   insp-sim --server tcp://127.0.0.1:5555 --scene cube-clutter --method online [--report DIR]
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+
+#include "insp/geometry/world.h"
+#include "insp/mission/report.h"
+#include "insp/mission/simulator.h"
+#include "insp/v1/mission.pb.h"
+#include "insp/v1/world.pb.h"
+#include "rpc_client.h"
+
+namespace {
+
+using insp::geometry::Vec3;
+
+void ToProto(const Vec3& v, insp::v1::Vec3* out) {
+  out->set_x(v.x());
+  out->set_y(v.y());
+  out->set_z(v.z());
+}
+
+insp::mission::Event::Type EventType(const std::string& name) {
+  using T = insp::mission::Event::Type;
+  for (T t : {T::kPhoto, T::kSegmentDone, T::kObstacleLearned, T::kRepairPlanned, T::kInfeasible,
+              T::kMissionDone}) {
+    if (name == insp::mission::ToString(t)) return t;
+  }
+  return T::kPhoto;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"insp-sim: a simulated drone flying a mission planned by inspectord"};
+  std::string server = "tcp://127.0.0.1:5555", scene, method = "online", report_dir;
+  double timeout_s = 10.0, time_budget_s = 3600.0, wind = 0.0;
+  int retries = 3;
+  unsigned seed = 1;
+  bool known = false, quiet = false;
+  app.add_option("--server", server, "inspectord endpoint")->capture_default_str();
+  app.add_option("--scene", scene, "built-in scene (the server loads it; this holds the truth)")
+      ->required();
+  app.add_option("--method", method, "p2p, offline or online")->capture_default_str();
+  app.add_option("--report", report_dir, "write report.json here");
+  app.add_option("--timeout", timeout_s, "seconds to wait for a reply before retrying")
+      ->capture_default_str();
+  app.add_option("--retries", retries, "retries of a request")->capture_default_str();
+  app.add_option("--time-budget", time_budget_s, "simulated seconds")->capture_default_str();
+  app.add_option("--wind", wind, "wind force std per axis (N)")->capture_default_str();
+  app.add_option("--seed", seed, "wind seed")->capture_default_str();
+  app.add_flag("--known-obstacles", known, "the server knows the scene's obstacles");
+  app.add_flag("--quiet", quiet, "no progress line");
+  CLI11_PARSE(app, argc, argv);
+  insp::v1::Method m;
+  if (method == "p2p") {
+    m = insp::v1::P2P;
+  } else if (method == "offline") {
+    m = insp::v1::OFFLINE;
+  } else if (method == "online") {
+    m = insp::v1::ONLINE;
+  } else {
+    std::cerr << "insp-sim: error: method '" << method << "': use p2p, offline or online\n";
+    return 2;
+  }
+  try {
+    insp::client::RpcClient rpc(server, timeout_s, retries);
+    insp::v1::LoadSceneRequest load;
+    load.set_scene(scene);
+    load.set_obstacles_known(known);
+    insp::v1::WorldInfo info;
+    rpc.Call("/insp.v1.World/LoadScene", load, &info, 120.0);
+    insp::v1::StartRequest start;
+    start.set_method(m);
+    start.set_time_budget_s(time_budget_s);
+    insp::v1::StartReply started;
+    rpc.Call("/insp.v1.Mission/Start", start, &started, 600.0);  // plans the world first
+    rpc.set_session(started.session());
+
+    auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld(scene));
+    insp::mission::SimulatorOptions so;
+    so.wind_force_sigma_n = wind;
+    so.seed = seed;
+    insp::mpc::State x0 = insp::mpc::State::Zero();
+    x0.head<3>() = Vec3(started.home().x(), started.home().y(), started.home().z());
+    insp::mission::Simulator sim(truth, x0, so);
+    insp::geometry::CoverageOptions coverage;  // the frustum camera the planner plans with
+    coverage.camera = insp::geometry::CameraModel::kFrustum;
+
+    insp::mission::MissionReport report;
+    report.scene = scene;
+    report.method = method;
+    report.segments = started.segments();
+    std::vector<double> solve_ms;
+    std::optional<insp::geometry::Photo> pending;
+    double next_sample = 0.0, last_photo = 0.0, coverage_pct = 0.0;
+    const double h = started.period_s();
+    while (true) {
+      const std::vector<int> sensed = sim.NewlySensed();
+      if (!sensed.empty()) {
+        insp::v1::ReportObstaclesRequest r;
+        for (int q : sensed) {
+          const insp::geometry::Ellipsoid& e = truth->obstacles[static_cast<size_t>(q)];
+          insp::v1::Ellipsoid* out = r.add_obstacles();
+          ToProto(e.centre, out->mutable_centre());
+          ToProto(e.radii, out->mutable_radii());
+          const insp::geometry::Vec3 rpy = insp::geometry::RollPitchYawFromRotation(e.rotation);
+          ToProto(rpy, out->mutable_rpy());
+        }
+        insp::v1::ReportObstaclesReply known_reply;
+        rpc.Call("/insp.v1.Mission/ReportObstacles", r, &known_reply);
+      }
+      insp::v1::StepRequest step;
+      step.set_time_s(sim.time());
+      ToProto(sim.state().head<3>(), step.mutable_state()->mutable_position());
+      ToProto(sim.state().tail<3>(), step.mutable_state()->mutable_velocity());
+      if (pending) {
+        for (int t : pending->triangles) step.mutable_photo()->add_triangles(t);
+        pending.reset();
+      }
+      insp::v1::StepReply cmd;
+      rpc.Call("/insp.v1.Mission/Step", step, &cmd);
+      for (const insp::v1::Event& e : cmd.events()) {
+        insp::mission::Event ev;
+        ev.type = EventType(e.type());
+        ev.time_s = e.time_s();
+        ev.segment = e.segment();
+        ev.triangles.assign(e.triangles().begin(), e.triangles().end());
+        ev.detail = e.detail();
+        if (ev.type == insp::mission::Event::Type::kMissionDone) report.end = ev.detail;
+        if (ev.type == insp::mission::Event::Type::kObstacleLearned) ++report.obstacles_learned;
+        if (ev.type == insp::mission::Event::Type::kRepairPlanned) ++report.repairs;
+        report.events.push_back(std::move(ev));
+      }
+      coverage_pct = cmd.coverage_gp_pct();
+      if (cmd.done()) break;
+      solve_ms.push_back(1e3 * cmd.solve_time_s());
+      report.solve_us.push_back(static_cast<int>(std::lround(1e6 * cmd.solve_time_s())));
+      if (cmd.take_photo()) {
+        insp::geometry::CameraPose pose;
+        pose.position = Vec3(cmd.photo().position().x(), cmd.photo().position().y(),
+                             cmd.photo().position().z());
+        pose.yaw = cmd.photo().yaw();
+        pose.pitch = cmd.photo().pitch();
+        pending = sim.TakePhoto(pose, coverage);
+        last_photo = sim.time();
+        // The photo's pose, for the report (the server's event carries no pose).
+        insp::mission::Event ev;
+        ev.type = insp::mission::Event::Type::kPhoto;
+        ev.time_s = sim.time();
+        ev.segment = cmd.segment();
+        ev.pose = pose;
+        ev.triangles = pending->triangles;
+        ev.detail = "taken by the simulator";
+        report.events.push_back(std::move(ev));
+      }
+      sim.Command(insp::mpc::Input(cmd.thrust_n(), cmd.roll(), cmd.pitch()), cmd.solve_time_s());
+      sim.Advance(h);
+      if (sim.time() >= next_sample) {
+        insp::mission::MissionSample s;
+        s.time_s = sim.time();
+        s.coverage_gp_pct = coverage_pct;
+        s.mesh_clearance_m = sim.mesh_clearance();
+        s.obstacle_clearance_m = std::min(sim.obstacle_clearance(), 1e3);
+        s.segment = cmd.segment();
+        s.position = sim.state().head<3>();
+        report.timeline.push_back(s);
+        next_sample += 0.5;
+        if (!quiet) {
+          std::cerr << "\r" << std::fixed << std::setprecision(1) << scene << " " << method
+                    << "  t " << sim.time() << " s  segment " << cmd.segment() + 1 << "/"
+                    << started.segments() << "  coverage " << coverage_pct << " %   " << std::flush;
+        }
+      }
+    }
+    if (!quiet) std::cerr << "\n";
+    insp::v1::ReportReply final_report;
+    rpc.Call("/insp.v1.Mission/Report", insp::v1::ReportRequest{}, &final_report);
+    insp::v1::StopReply stopped;
+    rpc.Call("/insp.v1.Mission/Stop", insp::v1::StopRequest{}, &stopped);
+    report.coverage_gp_pct = final_report.coverage_gp_pct();
+    report.coverage_feasible_pct = final_report.coverage_feasible_pct();
+    report.coverage_mesh_pct = final_report.coverage_mesh_pct();
+    report.infeasible_triangles = final_report.infeasible_triangles();
+    report.score = final_report.score();
+    report.photos = final_report.photos();
+    report.complete = report.end == "complete" && report.coverage_feasible_pct >= 100.0 - 1e-9;
+    report.duration_s = last_photo;
+    report.collisions = sim.collisions();
+    report.ground_contacts = sim.ground_contacts();
+    report.min_mesh_clearance_m = sim.min_mesh_clearance();
+    report.min_obstacle_clearance_m = std::min(sim.min_obstacle_clearance(), 1e3);
+    if (!solve_ms.empty()) {
+      std::sort(solve_ms.begin(), solve_ms.end());
+      auto at = [&](double q) {
+        return solve_ms[std::min(solve_ms.size() - 1, static_cast<size_t>(q * solve_ms.size()))];
+      };
+      report.solve.median_ms = at(0.5);
+      report.solve.p99_ms = at(0.99);
+      report.solve.max_ms = solve_ms.back();
+      report.solve.count = static_cast<int>(solve_ms.size());
+    }
+    if (!report_dir.empty()) {
+      std::filesystem::create_directories(report_dir);
+      std::ofstream(report_dir + "/report.json") << insp::mission::ReportToJson(report);
+    }
+    std::cout << std::fixed << std::setprecision(1) << scene << " " << method << ": "
+              << (report.complete ? "complete" : report.end) << ", coverage "
+              << report.coverage_gp_pct << " % of M_gp (" << report.coverage_feasible_pct
+              << " % of the feasible set), " << report.duration_s << " s, " << report.collisions
+              << " collisions, solve median " << std::setprecision(2) << report.solve.median_ms
+              << " ms p99 " << report.solve.p99_ms << " ms, retries " << rpc.retries_used()
+              << (report_dir.empty() ? "" : ", report " + report_dir + "/report.json") << "\n";
+    return report.complete && report.collisions == 0 ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::cerr << "insp-sim: error: " << e.what() << "\n";
+    return 1;
+  }
+}

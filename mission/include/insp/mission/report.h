@@ -1,0 +1,50 @@
+// The report of a mission (thesis §6-3, Chapter 7): coverage, duration, collisions,
+// clearances, score (4-20), solve times, events and a timeline; written as report.json.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "insp/mission/events.h"
+
+namespace insp::mission {
+
+struct MissionSample {
+  double time_s = 0.0;
+  double coverage_gp_pct = 0.0;
+  double score = 0.0;
+  double mesh_clearance_m = 0.0;      // drone sphere to the mesh (truth)
+  double obstacle_clearance_m = 0.0;  // drone sphere to the nearest true obstacle
+  double solve_ms = 0.0;              // the longest solve since the previous sample
+  int segment = 0;
+  Vec3 position = Vec3::Zero();
+};
+
+struct SolveStats {
+  double median_ms = 0.0, p99_ms = 0.0, max_ms = 0.0;
+  int count = 0, fallbacks = 0;
+};
+
+struct MissionReport {
+  std::string scene, method, end;
+  bool complete = false;  // every feasible triangle of M_gp covered
+  double coverage_gp_pct = 0.0, coverage_feasible_pct = 0.0, coverage_mesh_pct = 0.0;
+  int infeasible_triangles = 0;
+  double duration_s = 0.0;  // simulated time to the end of the mission (its last photo)
+  int collisions = 0, ground_contacts = 0;
+  double min_obstacle_clearance_m = 0.0, min_mesh_clearance_m = 0.0;
+  double score = 0.0;  // accumulated (4-20)
+  SolveStats solve;
+  int photos = 0, segments = 0, obstacles_learned = 0, repairs = 0;
+  double settling_rmse_m = 0.0;  // RMS distance from the photo position over the window before
+  double wall_time_s = 0.0;
+  std::vector<MissionSample> timeline;
+  std::vector<Event> events;
+  std::vector<InfeasibleTriangle> infeasible;
+  std::vector<int> solve_us;  // every solve time (µs), for box plots
+};
+
+/// report.json: every field of MissionReport (timeline as columns).
+std::string ReportToJson(const MissionReport& report);
+
+}  // namespace insp::mission

@@ -1,0 +1,45 @@
+#include "insp/mission/events.h"
+
+namespace insp::mission {
+
+const char* ToString(Method m) {
+  switch (m) {
+    case Method::kP2p:
+      return "p2p";
+    case Method::kOffline:
+      return "offline";
+    case Method::kOnline:
+      return "online";
+  }
+  return "unknown";
+}
+
+bool ParseMethod(const std::string& text, Method* out) {
+  for (Method m : {Method::kP2p, Method::kOffline, Method::kOnline}) {
+    if (text == ToString(m)) {
+      *out = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+const char* ToString(Event::Type t) {
+  switch (t) {
+    case Event::Type::kPhoto:
+      return "photo";
+    case Event::Type::kSegmentDone:
+      return "segment_done";
+    case Event::Type::kObstacleLearned:
+      return "obstacle_learned";
+    case Event::Type::kRepairPlanned:
+      return "repair_planned";
+    case Event::Type::kInfeasible:
+      return "infeasible";
+    case Event::Type::kMissionDone:
+      return "mission_done";
+  }
+  return "unknown";
+}
+
+}  // namespace insp::mission

@@ -1,0 +1,76 @@
+#include "insp/mission/report.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace insp::mission {
+
+std::string ReportToJson(const MissionReport& r) {
+  using nlohmann::json;
+  json timeline = {{"time_s", json::array()},
+                   {"coverage_gp_pct", json::array()},
+                   {"score", json::array()},
+                   {"mesh_clearance_m", json::array()},
+                   {"obstacle_clearance_m", json::array()},
+                   {"solve_ms", json::array()},
+                   {"segment", json::array()},
+                   {"position", json::array()}};
+  for (const MissionSample& s : r.timeline) {
+    timeline["time_s"].push_back(s.time_s);
+    timeline["coverage_gp_pct"].push_back(s.coverage_gp_pct);
+    timeline["score"].push_back(s.score);
+    timeline["mesh_clearance_m"].push_back(s.mesh_clearance_m);
+    timeline["obstacle_clearance_m"].push_back(s.obstacle_clearance_m);
+    timeline["solve_ms"].push_back(s.solve_ms);
+    timeline["segment"].push_back(s.segment);
+    timeline["position"].push_back({s.position.x(), s.position.y(), s.position.z()});
+  }
+  json events = json::array();
+  for (const Event& e : r.events) {
+    json j = {{"type", ToString(e.type)}, {"time_s", e.time_s}, {"segment", e.segment}};
+    if (!e.triangles.empty()) j["triangles"] = e.triangles;
+    if (!e.detail.empty()) j["detail"] = e.detail;
+    if (e.type == Event::Type::kPhoto) {
+      j["pose"] = {{"position", {e.pose.position.x(), e.pose.position.y(), e.pose.position.z()}},
+                   {"yaw_deg", e.pose.yaw * 180.0 / M_PI},
+                   {"pitch_deg", e.pose.pitch * 180.0 / M_PI}};
+    }
+    events.push_back(j);
+  }
+  json infeasible = json::array();
+  for (const InfeasibleTriangle& t : r.infeasible)
+    infeasible.push_back({{"triangle", t.triangle}, {"reason", t.reason}});
+  const json out = {{"scene", r.scene},
+                    {"method", r.method},
+                    {"end", r.end},
+                    {"complete", r.complete},
+                    {"coverage_gp_pct", r.coverage_gp_pct},
+                    {"coverage_feasible_pct", r.coverage_feasible_pct},
+                    {"coverage_mesh_pct", r.coverage_mesh_pct},
+                    {"infeasible_triangles", r.infeasible_triangles},
+                    {"duration_s", r.duration_s},
+                    {"collisions", r.collisions},
+                    {"ground_contacts", r.ground_contacts},
+                    {"min_obstacle_clearance_m", r.min_obstacle_clearance_m},
+                    {"min_mesh_clearance_m", r.min_mesh_clearance_m},
+                    {"score", r.score},
+                    {"solve_ms",
+                     {{"median", r.solve.median_ms},
+                      {"p99", r.solve.p99_ms},
+                      {"max", r.solve.max_ms},
+                      {"count", r.solve.count},
+                      {"fallbacks", r.solve.fallbacks}}},
+                    {"photos", r.photos},
+                    {"segments", r.segments},
+                    {"obstacles_learned", r.obstacles_learned},
+                    {"repairs", r.repairs},
+                    {"settling_rmse_m", r.settling_rmse_m},
+                    {"wall_time_s", r.wall_time_s},
+                    {"timeline", timeline},
+                    {"events", events},
+                    {"infeasible", infeasible},
+                    {"solve_us", r.solve_us}};
+  return out.dump(1) + "\n";
+}
+
+}  // namespace insp::mission

@@ -1,0 +1,46 @@
+// inspectord's server (SPEC §2, §5.5): a ZeroMQ ROUTER frontend for DEALER/REQ clients, a
+// worker pool, a dispatcher driven by the protobuf service descriptors, sessions (one per
+// mission, idle timeout), de-duplication of retried requests by request_id, and clear error
+// replies (gRPC status codes) for every bad input; the world is loaded once and shared
+// read-only by all sessions.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+namespace insp::service {
+
+struct ServerConfig {
+  std::string endpoint = "tcp://127.0.0.1:5555";  // "tcp://127.0.0.1:*" picks a free port
+  int workers = 4;
+  double session_idle_s = 300.0;         // a session unused this long is dropped
+  size_t max_message_bytes = 64u << 20;  // larger requests get RESOURCE_EXHAUSTED
+  int max_sessions = 64;
+  std::string scene;  // loaded at start (empty: none until LoadScene)
+
+  bool IsValid(std::string* why) const;
+};
+
+/// Reads a YAML config file (every field of ServerConfig; unknown keys are errors).
+ServerConfig ReadServerConfig(const std::string& path);
+
+class Server {
+ public:
+  /// Binds the endpoint. Throws std::runtime_error when it cannot (naming the endpoint).
+  explicit Server(const ServerConfig& config);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  /// The endpoint actually bound (the port resolved).
+  std::string endpoint() const;
+  /// Serves until `stop` becomes true (checked every 100 ms), then drains and returns.
+  void Serve(const std::atomic<bool>& stop);
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace insp::service

@@ -1,0 +1,67 @@
+// The handlers of World, Planner, Mission and Health, and the state they share: the loaded
+// world (replaced as a whole, shared read-only), plans, and the mission sessions.
+#pragma once
+
+#include <chrono>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "dispatcher.h"
+#include "insp/geometry/world.h"
+#include "insp/mission/executive.h"
+#include "insp/planner/plan.h"
+#include "insp/service/server.h"
+
+namespace insp::service {
+
+using Clock = std::chrono::steady_clock;
+
+struct LoadedWorld {
+  uint64_t id = 0;
+  std::shared_ptr<const geometry::World> world;  // what the planner and executives know
+  std::shared_ptr<const planner::Plan> plan;     // the default plan, computed on first use
+};
+
+struct Session {
+  std::mutex mutex;  // one request of a session at a time
+  std::shared_ptr<const LoadedWorld> world;
+  std::unique_ptr<mission::Executive> executive;
+  Clock::time_point last_used;
+  // Replies of recent requests by request_id: a retried request gets the same reply.
+  std::list<std::pair<std::string, std::string>> replies;
+};
+
+class ServiceState {
+ public:
+  explicit ServiceState(const ServerConfig& config);
+  void Register(Dispatcher* d);
+
+  /// The reply cached for a retried request of a session (empty when none).
+  bool CachedReply(const std::string& session, const std::string& request_id, std::string* reply);
+  void CacheReply(const std::string& session, const std::string& request_id,
+                  const std::string& reply);
+  /// Drops sessions idle for longer than the configured timeout.
+  void ExpireSessions();
+  int sessions() const;
+  void LoadScene(const std::string& scene, bool obstacles_known);
+
+ private:
+  std::shared_ptr<const LoadedWorld> CurrentWorld() const;
+  std::shared_ptr<Session> FindSession(const std::string& token);
+  std::shared_ptr<const planner::Plan> PlanFor(const std::shared_ptr<const LoadedWorld>& w,
+                                               uint64_t plan_id);
+
+  ServerConfig config_;
+  Clock::time_point started_ = Clock::now();
+  mutable std::mutex mutex_;  // world_, plans_, sessions_
+  std::shared_ptr<const LoadedWorld> world_;
+  uint64_t next_world_id_ = 1, next_plan_id_ = 1;
+  std::map<uint64_t, std::pair<uint64_t, std::shared_ptr<const planner::Plan>>> plans_;
+  std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::mutex plan_mutex_;  // one default plan computation at a time
+};
+
+}  // namespace insp::service

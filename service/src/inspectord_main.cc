@@ -1,0 +1,44 @@
+// inspectord: the inspection planning server (SPEC §2).
+//   inspectord [--config FILE] [--endpoint tcp://127.0.0.1:5555] [--workers N] [--scene NAME]
+// Prints "inspectord listening on ENDPOINT" once bound; SIGTERM or SIGINT stop it cleanly.
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <iostream>
+
+#include "insp/service/server.h"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"inspectord: the inspection planning server"};
+  std::string config_file, endpoint, scene;
+  int workers = 0;
+  double idle = 0.0;
+  app.add_option("--config", config_file, "YAML config file (every setting below, and more)");
+  app.add_option("--endpoint", endpoint, "tcp://HOST:PORT (default tcp://127.0.0.1:5555)");
+  app.add_option("--workers", workers, "worker threads (default 4)");
+  app.add_option("--scene", scene, "built-in scene to load at start");
+  app.add_option("--session-idle", idle, "seconds before an idle session is dropped");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    insp::service::ServerConfig c;
+    if (!config_file.empty()) c = insp::service::ReadServerConfig(config_file);
+    if (!endpoint.empty()) c.endpoint = endpoint;
+    if (workers > 0) c.workers = workers;
+    if (!scene.empty()) c.scene = scene;
+    if (idle > 0.0) c.session_idle_s = idle;
+    std::signal(SIGTERM, OnSignal);
+    std::signal(SIGINT, OnSignal);
+    insp::service::Server server(c);
+    std::cout << "inspectord listening on " << server.endpoint() << std::endl;
+    server.Serve(g_stop);
+    std::cout << "inspectord stopped" << std::endl;
+  } catch (const std::exception& e) {
+    std::cerr << "inspectord: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,249 @@
+#include "insp/service/server.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <condition_variable>
+#include <deque>
+#include <iostream>
+#include <thread>
+#include <vector>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+#include "dispatcher.h"
+#include "handlers.h"
+
+namespace insp::service {
+namespace {
+
+constexpr const char* kReplies = "inproc://replies";
+
+struct Job {
+  std::vector<zmq::message_t> route;  // identity (and the REQ delimiter), echoed back
+  std::string payload;
+};
+
+std::string ErrorReply(const std::string& request_id, v1::Code code, const std::string& message) {
+  v1::ReplyEnvelope r;
+  r.set_request_id(request_id);
+  r.set_code(code);
+  r.set_message(message);
+  return r.SerializeAsString();
+}
+
+}  // namespace
+
+bool ServerConfig::IsValid(std::string* why) const {
+  if (endpoint.rfind("tcp://", 0) != 0 && endpoint.rfind("ipc://", 0) != 0) {
+    *why = "endpoint '" + endpoint + "' must be tcp://HOST:PORT or ipc://PATH";
+    return false;
+  }
+  if (workers < 1 || workers > 64) {
+    *why = "workers (" + std::to_string(workers) + ") must be in [1, 64]";
+    return false;
+  }
+  if (!(session_idle_s > 0.0)) {
+    *why = "session_idle_s must be > 0";
+    return false;
+  }
+  if (max_message_bytes < 1024) {
+    *why = "max_message_bytes must be >= 1024";
+    return false;
+  }
+  if (max_sessions < 1) {
+    *why = "max_sessions must be >= 1";
+    return false;
+  }
+  return true;
+}
+
+ServerConfig ReadServerConfig(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(path + ": " + e.what());
+  }
+  ServerConfig c;
+  if (!root || root.IsNull()) return c;
+  if (!root.IsMap()) throw std::invalid_argument(path + ": expected a map of settings");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    try {
+      if (key == "endpoint") {
+        c.endpoint = kv.second.as<std::string>();
+      } else if (key == "workers") {
+        c.workers = kv.second.as<int>();
+      } else if (key == "session_idle_s") {
+        c.session_idle_s = kv.second.as<double>();
+      } else if (key == "max_message_bytes") {
+        c.max_message_bytes = kv.second.as<size_t>();
+      } else if (key == "max_sessions") {
+        c.max_sessions = kv.second.as<int>();
+      } else if (key == "scene") {
+        c.scene = kv.second.as<std::string>();
+      } else {
+        throw std::invalid_argument(path + ": unknown setting '" + key + "'");
+      }
+    } catch (const YAML::Exception& e) {
+      throw std::invalid_argument(path + ": bad value for '" + key + "': " + e.what());
+    }
+  }
+  return c;
+}
+
+class Server::Impl {
+ public:
+  explicit Impl(const ServerConfig& config)
+      : config_(config),
+        state_(config),
+        frontend_(context_, zmq::socket_type::router),
+        replies_(context_, zmq::socket_type::pull) {
+    std::string why;
+    if (!config.IsValid(&why)) throw std::invalid_argument("server config: " + why);
+    state_.Register(&dispatcher_);
+    // A hard stop far above the limit (libzmq drops such a peer); between the two the
+    // request is answered with RESOURCE_EXHAUSTED.
+    frontend_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(4 * config.max_message_bytes));
+    frontend_.set(zmq::sockopt::linger, 0);
+    frontend_.set(zmq::sockopt::router_mandatory, 0);
+    try {
+      frontend_.bind(config.endpoint);
+    } catch (const zmq::error_t& e) {
+      throw std::runtime_error("cannot bind " + config.endpoint + ": " + e.what());
+    }
+    endpoint_ = frontend_.get(zmq::sockopt::last_endpoint);
+    replies_.bind(kReplies);
+  }
+
+  std::string endpoint() const { return endpoint_; }
+
+  void Serve(const std::atomic<bool>& stop) {
+    std::vector<std::thread> workers;
+    for (int i = 0; i < config_.workers; ++i) workers.emplace_back([this] { Work(); });
+    auto last_sweep = Clock::now();
+    while (!stop) {
+      zmq::pollitem_t items[] = {{frontend_.handle(), 0, ZMQ_POLLIN, 0},
+                                 {replies_.handle(), 0, ZMQ_POLLIN, 0}};
+      try {
+        zmq::poll(items, 2, std::chrono::milliseconds(100));
+      } catch (const zmq::error_t& e) {
+        if (e.num() == EINTR) continue;  // a signal: check `stop`
+        throw;
+      }
+      if (items[0].revents & ZMQ_POLLIN) Receive();
+      if (items[1].revents & ZMQ_POLLIN) {
+        std::vector<zmq::message_t> parts;
+        if (zmq::recv_multipart(replies_, std::back_inserter(parts)))
+          zmq::send_multipart(frontend_, parts, zmq::send_flags::dontwait);
+      }
+      if (Clock::now() - last_sweep > std::chrono::seconds(1)) {
+        state_.ExpireSessions();
+        last_sweep = Clock::now();
+      }
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stopping_ = true;
+    }
+    cv_.notify_all();
+    for (std::thread& t : workers) t.join();
+    // Replies of the requests finished while stopping.
+    std::vector<zmq::message_t> parts;
+    while (zmq::recv_multipart(replies_, std::back_inserter(parts), zmq::recv_flags::dontwait)) {
+      zmq::send_multipart(frontend_, parts, zmq::send_flags::dontwait);
+      parts.clear();
+    }
+  }
+
+ private:
+  void Receive() {
+    std::vector<zmq::message_t> parts;
+    if (!zmq::recv_multipart(frontend_, std::back_inserter(parts), zmq::recv_flags::dontwait))
+      return;
+    if (parts.size() < 2) return;  // no identity: nothing to answer
+    Job job;
+    job.payload = parts.back().to_string();
+    parts.pop_back();
+    job.route = std::move(parts);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      jobs_.push_back(std::move(job));
+    }
+    cv_.notify_one();
+  }
+
+  void Work() {
+    zmq::socket_t out(context_, zmq::socket_type::push);
+    out.connect(kReplies);
+    while (true) {
+      Job job;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
+        if (jobs_.empty()) return;
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      }
+      const std::string reply = Handle(job.payload);
+      for (zmq::message_t& m : job.route) out.send(m, zmq::send_flags::sndmore);
+      out.send(zmq::buffer(reply), zmq::send_flags::none);
+    }
+  }
+
+  std::string Handle(const std::string& payload) {
+    if (payload.size() > config_.max_message_bytes) {
+      return ErrorReply("", v1::RESOURCE_EXHAUSTED,
+                        "request of " + std::to_string(payload.size()) + " bytes exceeds the " +
+                            std::to_string(config_.max_message_bytes) + "-byte limit");
+    }
+    v1::RequestEnvelope request;
+    if (!request.ParseFromString(payload) || request.method().empty()) {
+      return ErrorReply("", v1::INVALID_ARGUMENT,
+                        "the frame is not an insp.v1.RequestEnvelope with a method");
+    }
+    if (request.api_version() != 1) {
+      return ErrorReply(request.request_id(), v1::FAILED_PRECONDITION,
+                        "api_version " + std::to_string(request.api_version()) +
+                            " is not supported (this server speaks 1)");
+    }
+    std::string cached;
+    if (!request.session().empty() &&
+        state_.CachedReply(request.session(), request.request_id(), &cached))
+      return cached;  // a retry: the same reply, the request is not run twice
+    v1::ReplyEnvelope reply;
+    reply.set_request_id(request.request_id());
+    CallContext context{request.session(), request.request_id()};
+    try {
+      reply.set_payload(dispatcher_.Call(request.method(), request.payload(), context));
+      reply.set_code(v1::OK);
+    } catch (const RpcError& e) {
+      reply.set_code(e.code());
+      reply.set_message(e.what());
+    } catch (const std::exception& e) {
+      reply.set_code(v1::INTERNAL);
+      reply.set_message(std::string("internal error: ") + e.what());
+    }
+    std::string out = reply.SerializeAsString();
+    if (!request.session().empty()) state_.CacheReply(request.session(), request.request_id(), out);
+    return out;
+  }
+
+  ServerConfig config_;
+  ServiceState state_;
+  Dispatcher dispatcher_;
+  zmq::context_t context_;
+  zmq::socket_t frontend_, replies_;
+  std::string endpoint_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Job> jobs_;
+  bool stopping_ = false;
+};
+
+Server::Server(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+Server::~Server() = default;
+std::string Server::endpoint() const { return impl_->endpoint(); }
+void Server::Serve(const std::atomic<bool>& stop) { impl_->Serve(stop); }
+
+}  // namespace insp::service
