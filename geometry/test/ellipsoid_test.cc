@@ -153,10 +153,11 @@ TEST(Ellipsoid, RollPitchYawRoundTripsThroughTheRotation) {
     const Vec3 back = RollPitchYawFromRotation(r);
     EXPECT_LT((back - rpy).norm(), 1e-12) << rpy.transpose();
   }
-  // At the gimbal lock the angles are not unique, but the rotation is.
+  // At the gimbal lock the angles are not unique, but the rotation is (to √ε: the pitch
+  // comes from asin near ±1).
   const Mat3 lock = RotationFromRollPitchYaw(0.4, M_PI / 2, 0.1);
   const Vec3 a = RollPitchYawFromRotation(lock);
-  EXPECT_LT((RotationFromRollPitchYaw(a.x(), a.y(), a.z()) - lock).norm(), 1e-9);
+  EXPECT_LT((RotationFromRollPitchYaw(a.x(), a.y(), a.z()) - lock).norm(), 1e-6);
 }
 
 }  // namespace

@@ -213,6 +213,8 @@ std::mutex& IpoptMutex() {
 }
 
 int IpoptDerivativeCheck(MpcProblem* problem, const std::vector<double>& z0, std::string* log) {
+  // One lock for the whole check: the application is created, run and released under it.
+  const std::lock_guard<std::mutex> lock(IpoptMutex());
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Jnlst()->DeleteAllJournals();
   std::string text;
@@ -229,10 +231,8 @@ int IpoptDerivativeCheck(MpcProblem* problem, const std::vector<double>& z0, std
   start.z = z0;
   Ipopt::SmartPtr<Adapter> adapter = new Adapter(problem);
   adapter->Prepare(&start, Clock::now() + std::chrono::seconds(60));
-  {
-    std::lock_guard<std::mutex> lock(internal::IpoptMutex());
-    app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(adapter)));
-  }
+  app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(adapter)));
+  app = nullptr;
   *log += text;
   if (text.find("No errors detected by derivative checker") != std::string::npos) return 0;
   std::smatch match;
@@ -372,11 +372,17 @@ MpcController::MpcController(const MpcOptions& options,
   impl_->options = options;
   impl_->mesh = std::move(mesh);
   SetObstacles(std::move(obstacles));
+  std::lock_guard<std::mutex> lock(internal::IpoptMutex());
   impl_->cold = MakeApplication(options, /*warm=*/false);
   impl_->warm = MakeApplication(options, /*warm=*/true);
 }
 
-MpcController::~MpcController() = default;
+MpcController::~MpcController() {
+  std::lock_guard<std::mutex> lock(internal::IpoptMutex());
+  impl_->cold = nullptr;
+  impl_->warm = nullptr;
+  impl_->adapter = nullptr;
+}
 
 void MpcController::SetInformation(std::shared_ptr<const InformationCost> information) {
   impl_->information = std::move(information);

@@ -16,9 +16,21 @@
 
 namespace insp::mpc::internal {
 
-/// MUMPS in Debian's Ipopt 3.11.9 is not thread-safe: every Ipopt solve in the process holds
-/// this lock.
+/// MUMPS in Debian's Ipopt 3.11.9 is not thread-safe (nor, it turned out, is creating and
+/// initialising applications concurrently with a solve): every Ipopt call in the process —
+/// creating, initialising, optimising and releasing an application, whose release runs
+/// MUMPS' JOB = −2 — holds this lock.
 std::mutex& IpoptMutex();
+
+/// Releases an Ipopt object under the lock (a scope guard for locals).
+template <typename T>
+struct ReleaseUnderIpoptLock {
+  T& object;
+  ~ReleaseUnderIpoptLock() {
+    std::lock_guard<std::mutex> lock(IpoptMutex());
+    object = nullptr;
+  }
+};
 
 /// The repulsive potential φ(d) of (4-25)/(4-27) with dφ/dd and d²φ/dd².
 struct Potential {

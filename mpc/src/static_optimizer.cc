@@ -200,15 +200,20 @@ StaticResult OptimiseViewpoint(const InformationCost& information, const geometr
     throw std::invalid_argument("static optimiser start [" + s.str() + "] is not finite");
   }
   for (const geometry::Ellipsoid& e : obstacles) e.Validate();
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  Ipopt::OptionsList& o = *app->Options();
-  o.SetIntegerValue("print_level", 0);
-  o.SetStringValue("sb", "yes");
-  o.SetIntegerValue("max_iter", options.max_iterations);
-  o.SetNumericValue("tol", 1e-7);
-  o.SetStringValue("mu_strategy", "adaptive");
-  if (app->Initialize() != Ipopt::Solve_Succeeded)
-    throw std::runtime_error("Ipopt did not initialise");
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  const internal::ReleaseUnderIpoptLock<Ipopt::SmartPtr<Ipopt::IpoptApplication>> release{app};
+  {
+    const std::lock_guard<std::mutex> lock(internal::IpoptMutex());
+    app = IpoptApplicationFactory();
+    Ipopt::OptionsList& o = *app->Options();
+    o.SetIntegerValue("print_level", 0);
+    o.SetStringValue("sb", "yes");
+    o.SetIntegerValue("max_iter", options.max_iterations);
+    o.SetNumericValue("tol", 1e-7);
+    o.SetStringValue("mu_strategy", "adaptive");
+    if (app->Initialize() != Ipopt::Solve_Succeeded)
+      throw std::runtime_error("Ipopt did not initialise");
+  }
   Ipopt::SmartPtr<ViewpointNlp> nlp = new ViewpointNlp(information, mesh, obstacles, options);
   StaticResult best;
   bool have_best = false;

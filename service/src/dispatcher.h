@@ -30,6 +30,7 @@ class RpcError : public std::runtime_error {
 struct CallContext {
   std::string session;
   std::string request_id;
+  std::string telemetry;  // set by a handler: an insp.v1.Telemetry to publish for the session
 };
 
 class Dispatcher {

@@ -1,5 +1,6 @@
 // inspectord: the inspection planning server (SPEC §2).
-//   inspectord [--config FILE] [--endpoint tcp://127.0.0.1:5555] [--workers N] [--scene NAME]
+//   inspectord [--config FILE] [--endpoint tcp://127.0.0.1:5555] [--ws-endpoint ws://…]
+//              [--pub-endpoint tcp://…] [--workers N] [--scene NAME]
 // Prints "inspectord listening on ENDPOINT" once bound; SIGTERM or SIGINT stop it cleanly.
 #include <CLI/CLI.hpp>
 #include <csignal>
@@ -14,11 +15,13 @@ void OnSignal(int) { g_stop = true; }
 
 int main(int argc, char** argv) {
   CLI::App app{"inspectord: the inspection planning server"};
-  std::string config_file, endpoint, scene;
+  std::string config_file, endpoint, ws_endpoint, pub_endpoint, scene;
   int workers = 0;
   double idle = 0.0;
   app.add_option("--config", config_file, "YAML config file (every setting below, and more)");
   app.add_option("--endpoint", endpoint, "tcp://HOST:PORT (default tcp://127.0.0.1:5555)");
+  app.add_option("--ws-endpoint", ws_endpoint, "ws://127.0.0.1:PORT for browsers (ZWS2.0)");
+  app.add_option("--pub-endpoint", pub_endpoint, "tcp://HOST:PORT for telemetry (PUB)");
   app.add_option("--workers", workers, "worker threads (default 4)");
   app.add_option("--scene", scene, "built-in scene to load at start");
   app.add_option("--session-idle", idle, "seconds before an idle session is dropped");
@@ -27,6 +30,8 @@ int main(int argc, char** argv) {
     insp::service::ServerConfig c;
     if (!config_file.empty()) c = insp::service::ReadServerConfig(config_file);
     if (!endpoint.empty()) c.endpoint = endpoint;
+    if (!ws_endpoint.empty()) c.ws_endpoint = ws_endpoint;
+    if (!pub_endpoint.empty()) c.pub_endpoint = pub_endpoint;
     if (workers > 0) c.workers = workers;
     if (!scene.empty()) c.scene = scene;
     if (idle > 0.0) c.session_idle_s = idle;
@@ -34,6 +39,10 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, OnSignal);
     insp::service::Server server(c);
     std::cout << "inspectord listening on " << server.endpoint() << std::endl;
+    if (!server.ws_endpoint().empty())
+      std::cout << "inspectord ws on " << server.ws_endpoint() << std::endl;
+    if (!server.pub_endpoint().empty())
+      std::cout << "inspectord telemetry on " << server.pub_endpoint() << std::endl;
     server.Serve(g_stop);
     std::cout << "inspectord stopped" << std::endl;
   } catch (const std::exception& e) {

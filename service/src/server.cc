@@ -17,6 +17,7 @@ namespace insp::service {
 namespace {
 
 constexpr const char* kReplies = "inproc://replies";
+constexpr const char* kTelemetry = "inproc://telemetry";
 
 struct Job {
   std::vector<zmq::message_t> route;  // identity (and the REQ delimiter), echoed back
@@ -36,6 +37,28 @@ std::string ErrorReply(const std::string& request_id, v1::Code code, const std::
 bool ServerConfig::IsValid(std::string* why) const {
   if (endpoint.rfind("tcp://", 0) != 0 && endpoint.rfind("ipc://", 0) != 0) {
     *why = "endpoint '" + endpoint + "' must be tcp://HOST:PORT or ipc://PATH";
+    return false;
+  }
+  if (!ws_endpoint.empty()) {
+    if (ws_endpoint.rfind("ws://", 0) != 0) {
+      *why = "ws_endpoint '" + ws_endpoint + "' must be ws://HOST:PORT";
+      return false;
+    }
+    const std::string host = ws_endpoint.substr(5, ws_endpoint.rfind(':') - 5);
+    const bool loopback = host == "127.0.0.1" || host == "localhost" || host == "[::1]";
+    if (!loopback && !allow_remote_ws) {
+      *why = "ws_endpoint '" + ws_endpoint +
+             "' is not on loopback; set allow_remote_ws to bind it elsewhere";
+      return false;
+    }
+  }
+  if (!pub_endpoint.empty() && pub_endpoint.rfind("tcp://", 0) != 0 &&
+      pub_endpoint.rfind("ipc://", 0) != 0 && pub_endpoint.rfind("ws://", 0) != 0) {
+    *why = "pub_endpoint '" + pub_endpoint + "' must be tcp://, ipc:// or ws://";
+    return false;
+  }
+  if (heartbeat_ms < 0) {
+    *why = "heartbeat_ms must be >= 0";
     return false;
   }
   if (workers < 1 || workers > 64) {
@@ -82,6 +105,14 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.max_sessions = kv.second.as<int>();
       } else if (key == "scene") {
         c.scene = kv.second.as<std::string>();
+      } else if (key == "ws_endpoint") {
+        c.ws_endpoint = kv.second.as<std::string>();
+      } else if (key == "allow_remote_ws") {
+        c.allow_remote_ws = kv.second.as<bool>();
+      } else if (key == "pub_endpoint") {
+        c.pub_endpoint = kv.second.as<std::string>();
+      } else if (key == "heartbeat_ms") {
+        c.heartbeat_ms = kv.second.as<int>();
       } else {
         throw std::invalid_argument(path + ": unknown setting '" + key + "'");
       }
@@ -107,16 +138,34 @@ class Server::Impl {
     frontend_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(4 * config.max_message_bytes));
     frontend_.set(zmq::sockopt::linger, 0);
     frontend_.set(zmq::sockopt::router_mandatory, 0);
-    try {
-      frontend_.bind(config.endpoint);
-    } catch (const zmq::error_t& e) {
-      throw std::runtime_error("cannot bind " + config.endpoint + ": " + e.what());
+    if (config.heartbeat_ms > 0) {
+      frontend_.set(zmq::sockopt::heartbeat_ivl, config.heartbeat_ms);
+      frontend_.set(zmq::sockopt::heartbeat_timeout, 3 * config.heartbeat_ms);
+      frontend_.set(zmq::sockopt::heartbeat_ttl, 3 * config.heartbeat_ms);
     }
-    endpoint_ = frontend_.get(zmq::sockopt::last_endpoint);
+    auto bind = [](zmq::socket_t& s, const std::string& endpoint) {
+      try {
+        s.bind(endpoint);
+      } catch (const zmq::error_t& e) {
+        throw std::runtime_error("cannot bind " + endpoint + ": " + e.what());
+      }
+      return s.get(zmq::sockopt::last_endpoint);
+    };
+    endpoint_ = bind(frontend_, config.endpoint);
+    // The same ROUTER serves browsers: replies find their peer by identity on either transport.
+    if (!config.ws_endpoint.empty()) ws_endpoint_ = bind(frontend_, config.ws_endpoint);
+    if (!config.pub_endpoint.empty()) {
+      publisher_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::pub);
+      publisher_->set(zmq::sockopt::linger, 0);
+      pub_endpoint_ = bind(*publisher_, config.pub_endpoint);
+    }
     replies_.bind(kReplies);
+    telemetry_.bind(kTelemetry);
   }
 
   std::string endpoint() const { return endpoint_; }
+  std::string ws_endpoint() const { return ws_endpoint_; }
+  std::string pub_endpoint() const { return pub_endpoint_; }
 
   void Serve(const std::atomic<bool>& stop) {
     std::vector<std::thread> workers;
@@ -124,9 +173,10 @@ class Server::Impl {
     auto last_sweep = Clock::now();
     while (!stop) {
       zmq::pollitem_t items[] = {{frontend_.handle(), 0, ZMQ_POLLIN, 0},
-                                 {replies_.handle(), 0, ZMQ_POLLIN, 0}};
+                                 {replies_.handle(), 0, ZMQ_POLLIN, 0},
+                                 {telemetry_.handle(), 0, ZMQ_POLLIN, 0}};
       try {
-        zmq::poll(items, 2, std::chrono::milliseconds(100));
+        zmq::poll(items, 3, std::chrono::milliseconds(100));
       } catch (const zmq::error_t& e) {
         if (e.num() == EINTR) continue;  // a signal: check `stop`
         throw;
@@ -136,6 +186,11 @@ class Server::Impl {
         std::vector<zmq::message_t> parts;
         if (zmq::recv_multipart(replies_, std::back_inserter(parts)))
           zmq::send_multipart(frontend_, parts, zmq::send_flags::dontwait);
+      }
+      if (items[2].revents & ZMQ_POLLIN) {  // [topic, Telemetry] from a worker
+        std::vector<zmq::message_t> parts;
+        if (zmq::recv_multipart(telemetry_, std::back_inserter(parts)) && publisher_)
+          zmq::send_multipart(*publisher_, parts, zmq::send_flags::dontwait);
       }
       if (Clock::now() - last_sweep > std::chrono::seconds(1)) {
         state_.ExpireSessions();
@@ -174,8 +229,11 @@ class Server::Impl {
   }
 
   void Work() {
-    zmq::socket_t out(context_, zmq::socket_type::push);
+    zmq::socket_t out(context_, zmq::socket_type::push),
+        telemetry(context_, zmq::socket_type::push);
     out.connect(kReplies);
+    telemetry.connect(kTelemetry);
+    telemetry.set(zmq::sockopt::sndhwm, 1000);
     while (true) {
       Job job;
       {
@@ -185,13 +243,18 @@ class Server::Impl {
         job = std::move(jobs_.front());
         jobs_.pop_front();
       }
-      const std::string reply = Handle(job.payload);
+      std::string topic, message;
+      const std::string reply = Handle(job.payload, &topic, &message);
+      if (!topic.empty() && publisher_) {
+        telemetry.send(zmq::buffer(topic), zmq::send_flags::sndmore);
+        telemetry.send(zmq::buffer(message), zmq::send_flags::dontwait);
+      }
       for (zmq::message_t& m : job.route) out.send(m, zmq::send_flags::sndmore);
       out.send(zmq::buffer(reply), zmq::send_flags::none);
     }
   }
 
-  std::string Handle(const std::string& payload) {
+  std::string Handle(const std::string& payload, std::string* topic, std::string* telemetry) {
     if (payload.size() > config_.max_message_bytes) {
       return ErrorReply("", v1::RESOURCE_EXHAUSTED,
                         "request of " + std::to_string(payload.size()) + " bytes exceeds the " +
@@ -213,7 +276,7 @@ class Server::Impl {
       return cached;  // a retry: the same reply, the request is not run twice
     v1::ReplyEnvelope reply;
     reply.set_request_id(request.request_id());
-    CallContext context{request.session(), request.request_id()};
+    CallContext context{request.session(), request.request_id(), {}};
     try {
       reply.set_payload(dispatcher_.Call(request.method(), request.payload(), context));
       reply.set_code(v1::OK);
@@ -223,6 +286,10 @@ class Server::Impl {
     } catch (const std::exception& e) {
       reply.set_code(v1::INTERNAL);
       reply.set_message(std::string("internal error: ") + e.what());
+    }
+    if (reply.code() == v1::OK && !context.telemetry.empty()) {
+      *topic = "telemetry." + request.session();
+      *telemetry = context.telemetry;
     }
     std::string out = reply.SerializeAsString();
     if (!request.session().empty()) state_.CacheReply(request.session(), request.request_id(), out);
@@ -234,7 +301,9 @@ class Server::Impl {
   Dispatcher dispatcher_;
   zmq::context_t context_;
   zmq::socket_t frontend_, replies_;
-  std::string endpoint_;
+  zmq::socket_t telemetry_{context_, zmq::socket_type::pull};
+  std::unique_ptr<zmq::socket_t> publisher_;
+  std::string endpoint_, ws_endpoint_, pub_endpoint_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Job> jobs_;
@@ -244,6 +313,8 @@ class Server::Impl {
 Server::Server(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {}
 Server::~Server() = default;
 std::string Server::endpoint() const { return impl_->endpoint(); }
+std::string Server::ws_endpoint() const { return impl_->ws_endpoint(); }
+std::string Server::pub_endpoint() const { return impl_->pub_endpoint(); }
 void Server::Serve(const std::atomic<bool>& stop) { impl_->Serve(stop); }
 
 }  // namespace insp::service

@@ -13,6 +13,13 @@ namespace insp::service {
 
 struct ServerConfig {
   std::string endpoint = "tcp://127.0.0.1:5555";  // "tcp://127.0.0.1:*" picks a free port
+  // Browsers (ZWS2.0 over WebSocket, libzmq 4.3.4's ws transport); empty = none. Loopback
+  // only unless allow_remote_ws.
+  std::string ws_endpoint;
+  bool allow_remote_ws = false;
+  // Telemetry for viewers (PUB; topic "telemetry.SESSION", insp.v1.Telemetry); empty = none.
+  std::string pub_endpoint;
+  int heartbeat_ms = 2000;  // ZMTP heartbeats on the frontend (0 = off); peers gone after 3×
   int workers = 4;
   double session_idle_s = 300.0;         // a session unused this long is dropped
   size_t max_message_bytes = 64u << 20;  // larger requests get RESOURCE_EXHAUSTED
@@ -33,8 +40,10 @@ class Server {
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;
 
-  /// The endpoint actually bound (the port resolved).
+  /// The endpoints actually bound (ports resolved; empty when not configured).
   std::string endpoint() const;
+  std::string ws_endpoint() const;
+  std::string pub_endpoint() const;
   /// Serves until `stop` becomes true (checked every 100 ms), then drains and returns.
   void Serve(const std::atomic<bool>& stop);
 
