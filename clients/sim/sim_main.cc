@@ -4,6 +4,8 @@
 // measured solve time, takes the photos the server asks for on the true world, and writes
 // the mission report.
 //   insp-sim --server tcp://127.0.0.1:5555 --scene cube-clutter --method online [--report DIR]
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
@@ -59,6 +61,7 @@ int main(int argc, char** argv) {
   app.add_flag("--known-obstacles", known, "the server knows the scene's obstacles");
   app.add_flag("--quiet", quiet, "no progress line");
   CLI11_PARSE(app, argc, argv);
+  quiet = quiet || !::isatty(STDERR_FILENO);  // the progress line only on a terminal
   insp::v1::Method m;
   if (method == "p2p") {
     m = insp::v1::P2P;
