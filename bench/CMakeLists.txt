@@ -20,3 +20,8 @@ add_executable(insp-bench-mpc mpc_bench.cc)
 target_link_libraries(insp-bench-mpc PRIVATE insp::mpc nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(insp-bench-mpc PRIVATE INSP_REPORT_DIR="${PROJECT_SOURCE_DIR}/clients/report")
 insp_project_target(insp-bench-mpc)
+
+add_executable(insp-bench-service service_bench.cc)
+target_link_libraries(insp-bench-service PRIVATE insp::service insp::client insp::mission_core
+                                                 nlohmann_json::nlohmann_json CLI11::CLI11)
+insp_project_target(insp-bench-service)
