@@ -24,3 +24,9 @@ add_dependencies(service_socket_test inspectord insp-sim)
 # One process for the whole file: the tests share the server and end with its SIGTERM.
 add_test(NAME service_socket_test COMMAND service_socket_test)
 set_tests_properties(service_socket_test PROPERTIES TIMEOUT 300)
+
+# insp against inspectord: plan --server, mission start, mission report.
+add_test(NAME cli_server
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_server_test.sh $<TARGET_FILE:insp>
+                 $<TARGET_FILE:inspectord> ${CMAKE_CURRENT_BINARY_DIR}/cli_server)
+set_tests_properties(cli_server PROPERTIES TIMEOUT 120)

@@ -6,11 +6,16 @@
 
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
+#include <thread>
 
 #include "cli_util.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/run.h"
 #include "insp/planner/export.h"
+#include "insp/v1/mission.pb.h"
+#include "insp/v1/world.pb.h"
+#include "rpc_client.h"
 
 extern char** environ;
 
@@ -127,6 +132,95 @@ void AddMissionCommands(CLI::App& app) {
     const Outcome o = RunOne(*a, dir);
     PrintSummary(o);
     if (!o.report.complete || o.report.collisions > 0) throw std::runtime_error("mission failed");
+  });
+
+  // Against a server: start a session, watch it, fetch its report.
+  auto st = std::make_shared<std::tuple<std::string, std::string, std::string, std::string>>(
+      "tcp://127.0.0.1:5555", "", "online", "");  // server, scene / session, method, json flag
+  CLI::App* start = mission->add_subcommand(
+      "start", "load a scene on inspectord and start a mission; prints the session token");
+  start->add_option("--server", std::get<0>(*st), "inspectord endpoint")->capture_default_str();
+  start->add_option("scene", std::get<1>(*st), "built-in scene")->required();
+  start->add_option("--method", std::get<2>(*st), "p2p, offline or online")->capture_default_str();
+  start->callback([st] {
+    const auto& [server, scene, method, unused] = *st;
+    v1::StartRequest request;
+    if (method == "p2p") {
+      request.set_method(v1::P2P);
+    } else if (method == "offline") {
+      request.set_method(v1::OFFLINE);
+    } else if (method == "online") {
+      request.set_method(v1::ONLINE);
+    } else {
+      throw std::invalid_argument("method '" + method + "': use p2p, offline or online");
+    }
+    client::RpcClient rpc(server, 10.0, 2);
+    v1::LoadSceneRequest load;
+    load.set_scene(scene);
+    v1::WorldInfo info;
+    rpc.Call("/insp.v1.World/LoadScene", load, &info, 120.0);
+    v1::StartReply started;
+    rpc.Call("/insp.v1.Mission/Start", request, &started, 600.0);
+    std::cout << started.session() << "\n";
+    std::cerr << "mission started on " << server << ": " << started.segments()
+              << " segments; fly it from home (" << started.home().x() << ", " << started.home().y()
+              << ", " << started.home().z() << ")\n";
+  });
+  auto w = std::make_shared<std::tuple<std::string, std::string, double, bool>>(
+      "tcp://127.0.0.1:5555", "", 0.5, false);
+  CLI::App* watch = mission->add_subcommand(
+      "watch", "follow a mission on inspectord: a progress bar with segment and coverage");
+  watch->add_option("--server", std::get<0>(*w), "inspectord endpoint")->capture_default_str();
+  watch->add_option("session", std::get<1>(*w), "the session token")->required();
+  watch->add_option("--interval", std::get<2>(*w), "seconds between polls")->capture_default_str();
+  watch->callback([w] {
+    const auto& [server, session, interval, unused] = *w;
+    client::RpcClient rpc(server, 10.0, 2);
+    rpc.set_session(session);
+    ProgressBar bar(true);
+    v1::StatusReply s;
+    while (true) {
+      rpc.Call("/insp.v1.Mission/Status", v1::StatusRequest{}, &s);
+      std::ostringstream line;
+      line << std::fixed << std::setprecision(1) << "segment "
+           << std::min(s.segment() + 1, s.segments()) << "/" << s.segments() << "  coverage "
+           << s.coverage_gp_pct() << " %  photos " << s.photos();
+      bar.Line(line.str());
+      if (s.done()) break;
+      std::this_thread::sleep_for(std::chrono::duration<double>(interval));
+    }
+    bar.Line("");
+    std::cout << std::fixed << std::setprecision(1) << "mission done: coverage "
+              << s.coverage_gp_pct() << " % of M_gp, " << s.coverage_feasible_pct()
+              << " % of the feasible set, " << s.photos() << " photos\n";
+  });
+  CLI::App* fetch = mission->add_subcommand("report", "print a mission's report from inspectord");
+  fetch->add_option("--server", std::get<0>(*w), "inspectord endpoint")->capture_default_str();
+  fetch->add_option("session", std::get<1>(*w), "the session token")->required();
+  fetch->add_flag("--json", std::get<3>(*w), "JSON instead of one line");
+  fetch->callback([w] {
+    const auto& [server, session, interval, json] = *w;
+    client::RpcClient rpc(server, 10.0, 2);
+    rpc.set_session(session);
+    v1::ReportReply r;
+    rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &r);
+    if (json) {
+      const nlohmann::json j = {{"coverage_gp_pct", r.coverage_gp_pct()},
+                                {"coverage_feasible_pct", r.coverage_feasible_pct()},
+                                {"coverage_mesh_pct", r.coverage_mesh_pct()},
+                                {"infeasible_triangles", r.infeasible_triangles()},
+                                {"score", r.score()},
+                                {"photos", r.photos()},
+                                {"done", r.done()},
+                                {"infeasible", nlohmann::json::parse(r.infeasible_json())}};
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::cout << std::fixed << std::setprecision(1) << (r.done() ? "done" : "in flight")
+                << ": coverage " << r.coverage_gp_pct() << " % of M_gp ("
+                << r.coverage_feasible_pct() << " % of the feasible set, "
+                << r.infeasible_triangles() << " infeasible), score " << r.score() << ", "
+                << r.photos() << " photos\n";
+    }
   });
 
   auto e = std::make_shared<MissionArgs>();

@@ -16,6 +16,9 @@
 #include "insp/geometry/world.h"
 #include "insp/planner/export.h"
 #include "insp/planner/planner.h"
+#include "insp/v1/planner.pb.h"
+#include "insp/v1/world.pb.h"
+#include "rpc_client.h"
 
 namespace insp::ground {
 namespace {
@@ -29,7 +32,30 @@ struct PlanArgs {
   double vfov_deg = 60, incidence_deg = 60, yaw_step_deg = 30, pitch_min_deg = 0,
          pitch_max_deg = 90, pitch_step_deg = 30;
   std::vector<double> home, box;
+  std::string server;
 };
+
+// `insp plan SCENE --server EP`: World/LoadScene, then Planner/Plan on the server.
+void PlanRemotely(const std::string& server, const std::string& scene,
+                  const planner::PlannerOptions& o, const std::string& out) {
+  client::RpcClient rpc(server, 10.0, 2);
+  v1::LoadSceneRequest load;
+  load.set_scene(scene);
+  v1::WorldInfo info;
+  rpc.Call("/insp.v1.World/LoadScene", load, &info, 120.0);
+  v1::PlanRequest request;
+  request.set_cell_m(o.cell);
+  request.set_time_budget_s(o.time_budget_s);
+  v1::PlanReply p;
+  rpc.Call("/insp.v1.Planner/Plan", request, &p, o.time_budget_s + 120.0);
+  if (!out.empty()) WriteFile(out, p.plan_json());
+  std::cout << std::fixed << std::setprecision(1) << scene << " (on " << server << "): plan "
+            << p.plan_id() << ", " << p.viewpoints() << " viewpoints, tour " << p.tour_length_m()
+            << " m, coverage " << p.coverage_mesh_pct() << " % of the mesh ("
+            << p.observable_triangles() << " triangles observable, " << p.unobservable_triangles()
+            << " not), planned in " << std::setprecision(2) << p.planning_time_s() << " s"
+            << (out.empty() ? "" : ", written to " + out) << "\n";
+}
 
 }  // namespace
 
@@ -72,7 +98,13 @@ void AddPlanCommands(CLI::App& app) {
   plan->add_option("--time-budget", a->o.time_budget_s,
                    "seconds before the planner returns its best")
       ->capture_default_str();
+  plan->add_option("--server", a->server,
+                   "plan on inspectord at this endpoint (built-in scenes) instead of here");
   plan->callback([a] {
+    if (!a->server.empty()) {
+      PlanRemotely(a->server, a->scene, a->o, a->out);
+      return;
+    }
     geometry::WorldOptions wo;
     wo.load.unit_scale = geometry::ParseUnitScale(a->units);
     wo.load.up_axis = geometry::ParseUpAxis(a->up_axis);
