@@ -14,7 +14,9 @@ set_tests_properties(assimp_testmodels_sweep PROPERTIES TIMEOUT 1200)
 
 # inspectord over real sockets (one server per test process; see the file).
 add_executable(service_socket_test service_socket_test.cc)
-target_link_libraries(service_socket_test PRIVATE insp::client nlohmann_json::nlohmann_json
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+target_link_libraries(service_socket_test PRIVATE insp::client nlohmann_json::nlohmann_json PkgConfig::ZMQ
                                                   GTest::gtest GTest::gtest_main Threads::Threads)
 insp_project_target(service_socket_test)
 target_compile_definitions(service_socket_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"

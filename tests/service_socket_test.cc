@@ -22,6 +22,8 @@
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
 
+#include <zmq.hpp>
+
 extern char** environ;
 
 namespace {
@@ -55,9 +57,9 @@ class Daemon {
   Daemon() {
     config_ = std::filesystem::temp_directory_path() /
               ("inspectord-test-" + std::to_string(getpid()) + ".yaml");
-    std::ofstream(config_)
-        << "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
-           "workers: 4\nmax_message_bytes: 1048576\n";
+    std::ofstream(config_) << "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+                              "pub_endpoint: tcp://127.0.0.1:*\n"
+                              "workers: 4\nmax_message_bytes: 1048576\n";
     int fds[2];
     if (pipe(fds) != 0) throw std::runtime_error("pipe");
     pid_ = Spawn({INSPECTORD, "--config", config_.string()}, fds[1]);
@@ -76,6 +78,11 @@ class Daemon {
     if (ws.rfind(ws_prefix, 0) != 0) throw std::runtime_error("unexpected: " + ws);
     ws_endpoint_ = ws.substr(ws_prefix.size());
     ws_endpoint_.erase(ws_endpoint_.find_last_not_of("\n\r") + 1);
+    if (!fgets(line, sizeof line, out_)) throw std::runtime_error("no telemetry line");
+    const std::string pub(line), pub_prefix = "inspectord telemetry on ";
+    if (pub.rfind(pub_prefix, 0) != 0) throw std::runtime_error("unexpected: " + pub);
+    pub_endpoint_ = pub.substr(pub_prefix.size());
+    pub_endpoint_.erase(pub_endpoint_.find_last_not_of("\n\r") + 1);
   }
   ~Daemon() {
     if (pid_ > 0) {
@@ -87,6 +94,7 @@ class Daemon {
   }
   const std::string& endpoint() const { return endpoint_; }
   const std::string& ws_endpoint() const { return ws_endpoint_; }
+  const std::string& pub_endpoint() const { return pub_endpoint_; }
   // SIGTERM; returns the exit status and what it printed after the first line.
   int Terminate(std::string* rest) {
     kill(pid_, SIGTERM);
@@ -101,7 +109,7 @@ class Daemon {
   std::filesystem::path config_;
   pid_t pid_ = -1;
   FILE* out_ = nullptr;
-  std::string endpoint_, ws_endpoint_;
+  std::string endpoint_, ws_endpoint_, pub_endpoint_;
 };
 
 Daemon& Server() {
@@ -360,6 +368,29 @@ TEST(Inspectord, TheWebSocketEndpointAnswersHealthOverZws2) {
   v1::HealthCheckReply h;
   ASSERT_TRUE(h.ParseFromString(reply.payload()));
   EXPECT_EQ(h.status(), v1::HealthCheckReply::SERVING);
+}
+
+TEST(Inspectord, EveryStepIsPublishedAsTelemetryForItsSession) {
+  zmq::context_t context;
+  zmq::socket_t sub(context, zmq::socket_type::sub);
+  sub.connect(Server().pub_endpoint());
+  RpcClient rpc(Server().endpoint(), 20.0, 0);
+  v1::StartReply started;
+  const std::string session = StartMission(rpc, &started);
+  sub.set(zmq::sockopt::subscribe, "telemetry." + session);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the subscription travels
+  ASSERT_EQ(rpc.Exchange(StepEnvelope(session, "t-1", started, 0.0)).code(), v1::OK);
+  sub.set(zmq::sockopt::rcvtimeo, 3000);
+  zmq::message_t topic, body;
+  ASSERT_TRUE(sub.recv(topic));
+  ASSERT_TRUE(sub.recv(body));
+  EXPECT_EQ(topic.to_string(), "telemetry." + session);
+  v1::Telemetry t;
+  ASSERT_TRUE(t.ParseFromString(body.to_string()));
+  EXPECT_EQ(t.session(), session);
+  EXPECT_DOUBLE_EQ(t.state().position().z(), started.home().z());
+  EXPECT_EQ(t.segments(), started.segments());
+  EXPECT_FALSE(t.predicted().empty());
 }
 
 // Last (gtest runs the tests of a file in order): SIGTERM ends the server cleanly.

@@ -196,20 +196,8 @@ int main(int argc, char** argv) {
     report.photos = final_report.photos();
     report.complete = report.end == "complete" && report.coverage_feasible_pct >= 100.0 - 1e-9;
     report.duration_s = last_photo;
-    report.collisions = sim.collisions();
-    report.ground_contacts = sim.ground_contacts();
-    report.min_mesh_clearance_m = sim.min_mesh_clearance();
-    report.min_obstacle_clearance_m = std::min(sim.min_obstacle_clearance(), 1e3);
-    if (!solve_ms.empty()) {
-      std::sort(solve_ms.begin(), solve_ms.end());
-      auto at = [&](double q) {
-        return solve_ms[std::min(solve_ms.size() - 1, static_cast<size_t>(q * solve_ms.size()))];
-      };
-      report.solve.median_ms = at(0.5);
-      report.solve.p99_ms = at(0.99);
-      report.solve.max_ms = solve_ms.back();
-      report.solve.count = static_cast<int>(solve_ms.size());
-    }
+    insp::mission::AddSimulatorMetrics(sim, &report);
+    insp::mission::SetSolveStats(solve_ms, &report.solve);
     if (!report_dir.empty()) {
       std::filesystem::create_directories(report_dir);
       std::ofstream(report_dir + "/report.json") << insp::mission::ReportToJson(report);

@@ -1,9 +1,29 @@
 #include "insp/mission/report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
 namespace insp::mission {
+
+void AddSimulatorMetrics(const Simulator& sim, MissionReport* r) {
+  r->collisions = sim.collisions();
+  r->ground_contacts = sim.ground_contacts();
+  r->min_mesh_clearance_m = sim.min_mesh_clearance();
+  r->min_obstacle_clearance_m = std::min(sim.min_obstacle_clearance(), 1e3);  // 1e3: none
+}
+
+void SetSolveStats(std::vector<double> ms, SolveStats* s) {
+  if (ms.empty()) return;
+  std::sort(ms.begin(), ms.end());
+  auto at = [&](double q) {
+    return ms[std::min(ms.size() - 1, static_cast<size_t>(q * ms.size()))];
+  };
+  s->median_ms = at(0.5);
+  s->p99_ms = at(0.99);
+  s->max_ms = ms.back();
+  s->count = static_cast<int>(ms.size());
+}
 
 std::string ReportToJson(const MissionReport& r) {
   using nlohmann::json;

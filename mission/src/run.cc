@@ -108,26 +108,13 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
   report.coverage_mesh_pct = executive.coverage_mesh_pct();
   report.complete = report.end == "complete" && report.coverage_feasible_pct >= 100.0 - 1e-9;
   report.duration_s = last_photo_time;
-  report.collisions = sim.collisions();
-  report.ground_contacts = sim.ground_contacts();
-  report.min_mesh_clearance_m = sim.min_mesh_clearance();
-  report.min_obstacle_clearance_m = std::min(sim.min_obstacle_clearance(), 1e3);
+  AddSimulatorMetrics(sim, &report);
   report.score = executive.score();
   report.photos = executive.photos();
   const double samples = static_cast<double>(std::max(1, report.photos)) *
                          std::max(1.0, options.executive.hover_window_s / h);
   report.settling_rmse_m = std::sqrt(squared_settle / samples);
-  if (!solve_ms.empty()) {
-    std::vector<double> sorted = solve_ms;
-    std::sort(sorted.begin(), sorted.end());
-    auto at = [&](double q) {
-      return sorted[std::min(sorted.size() - 1, static_cast<size_t>(q * sorted.size()))];
-    };
-    report.solve.median_ms = at(0.5);
-    report.solve.p99_ms = at(0.99);
-    report.solve.max_ms = sorted.back();
-    report.solve.count = static_cast<int>(sorted.size());
-  }
+  SetSolveStats(solve_ms, &report.solve);
   report.wall_time_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
   return report;
 }

@@ -398,6 +398,19 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_coverage_gp_pct(e.coverage_gp_pct());
         for (const mpc::State& p : e.predicted_states())
           ToProto(p.head<3>(), reply->add_predicted());
+        // For viewers on the PUB endpoint.
+        v1::Telemetry t;
+        t.set_session(c.session);
+        t.set_time_s(req.time_s());
+        *t.mutable_state() = req.state();
+        t.set_segment(e.segment());
+        t.set_segments(e.segments());
+        t.set_coverage_gp_pct(e.coverage_gp_pct());
+        *t.mutable_events() = reply->events();
+        *t.mutable_predicted() = reply->predicted();
+        t.set_solve_time_s(cmd.solve.solve_time_s);
+        t.set_done(cmd.done);
+        c.telemetry = t.SerializeAsString();
       });
   d->Register<v1::ReportObstaclesRequest, v1::ReportObstaclesReply>(
       "/insp.v1.Mission/ReportObstacles", [this](const auto& req, auto* reply, CallContext& c) {

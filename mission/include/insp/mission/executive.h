@@ -17,10 +17,10 @@
 
 #include "insp/geometry/coverage.h"
 #include "insp/geometry/world.h"
+#include "insp/mission/events.h"
 #include "insp/mpc/controller.h"
 #include "insp/planner/plan.h"
 #include "insp/planner/planner.h"
-#include "insp/mission/events.h"
 
 namespace insp::mission {
 

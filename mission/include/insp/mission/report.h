@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "insp/mission/events.h"
+#include "insp/mission/simulator.h"
 
 namespace insp::mission {
 
@@ -43,6 +44,11 @@ struct MissionReport {
   std::vector<InfeasibleTriangle> infeasible;
   std::vector<int> solve_us;  // every solve time (µs), for box plots
 };
+
+/// The simulator's part of a report: collisions, ground contacts, minimum clearances.
+void AddSimulatorMetrics(const Simulator& sim, MissionReport* report);
+/// Median, p99, max and count of the solve times (ms); keeps `fallbacks`.
+void SetSolveStats(std::vector<double> solve_ms, SolveStats* stats);
 
 /// report.json: every field of MissionReport (timeline as columns).
 std::string ReportToJson(const MissionReport& report);
