@@ -20,6 +20,7 @@
 #include <random>
 #include <sstream>
 
+#include "bench_util.h"
 #include "insp/geometry/scenes.h"
 #include "insp/mpc/controller.h"
 
@@ -37,10 +38,7 @@ int Run(std::vector<std::string> args) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-double Percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
-}
+using insp::bench::Percentile;
 
 }  // namespace
 

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "bench_util.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/simulator.h"
 #include "insp/service/server.h"
@@ -29,11 +30,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace v1 = insp::v1;
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
-}
+using insp::bench::Percentile;
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
@@ -145,10 +142,7 @@ int main(int argc, char** argv) {
                     {"p99_ms", Percentile(ms, 0.99)},
                     {"max_ms", *std::max_element(ms.begin(), ms.end())}});
     std::cout << rows.back().dump() << std::endl;
-    v1::LoadSceneRequest load;
-    load.set_scene("cube");
-    v1::WorldInfo info;
-    rpc.Call("/insp.v1.World/LoadScene", load, &info, 60.0);
+    insp::client::LoadScene(rpc, "cube");
   }
   const auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld("cube"));
   for (int n : missions) {

@@ -154,10 +154,7 @@ TEST(Inspectord, TwoConcurrentCubeMissionsViaInspSimBothComplete) {
 
 // A session of our own for the bad-input and retry tests.
 std::string StartMission(RpcClient& rpc, v1::StartReply* started) {
-  v1::LoadSceneRequest load;
-  load.set_scene("cube");
-  v1::WorldInfo info;
-  rpc.Call("/insp.v1.World/LoadScene", load, &info, 60.0);
+  insp::client::LoadScene(rpc, "cube");
   v1::StartRequest start;
   start.set_method(v1::P2P);
   rpc.Call("/insp.v1.Mission/Start", start, started, 120.0);

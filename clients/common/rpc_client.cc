@@ -100,4 +100,24 @@ void RpcClient::Call(const std::string& method, const google::protobuf::Message&
     throw std::runtime_error(method + ": the reply is not a valid " + reply->GetTypeName());
 }
 
+v1::WorldInfo LoadScene(RpcClient& rpc, const std::string& scene, bool obstacles_known) {
+  v1::LoadSceneRequest load;
+  load.set_scene(scene);
+  load.set_obstacles_known(obstacles_known);
+  v1::WorldInfo info;
+  rpc.Call("/insp.v1.World/LoadScene", load, &info, 120.0);  // may build the aircraft
+  return info;
+}
+
+bool ParseMethod(const std::string& text, v1::Method* out) {
+  for (const auto& [name, value] : {std::pair{"p2p", v1::P2P}, std::pair{"offline", v1::OFFLINE},
+                                    std::pair{"online", v1::ONLINE}}) {
+    if (text == name) {
+      *out = value;
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace insp::client

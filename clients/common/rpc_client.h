@@ -11,6 +11,8 @@
 #include <google/protobuf/message.h>
 
 #include "insp/v1/common.pb.h"
+#include "insp/v1/mission.pb.h"
+#include "insp/v1/world.pb.h"
 
 namespace insp::client {
 
@@ -51,5 +53,11 @@ class RpcClient {
   std::string session_;
   int retries_used_ = 0;
 };
+
+/// The insp API's common calls.
+/// World/LoadScene (the world every new session of the server uses).
+v1::WorldInfo LoadScene(RpcClient& rpc, const std::string& scene, bool obstacles_known = false);
+/// "p2p", "offline", "online" → the protocol's method; false for anything else.
+bool ParseMethod(const std::string& text, v1::Method* out);
 
 }  // namespace insp::client

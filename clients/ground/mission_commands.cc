@@ -144,21 +144,13 @@ void AddMissionCommands(CLI::App& app) {
   start->add_option("--method", std::get<2>(*st), "p2p, offline or online")->capture_default_str();
   start->callback([st] {
     const auto& [server, scene, method, unused] = *st;
-    v1::StartRequest request;
-    if (method == "p2p") {
-      request.set_method(v1::P2P);
-    } else if (method == "offline") {
-      request.set_method(v1::OFFLINE);
-    } else if (method == "online") {
-      request.set_method(v1::ONLINE);
-    } else {
+    v1::Method m;
+    if (!client::ParseMethod(method, &m))
       throw std::invalid_argument("method '" + method + "': use p2p, offline or online");
-    }
+    v1::StartRequest request;
+    request.set_method(m);
     client::RpcClient rpc(server, 10.0, 2);
-    v1::LoadSceneRequest load;
-    load.set_scene(scene);
-    v1::WorldInfo info;
-    rpc.Call("/insp.v1.World/LoadScene", load, &info, 120.0);
+    client::LoadScene(rpc, scene);
     v1::StartReply started;
     rpc.Call("/insp.v1.Mission/Start", request, &started, 600.0);
     std::cout << started.session() << "\n";

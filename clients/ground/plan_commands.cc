@@ -39,10 +39,7 @@ struct PlanArgs {
 void PlanRemotely(const std::string& server, const std::string& scene,
                   const planner::PlannerOptions& o, const std::string& out) {
   client::RpcClient rpc(server, 10.0, 2);
-  v1::LoadSceneRequest load;
-  load.set_scene(scene);
-  v1::WorldInfo info;
-  rpc.Call("/insp.v1.World/LoadScene", load, &info, 120.0);
+  client::LoadScene(rpc, scene);
   v1::PlanRequest request;
   request.set_cell_m(o.cell);
   request.set_time_budget_s(o.time_budget_s);

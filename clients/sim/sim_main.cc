@@ -63,23 +63,13 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   quiet = quiet || !::isatty(STDERR_FILENO);  // the progress line only on a terminal
   insp::v1::Method m;
-  if (method == "p2p") {
-    m = insp::v1::P2P;
-  } else if (method == "offline") {
-    m = insp::v1::OFFLINE;
-  } else if (method == "online") {
-    m = insp::v1::ONLINE;
-  } else {
+  if (!insp::client::ParseMethod(method, &m)) {
     std::cerr << "insp-sim: error: method '" << method << "': use p2p, offline or online\n";
     return 2;
   }
   try {
     insp::client::RpcClient rpc(server, timeout_s, retries);
-    insp::v1::LoadSceneRequest load;
-    load.set_scene(scene);
-    load.set_obstacles_known(known);
-    insp::v1::WorldInfo info;
-    rpc.Call("/insp.v1.World/LoadScene", load, &info, 120.0);
+    insp::client::LoadScene(rpc, scene, known);
     insp::v1::StartRequest start;
     start.set_method(m);
     start.set_time_budget_s(time_budget_s);

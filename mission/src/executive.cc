@@ -54,6 +54,15 @@ std::string Describe(const geometry::Ellipsoid& e) {
 
 }  // namespace
 
+geometry::CoverageOptions PhotoCoverage(const planner::PlannerOptions& planner) {
+  geometry::CoverageOptions c;
+  c.camera = geometry::CameraModel::kFrustum;
+  c.frustum = planner.camera;
+  c.observability.max_incidence = planner.max_incidence;
+  c.inward_pull = planner.inward_pull;
+  return c;
+}
+
 bool ExecutiveOptions::IsValid(std::string* why) const {
   if (!mpc.IsValid(why)) return false;
   if (!planner.IsValid(why)) return false;
@@ -116,10 +125,7 @@ class Executive::Impl {
     attempts.assign(plan.viewpoints.size(), 0);
     repairs.assign(plan.viewpoints.size(), 0);
     tried_views.assign(plan.viewpoints.size(), {});
-    coverage.camera = geometry::CameraModel::kFrustum;
-    coverage.frustum = o.planner.camera;
-    coverage.observability.max_incidence = o.planner.max_incidence;
-    coverage.inward_pull = o.planner.inward_pull;
+    coverage = PhotoCoverage(o.planner);
     mpc::MpcOptions mo = o.mpc;
     mo.workspace = model.workspace;
     mo.velocity_weight = o.velocity_weight;
@@ -573,7 +579,7 @@ void Executive::ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacle
     e.Validate();
     bool known = false;
     for (const geometry::Ellipsoid& k : s.model().obstacles) {
-      known = known || (k.centre == e.centre && k.radii == e.radii && k.rotation == e.rotation);
+      known = known || k.SameShapeAs(e);
     }
     if (known) continue;
     s.paths.AddObstacle(e);

@@ -34,14 +34,7 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
   x0.head<3>() = plan.home;
   Simulator sim(truth, x0, options.simulator);
   const double h = options.executive.mpc.params.h;
-  const geometry::CoverageOptions coverage = [&] {
-    geometry::CoverageOptions c;
-    c.camera = geometry::CameraModel::kFrustum;
-    c.frustum = options.executive.planner.camera;
-    c.observability.max_incidence = options.executive.planner.max_incidence;
-    c.inward_pull = options.executive.planner.inward_pull;
-    return c;
-  }();
+  const geometry::CoverageOptions coverage = PhotoCoverage(options.executive.planner);
   std::vector<double> solve_ms;
   std::deque<std::pair<double, Vec3>> recent;  // positions over the last hover window
   double squared_settle = 0.0, next_sample = 0.0, sample_solve = 0.0, last_photo_time = 0.0;

@@ -46,12 +46,7 @@ MissionReport Fly(std::shared_ptr<geometry::World> truth, Method method) {
 // Independent check of the reported coverage: the union of the truth photos from the photo
 // events' poses, recomputed here.
 std::vector<char> CoverageFromPhotos(const geometry::World& truth, const MissionReport& r) {
-  geometry::CoverageOptions c;
-  c.camera = geometry::CameraModel::kFrustum;
-  const ExecutiveOptions o;
-  c.frustum = o.planner.camera;
-  c.observability.max_incidence = o.planner.max_incidence;
-  c.inward_pull = o.planner.inward_pull;
+  const geometry::CoverageOptions c = PhotoCoverage(ExecutiveOptions{}.planner);
   std::vector<char> seen(static_cast<size_t>(truth.mesh->num_triangles()), 0);
   for (const Event& e : r.events) {
     if (e.type != Event::Type::kPhoto) continue;

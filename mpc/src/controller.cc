@@ -179,10 +179,6 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const MpcOptions& optio
   return app;
 }
 
-bool SameEllipsoid(const geometry::Ellipsoid& a, const geometry::Ellipsoid& b) {
-  return a.centre == b.centre && a.radii == b.radii && a.rotation == b.rotation;
-}
-
 // Collects Ipopt's output (for the derivative checker's report).
 class CaptureJournal : public Ipopt::Journal {
  public:
@@ -409,8 +405,8 @@ void MpcController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
       double* to = lambda.data() + 6 * N + k * (new_n + extra);
       for (int j = 0; j < new_n; ++j) {
         for (int i = 0; i < old_n; ++i) {
-          if (SameEllipsoid(obstacles[static_cast<size_t>(j)],
-                            impl_->obstacles[static_cast<size_t>(i)])) {
+          if (obstacles[static_cast<size_t>(j)].SameShapeAs(
+                  impl_->obstacles[static_cast<size_t>(i)])) {
             to[j] = from[i];
             break;
           }

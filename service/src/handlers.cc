@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -101,14 +100,24 @@ std::shared_ptr<const LoadedWorld> ServiceState::CurrentWorld() const {
   return world_;
 }
 
-void ServiceState::LoadScene(const std::string& scene, bool obstacles_known) {
-  auto world = std::make_shared<geometry::World>(geometry::LoadWorld(scene));
-  if (!obstacles_known) world->obstacles.clear();
+void ServiceState::Install(std::shared_ptr<const geometry::World> world) {
   auto loaded = std::make_shared<LoadedWorld>();
   loaded->world = std::move(world);
   std::lock_guard<std::mutex> lock(mutex_);
   loaded->id = next_world_id_++;
   world_ = std::move(loaded);
+}
+
+void ServiceState::LoadScene(const std::string& scene, bool obstacles_known) {
+  auto world = std::make_shared<geometry::World>(geometry::LoadWorld(scene));
+  if (!obstacles_known) world->obstacles.clear();
+  Install(std::move(world));
+}
+
+std::shared_ptr<Session> ServiceState::SessionIfAny(const std::string& token) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sessions_.find(token);
+  return it == sessions_.end() ? nullptr : it->second;
 }
 
 std::shared_ptr<Session> ServiceState::FindSession(const std::string& token) {
@@ -136,14 +145,8 @@ void ServiceState::ExpireSessions() {
 
 bool ServiceState::CachedReply(const std::string& session, const std::string& request_id,
                                std::string* reply) {
-  if (request_id.empty()) return false;
-  std::shared_ptr<Session> s;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const auto it = sessions_.find(session);
-    if (it == sessions_.end()) return false;
-    s = it->second;
-  }
+  const std::shared_ptr<Session> s = request_id.empty() ? nullptr : SessionIfAny(session);
+  if (!s) return false;
   std::lock_guard<std::mutex> lock(s->mutex);
   for (const auto& [id, r] : s->replies) {
     if (id == request_id) {
@@ -156,14 +159,8 @@ bool ServiceState::CachedReply(const std::string& session, const std::string& re
 
 void ServiceState::CacheReply(const std::string& session, const std::string& request_id,
                               const std::string& reply) {
-  if (request_id.empty()) return;
-  std::shared_ptr<Session> s;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const auto it = sessions_.find(session);
-    if (it == sessions_.end()) return;
-    s = it->second;
-  }
+  const std::shared_ptr<Session> s = request_id.empty() ? nullptr : SessionIfAny(session);
+  if (!s) return;
   std::lock_guard<std::mutex> lock(s->mutex);
   s->replies.emplace_back(request_id, reply);
   if (s->replies.size() > kRepliesPerSession) s->replies.pop_front();
@@ -223,35 +220,31 @@ void ServiceState::Register(Dispatcher* d) {
           if (!req.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(req.units());
           if (!req.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(req.up_axis());
           std::string path = req.path();
-          std::string temp;
+          // Sent bytes go to a temporary file with the format's extension (the loader picks
+          // the importer by it), removed however the load ends.
+          struct Remove {
+            std::string file;
+            ~Remove() {
+              if (!file.empty()) std::remove(file.c_str());
+            }
+          } temp;
           if (req.has_data()) {
             const std::string ext = req.format().empty() ? "stl" : req.format();
             if (ext.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
               throw RpcError(v1::INVALID_ARGUMENT, "format '" + ext + "' is not a file extension");
-            char name[] = "/tmp/inspectord-mesh-XXXXXX";
-            const int fd = mkstemp(name);
+            std::string name = "/tmp/inspectord-mesh-XXXXXX." + ext;
+            const int fd = mkstemps(name.data(), static_cast<int>(ext.size() + 1));
             if (fd < 0) throw RpcError(v1::INTERNAL, "cannot create a temporary file");
+            temp.file = path = name;
+            const bool written = write(fd, req.data().data(), req.data().size()) ==
+                                 static_cast<ssize_t>(req.data().size());
             close(fd);
-            temp = std::string(name) + "." + ext;
-            std::rename(name, temp.c_str());
-            std::ofstream(temp, std::ios::binary) << req.data();
-            path = temp;
+            if (!written) throw RpcError(v1::INTERNAL, "cannot write the temporary mesh file");
           }
           if (path.empty()) throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data or path");
-          std::shared_ptr<geometry::World> world;
-          try {
-            world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
-          } catch (...) {
-            if (!temp.empty()) std::remove(temp.c_str());
-            throw;
-          }
-          if (!temp.empty()) std::remove(temp.c_str());
+          auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
           world->obstacles = obstacles;
-          auto loaded = std::make_shared<LoadedWorld>();
-          loaded->world = std::move(world);
-          std::lock_guard<std::mutex> lock(mutex_);
-          loaded->id = next_world_id_++;
-          world_ = std::move(loaded);
+          Install(std::move(world));
         });
         Describe(*CurrentWorld(), reply);
       });
@@ -398,6 +391,7 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_coverage_gp_pct(e.coverage_gp_pct());
         for (const mpc::State& p : e.predicted_states())
           ToProto(p.head<3>(), reply->add_predicted());
+        if (config_.pub_endpoint.empty()) return;  // nobody to publish to
         // For viewers on the PUB endpoint.
         v1::Telemetry t;
         t.set_session(c.session);

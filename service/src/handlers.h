@@ -50,7 +50,10 @@ class ServiceState {
 
  private:
   std::shared_ptr<const LoadedWorld> CurrentWorld() const;
-  std::shared_ptr<Session> FindSession(const std::string& token);
+  std::shared_ptr<Session> FindSession(const std::string& token);   // NOT_FOUND if none
+  std::shared_ptr<Session> SessionIfAny(const std::string& token);  // null if none
+  /// Makes `world` the loaded world (a new world_id), shared read-only from then on.
+  void Install(std::shared_ptr<const geometry::World> world);
   std::shared_ptr<const planner::Plan> PlanFor(const std::shared_ptr<const LoadedWorld>& w,
                                                uint64_t plan_id);
 

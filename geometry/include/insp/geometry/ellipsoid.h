@@ -18,6 +18,10 @@ struct Ellipsoid {
   /// Throws std::invalid_argument naming the field when radii are not finite and > 0, the
   /// centre is not finite or the rotation is not orthonormal with determinant +1.
   void Validate() const;
+  /// The same solid: centre, radii and rotation equal (the name is a label).
+  bool SameShapeAs(const Ellipsoid& o) const {
+    return centre == o.centre && radii == o.radii && rotation == o.rotation;
+  }
 
   /// The point in the ellipsoid's unit-sphere space: diag(1/r) R^T (p - O_c) (§4-3-2).
   Vec3 ToUnitSpace(const Vec3& p) const;

@@ -53,6 +53,10 @@ struct ExecutiveOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// The coverage truth of a photo with the camera the planner planned for (frustum camera,
+/// incidence limit, sample pull): the same test for the executive's predictions and the truth.
+geometry::CoverageOptions PhotoCoverage(const planner::PlannerOptions& planner);
+
 struct Command {
   mpc::Input input = mpc::Input::Zero();
   std::optional<geometry::CameraPose> photo;  // take a photo from here now (ReportPhoto)
