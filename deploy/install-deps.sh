@@ -17,7 +17,11 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev assimp-testmodels libglpk-dev
   # reports and plots (run with /usr/bin/python3)
   python3-matplotlib python3-numpy python3-zmq
+  # the browser GUI's test (Playwright drives Debian's Chromium)
+  chromium
 )
+# Node.js and npm for the GUI's packages: Debian's, unless the machine has its own.
+if ! command -v npm >/dev/null 2>&1; then packages+=(nodejs npm); fi
 
 missing=()
 for p in "${packages[@]}"; do
@@ -26,8 +30,22 @@ for p in "${packages[@]}"; do
   fi
 done
 
+# The GUI's npm packages (three, protobufjs, playwright-core) exactly as its lockfile says,
+# again only when the lockfile changed since the last install.
+install_gui_packages() {
+  local gui
+  gui="$(cd "$(dirname "$0")/../clients/gui" && pwd)"
+  if cmp -s "$gui/package-lock.json" "$gui/node_modules/.insp-installed-lock" 2>/dev/null; then
+    echo "install-deps: GUI npm packages up to date"
+    return
+  fi
+  (cd "$gui" && npm ci --no-audit --no-fund)
+  cp "$gui/package-lock.json" "$gui/node_modules/.insp-installed-lock"
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages already installed"
+  install_gui_packages
   exit 0
 fi
 
@@ -44,4 +62,5 @@ if ! $SUDO apt-get install -y --no-install-recommends "${missing[@]}"; then
   $SUDO apt-get update
   $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
 fi
+install_gui_packages
 echo "install-deps: done"

@@ -17,6 +17,7 @@ add_executable(service_socket_test service_socket_test.cc)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 target_link_libraries(service_socket_test PRIVATE insp::client nlohmann_json::nlohmann_json PkgConfig::ZMQ
+                                                  Eigen3::Eigen
                                                   GTest::gtest GTest::gtest_main Threads::Threads)
 insp_project_target(service_socket_test)
 target_compile_definitions(service_socket_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"
@@ -32,3 +33,10 @@ add_test(NAME cli_server
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_server_test.sh $<TARGET_FILE:insp>
                  $<TARGET_FILE:inspectord> ${CMAKE_CURRENT_BINARY_DIR}/cli_server)
 set_tests_properties(cli_server PROPERTIES TIMEOUT 120)
+
+# The browser GUI end to end in Debian's Chromium, driven by Playwright (clients/gui's npm
+# packages, installed from its lockfile by deploy/install-deps.sh).
+add_test(NAME gui_browser
+         COMMAND node ${PROJECT_SOURCE_DIR}/clients/gui/test/gui_test.mjs
+                 --bin $<TARGET_FILE_DIR:inspectord> --out ${CMAKE_CURRENT_BINARY_DIR}/gui)
+set_tests_properties(gui_browser PROPERTIES TIMEOUT 600)

@@ -10,8 +10,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <Eigen/Dense>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -351,6 +354,9 @@ TEST(Inspectord, TheWebSocketEndpointAnswersHealthOverZws2) {
   ASSERT_TRUE(ws.Receive(&flags, &body));
   EXPECT_EQ(flags, 0);  // the server's routing id: empty
   EXPECT_TRUE(body.empty());
+  // Idle past several heartbeat intervals: libzmq 4.3.4 aborts the whole server when it pings
+  // a ZWS2.0 peer, so the ws endpoint must not ping (the tcp one still does, every 2 s).
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   v1::RequestEnvelope e;
   e.set_method("/insp.v1.Health/Check");
   e.set_request_id("ws-1");
@@ -391,6 +397,162 @@ TEST(Inspectord, EveryStepIsPublishedAsTelemetryForItsSession) {
 }
 
 // Last (gtest runs the tests of a file in order): SIGTERM ends the server cleanly.
+namespace {
+
+v1::WatchReply Watch(RpcClient& rpc, const v1::WatchRequest& request = {}) {
+  v1::WatchReply w;
+  rpc.Call("/insp.v1.Mission/Watch", request, &w);
+  return w;
+}
+
+template <typename Request, typename Reply = v1::StartReply>
+v1::Code CodeOf(RpcClient& rpc, const std::string& method, const Request& request) {
+  try {
+    Reply reply;
+    rpc.Call(method, request, &reply);
+    return v1::OK;
+  } catch (const RpcFailure& e) {
+    return e.code();
+  }
+}
+
+}  // namespace
+
+TEST(Inspectord, MeshHoldsEveryTriangleOfTheLoadedWorld) {
+  RpcClient rpc(Server().endpoint(), 20.0, 0);
+  const v1::WorldInfo info = insp::client::LoadScene(rpc, "cube-clutter");
+  v1::MeshReply mesh;
+  rpc.Call("/insp.v1.World/Mesh", v1::MeshRequest{}, &mesh);
+  EXPECT_EQ(mesh.world_id(), info.world_id());
+  EXPECT_EQ(mesh.triangle_count(), info.triangles());
+  ASSERT_EQ(mesh.triangles().size(), 12u * static_cast<size_t>(info.triangles()));
+  ASSERT_EQ(mesh.vertices().size() % 12, 0u);
+  const size_t vertices = mesh.vertices().size() / 12;
+  std::vector<uint32_t> index(mesh.triangles().size() / 4);
+  std::memcpy(index.data(), mesh.triangles().data(), mesh.triangles().size());
+  EXPECT_LT(*std::max_element(index.begin(), index.end()), vertices);
+  std::vector<float> xyz(3 * vertices);
+  std::memcpy(xyz.data(), mesh.vertices().data(), mesh.vertices().size());
+  // The area of the triangles as sent is the world's surface area.
+  double area = 0.0;
+  for (size_t t = 0; t < index.size(); t += 3) {
+    auto v = [&](int k) {
+      const size_t i = 3 * index[t + static_cast<size_t>(k)];
+      return Eigen::Vector3d(xyz[i], xyz[i + 1], xyz[i + 2]);
+    };
+    area += 0.5 * (v(1) - v(0)).cross(v(2) - v(0)).norm();
+  }
+  EXPECT_NEAR(area, info.surface_area_m2(), 1e-4 * info.surface_area_m2());
+  EXPECT_EQ(mesh.known_obstacles_size(), 0);  // cube-clutter's are learned in flight
+}
+
+TEST(Inspectord, AServerSimulatedMissionCompletesAndWatchShowsWhatReportSays) {
+  RpcClient rpc(Server().endpoint(), 30.0, 0);
+  const int scene_obstacles = insp::client::LoadScene(rpc, "cube-clutter", true).known_obstacles();
+  const v1::WorldInfo info = insp::client::LoadScene(rpc, "cube-clutter");
+  ASSERT_EQ(info.known_obstacles(), 0);
+  v1::StartRequest start;
+  start.set_method(v1::ONLINE);
+  start.set_simulate(true);
+  start.set_speed(0.0);  // flat out
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  rpc.set_session(started.session());
+  // A client cannot step (or feed obstacles to) a mission the server flies.
+  EXPECT_EQ(rpc.Exchange(StepEnvelope(started.session(), "s-1", started, 0.0)).code(),
+            v1::FAILED_PRECONDITION);
+  EXPECT_EQ((CodeOf<v1::ReportObstaclesRequest, v1::ReportObstaclesReply>(
+                rpc, "/insp.v1.Mission/ReportObstacles", v1::ReportObstaclesRequest{})),
+            v1::FAILED_PRECONDITION);
+  v1::WatchRequest request;
+  request.set_with_plan(true);
+  v1::WatchReply w = Watch(rpc, request);
+  EXPECT_TRUE(w.simulated());
+  EXPECT_EQ(w.world_id(), info.world_id());
+  EXPECT_EQ(nlohmann::json::parse(w.plan_json())["format"], "insp-plan");
+  EXPECT_EQ(w.truth_obstacles_size(), scene_obstacles);  // all of them, for the viewer
+  // Follow it as a viewer does, asking only for what is new.
+  std::string states;
+  int photos = 0, samples = 0;
+  double last_time = -1.0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(4);
+  do {
+    v1::WatchRequest since;
+    since.set_photos_seen(photos);
+    since.set_triangles_version(w.triangles_version());
+    since.set_timeline_seen(samples);
+    w = Watch(rpc, since);
+    if (!w.triangle_states().empty()) states = w.triangle_states();
+    photos += w.new_photos_size();
+    for (const v1::CoverageSample& c : w.new_timeline()) {
+      EXPECT_GE(c.time_s(), last_time);
+      last_time = c.time_s();
+    }
+    samples = w.timeline();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  } while (!w.done() && std::chrono::steady_clock::now() < deadline);
+  ASSERT_TRUE(w.done()) << "not done in 4 minutes at coverage " << w.coverage_gp_pct();
+  EXPECT_EQ(w.end(), "complete");
+  EXPECT_GE(w.known_obstacles_size(), 1);  // learned in flight
+  v1::ReportReply report;
+  rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &report);
+  EXPECT_EQ(report.end(), "complete");
+  EXPECT_DOUBLE_EQ(report.coverage_feasible_pct(), 100.0);
+  EXPECT_EQ(photos, report.photos());
+  ASSERT_EQ(states.size(), static_cast<size_t>(info.triangles()));
+  std::vector<int> covered_in_watch;
+  for (size_t t = 0; t < states.size(); ++t) {
+    if (states[t] == v1::COVERED) covered_in_watch.push_back(static_cast<int>(t));
+    EXPECT_NE(states[t], v1::TO_DO) << "triangle " << t << " left to do";
+  }
+  EXPECT_EQ(covered_in_watch, std::vector<int>(report.covered().begin(), report.covered().end()));
+  rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &report);
+}
+
+TEST(Inspectord, APacedSimulatedMissionStopsAtOnceAndBadViewerInputIsRefused) {
+  RpcClient rpc(Server().endpoint(), 30.0, 0);
+  insp::client::LoadScene(rpc, "cube");
+  v1::StartRequest bad;
+  bad.set_simulate(true);
+  bad.set_speed(-1.0);
+  EXPECT_EQ(CodeOf(rpc, "/insp.v1.Mission/Start", bad), v1::INVALID_ARGUMENT);
+  bad.set_simulate(false);
+  bad.set_speed(4.0);
+  EXPECT_EQ(CodeOf(rpc, "/insp.v1.Mission/Start", bad), v1::INVALID_ARGUMENT);
+  v1::StartRequest start;
+  start.set_simulate(true);
+  start.set_speed(1.0);  // real time
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  rpc.set_session(started.session());
+  v1::WatchRequest negative;
+  negative.set_photos_seen(-1);
+  EXPECT_EQ((CodeOf<v1::WatchRequest, v1::WatchReply>(rpc, "/insp.v1.Mission/Watch", negative)),
+            v1::INVALID_ARGUMENT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const v1::WatchReply w = Watch(rpc);
+  EXPECT_FALSE(w.done());
+  EXPECT_GT(w.time_s(), 0.5);  // paced: about 1.5 s flown in 1.5 s
+  EXPECT_LT(w.time_s(), 3.0);
+  v1::ListReply list;
+  rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
+  const auto listed = [&] {
+    return std::any_of(list.missions().begin(), list.missions().end(),
+                       [&](const v1::MissionSummary& m) {
+                         return m.session() == started.session() && m.simulated();
+                       });
+  };
+  EXPECT_TRUE(listed());
+  const auto t0 = std::chrono::steady_clock::now();
+  v1::StopReply stopped;
+  rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2.0);
+  rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
+  EXPECT_FALSE(listed());
+  EXPECT_EQ((CodeOf<v1::WatchRequest, v1::WatchReply>(rpc, "/insp.v1.Mission/Watch", {})),
+            v1::NOT_FOUND);
+}
+
 TEST(Inspectord, ZSigtermEndsTheServerCleanly) {
   std::string rest;
   const auto t0 = std::chrono::steady_clock::now();

@@ -204,7 +204,9 @@ void AddMissionCommands(CLI::App& app) {
                                 {"score", r.score()},
                                 {"photos", r.photos()},
                                 {"done", r.done()},
-                                {"infeasible", nlohmann::json::parse(r.infeasible_json())}};
+                                {"infeasible", nlohmann::json::parse(r.infeasible_json())},
+                                {"covered", r.covered()},
+                                {"end", r.end()}};
       std::cout << j.dump(2) << "\n";
     } else {
       std::cout << std::fixed << std::setprecision(1) << (r.done() ? "done" : "in flight")

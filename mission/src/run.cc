@@ -20,7 +20,8 @@ bool RunOptions::IsValid(std::string* why) const {
 MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
                                   const geometry::World& model, const planner::Plan& plan,
                                   const RunOptions& options,
-                                  const std::function<void(const MissionReport&)>& progress) {
+                                  const std::function<void(const MissionReport&)>& progress,
+                                  const StepObserver& observer) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("mission run options: " + why);
   using Clock = std::chrono::steady_clock;
@@ -51,6 +52,7 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
     report.timeline.push_back(s);
     sample_solve = 0.0;
   };
+  bool stopped = false;
   while (true) {
     // Obstacles that came within sensor range become known.
     const std::vector<int> sensed = sim.NewlySensed();
@@ -60,6 +62,10 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
       executive.ReportObstacles(found);
     }
     const Command cmd = executive.Step(sim.time(), sim.state());
+    if (observer && !observer(executive, sim, cmd)) {
+      stopped = true;
+      break;
+    }
     if (cmd.done) break;
     const double ms = 1e3 * cmd.solve.solve_time_s;
     solve_ms.push_back(ms);
@@ -94,6 +100,7 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
     if (e.type == Event::Type::kRepairPlanned) ++report.repairs;
     if (e.type == Event::Type::kMissionDone) report.end = e.detail;
   }
+  if (stopped) report.end = "stopped";
   report.infeasible = executive.infeasible();
   report.infeasible_triangles = static_cast<int>(report.infeasible.size());
   report.coverage_gp_pct = executive.coverage_gp_pct();

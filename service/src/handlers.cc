@@ -2,13 +2,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <random>
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/scenes.h"
+#include "insp/mission/run.h"
 #include "insp/planner/export.h"
 #include "insp/planner/planner.h"
 #include "insp/v1/health.pb.h"
@@ -20,6 +23,8 @@ namespace insp::service {
 namespace {
 
 constexpr size_t kRepliesPerSession = 32;
+constexpr const char* kSimulated =
+    "this mission is flown by the server's simulator: watch it (Mission/Watch), do not step it";
 
 geometry::Vec3 FromProto(const v1::Vec3& v, const std::string& what) {
   const geometry::Vec3 out(v.x(), v.y(), v.z());
@@ -45,6 +50,68 @@ geometry::Ellipsoid FromProto(const v1::Ellipsoid& e, int index) {
   } catch (const std::invalid_argument& err) {
     throw RpcError(v1::INVALID_ARGUMENT, name + ": " + err.what());
   }
+  return out;
+}
+
+void ToProto(const geometry::Ellipsoid& e, v1::Ellipsoid* out) {
+  ToProto(e.centre, out->mutable_centre());
+  ToProto(e.radii, out->mutable_radii());
+  ToProto(geometry::RollPitchYawFromRotation(e.rotation), out->mutable_rpy());
+}
+
+// The coverage part of a view, from the executive; triangle states are rebuilt (and their
+// version moves) only when a photo or an infeasible declaration may have changed them.
+void Refresh(const mission::Executive& e, MissionView* v) {
+  v->segment = e.segment();
+  v->segments = e.segments();
+  v->coverage_gp_pct = e.coverage_gp_pct();
+  v->coverage_feasible_pct = e.coverage_feasible_pct();
+  v->coverage_mesh_pct = e.coverage_mesh_pct();
+  v->score = e.score();
+  if (e.known_obstacles().size() != v->known_obstacles.size())
+    v->known_obstacles = e.known_obstacles();
+  if (v->triangles_version != 0 && e.photos() == v->photos &&
+      e.infeasible().size() == v->infeasible.size())
+    return;
+  v->photos = e.photos();
+  const std::vector<char>& covered = e.covered();
+  std::vector<char> states(covered.size(), static_cast<char>(v1::UNOBSERVABLE));
+  for (int t : e.plan().m_gp) states[static_cast<size_t>(t)] = static_cast<char>(v1::TO_DO);
+  for (const mission::InfeasibleTriangle& f : e.infeasible())
+    states[static_cast<size_t>(f.triangle)] = static_cast<char>(v1::INFEASIBLE);
+  for (size_t t = 0; t < covered.size(); ++t)
+    if (covered[t]) states[t] = static_cast<char>(v1::COVERED);
+  v->triangle_states = std::move(states);
+  v->infeasible = e.infeasible();
+  ++v->triangles_version;
+}
+
+// A view after one control step at time t from state x.
+void Observe(const mission::Executive& e, double t, const mpc::State& x,
+             const mission::Command& cmd, MissionView* v) {
+  Refresh(e, v);
+  v->time_s = t;
+  v->state = x;
+  v->solve_time_s = cmd.solve.solve_time_s;
+  v->solve_status = cmd.solve.message;
+  v->predicted.clear();
+  for (const mpc::State& p : e.predicted_states()) v->predicted.push_back(p.head<3>());
+  if (cmd.photo) v->photo_poses.emplace_back(t, *cmd.photo);
+  constexpr double kSamplePeriod = 0.5;
+  if (v->timeline.empty() || t >= v->timeline.back().first + kSamplePeriod || cmd.done)
+    v->timeline.emplace_back(t, v->coverage_gp_pct);
+  v->done = cmd.done;
+}
+
+template <typename F>
+void WithView(Session& s, F&& f) {
+  std::lock_guard<std::mutex> lock(s.view_mutex);
+  f(static_cast<const MissionView&>(s.view));
+}
+
+std::string Bytes(const void* data, size_t size) {
+  std::string out(size, '\0');
+  if (size != 0) std::memcpy(out.data(), data, size);
   return out;
 }
 
@@ -89,6 +156,11 @@ void Guard(F&& f) {
 
 }  // namespace
 
+Session::~Session() {
+  stop = true;
+  if (runner.joinable()) runner.join();
+}
+
 ServiceState::ServiceState(const ServerConfig& config) : config_(config) {
   if (!config.scene.empty()) LoadScene(config.scene, false);
 }
@@ -100,18 +172,21 @@ std::shared_ptr<const LoadedWorld> ServiceState::CurrentWorld() const {
   return world_;
 }
 
-void ServiceState::Install(std::shared_ptr<const geometry::World> world) {
+void ServiceState::Install(std::shared_ptr<const geometry::World> world,
+                           std::shared_ptr<const geometry::World> truth) {
   auto loaded = std::make_shared<LoadedWorld>();
   loaded->world = std::move(world);
+  loaded->truth = std::move(truth);
   std::lock_guard<std::mutex> lock(mutex_);
   loaded->id = next_world_id_++;
   world_ = std::move(loaded);
 }
 
 void ServiceState::LoadScene(const std::string& scene, bool obstacles_known) {
-  auto world = std::make_shared<geometry::World>(geometry::LoadWorld(scene));
-  if (!obstacles_known) world->obstacles.clear();
-  Install(std::move(world));
+  auto truth = std::make_shared<const geometry::World>(geometry::LoadWorld(scene));
+  auto model = std::make_shared<geometry::World>(*truth);  // shares the mesh and its index
+  if (!obstacles_known) model->obstacles.clear();
+  Install(std::move(model), std::move(truth));
 }
 
 std::shared_ptr<Session> ServiceState::SessionIfAny(const std::string& token) {
@@ -136,11 +211,58 @@ int ServiceState::sessions() const {
 
 void ServiceState::ExpireSessions() {
   const auto now = Clock::now();
+  std::vector<std::shared_ptr<Session>> expired;  // released after the lock (threads join)
   std::lock_guard<std::mutex> lock(mutex_);
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     const double idle = std::chrono::duration<double>(now - it->second->last_used).count();
-    it = idle > config_.session_idle_s ? sessions_.erase(it) : std::next(it);
+    if (idle > config_.session_idle_s && !it->second->running) {  // a flying mission stays
+      expired.push_back(std::move(it->second));
+      it = sessions_.erase(it);
+    } else {
+      ++it;
+    }
   }
+}
+
+void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
+                                   std::shared_ptr<const planner::Plan> plan,
+                                   const mission::ExecutiveOptions& options, double speed) {
+  mission::RunOptions run;
+  run.executive = options;
+  std::string why;
+  if (!run.IsValid(&why)) throw RpcError(v1::INVALID_ARGUMENT, "mission options: " + why);
+  Session* s = session.get();  // the session joins this thread before it goes
+  s->view.truth_obstacles = s->world->truth->obstacles;
+  s->running = true;
+  s->runner = std::thread([s, plan = std::move(plan), run, speed] {
+    const auto wall_start = Clock::now();
+    std::string end;
+    try {
+      const auto observe = [&](const mission::Executive& e, const mission::Simulator& sim,
+                               const mission::Command& cmd) {
+        {
+          std::lock_guard<std::mutex> lock(s->view_mutex);
+          Observe(e, sim.time(), sim.state(), cmd, &s->view);
+        }
+        if (speed > 0.0) {  // paced: simulated time runs `speed` times the wall clock
+          const auto due = wall_start + std::chrono::duration_cast<Clock::duration>(
+                                            std::chrono::duration<double>(sim.time() / speed));
+          while (!s->stop && Clock::now() < due)
+            std::this_thread::sleep_for(
+                std::min<Clock::duration>(due - Clock::now(), std::chrono::milliseconds(20)));
+        }
+        return !s->stop;
+      };
+      end = mission::RunSimulatedMission(s->world->truth, *s->world->world, *plan, run, {}, observe)
+                .end;
+    } catch (const std::exception& err) {
+      end = std::string("error: ") + err.what();
+    }
+    std::lock_guard<std::mutex> lock(s->view_mutex);
+    s->view.done = true;
+    s->view.end = end;
+    s->running = false;
+  });
 }
 
 bool ServiceState::CachedReply(const std::string& session, const std::string& request_id,
@@ -244,13 +366,32 @@ void ServiceState::Register(Dispatcher* d) {
           if (path.empty()) throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data or path");
           auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
           world->obstacles = obstacles;
-          Install(std::move(world));
+          Install(world, world);
         });
         Describe(*CurrentWorld(), reply);
       });
   d->Register<v1::InfoRequest, v1::WorldInfo>(
       "/insp.v1.World/Info",
       [this](const auto&, auto* reply, CallContext&) { Describe(*CurrentWorld(), reply); });
+  d->Register<v1::MeshRequest, v1::MeshReply>(
+      "/insp.v1.World/Mesh", [this](const auto&, auto* reply, CallContext&) {
+        const auto w = CurrentWorld();
+        const geometry::TriangleMesh& mesh = *w->world->mesh;
+        std::vector<float> vertices;
+        vertices.reserve(3 * mesh.vertices().size());
+        for (const geometry::Vec3& v : mesh.vertices())
+          for (int k = 0; k < 3; ++k) vertices.push_back(static_cast<float>(v[k]));
+        std::vector<uint32_t> indices;
+        indices.reserve(3 * mesh.faces().size());
+        for (const geometry::Face& f : mesh.faces())
+          for (int k = 0; k < 3; ++k) indices.push_back(static_cast<uint32_t>(f[k]));
+        static_assert(sizeof(float) == 4 && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__);
+        reply->set_world_id(w->id);
+        reply->set_vertices(Bytes(vertices.data(), 4 * vertices.size()));
+        reply->set_triangles(Bytes(indices.data(), 4 * indices.size()));
+        reply->set_triangle_count(mesh.num_triangles());
+        for (const auto& o : w->world->obstacles) ToProto(o, reply->add_known_obstacles());
+      });
 
   d->Register<v1::PlanRequest, v1::PlanReply>(
       "/insp.v1.Planner/Plan", [this](const auto& req, auto* reply, CallContext&) {
@@ -307,50 +448,66 @@ void ServiceState::Register(Dispatcher* d) {
         });
       });
 
-  d->Register<v1::StartRequest, v1::StartReply>("/insp.v1.Mission/Start", [this](const auto& req,
-                                                                                 auto* reply,
-                                                                                 CallContext&) {
-    mission::ExecutiveOptions o;
-    switch (req.method()) {
-      case v1::P2P:
-        o.method = mission::Method::kP2p;
-        break;
-      case v1::OFFLINE:
-        o.method = mission::Method::kOffline;
-        break;
-      case v1::ONLINE:
-      case v1::METHOD_UNSPECIFIED:
-        o.method = mission::Method::kOnline;
-        break;
-      default:
-        throw RpcError(v1::INVALID_ARGUMENT,
-                       "method " + std::to_string(req.method()) + " is not p2p/offline/online");
-    }
-    if (req.time_budget_s() != 0.0) o.time_budget_s = req.time_budget_s();
-    if (sessions() >= config_.max_sessions)
-      throw RpcError(
-          v1::RESOURCE_EXHAUSTED,
-          "the server holds its maximum of " + std::to_string(config_.max_sessions) + " sessions");
-    const auto w = CurrentWorld();
-    const auto plan = PlanFor(w, req.plan_id());
-    auto session = std::make_shared<Session>();
-    session->world = w;
-    Guard([&] { session->executive = std::make_unique<mission::Executive>(*w->world, *plan, o); });
-    session->last_used = Clock::now();
-    const std::string token = NewToken();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      sessions_[token] = session;
-    }
-    reply->set_session(token);
-    ToProto(plan->home, reply->mutable_home());
-    reply->set_segments(static_cast<int>(plan->viewpoints.size()));
-    reply->set_period_s(o.mpc.params.h);
-  });
+  d->Register<v1::StartRequest, v1::StartReply>(
+      "/insp.v1.Mission/Start", [this](const auto& req, auto* reply, CallContext&) {
+        mission::ExecutiveOptions o;
+        switch (req.method()) {
+          case v1::P2P:
+            o.method = mission::Method::kP2p;
+            break;
+          case v1::OFFLINE:
+            o.method = mission::Method::kOffline;
+            break;
+          case v1::ONLINE:
+          case v1::METHOD_UNSPECIFIED:
+            o.method = mission::Method::kOnline;
+            break;
+          default:
+            throw RpcError(v1::INVALID_ARGUMENT,
+                           "method " + std::to_string(req.method()) + " is not p2p/offline/online");
+        }
+        if (req.time_budget_s() != 0.0) o.time_budget_s = req.time_budget_s();
+        if (sessions() >= config_.max_sessions)
+          throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
+                                                     std::to_string(config_.max_sessions) +
+                                                     " sessions");
+        if (req.simulate() && !(std::isfinite(req.speed()) && req.speed() >= 0.0))
+          throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
+        if (!req.simulate() && req.speed() != 0.0)
+          throw RpcError(v1::INVALID_ARGUMENT, "speed is for simulated missions (simulate: true)");
+        const auto w = CurrentWorld();
+        const auto plan = PlanFor(w, req.plan_id());
+        auto session = std::make_shared<Session>();
+        session->world = w;
+        session->plan = plan;
+        session->view.method = mission::ToString(o.method);
+        session->view.scene = w->world->name;
+        session->view.simulated = req.simulate();
+        session->view.segments = static_cast<int>(plan->viewpoints.size());
+        if (req.simulate()) {
+          StartSimulation(session, plan, o, req.speed());
+        } else {
+          Guard([&] {
+            session->executive = std::make_unique<mission::Executive>(*w->world, *plan, o);
+          });
+          Refresh(*session->executive, &session->view);
+        }
+        session->last_used = Clock::now();
+        const std::string token = NewToken();
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          sessions_[token] = session;
+        }
+        reply->set_session(token);
+        ToProto(plan->home, reply->mutable_home());
+        reply->set_segments(static_cast<int>(plan->viewpoints.size()));
+        reply->set_period_s(o.mpc.params.h);
+      });
   d->Register<v1::StepRequest, v1::StepReply>(
       "/insp.v1.Mission/Step", [this](const auto& req, auto* reply, CallContext& c) {
         const auto s = FindSession(c.session);
         std::lock_guard<std::mutex> lock(s->mutex);
+        if (!s->executive) throw RpcError(v1::FAILED_PRECONDITION, kSimulated);
         mission::Executive& e = *s->executive;
         mpc::State x;
         x << req.state().position().x(), req.state().position().y(), req.state().position().z(),
@@ -379,7 +536,14 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_done(cmd.done);
         reply->set_solve_time_s(cmd.solve.solve_time_s);
         reply->set_solve_status(cmd.solve.message);
-        for (const mission::Event& ev : e.TakeEvents()) {
+        const std::vector<mission::Event> events = e.TakeEvents();
+        {
+          std::lock_guard<std::mutex> view_lock(s->view_mutex);
+          Observe(e, req.time_s(), x, cmd, &s->view);
+          for (const mission::Event& ev : events)
+            if (ev.type == mission::Event::Type::kMissionDone) s->view.end = ev.detail;
+        }
+        for (const mission::Event& ev : events) {
           v1::Event* out = reply->add_events();
           out->set_type(mission::ToString(ev.type));
           out->set_time_s(ev.time_s);
@@ -413,43 +577,115 @@ void ServiceState::Register(Dispatcher* d) {
         for (int i = 0; i < req.obstacles_size(); ++i)
           obstacles.push_back(FromProto(req.obstacles(i), i));
         std::lock_guard<std::mutex> lock(s->mutex);
+        if (!s->executive) throw RpcError(v1::FAILED_PRECONDITION, kSimulated);
         Guard([&] { s->executive->ReportObstacles(obstacles); });
         reply->set_known_obstacles(static_cast<int>(s->executive->known_obstacles().size()));
+        std::lock_guard<std::mutex> view_lock(s->view_mutex);
+        Refresh(*s->executive, &s->view);
       });
   d->Register<v1::StatusRequest, v1::StatusReply>(
       "/insp.v1.Mission/Status", [this](const auto&, auto* reply, CallContext& c) {
-        const auto s = FindSession(c.session);
-        std::lock_guard<std::mutex> lock(s->mutex);
-        const mission::Executive& e = *s->executive;
-        reply->set_segment(e.segment());
-        reply->set_segments(e.segments());
-        reply->set_coverage_gp_pct(e.coverage_gp_pct());
-        reply->set_coverage_feasible_pct(e.coverage_feasible_pct());
-        reply->set_photos(e.photos());
-        reply->set_done(e.done());
+        WithView(*FindSession(c.session), [&](const MissionView& v) {
+          reply->set_segment(v.segment);
+          reply->set_segments(v.segments);
+          reply->set_coverage_gp_pct(v.coverage_gp_pct);
+          reply->set_coverage_feasible_pct(v.coverage_feasible_pct);
+          reply->set_photos(v.photos);
+          reply->set_done(v.done);
+        });
       });
   d->Register<v1::ReportRequest, v1::ReportReply>(
       "/insp.v1.Mission/Report", [this](const auto&, auto* reply, CallContext& c) {
+        WithView(*FindSession(c.session), [&](const MissionView& v) {
+          reply->set_coverage_gp_pct(v.coverage_gp_pct);
+          reply->set_coverage_feasible_pct(v.coverage_feasible_pct);
+          reply->set_coverage_mesh_pct(v.coverage_mesh_pct);
+          reply->set_infeasible_triangles(static_cast<int>(v.infeasible.size()));
+          reply->set_score(v.score);
+          reply->set_photos(v.photos);
+          reply->set_done(v.done);
+          reply->set_end(v.end);
+          nlohmann::json infeasible = nlohmann::json::array();
+          for (const auto& t : v.infeasible)
+            infeasible.push_back({{"triangle", t.triangle}, {"reason", t.reason}});
+          reply->set_infeasible_json(infeasible.dump());
+          for (size_t t = 0; t < v.triangle_states.size(); ++t)
+            if (v.triangle_states[t] == v1::COVERED) reply->add_covered(static_cast<int>(t));
+        });
+      });
+  d->Register<v1::WatchRequest, v1::WatchReply>(
+      "/insp.v1.Mission/Watch", [this](const auto& req, auto* reply, CallContext& c) {
+        if (req.photos_seen() < 0 || req.timeline_seen() < 0)
+          throw RpcError(v1::INVALID_ARGUMENT, "photos_seen and timeline_seen must be >= 0");
         const auto s = FindSession(c.session);
-        std::lock_guard<std::mutex> lock(s->mutex);
-        const mission::Executive& e = *s->executive;
-        reply->set_coverage_gp_pct(e.coverage_gp_pct());
-        reply->set_coverage_feasible_pct(e.coverage_feasible_pct());
-        reply->set_coverage_mesh_pct(e.coverage_mesh_pct());
-        reply->set_infeasible_triangles(static_cast<int>(e.infeasible().size()));
-        reply->set_score(e.score());
-        reply->set_photos(e.photos());
-        reply->set_done(e.done());
-        nlohmann::json infeasible = nlohmann::json::array();
-        for (const auto& t : e.infeasible())
-          infeasible.push_back({{"triangle", t.triangle}, {"reason", t.reason}});
-        reply->set_infeasible_json(infeasible.dump());
+        reply->set_world_id(s->world->id);
+        if (req.with_plan()) reply->set_plan_json(planner::PlanToJson(*s->plan));
+        WithView(*s, [&](const MissionView& v) {
+          reply->set_method(v.method);
+          reply->set_scene(v.scene);
+          reply->set_simulated(v.simulated);
+          reply->set_time_s(v.time_s);
+          ToProto(v.state.head<3>(), reply->mutable_state()->mutable_position());
+          ToProto(v.state.tail<3>(), reply->mutable_state()->mutable_velocity());
+          reply->set_segment(v.segment);
+          reply->set_segments(v.segments);
+          reply->set_coverage_gp_pct(v.coverage_gp_pct);
+          reply->set_coverage_feasible_pct(v.coverage_feasible_pct);
+          reply->set_photos(v.photos);
+          reply->set_solve_time_s(v.solve_time_s);
+          reply->set_solve_status(v.solve_status);
+          for (const geometry::Vec3& p : v.predicted) ToProto(p, reply->add_predicted());
+          reply->set_done(v.done);
+          reply->set_end(v.end);
+          for (size_t i = static_cast<size_t>(req.photos_seen()); i < v.photo_poses.size(); ++i) {
+            v1::PhotoTaken* p = reply->add_new_photos();
+            p->set_time_s(v.photo_poses[i].first);
+            ToProto(v.photo_poses[i].second.position, p->mutable_pose()->mutable_position());
+            p->mutable_pose()->set_yaw(v.photo_poses[i].second.yaw);
+            p->mutable_pose()->set_pitch(v.photo_poses[i].second.pitch);
+          }
+          reply->set_triangles_version(v.triangles_version);
+          if (req.triangles_version() != v.triangles_version)
+            reply->set_triangle_states(Bytes(v.triangle_states.data(), v.triangle_states.size()));
+          for (size_t i = static_cast<size_t>(req.timeline_seen()); i < v.timeline.size(); ++i) {
+            v1::CoverageSample* sample = reply->add_new_timeline();
+            sample->set_time_s(v.timeline[i].first);
+            sample->set_coverage_gp_pct(v.timeline[i].second);
+          }
+          reply->set_timeline(static_cast<int>(v.timeline.size()));
+          for (const auto& o : v.known_obstacles) ToProto(o, reply->add_known_obstacles());
+          for (const auto& o : v.truth_obstacles) ToProto(o, reply->add_truth_obstacles());
+        });
+      });
+  d->Register<v1::ListRequest, v1::ListReply>(
+      "/insp.v1.Mission/List", [this](const auto&, auto* reply, CallContext&) {
+        std::vector<std::pair<std::string, std::shared_ptr<Session>>> sessions;
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          sessions.assign(sessions_.begin(), sessions_.end());
+        }
+        for (const auto& [token, session] : sessions) {
+          WithView(*session, [&](const MissionView& v) {
+            v1::MissionSummary* m = reply->add_missions();
+            m->set_session(token);
+            m->set_method(v.method);
+            m->set_scene(v.scene);
+            m->set_simulated(v.simulated);
+            m->set_done(v.done);
+            m->set_segment(v.segment);
+            m->set_segments(v.segments);
+            m->set_coverage_gp_pct(v.coverage_gp_pct);
+          });
+        }
       });
   d->Register<v1::StopRequest, v1::StopReply>("/insp.v1.Mission/Stop",
                                               [this](const auto&, auto*, CallContext& c) {
-                                                FindSession(c.session);
-                                                std::lock_guard<std::mutex> lock(mutex_);
-                                                sessions_.erase(c.session);
+                                                std::shared_ptr<Session> s = FindSession(c.session);
+                                                {
+                                                  std::lock_guard<std::mutex> lock(mutex_);
+                                                  sessions_.erase(c.session);
+                                                }
+                                                s->stop = true;  // joined as `s` goes
                                               });
   d->CheckComplete({"insp.v1.Health", "insp.v1.World", "insp.v1.Planner", "insp.v1.Mission"});
 }

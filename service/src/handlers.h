@@ -2,12 +2,15 @@
 // world (replaced as a whole, shared read-only), plans, and the mission sessions.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <list>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "dispatcher.h"
 #include "insp/geometry/world.h"
@@ -22,16 +25,46 @@ using Clock = std::chrono::steady_clock;
 struct LoadedWorld {
   uint64_t id = 0;
   std::shared_ptr<const geometry::World> world;  // what the planner and executives know
+  std::shared_ptr<const geometry::World> truth;  // all obstacles (server-simulated missions)
   std::shared_ptr<const planner::Plan> plan;     // the default plan, computed on first use
 };
 
+/// What viewers see of a mission (Watch, List, Status, Report): written after every step by
+/// whoever drives it, a client's Step or the server's simulator thread.
+struct MissionView {
+  std::string method, scene;
+  bool simulated = false;
+  double time_s = 0.0;
+  mpc::State state = mpc::State::Zero();
+  int segment = 0, segments = 0, photos = 0;
+  double coverage_gp_pct = 0.0, coverage_feasible_pct = 0.0, coverage_mesh_pct = 0.0;
+  double score = 0.0, solve_time_s = 0.0;
+  std::string solve_status;
+  std::vector<geometry::Vec3> predicted;
+  bool done = false;
+  std::string end;
+  std::vector<std::pair<double, geometry::CameraPose>> photo_poses;
+  uint64_t triangles_version = 0;
+  std::vector<char> triangle_states;  // v1::TriangleState per triangle
+  std::vector<mission::InfeasibleTriangle> infeasible;
+  std::vector<std::pair<double, double>> timeline;  // (time, coverage of M_gp) every 0.5 s
+  std::vector<geometry::Ellipsoid> known_obstacles, truth_obstacles;
+};
+
 struct Session {
+  ~Session();        // stops and joins the simulator thread, if any
   std::mutex mutex;  // one request of a session at a time
   std::shared_ptr<const LoadedWorld> world;
-  std::unique_ptr<mission::Executive> executive;
+  std::shared_ptr<const planner::Plan> plan;
+  std::unique_ptr<mission::Executive> executive;  // null when the server simulates
   Clock::time_point last_used;
   // Replies of recent requests by request_id: a retried request gets the same reply.
   std::list<std::pair<std::string, std::string>> replies;
+  std::mutex view_mutex;
+  MissionView view;
+  // Server-simulated missions: the thread flying it, asked to stop by `stop`.
+  std::thread runner;
+  std::atomic<bool> stop{false}, running{false};
 };
 
 class ServiceState {
@@ -52,8 +85,13 @@ class ServiceState {
   std::shared_ptr<const LoadedWorld> CurrentWorld() const;
   std::shared_ptr<Session> FindSession(const std::string& token);   // NOT_FOUND if none
   std::shared_ptr<Session> SessionIfAny(const std::string& token);  // null if none
+  /// Flies a session's mission in the simulator on its own thread (Start with simulate).
+  void StartSimulation(const std::shared_ptr<Session>& session,
+                       std::shared_ptr<const planner::Plan> plan,
+                       const mission::ExecutiveOptions& options, double speed);
   /// Makes `world` the loaded world (a new world_id), shared read-only from then on.
-  void Install(std::shared_ptr<const geometry::World> world);
+  void Install(std::shared_ptr<const geometry::World> world,
+               std::shared_ptr<const geometry::World> truth);
   std::shared_ptr<const planner::Plan> PlanFor(const std::shared_ptr<const LoadedWorld>& w,
                                                uint64_t plan_id);
 

@@ -153,7 +153,14 @@ class Server::Impl {
     };
     endpoint_ = bind(frontend_, config.endpoint);
     // The same ROUTER serves browsers: replies find their peer by identity on either transport.
-    if (!config.ws_endpoint.empty()) ws_endpoint_ = bind(frontend_, config.ws_endpoint);
+    // No ZMTP heartbeats there: libzmq 4.3.4 asserts (_mechanism != NULL,
+    // stream_engine_base.cpp:624) when it pings a ZWS2.0 peer, which has no mechanism, and the
+    // whole server aborts. A listener keeps the options it was bound with, so turning them off
+    // now leaves the tcp endpoint's heartbeats on.
+    if (!config.ws_endpoint.empty()) {
+      frontend_.set(zmq::sockopt::heartbeat_ivl, 0);
+      ws_endpoint_ = bind(frontend_, config.ws_endpoint);
+    }
     if (!config.pub_endpoint.empty()) {
       publisher_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::pub);
       publisher_->set(zmq::sockopt::linger, 0);

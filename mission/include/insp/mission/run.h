@@ -23,12 +23,19 @@ struct RunOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// Called after every control step with the executive, the simulator (its state is the one
+/// the command was computed for) and the command; returning false ends the mission there (its
+/// report's `end` is then "stopped").
+using StepObserver = std::function<bool(const Executive&, const Simulator&, const Command&)>;
+
 /// Runs the mission from rest at the plan's home. `truth`: the real world (all obstacles);
 /// `model`: what the executive knows at the start. `progress` (optional) is called every
-/// sample period. Throws std::invalid_argument for bad options.
+/// sample period, `observer` (optional) every step. Throws std::invalid_argument for bad
+/// options.
 MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
                                   const geometry::World& model, const planner::Plan& plan,
                                   const RunOptions& options,
-                                  const std::function<void(const MissionReport&)>& progress = {});
+                                  const std::function<void(const MissionReport&)>& progress = {},
+                                  const StepObserver& observer = {});
 
 }  // namespace insp::mission

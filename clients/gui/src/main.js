@@ -1,0 +1,266 @@
+// The page: connects to inspectord's ws:// endpoint (?server=ws://HOST:PORT, default
+// ws://127.0.0.1:5556; ?aa=0 turns antialiasing off for software GL), loads a scene or an uploaded mesh, plans, starts a mission the server
+// simulates (or attaches to one a client flies, e.g. insp-sim) and shows it live.
+import {CoveragePlot} from './plot.js';
+import {loadApi, Rpc, ZwsSocket} from './rpc.js';
+import {MissionScene, STATE} from './scene.js';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const serverUrl = params.get('server') || 'ws://127.0.0.1:5556';
+const POLL_MS = Number(params.get('poll_ms') || 100);
+
+const view = new MissionScene($('view'), {antialias: params.get('aa') !== '0'});
+const plot = new CoveragePlot($('plot'));
+let rpc = null;
+let world = null;     // WorldInfo of what is drawn
+let plan = null;      // {plan_id, json}
+let watching = null;  // {session, photos, version, timeline, stop}
+
+// For tests and the console: what the page shows.
+window.inspGui = {
+  view,
+  get world() { return world; },
+  get plan() { return plan; },
+  get session() { return watching && watching.session; },
+  triangleStates: () => view.triangleStatesFromColours(),
+  renderedPixels: () => view.renderedPixels(),
+  frameStats: () => view.frameStats(),
+  last: null,
+};
+
+function showError(err) {
+  $('error').textContent = err ? String(err.message || err) : '';
+  if (err) console.error(err.stack || String(err));
+}
+
+// Runs an action from a button: disables it meanwhile, shows errors, never throws.
+function action(button, run) {
+  $(button).addEventListener('click', async () => {
+    $(button).disabled = true;
+    showError(null);
+    try {
+      await run();
+    } catch (err) {
+      showError(err);
+    } finally {
+      $(button).disabled = false;
+      updateButtons();
+    }
+  });
+}
+
+function updateButtons() {
+  $('plan').disabled = !rpc || !world;
+  $('start').disabled = !rpc || !world;
+  $('stop').disabled = !watching || !watching.simulated || watching.done;
+}
+
+// Elapsed seconds shown while a long call runs.
+async function withTicker(element, label, promise) {
+  const t0 = performance.now();
+  const timer = setInterval(() => {
+    element.textContent = `${label}… ${((performance.now() - t0) / 1000).toFixed(0)} s`;
+  }, 500);
+  try {
+    return await promise;
+  } finally {
+    clearInterval(timer);
+  }
+}
+
+function describeWorld(info) {
+  $('world-info').textContent =
+      `${info.name}: ${info.triangles} triangles, ${info.surface_area_m2.toFixed(1)} m²` +
+      `${info.closed ? ', closed' : ''}, ${info.known_obstacles} obstacles known` +
+      (info.warnings.length ? `\n${info.warnings.join('\n')}` : '');
+}
+
+async function showWorld(info) {
+  stopWatching();
+  world = info;
+  plan = null;
+  describeWorld(info);
+  $('plan-info').textContent = '';
+  const mesh = await rpc.call('/insp.v1.World/Mesh', {}, {timeoutMs: 60000});
+  view.setMesh(mesh);
+  plot.reset();
+}
+
+function showPlan(json, planId) {
+  plan = {plan_id: planId, json};
+  view.setPlan(json);
+  const states = new Uint8Array(world.triangles).fill(STATE.UNOBSERVABLE);
+  for (const t of json.m_gp) states[t] = STATE.TO_DO;
+  view.setTriangleStates(states);
+}
+
+async function connect() {
+  try {
+    const root = await loadApi(window.protobuf);
+    const socket = await new ZwsSocket(serverUrl).open();
+    rpc = new Rpc(root, socket);
+    socket.onclose = () => {
+      $('status').textContent = `disconnected from ${serverUrl}`;
+      $('status').className = 'status bad';
+      rpc = null;
+      updateButtons();
+    };
+    const health = await rpc.call('/insp.v1.Health/Check', {});
+    $('status').textContent = `connected to ${serverUrl} (API v${health.api_version})`;
+    $('status').className = 'status ok';
+    try {
+      await showWorld(await rpc.call('/insp.v1.World/Info', {}));
+    } catch (err) {
+      if (err.code !== 'FAILED_PRECONDITION') throw err;  // no world loaded yet
+    }
+    await refreshMissions();
+  } catch (err) {
+    $('status').textContent = `not connected: ${err.message}`;
+    $('status').className = 'status bad';
+  }
+  updateButtons();
+}
+
+action('load', async () => {
+  const info = await withTicker($('world-info'), 'loading', rpc.call('/insp.v1.World/LoadScene', {
+    scene: $('scene').value,
+    obstacles_known: $('obstacles-known').checked,
+  }, {timeoutMs: 120000}));
+  await showWorld(info);
+});
+
+action('upload', async () => {
+  const file = $('mesh-file').files[0];
+  if (!file) throw new Error('choose a mesh file first');
+  const dot = file.name.lastIndexOf('.');
+  const format = dot >= 0 ? file.name.slice(dot + 1).toLowerCase() : '';
+  const data = new Uint8Array(await file.arrayBuffer());
+  const info = await withTicker($('world-info'), `loading ${file.name}`,
+                                rpc.call('/insp.v1.World/LoadMesh', {
+                                  data,
+                                  format,
+                                  units: $('units').value,
+                                  up_axis: 'auto',
+                                }, {timeoutMs: 300000}));
+  await showWorld(info);
+});
+
+action('plan', async () => {
+  const reply = await withTicker($('plan-info'), 'planning',
+                                 rpc.call('/insp.v1.Planner/Plan', {}, {timeoutMs: 3600000}));
+  showPlan(JSON.parse(reply.plan_json), reply.plan_id);
+  $('plan-info').textContent =
+      `plan ${reply.plan_id}: ${reply.viewpoints} viewpoints, tour ${reply.tour_length_m.toFixed(1)} m\n` +
+      `M_gp ${reply.observable_triangles} triangles (${reply.coverage_mesh_pct.toFixed(1)} % of the area), ` +
+      `${reply.unobservable_triangles} unobservable; ${reply.planning_time_s.toFixed(1)} s`;
+});
+
+action('start', async () => {
+  const started = await withTicker($('mission-state'), 'starting',
+                                   rpc.call('/insp.v1.Mission/Start', {
+                                     method: $('method').value,
+                                     plan_id: plan ? plan.plan_id : 0,
+                                     simulate: true,
+                                     speed: Number($('speed').value),
+                                   }, {timeoutMs: 3600000}));
+  await watch(started.session);
+  await refreshMissions();
+});
+
+action('stop', async () => {
+  if (watching) await rpc.call('/insp.v1.Mission/Stop', {}, {session: watching.session});
+});
+
+action('refresh', refreshMissions);
+
+action('attach', async () => {
+  const session = $('missions').value;
+  if (!session) throw new Error('pick a mission to attach to');
+  await watch(session);
+});
+
+async function refreshMissions() {
+  const list = await rpc.call('/insp.v1.Mission/List', {});
+  const select = $('missions');
+  select.length = 1;
+  for (const m of list.missions) {
+    const option = document.createElement('option');
+    option.value = m.session;
+    option.textContent = `${m.scene} ${m.method}${m.simulated ? ' (server)' : ''} ` +
+        `${m.coverage_gp_pct.toFixed(0)} %${m.done ? ' done' : ''}`;
+    select.appendChild(option);
+  }
+}
+
+function stopWatching() {
+  if (watching) watching.stop = true;
+  watching = null;
+  updateButtons();
+}
+
+async function watch(session) {
+  stopWatching();
+  const w = {session, photos: 0, version: 0, timeline: 0, stop: false, done: false};
+  const first = await rpc.call('/insp.v1.Mission/Watch', {with_plan: true}, {session});
+  if (!world || first.world_id !== world.world_id) {
+    await showWorld(await rpc.call('/insp.v1.World/Info', {}));
+    if (world.world_id !== first.world_id)
+      throw new Error('that mission flies a world that is no longer loaded on the server');
+  }
+  showPlan(JSON.parse(first.plan_json), plan && plan.plan_id);
+  view.resetMission();
+  plot.reset();
+  watching = w;
+  w.simulated = first.simulated;
+  updateButtons();
+  const poll = async () => {
+    while (!w.stop && rpc) {
+      const t0 = performance.now();
+      let r;
+      try {
+        r = await rpc.call('/insp.v1.Mission/Watch', {
+          photos_seen: w.photos,
+          triangles_version: w.version,
+          timeline_seen: w.timeline,
+        }, {session});
+      } catch (err) {
+        showError(err);
+        break;
+      }
+      if (w.stop) break;
+      show(w, r);
+      if (r.done) break;
+      await new Promise((resolve) => setTimeout(resolve, Math.max(0, POLL_MS - (performance.now() - t0))));
+    }
+    w.done = true;
+    updateButtons();
+  };
+  poll();
+}
+
+function show(w, r) {
+  window.inspGui.last = r;
+  if (r.triangle_states.length) view.setTriangleStates(r.triangle_states);
+  w.version = r.triangles_version;
+  view.addPhotos(r.new_photos);
+  w.photos += r.new_photos.length;
+  plot.add(r.new_timeline);
+  w.timeline = r.timeline;
+  const obstacles = `${r.known_obstacles.length}/${r.truth_obstacles.length}`;
+  if (obstacles !== w.obstacles) {  // learned obstacles only ever add
+    view.setObstacles(r.known_obstacles, r.truth_obstacles);
+    w.obstacles = obstacles;
+  }
+  if (r.time_s > 0 || r.photos > 0) view.setDrone(r.state, r.predicted);
+  $('coverage').textContent = `${r.coverage_gp_pct.toFixed(1)} %`;
+  $('coverage-feasible').textContent = `${r.coverage_feasible_pct.toFixed(1)} %`;
+  $('segment').textContent = `${Math.min(r.segment + 1, r.segments)} of ${r.segments}`;
+  $('elapsed').textContent = `${r.time_s.toFixed(1)} s`;
+  $('solve').textContent = `${(1000 * r.solve_time_s).toFixed(1)} ms`;
+  $('photos').textContent = String(r.photos);
+  $('obstacles').textContent = `${view.knownObstacles} / ${view.unknownObstacles}`;
+  $('mission-state').textContent = r.done ? `done: ${r.end}` : `flying (${r.method})`;
+}
+
+connect();

@@ -1,0 +1,178 @@
+// The browser GUI end to end, in Debian's Chromium driven by Playwright: inspectord (ws
+// endpoint), the page from a static server, pick `cube`, plan, start a simulated mission,
+// wait for 100 % coverage in the page, then check the scene's triangle colours against the
+// server's coverage report as the C++ client `insp mission report --json` prints it, that
+// the rendered frame shows the covered colour, and save a screenshot. Then the aircraft
+// (20k+ triangles) is loaded and drawn whole; its frame times are printed.
+//
+// Usage: node test/gui_test.mjs --bin BUILD/bin [--out DIR]   (exit code 0 = passed)
+import {spawn, execFileSync} from 'node:child_process';
+import {mkdirSync} from 'node:fs';
+import {createServer} from 'node:net';
+import {dirname, join, resolve} from 'node:path';
+import {fileURLToPath} from 'node:url';
+import {chromium} from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const gui = resolve(here, '..');
+const arg = (name, fallback) => {
+  const i = process.argv.indexOf(name);
+  return i > 0 ? process.argv[i + 1] : fallback;
+};
+const bin = resolve(arg('--bin', join(gui, '../../build/bin')));
+const out = resolve(arg('--out', join(bin, '../gui-test')));
+mkdirSync(out, {recursive: true});
+
+let failures = 0;
+function check(ok, what) {
+  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
+  if (!ok) ++failures;
+}
+
+function freePort() {
+  return new Promise((res, rej) => {
+    const s = createServer();
+    s.listen(0, '127.0.0.1', () => {
+      const {port} = s.address();
+      s.close(() => res(port));
+    });
+    s.on('error', rej);
+  });
+}
+
+// Starts a child and resolves once a line of its output matches `ready`.
+function start(command, args, ready, options = {}) {
+  return new Promise((res, rej) => {
+    const child = spawn(command, args, {stdio: ['ignore', 'pipe', 'pipe'], ...options});
+    let seen = '';
+    const timer = setTimeout(() => rej(new Error(`${command} not ready: ${seen}`)), 20000);
+    const watch = (chunk) => {
+      seen += chunk;
+      if (ready.test(seen)) {
+        clearTimeout(timer);
+        res(child);
+      }
+    };
+    child.stdout.on('data', watch);
+    child.stderr.on('data', watch);
+    child.on('exit', (code) => rej(new Error(`${command} exited (${code}): ${seen}`)));
+  });
+}
+
+const children = [];
+let browser;
+let page;
+async function main() {
+  const [tcp, ws, http] = await Promise.all([freePort(), freePort(), freePort()]);
+  const endpoint = `tcp://127.0.0.1:${tcp}`;
+  children.push(await start(join(bin, 'inspectord'),
+                            ['--endpoint', endpoint, '--ws-endpoint', `ws://127.0.0.1:${ws}`],
+                            /inspectord ws on/));
+  children.push(await start('/usr/bin/python3',
+                            ['-m', 'http.server', String(http), '--bind', '127.0.0.1',
+                             '--directory', gui],
+                            /Serving HTTP/));
+  browser = await chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+           '--disable-background-networking', '--disable-component-update', '--disable-sync',
+           '--no-first-run', '--disable-quic'],
+  });
+  page = await browser.newPage({viewport: {width: 1280, height: 800}});
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('console', (m) => m.type() === 'error' && errors.push(m.text()));
+  await page.goto(`http://127.0.0.1:${http}/index.html?server=ws://127.0.0.1:${ws}&aa=0`);
+  await page.waitForSelector('#status.ok', {timeout: 20000});
+  check(true, `page connected to inspectord over ZWS2.0 (${await page.textContent('#status')})`);
+
+  // cube: load, plan, fly flat out.
+  await page.selectOption('#scene', 'cube');
+  await page.click('#load');
+  await page.waitForFunction(() => window.inspGui.world && window.inspGui.world.name === 'cube');
+  const cube = await page.evaluate(() => window.inspGui.world);
+  check(await page.evaluate(() => window.inspGui.view.triangleCount) === cube.triangles,
+        `the page draws all ${cube.triangles} triangles of the cube`);
+  await page.click('#plan');
+  await page.waitForFunction(() => window.inspGui.plan !== null, null, {timeout: 120000});
+  await page.selectOption('#method', 'ONLINE');
+  await page.selectOption('#speed', '0');
+  await page.click('#start');
+  await page.waitForFunction(() => window.inspGui.last && window.inspGui.last.done, null,
+                             {timeout: 300000});
+  const coverageText = await page.textContent('#coverage');
+  const stateText = await page.textContent('#mission-state');
+  check(coverageText === '100.0 %', `the page shows coverage ${coverageText} (100.0 %)`);
+  check(stateText === 'done: complete', `the page shows "${stateText}"`);
+  check(errors.length === 0, `no page errors (${errors.join('; ')})`);
+
+  // The scene's colours against the server's report, fetched by the C++ client.
+  const session = await page.evaluate(() => window.inspGui.session);
+  const report = JSON.parse(execFileSync(join(bin, 'insp'),
+                                         ['mission', 'report', '--server', endpoint, session,
+                                          '--json']).toString());
+  const colours = await page.evaluate(() => window.inspGui.triangleStates());
+  const covered = new Set(report.covered);
+  const infeasible = new Set(report.infeasible.map((t) => t.triangle));
+  const COVERED = 2;
+  const INFEASIBLE = 3;
+  const TO_DO = 1;
+  let mismatches = 0;
+  colours.forEach((state, t) => {
+    const expected = covered.has(t) ? COVERED : infeasible.has(t) ? INFEASIBLE : null;
+    if (expected !== null ? state !== expected : state === COVERED || state === INFEASIBLE)
+      ++mismatches;
+  });
+  check(colours.length === cube.triangles && mismatches === 0,
+        `triangle colours match the server's report: ${covered.size} covered, ` +
+        `${infeasible.size} infeasible, ${mismatches} mismatches of ${colours.length}`);
+  check(!colours.includes(TO_DO) && report.coverage_feasible_pct >= 100 - 1e-9,
+        `no triangle is left "to do" (server: ${report.coverage_feasible_pct} % of the feasible set)`);
+  const pixels = await page.evaluate(() => window.inspGui.renderedPixels());
+  check(pixels.green > 0.005 * pixels.width * pixels.height && pixels.orange === 0,
+        `the rendered frame shows covered triangles (${pixels.green} green pixels, ` +
+        `${pixels.orange} "to do" pixels of ${pixels.width}×${pixels.height})`);
+  await page.screenshot({path: join(out, 'cube-covered.png')});
+  console.log(`screenshot: ${join(out, 'cube-covered.png')}`);
+
+  // Aircraft size: the whole mesh drawn; frame times while orbiting.
+  await page.selectOption('#scene', 'aircraft');
+  await page.click('#load');
+  await page.waitForFunction(() => window.inspGui.world && window.inspGui.world.name === 'aircraft',
+                             null, {timeout: 120000});
+  const aircraft = await page.evaluate(() => window.inspGui.world);
+  check(aircraft.triangles >= 20000 &&
+            await page.evaluate(() => window.inspGui.view.triangleCount) === aircraft.triangles,
+        `the page draws all ${aircraft.triangles} triangles of the aircraft`);
+  await page.mouse.move(700, 400);
+  await page.mouse.down();
+  for (let i = 0; i < 60; ++i) await page.mouse.move(700 + 5 * i, 400, {steps: 2});
+  await page.mouse.up();
+  const frames = await page.evaluate(() => window.inspGui.frameStats());
+  console.log(`aircraft frame interval (software GL): median ${frames.median_ms.toFixed(1)} ms, ` +
+              `p95 ${frames.p95_ms.toFixed(1)} ms over ${frames.frames} frames`);
+  await page.screenshot({path: join(out, 'aircraft.png')});
+  check(errors.length === 0, `no page errors (${errors.join('; ')})`);
+}
+
+try {
+  await main();
+} catch (err) {
+  console.log(`FAIL ${err.stack || err}`);
+  ++failures;
+  if (page) {  // what the page showed
+    const shown = await page.evaluate(() => ({
+      error: document.getElementById('error').textContent,
+      state: document.getElementById('mission-state').textContent,
+      coverage: document.getElementById('coverage').textContent,
+      plan: document.getElementById('plan-info').textContent,
+    })).catch(() => ({}));
+    console.log('page:', JSON.stringify(shown));
+    await page.screenshot({path: join(out, 'failure.png')}).catch(() => {});
+  }
+} finally {
+  if (browser) await browser.close();
+  for (const c of children) c.kill('SIGTERM');
+}
+console.log(failures === 0 ? 'gui test passed' : `gui test: ${failures} failed`);
+process.exit(failures === 0 ? 0 : 1);
