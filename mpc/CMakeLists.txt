@@ -21,4 +21,5 @@ if(INSP_BUILD_TESTS)
     insp_add_test(NAME mpc_${name}_test SOURCES test/${name}_test.cc LIBS insp::mpc)
   endforeach()
   target_include_directories(mpc_problem_test PRIVATE src)
+  target_include_directories(mpc_controller_test PRIVATE src)  # internal::IpoptMutex
 endif()

@@ -547,10 +547,17 @@ TEST(Inspectord, APacedSimulatedMissionStopsAtOnceAndBadViewerInputIsRefused) {
   v1::StopReply stopped;
   rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2.0);
-  rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
-  EXPECT_FALSE(listed());
-  EXPECT_EQ((CodeOf<v1::WatchRequest, v1::WatchReply>(rpc, "/insp.v1.Mission/Watch", {})),
+  // Stopped: no longer steppable, still there for viewers, done.
+  EXPECT_EQ(rpc.Exchange(StepEnvelope(started.session(), "s-2", started, 0.0)).code(),
             v1::NOT_FOUND);
+  const v1::WatchReply after = Watch(rpc);
+  EXPECT_TRUE(after.done());
+  EXPECT_EQ(after.end(), "stopped");
+  EXPECT_GE(after.time_s(), w.time_s());
+  rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
+  EXPECT_TRUE(listed());
+  EXPECT_EQ((CodeOf<v1::StopRequest, v1::StopReply>(rpc, "/insp.v1.Mission/Stop", {})),
+            v1::NOT_FOUND);  // stopping twice
 }
 
 TEST(Inspectord, ZSigtermEndsTheServerCleanly) {

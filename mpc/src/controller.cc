@@ -140,6 +140,25 @@ class Adapter : public Ipopt::TNLP {
   Clock::time_point deadline_;
 };
 
+class CaptureJournal : public Ipopt::Journal {
+ public:
+  explicit CaptureJournal(std::string* text, Ipopt::EJournalLevel level = Ipopt::J_ITERSUMMARY)
+      : Journal("capture", level), text_(text) {}
+
+ private:
+  void PrintImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* str) override {
+    *text_ += str;
+  }
+  void PrintfImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* format,
+                  va_list ap) override {
+    char buffer[4096];
+    std::vsnprintf(buffer, sizeof buffer, format, ap);
+    *text_ += buffer;
+  }
+  void FlushBufferImpl() override {}
+  std::string* text_;
+};
+
 // Two applications: Ipopt builds its algorithm objects (barrier strategy included) on the
 // first OptimizeTNLP and keeps them for ReOptimizeTNLP, so the strategies cannot be switched
 // per solve on one application.
@@ -148,8 +167,11 @@ class Adapter : public Ipopt::TNLP {
 //    with small bound pushes (the adaptive strategy's quality-function oracle costs several
 //    extra factorisations per iteration, most of the solve time here), re-optimised on the
 //    same structure.
-Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const MpcOptions& options, bool warm) {
+Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const MpcOptions& options, bool warm,
+                                                         std::string* errors) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  // Ipopt's own error reports (an exception it caught, say) land in `errors`.
+  app->Jnlst()->AddJournal(new CaptureJournal(errors, Ipopt::J_ERROR));
   Ipopt::OptionsList& o = *app->Options();
   o.SetIntegerValue("print_level", 0);
   o.SetStringValue("sb", "yes");
@@ -180,24 +202,6 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const MpcOptions& optio
 }
 
 // Collects Ipopt's output (for the derivative checker's report).
-class CaptureJournal : public Ipopt::Journal {
- public:
-  explicit CaptureJournal(std::string* text)
-      : Journal("capture", Ipopt::J_ITERSUMMARY), text_(text) {}
-
- private:
-  void PrintImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* str) override {
-    *text_ += str;
-  }
-  void PrintfImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* format,
-                  va_list ap) override {
-    char buffer[4096];
-    std::vsnprintf(buffer, sizeof buffer, format, ap);
-    *text_ += buffer;
-  }
-  void FlushBufferImpl() override {}
-  std::string* text_;
-};
 
 }  // namespace
 
@@ -292,6 +296,7 @@ class MpcController::Impl {
   std::vector<Input> plan;  // inputs of the last accepted solution, for the fallback
   std::vector<State> predicted;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> cold, warm;  // see MakeApplication
+  std::string ipopt_errors;                             // what Ipopt reported, per solve
   // The NLP and its adapter live as long as the structure (obstacles, mesh) is unchanged.
   std::unique_ptr<internal::MpcProblem> problem;
   Ipopt::SmartPtr<Adapter> adapter;
@@ -369,8 +374,8 @@ MpcController::MpcController(const MpcOptions& options,
   impl_->mesh = std::move(mesh);
   SetObstacles(std::move(obstacles));
   std::lock_guard<std::mutex> lock(internal::IpoptMutex());
-  impl_->cold = MakeApplication(options, /*warm=*/false);
-  impl_->warm = MakeApplication(options, /*warm=*/true);
+  impl_->cold = MakeApplication(options, /*warm=*/false, &impl_->ipopt_errors);
+  impl_->warm = MakeApplication(options, /*warm=*/true, &impl_->ipopt_errors);
 }
 
 MpcController::~MpcController() {
@@ -450,6 +455,7 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
       &warm, start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
                          impl_->last.valid() ? o.time_budget_s : o.cold_time_budget_s)));
   Ipopt::ApplicationReturnStatus rc;
+  impl_->ipopt_errors.clear();
   {
     std::lock_guard<std::mutex> lock(internal::IpoptMutex());
     const Ipopt::SmartPtr<Ipopt::TNLP> tnlp(adapter);
@@ -457,11 +463,16 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
       rc = impl_->cold->OptimizeTNLP(tnlp);
     } else if (impl_->warm_solved_once) {
       rc = impl_->warm->ReOptimizeTNLP(tnlp);
+      // Should Ipopt ever refuse the re-optimisation, start it afresh next time.
+      if (rc == Ipopt::Unrecoverable_Exception) impl_->warm_solved_once = false;
     } else {
       impl_->warm->Options()->SetStringValue("warm_start_same_structure", "no");
       rc = impl_->warm->OptimizeTNLP(tnlp);
       impl_->warm->Options()->SetStringValue("warm_start_same_structure", "yes");
-      impl_->warm_solved_once = true;
+      // Re-optimise from now on only once Ipopt has built its augmented system. A solve that
+      // stopped at iteration 0 (its budget spent waiting for the lock while another session
+      // solved) has not, and 3.11.9 then throws INVALID_WARMSTART on every ReOptimizeTNLP.
+      impl_->warm_solved_once = adapter->iterations_ >= 1;
     }
   }
   MpcSummary s;
@@ -513,6 +524,11 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
       inputs.assign(static_cast<size_t>(o.horizon),
                     Input(HoverThrust(o.params.mass, o.params.gravity), 0, 0));
       s.message = std::string(ToString(s.status)) + ": hovering";
+    }
+    if (s.status == SolveStatus::kFailed) {  // which failure, for the log
+      s.message += " (Ipopt status " + std::to_string(static_cast<int>(rc));
+      if (!impl_->ipopt_errors.empty()) s.message += ": " + impl_->ipopt_errors;
+      s.message += ")";
     }
   }
   impl_->predicted = impl_->Rollout(x, inputs);

@@ -2,7 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <mutex>
+#include <thread>
+
 #include "insp/geometry/scenes.h"
+#include "problem_internal.h"
 
 namespace insp::mpc {
 namespace {
@@ -50,6 +55,36 @@ TEST(MpcController, PointToPointStepSettlesWithoutOvershoot) {
   EXPECT_LT(max_x, 10.0 * 1.05);
   RecordProperty("settling_time_s", std::to_string(settled_at));
   RecordProperty("overshoot_pct", std::to_string(10.0 * (max_x - 10.0)));
+}
+
+// Another session's solve can hold the Ipopt lock past this controller's whole budget: its
+// first warm solve then stops at iteration 0, before Ipopt has built its augmented system, and
+// Ipopt 3.11.9 refuses every later re-optimisation (INVALID_WARMSTART). Seen as a session of
+// inspectord that hovered, every solve failing, for its whole mission. The solves after the
+// starved one must be good again.
+TEST(MpcController, ASolveStarvedOfItsBudgetByTheIpoptLockDoesNotBreakTheNextOnes) {
+  MpcOptions o;
+  MpcController c(o, nullptr, {});
+  c.SetTarget(Vector3d(3.0, 0.0, 5.0));
+  State x = State::Zero();
+  x[2] = 5.0;
+  MpcSummary s;
+  Input u = c.Solve(x, &s);  // the cold solve
+  ASSERT_FALSE(s.fallback) << s.message;
+  x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
+  {
+    std::unique_lock<std::mutex> lock(internal::IpoptMutex());
+    std::thread starved([&] { u = c.Solve(x, &s); });
+    std::this_thread::sleep_for(std::chrono::duration<double>(3.0 * o.time_budget_s));
+    lock.unlock();
+    starved.join();
+  }
+  EXPECT_TRUE(s.fallback) << "the first warm solve was not starved: " << s.message;
+  for (int k = 0; k < 20; ++k) {
+    x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
+    u = c.Solve(x, &s);
+    EXPECT_FALSE(s.fallback) << s.message << " at step " << k;
+  }
 }
 
 // Hard constraints: flying at a target behind an obstacle, starting right next to it, no

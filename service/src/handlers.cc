@@ -23,6 +23,7 @@ namespace insp::service {
 namespace {
 
 constexpr size_t kRepliesPerSession = 32;
+constexpr size_t kStoppedKept = 32;
 constexpr const char* kSimulated =
     "this mission is flown by the server's simulator: watch it (Mission/Watch), do not step it";
 
@@ -204,6 +205,19 @@ std::shared_ptr<Session> ServiceState::FindSession(const std::string& token) {
   return it->second;
 }
 
+std::shared_ptr<Session> ServiceState::FindViewable(const std::string& token) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& [t, s] : stopped_) {
+      if (t == token) {
+        s->last_used = Clock::now();
+        return s;
+      }
+    }
+  }
+  return FindSession(token);
+}
+
 int ServiceState::sessions() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return static_cast<int>(sessions_.size());
@@ -222,6 +236,10 @@ void ServiceState::ExpireSessions() {
       ++it;
     }
   }
+  stopped_.remove_if([&](const auto& entry) {
+    return std::chrono::duration<double>(now - entry.second->last_used).count() >
+           config_.session_idle_s;
+  });
 }
 
 void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
@@ -585,7 +603,7 @@ void ServiceState::Register(Dispatcher* d) {
       });
   d->Register<v1::StatusRequest, v1::StatusReply>(
       "/insp.v1.Mission/Status", [this](const auto&, auto* reply, CallContext& c) {
-        WithView(*FindSession(c.session), [&](const MissionView& v) {
+        WithView(*FindViewable(c.session), [&](const MissionView& v) {
           reply->set_segment(v.segment);
           reply->set_segments(v.segments);
           reply->set_coverage_gp_pct(v.coverage_gp_pct);
@@ -596,7 +614,7 @@ void ServiceState::Register(Dispatcher* d) {
       });
   d->Register<v1::ReportRequest, v1::ReportReply>(
       "/insp.v1.Mission/Report", [this](const auto&, auto* reply, CallContext& c) {
-        WithView(*FindSession(c.session), [&](const MissionView& v) {
+        WithView(*FindViewable(c.session), [&](const MissionView& v) {
           reply->set_coverage_gp_pct(v.coverage_gp_pct);
           reply->set_coverage_feasible_pct(v.coverage_feasible_pct);
           reply->set_coverage_mesh_pct(v.coverage_mesh_pct);
@@ -617,7 +635,7 @@ void ServiceState::Register(Dispatcher* d) {
       "/insp.v1.Mission/Watch", [this](const auto& req, auto* reply, CallContext& c) {
         if (req.photos_seen() < 0 || req.timeline_seen() < 0)
           throw RpcError(v1::INVALID_ARGUMENT, "photos_seen and timeline_seen must be >= 0");
-        const auto s = FindSession(c.session);
+        const auto s = FindViewable(c.session);
         reply->set_world_id(s->world->id);
         if (req.with_plan()) reply->set_plan_json(planner::PlanToJson(*s->plan));
         WithView(*s, [&](const MissionView& v) {
@@ -663,6 +681,7 @@ void ServiceState::Register(Dispatcher* d) {
         {
           std::lock_guard<std::mutex> lock(mutex_);
           sessions.assign(sessions_.begin(), sessions_.end());
+          sessions.insert(sessions.end(), stopped_.begin(), stopped_.end());
         }
         for (const auto& [token, session] : sessions) {
           WithView(*session, [&](const MissionView& v) {
@@ -685,7 +704,23 @@ void ServiceState::Register(Dispatcher* d) {
                                                   std::lock_guard<std::mutex> lock(mutex_);
                                                   sessions_.erase(c.session);
                                                 }
-                                                s->stop = true;  // joined as `s` goes
+                                                // The mission ends here; what it did stays visible
+                                                // to viewers.
+                                                s->stop = true;
+                                                if (s->runner.joinable()) s->runner.join();
+                                                {
+                                                  std::lock_guard<std::mutex> lock(s->mutex);
+                                                  s->executive.reset();
+                                                }
+                                                {
+                                                  std::lock_guard<std::mutex> lock(s->view_mutex);
+                                                  if (!s->view.done) s->view.end = "stopped";
+                                                  s->view.done = true;
+                                                }
+                                                std::lock_guard<std::mutex> lock(mutex_);
+                                                stopped_.emplace_front(c.session, std::move(s));
+                                                if (stopped_.size() > kStoppedKept)
+                                                  stopped_.pop_back();
                                               });
   d->CheckComplete({"insp.v1.Health", "insp.v1.World", "insp.v1.Planner", "insp.v1.Mission"});
 }

@@ -85,6 +85,8 @@ class ServiceState {
   std::shared_ptr<const LoadedWorld> CurrentWorld() const;
   std::shared_ptr<Session> FindSession(const std::string& token);   // NOT_FOUND if none
   std::shared_ptr<Session> SessionIfAny(const std::string& token);  // null if none
+  /// A session or, for viewers, a stopped one kept read-only (NOT_FOUND if neither).
+  std::shared_ptr<Session> FindViewable(const std::string& token);
   /// Flies a session's mission in the simulator on its own thread (Start with simulate).
   void StartSimulation(const std::shared_ptr<Session>& session,
                        std::shared_ptr<const planner::Plan> plan,
@@ -102,6 +104,9 @@ class ServiceState {
   uint64_t next_world_id_ = 1, next_plan_id_ = 1;
   std::map<uint64_t, std::pair<uint64_t, std::shared_ptr<const planner::Plan>>> plans_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
+  // Stopped missions, read-only for viewers (Watch, Status, Report, List): the most recent
+  // kStoppedKept, each until it has been idle for the session timeout.
+  std::list<std::pair<std::string, std::shared_ptr<Session>>> stopped_;
   std::mutex plan_mutex_;  // one default plan computation at a time
 };
 

@@ -183,6 +183,7 @@ action('attach', async () => {
 async function refreshMissions() {
   const list = await rpc.call('/insp.v1.Mission/List', {});
   const select = $('missions');
+  const chosen = select.value;  // kept when still listed
   select.length = 1;
   for (const m of list.missions) {
     const option = document.createElement('option');
@@ -191,6 +192,7 @@ async function refreshMissions() {
         `${m.coverage_gp_pct.toFixed(0)} %${m.done ? ' done' : ''}`;
     select.appendChild(option);
   }
+  select.value = list.missions.some((m) => m.session === chosen) ? chosen : '';
 }
 
 function stopWatching() {

@@ -132,7 +132,7 @@ export class MissionScene {
     const centre = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3()).length();
     this.controls.target.copy(centre);
-    this.camera.position.copy(centre).add(new THREE.Vector3(0.8, -1.0, 0.6).multiplyScalar(1.2 * size));
+    this.camera.position.copy(centre).add(new THREE.Vector3(0.8, -1.0, 0.6).multiplyScalar(0.75 * size));
     this.camera.far = Math.max(100, 20 * size);
     this.camera.updateProjectionMatrix();
     this.grid.position.set(centre.x, centre.y, 0);
@@ -212,6 +212,10 @@ export class MissionScene {
     });
     views.count = plan.viewpoints.length;
     this.groups.tour.add(views);
+    // Frame the mesh and the whole tour.
+    const box = this.mesh.geometry.boundingBox.clone();
+    for (const e of plan.edges) for (const p of e.path) box.expandByPoint(new THREE.Vector3(...p));
+    this.frame(box);
   }
 
   /** Known obstacles solid, the simulated world's not yet known ones as wireframes. */

@@ -59,6 +59,30 @@ function start(command, args, ready, options = {}) {
   });
 }
 
+// The scene's triangle colours against the server's report of the page's mission, as the C++
+// client prints it (`insp mission report --json`).
+async function checkColoursAgainstReport(page, endpoint, triangles) {
+  const session = await page.evaluate(() => window.inspGui.session);
+  const report = JSON.parse(execFileSync(join(bin, 'insp'),
+                                         ['mission', 'report', '--server', endpoint, session,
+                                          '--json']).toString());
+  const colours = await page.evaluate(() => window.inspGui.triangleStates());
+  const covered = new Set(report.covered);
+  const infeasible = new Set(report.infeasible.map((t) => t.triangle));
+  const [TO_DO, COVERED, INFEASIBLE] = [1, 2, 3];
+  let mismatches = 0;
+  colours.forEach((state, t) => {
+    const expected = covered.has(t) ? COVERED : infeasible.has(t) ? INFEASIBLE : null;
+    if (expected !== null ? state !== expected : state === COVERED || state === INFEASIBLE)
+      ++mismatches;
+  });
+  check(colours.length === triangles && mismatches === 0,
+        `triangle colours match the server's report: ${covered.size} covered, ` +
+        `${infeasible.size} infeasible, ${mismatches} mismatches of ${colours.length}`);
+  check(!colours.includes(TO_DO) && report.coverage_feasible_pct >= 100 - 1e-9,
+        `no triangle is left "to do" (server: ${report.coverage_feasible_pct} % of the feasible set)`);
+}
+
 const children = [];
 let browser;
 let page;
@@ -106,34 +130,43 @@ async function main() {
   check(stateText === 'done: complete', `the page shows "${stateText}"`);
   check(errors.length === 0, `no page errors (${errors.join('; ')})`);
 
-  // The scene's colours against the server's report, fetched by the C++ client.
-  const session = await page.evaluate(() => window.inspGui.session);
-  const report = JSON.parse(execFileSync(join(bin, 'insp'),
-                                         ['mission', 'report', '--server', endpoint, session,
-                                          '--json']).toString());
-  const colours = await page.evaluate(() => window.inspGui.triangleStates());
-  const covered = new Set(report.covered);
-  const infeasible = new Set(report.infeasible.map((t) => t.triangle));
-  const COVERED = 2;
-  const INFEASIBLE = 3;
-  const TO_DO = 1;
-  let mismatches = 0;
-  colours.forEach((state, t) => {
-    const expected = covered.has(t) ? COVERED : infeasible.has(t) ? INFEASIBLE : null;
-    if (expected !== null ? state !== expected : state === COVERED || state === INFEASIBLE)
-      ++mismatches;
-  });
-  check(colours.length === cube.triangles && mismatches === 0,
-        `triangle colours match the server's report: ${covered.size} covered, ` +
-        `${infeasible.size} infeasible, ${mismatches} mismatches of ${colours.length}`);
-  check(!colours.includes(TO_DO) && report.coverage_feasible_pct >= 100 - 1e-9,
-        `no triangle is left "to do" (server: ${report.coverage_feasible_pct} % of the feasible set)`);
+  await checkColoursAgainstReport(page, endpoint, cube.triangles);
   const pixels = await page.evaluate(() => window.inspGui.renderedPixels());
   check(pixels.green > 0.005 * pixels.width * pixels.height && pixels.orange === 0,
         `the rendered frame shows covered triangles (${pixels.green} green pixels, ` +
         `${pixels.orange} "to do" pixels of ${pixels.width}×${pixels.height})`);
   await page.screenshot({path: join(out, 'cube-covered.png')});
   console.log(`screenshot: ${join(out, 'cube-covered.png')}`);
+
+  // Attach to a mission a client flies: insp-sim on cube-clutter over tcp.
+  const sim = spawn(join(bin, 'insp-sim'), ['--server', endpoint, '--scene', 'cube-clutter',
+                                            '--method', 'online', '--quiet'], {stdio: 'inherit'});
+  const simDone = new Promise((res) => sim.on('exit', res));
+  const attached = await (async () => {
+    for (let i = 0; i < 100; ++i) {
+      await page.click('#refresh');
+      await page.waitForSelector('#refresh:not([disabled])');
+      const value = await page.evaluate(() => {
+        const o = [...document.querySelectorAll('#missions option')]
+                      .find((x) => x.textContent.startsWith('cube-clutter online '));
+        return o ? o.value : '';
+      });
+      if (value) return value;
+      await new Promise((res) => setTimeout(res, 200));
+    }
+    return '';
+  })();
+  check(attached !== '', 'the insp-sim mission is listed in the page');
+  await page.selectOption('#missions', attached);
+  await page.click('#attach');
+  await page.waitForFunction((s) => window.inspGui.session === s && window.inspGui.last &&
+                                        window.inspGui.last.done, attached, {timeout: 300000});
+  check(await simDone === 0, 'insp-sim completed its mission');
+  check(await page.textContent('#coverage') === '100.0 %',
+        `the attached mission shows ${await page.textContent('#coverage')}`);
+  await checkColoursAgainstReport(page, endpoint,
+                                  await page.evaluate(() => window.inspGui.world.triangles));
+  await page.screenshot({path: join(out, 'cube-clutter-attached.png')});
 
   // Aircraft size: the whole mesh drawn; frame times while orbiting.
   await page.selectOption('#scene', 'aircraft');
