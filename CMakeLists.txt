@@ -26,6 +26,7 @@ if(INSP_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
+add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(geometry)
 add_subdirectory(planner)

@@ -28,6 +28,18 @@ add_dependencies(service_socket_test inspectord insp-sim)
 add_test(NAME service_socket_test COMMAND service_socket_test)
 set_tests_properties(service_socket_test PROPERTIES TIMEOUT 300)
 
+# CurveZMQ: keys from insp keys new, allowed and refused clients, the ws endpoint, bad settings.
+add_executable(curve_auth_test curve_auth_test.cc)
+target_link_libraries(curve_auth_test PRIVATE insp::client insp::keys GTest::gtest GTest::gtest_main
+                                              Threads::Threads)
+insp_project_target(curve_auth_test)
+target_compile_definitions(curve_auth_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"
+                                                   INSP="$<TARGET_FILE:insp>")
+set_target_properties(curve_auth_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(curve_auth_test inspectord insp)
+add_test(NAME curve_auth_test COMMAND curve_auth_test)
+set_tests_properties(curve_auth_test PROPERTIES TIMEOUT 120)
+
 # insp against inspectord: plan --server, mission start, mission report.
 add_test(NAME cli_server
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_server_test.sh $<TARGET_FILE:insp>

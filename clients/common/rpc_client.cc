@@ -6,12 +6,26 @@
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
+#include "insp/common/keys.h"
+
 namespace insp::client {
+
+CurveKeys LoadCurveKeys(const std::string& server_key, const std::string& key_file) {
+  if (server_key.empty() && key_file.empty()) return {};
+  if (server_key.empty() || key_file.empty())
+    throw std::invalid_argument(
+        "CURVE needs both the server's public key and this client's key file");
+  const keys::KeyPair own = keys::ReadKeyFile(key_file);
+  if (own.secret_key.empty())
+    throw std::invalid_argument("key file '" + key_file +
+                                "' has no secret key (give the .key file)");
+  return {keys::PublicKeyFrom(server_key), own.public_key, own.secret_key};
+}
 
 class RpcClient::Impl {
  public:
-  Impl(const std::string& endpoint, double timeout_s, int retries)
-      : endpoint_(endpoint), timeout_s_(timeout_s), retries_(retries) {
+  Impl(const std::string& endpoint, double timeout_s, int retries, const CurveKeys& curve)
+      : endpoint_(endpoint), timeout_s_(timeout_s), retries_(retries), curve_(curve) {
     std::random_device rd;
     prefix_ = std::to_string(rd()) + "-";
     Connect();
@@ -20,6 +34,11 @@ class RpcClient::Impl {
   void Connect() {
     socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
     socket_->set(zmq::sockopt::linger, 0);
+    if (curve_.enabled()) {
+      socket_->set(zmq::sockopt::curve_serverkey, curve_.server_public);
+      socket_->set(zmq::sockopt::curve_publickey, curve_.public_key);
+      socket_->set(zmq::sockopt::curve_secretkey, curve_.secret_key);
+    }
     socket_->connect(endpoint_);
   }
 
@@ -63,11 +82,13 @@ class RpcClient::Impl {
   std::string endpoint_, prefix_;
   double timeout_s_;
   int retries_;
+  CurveKeys curve_;
   std::atomic<uint64_t> counter_{0};
 };
 
-RpcClient::RpcClient(const std::string& endpoint, double timeout_s, int retries)
-    : impl_(std::make_unique<Impl>(endpoint, timeout_s, retries)) {}
+RpcClient::RpcClient(const std::string& endpoint, double timeout_s, int retries,
+                     const CurveKeys& curve)
+    : impl_(std::make_unique<Impl>(endpoint, timeout_s, retries, curve)) {}
 RpcClient::~RpcClient() = default;
 
 v1::ReplyEnvelope RpcClient::Exchange(const v1::RequestEnvelope& request, double timeout_s) {

@@ -27,9 +27,22 @@ class RpcFailure : public std::runtime_error {
   v1::Code code_;
 };
 
+/// CurveZMQ credentials (Z85): the server's public key and this client's key pair. Empty =
+/// a plain connection.
+struct CurveKeys {
+  std::string server_public, public_key, secret_key;
+  bool enabled() const { return !server_public.empty(); }
+};
+
+/// CurveKeys from the command line: the server's public key (Z85, or a .pub/.key file) and
+/// this client's .key file; both empty = none. Throws std::invalid_argument naming what is
+/// missing or malformed.
+CurveKeys LoadCurveKeys(const std::string& server_key, const std::string& key_file);
+
 class RpcClient {
  public:
-  RpcClient(const std::string& endpoint, double timeout_s = 10.0, int retries = 3);
+  RpcClient(const std::string& endpoint, double timeout_s = 10.0, int retries = 3,
+            const CurveKeys& curve = {});
   ~RpcClient();
   RpcClient(const RpcClient&) = delete;
   RpcClient& operator=(const RpcClient&) = delete;

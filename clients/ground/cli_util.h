@@ -11,7 +11,16 @@
 #include <stdexcept>
 #include <string>
 
+#include "rpc_client.h"
+
 namespace insp::ground {
+
+// The CURVE credentials given on insp's command line (--server-key, --key), for every
+// connection to inspectord the subcommands make.
+inline client::CurveKeys& CommandLineCurve() {
+  static client::CurveKeys keys;
+  return keys;
+}
 
 // A one-line progress bar on stderr (only when stderr is a terminal, so logs stay clean).
 class ProgressBar {

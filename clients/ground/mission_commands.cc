@@ -149,7 +149,7 @@ void AddMissionCommands(CLI::App& app) {
       throw std::invalid_argument("method '" + method + "': use p2p, offline or online");
     v1::StartRequest request;
     request.set_method(m);
-    client::RpcClient rpc(server, 10.0, 2);
+    client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
     client::LoadScene(rpc, scene);
     v1::StartReply started;
     rpc.Call("/insp.v1.Mission/Start", request, &started, 600.0);
@@ -167,7 +167,7 @@ void AddMissionCommands(CLI::App& app) {
   watch->add_option("--interval", std::get<2>(*w), "seconds between polls")->capture_default_str();
   watch->callback([w] {
     const auto& [server, session, interval, unused] = *w;
-    client::RpcClient rpc(server, 10.0, 2);
+    client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
     rpc.set_session(session);
     ProgressBar bar(true);
     v1::StatusReply s;
@@ -192,7 +192,7 @@ void AddMissionCommands(CLI::App& app) {
   fetch->add_flag("--json", std::get<3>(*w), "JSON instead of one line");
   fetch->callback([w] {
     const auto& [server, session, interval, json] = *w;
-    client::RpcClient rpc(server, 10.0, 2);
+    client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
     rpc.set_session(session);
     v1::ReportReply r;
     rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &r);

@@ -38,7 +38,7 @@ struct PlanArgs {
 // `insp plan SCENE --server EP`: World/LoadScene, then Planner/Plan on the server.
 void PlanRemotely(const std::string& server, const std::string& scene,
                   const planner::PlannerOptions& o, const std::string& out) {
-  client::RpcClient rpc(server, 10.0, 2);
+  client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
   client::LoadScene(rpc, scene);
   v1::PlanRequest request;
   request.set_cell_m(o.cell);

@@ -43,6 +43,7 @@ insp::mission::Event::Type EventType(const std::string& name) {
 int main(int argc, char** argv) {
   CLI::App app{"insp-sim: a simulated drone flying a mission planned by inspectord"};
   std::string server = "tcp://127.0.0.1:5555", scene, method = "online", report_dir;
+  std::string server_key, key_file;
   double timeout_s = 10.0, time_budget_s = 3600.0, wind = 0.0;
   int retries = 3;
   unsigned seed = 1;
@@ -60,6 +61,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "wind seed")->capture_default_str();
   app.add_flag("--known-obstacles", known, "the server knows the scene's obstacles");
   app.add_flag("--quiet", quiet, "no progress line");
+  app.add_option("--server-key", server_key, "inspectord's public key (Z85 or .pub) for CURVE");
+  app.add_option("--key", key_file, "this client's .key file (insp keys new) for CURVE");
   CLI11_PARSE(app, argc, argv);
   quiet = quiet || !::isatty(STDERR_FILENO);  // the progress line only on a terminal
   insp::v1::Method m;
@@ -68,7 +71,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    insp::client::RpcClient rpc(server, timeout_s, retries);
+    insp::client::RpcClient rpc(server, timeout_s, retries,
+                                insp::client::LoadCurveKeys(server_key, key_file));
     insp::client::LoadScene(rpc, scene, known);
     insp::v1::StartRequest start;
     start.set_method(m);

@@ -2,9 +2,12 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <array>
+#include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <iostream>
+#include <set>
 #include <thread>
 #include <vector>
 #include <zmq.hpp>
@@ -12,6 +15,7 @@
 
 #include "dispatcher.h"
 #include "handlers.h"
+#include "insp/common/keys.h"
 
 namespace insp::service {
 namespace {
@@ -77,6 +81,10 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "max_sessions must be >= 1";
     return false;
   }
+  if (curve_key_file.empty() != curve_clients.empty()) {
+    *why = "curve_key_file and curve_clients go together (CURVE needs both)";
+    return false;
+  }
   return true;
 }
 
@@ -113,6 +121,10 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.pub_endpoint = kv.second.as<std::string>();
       } else if (key == "heartbeat_ms") {
         c.heartbeat_ms = kv.second.as<int>();
+      } else if (key == "curve_key_file") {
+        c.curve_key_file = kv.second.as<std::string>();
+      } else if (key == "curve_clients") {
+        c.curve_clients = kv.second.as<std::vector<std::string>>();
       } else {
         throw std::invalid_argument(path + ": unknown setting '" + key + "'");
       }
@@ -143,6 +155,7 @@ class Server::Impl {
       frontend_.set(zmq::sockopt::heartbeat_timeout, 3 * config.heartbeat_ms);
       frontend_.set(zmq::sockopt::heartbeat_ttl, 3 * config.heartbeat_ms);
     }
+    if (!config.curve_key_file.empty()) StartCurve(config);
     auto bind = [](zmq::socket_t& s, const std::string& endpoint) {
       try {
         s.bind(endpoint);
@@ -159,6 +172,9 @@ class Server::Impl {
     // now leaves the tcp endpoint's heartbeats on.
     if (!config.ws_endpoint.empty()) {
       frontend_.set(zmq::sockopt::heartbeat_ivl, 0);
+      // No CURVE either: browsers have no keys. (No ZAP domain is set, so libzmq asks the ZAP
+      // handler about CURVE peers only, not about these NULL-mechanism ones.)
+      frontend_.set(zmq::sockopt::curve_server, 0);
       ws_endpoint_ = bind(frontend_, config.ws_endpoint);
     }
     if (!config.pub_endpoint.empty()) {
@@ -303,6 +319,47 @@ class Server::Impl {
     return out;
   }
 
+  // CURVE: the server's secret key on the frontend, and a ZAP handler (RFC 27) that lets in
+  // the allowed client keys only. Bound before any endpoint, so no connection skips it.
+  void StartCurve(const ServerConfig& config) {
+    keys::KeyPair server;
+    std::set<std::string> allowed;
+    try {
+      server = keys::ReadKeyFile(config.curve_key_file);
+      for (const std::string& c : config.curve_clients) allowed.insert(keys::PublicKeyFrom(c));
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("server config: ") + e.what());
+    }
+    if (server.secret_key.empty())
+      throw std::invalid_argument("server config: curve_key_file '" + config.curve_key_file +
+                                  "' has no secret key (give the .key file, not the .pub)");
+    auto zap = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::rep);
+    zap->bind("inproc://zeromq.zap.01");
+    frontend_.set(zmq::sockopt::curve_server, 1);
+    frontend_.set(zmq::sockopt::curve_secretkey, server.secret_key);
+    zap_.thread = std::thread([this, zap = std::move(zap), allowed] {
+      while (!zap_.stop) {
+        zmq::pollitem_t item{zap->handle(), 0, ZMQ_POLLIN, 0};
+        zmq::poll(&item, 1, std::chrono::milliseconds(100));
+        if (!(item.revents & ZMQ_POLLIN)) continue;
+        std::vector<zmq::message_t> request;
+        if (!zmq::recv_multipart(*zap, std::back_inserter(request))) continue;
+        // version, request id, domain, address, identity, mechanism, credentials…
+        std::string code = "400", text = "not allowed", user;
+        if (request.size() >= 7 && request[5].to_string() == "CURVE" && request[6].size() == 32) {
+          char z85[41];
+          zmq_z85_encode(z85, static_cast<const uint8_t*>(request[6].data()), 32);
+          if (allowed.count(z85)) code = "200", text = "OK", user = z85;
+        }
+        const std::string id = request.size() > 1 ? request[1].to_string() : std::string();
+        std::array<zmq::const_buffer, 6> reply{zmq::str_buffer("1.0"), zmq::buffer(id),
+                                               zmq::buffer(code),      zmq::buffer(text),
+                                               zmq::buffer(user),      zmq::const_buffer()};
+        zmq::send_multipart(*zap, reply);
+      }
+    });
+  }
+
   ServerConfig config_;
   ServiceState state_;
   Dispatcher dispatcher_;
@@ -315,6 +372,16 @@ class Server::Impl {
   std::condition_variable cv_;
   std::deque<Job> jobs_;
   bool stopping_ = false;
+  // The ZAP handler's thread, stopped and joined first however the server goes (a throwing
+  // constructor included).
+  struct StoppedThread {
+    std::thread thread;
+    std::atomic<bool> stop{false};
+    ~StoppedThread() {
+      stop = true;
+      if (thread.joinable()) thread.join();
+    }
+  } zap_;
 };
 
 Server::Server(const ServerConfig& config) : impl_(std::make_unique<Impl>(config)) {}

@@ -16,6 +16,14 @@ let rpc = null;
 let world = null;     // WorldInfo of what is drawn
 let plan = null;      // {plan_id, json}
 let watching = null;  // {session, photos, version, timeline, stop}
+const watchTimes = [];  // round trips of the last Watch calls (ms)
+
+function percentiles(values) {
+  const s = [...values].sort((a, b) => a - b);
+  const at = (q) => (s.length ? s[Math.min(s.length - 1, Math.floor(q * s.length))] : NaN);
+  return {count: s.length, median_ms: at(0.5), p95_ms: at(0.95), p99_ms: at(0.99),
+          max_ms: s.length ? s[s.length - 1] : NaN};
+}
 
 // For tests and the console: what the page shows.
 window.inspGui = {
@@ -26,6 +34,7 @@ window.inspGui = {
   triangleStates: () => view.triangleStatesFromColours(),
   renderedPixels: () => view.renderedPixels(),
   frameStats: () => view.frameStats(),
+  watchStats: () => percentiles(watchTimes),
   last: null,
 };
 
@@ -230,6 +239,8 @@ async function watch(session) {
         showError(err);
         break;
       }
+      watchTimes.push(performance.now() - t0);
+      if (watchTimes.length > 1000) watchTimes.shift();
       if (w.stop) break;
       show(w, r);
       if (r.done) break;

@@ -73,7 +73,7 @@ export class MissionScene {
     const loop = (t) => {
       if (this.lastFrame !== undefined) {
         this.frameTimes.push(t - this.lastFrame);
-        if (this.frameTimes.length > 240) this.frameTimes.shift();
+        if (this.frameTimes.length > 2000) this.frameTimes.shift();
       }
       this.lastFrame = t;
       this.controls.update();
@@ -273,10 +273,15 @@ export class MissionScene {
         new THREE.LineSegments(r, new THREE.LineBasicMaterial({color: 0xffffff})));
   }
 
-  /** Median and 95th percentile frame interval over the last frames (ms). */
+  /** Frame intervals over the last frames (ms). */
   frameStats() {
     const s = [...this.frameTimes].sort((a, b) => a - b);
     const at = (q) => (s.length ? s[Math.min(s.length - 1, Math.floor(q * s.length))] : NaN);
-    return {frames: s.length, median_ms: at(0.5), p95_ms: at(0.95)};
+    return {frames: s.length, median_ms: at(0.5), p95_ms: at(0.95), p99_ms: at(0.99),
+            max_ms: s.length ? s[s.length - 1] : NaN};
+  }
+
+  resetFrameStats() {
+    this.frameTimes = [];
   }
 }

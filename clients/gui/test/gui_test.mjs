@@ -3,22 +3,16 @@
 // wait for 100 % coverage in the page, then check the scene's triangle colours against the
 // server's coverage report as the C++ client `insp mission report --json` prints it, that
 // the rendered frame shows the covered colour, and save a screenshot. Then the aircraft
-// (20k+ triangles) is loaded and drawn whole; its frame times are printed.
+// (20k+ triangles) is loaded and drawn whole; its frame times are printed. On the way: the page
+// attaches to an insp-sim mission (same checks) and uploads a mesh file.
 //
 // Usage: node test/gui_test.mjs --bin BUILD/bin [--out DIR]   (exit code 0 = passed)
-import {spawn, execFileSync} from 'node:child_process';
+import {execFileSync, spawn} from 'node:child_process';
 import {mkdirSync} from 'node:fs';
-import {createServer} from 'node:net';
-import {dirname, join, resolve} from 'node:path';
-import {fileURLToPath} from 'node:url';
-import {chromium} from 'playwright-core';
+import {join, resolve} from 'node:path';
 
-const here = dirname(fileURLToPath(import.meta.url));
-const gui = resolve(here, '..');
-const arg = (name, fallback) => {
-  const i = process.argv.indexOf(name);
-  return i > 0 ? process.argv[i + 1] : fallback;
-};
+import {arg, gui, launch, loadScene, orbit} from './harness.mjs';
+
 const bin = resolve(arg('--bin', join(gui, '../../build/bin')));
 const out = resolve(arg('--out', join(bin, '../gui-test')));
 mkdirSync(out, {recursive: true});
@@ -27,36 +21,6 @@ let failures = 0;
 function check(ok, what) {
   console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
   if (!ok) ++failures;
-}
-
-function freePort() {
-  return new Promise((res, rej) => {
-    const s = createServer();
-    s.listen(0, '127.0.0.1', () => {
-      const {port} = s.address();
-      s.close(() => res(port));
-    });
-    s.on('error', rej);
-  });
-}
-
-// Starts a child and resolves once a line of its output matches `ready`.
-function start(command, args, ready, options = {}) {
-  return new Promise((res, rej) => {
-    const child = spawn(command, args, {stdio: ['ignore', 'pipe', 'pipe'], ...options});
-    let seen = '';
-    const timer = setTimeout(() => rej(new Error(`${command} not ready: ${seen}`)), 20000);
-    const watch = (chunk) => {
-      seen += chunk;
-      if (ready.test(seen)) {
-        clearTimeout(timer);
-        res(child);
-      }
-    };
-    child.stdout.on('data', watch);
-    child.stderr.on('data', watch);
-    child.on('exit', (code) => rej(new Error(`${command} exited (${code}): ${seen}`)));
-  });
 }
 
 // The scene's triangle colours against the server's report of the page's mission, as the C++
@@ -83,38 +47,21 @@ async function checkColoursAgainstReport(page, endpoint, triangles) {
         `no triangle is left "to do" (server: ${report.coverage_feasible_pct} % of the feasible set)`);
 }
 
-const children = [];
-let browser;
+let env;
 let page;
 async function main() {
-  const [tcp, ws, http] = await Promise.all([freePort(), freePort(), freePort()]);
-  const endpoint = `tcp://127.0.0.1:${tcp}`;
-  children.push(await start(join(bin, 'inspectord'),
-                            ['--endpoint', endpoint, '--ws-endpoint', `ws://127.0.0.1:${ws}`],
-                            /inspectord ws on/));
-  children.push(await start('/usr/bin/python3',
-                            ['-m', 'http.server', String(http), '--bind', '127.0.0.1',
-                             '--directory', gui],
-                            /Serving HTTP/));
-  browser = await chromium.launch({
-    executablePath: '/usr/bin/chromium',
-    args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-           '--disable-background-networking', '--disable-component-update', '--disable-sync',
-           '--no-first-run', '--disable-quic'],
-  });
-  page = await browser.newPage({viewport: {width: 1280, height: 800}});
+  env = await launch(bin);
+  const {endpoint} = env;
+  page = await env.browser.newPage({viewport: {width: 1280, height: 800}});
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
   page.on('console', (m) => m.type() === 'error' && errors.push(m.text()));
-  await page.goto(`http://127.0.0.1:${http}/index.html?server=ws://127.0.0.1:${ws}&aa=0`);
+  await page.goto(env.url);
   await page.waitForSelector('#status.ok', {timeout: 20000});
   check(true, `page connected to inspectord over ZWS2.0 (${await page.textContent('#status')})`);
 
   // cube: load, plan, fly flat out.
-  await page.selectOption('#scene', 'cube');
-  await page.click('#load');
-  await page.waitForFunction(() => window.inspGui.world && window.inspGui.world.name === 'cube');
-  const cube = await page.evaluate(() => window.inspGui.world);
+  const cube = await loadScene(page, 'cube');
   check(await page.evaluate(() => window.inspGui.view.triangleCount) === cube.triangles,
         `the page draws all ${cube.triangles} triangles of the cube`);
   await page.click('#plan');
@@ -168,19 +115,28 @@ async function main() {
                                   await page.evaluate(() => window.inspGui.world.triangles));
   await page.screenshot({path: join(out, 'cube-clutter-attached.png')});
 
+  // Upload a mesh file from the page: what the server loaded is what `insp world info` reads.
+  const file = process.env.UPLOAD || '/usr/share/assimp/models/PLY/Wuson.ply';
+  const local = JSON.parse(execFileSync(join(bin, 'insp'), ['world', 'info', file, '--json']));
+  const before = await page.evaluate(() => window.inspGui.world.world_id);
+  await page.setInputFiles('#mesh-file', file);
+  await page.click('#upload');
+  await page.waitForFunction((id) => window.inspGui.world.world_id !== id &&
+                                         window.inspGui.view.triangleCount ===
+                                             window.inspGui.world.triangles,
+                             before, {timeout: 60000});
+  const uploaded = await page.evaluate(() => window.inspGui.world);
+  check(uploaded.triangles === local.triangles &&
+            Math.abs(uploaded.surface_area_m2 - local.area_m2) < 1e-6 * local.area_m2,
+        `an uploaded mesh is loaded and drawn: ${uploaded.triangles} triangles, ` +
+        `${uploaded.surface_area_m2.toFixed(3)} m² (insp world info: ${local.triangles}, ` +
+        `${local.area_m2.toFixed(3)} m²)`);
+
   // Aircraft size: the whole mesh drawn; frame times while orbiting.
-  await page.selectOption('#scene', 'aircraft');
-  await page.click('#load');
-  await page.waitForFunction(() => window.inspGui.world && window.inspGui.world.name === 'aircraft',
-                             null, {timeout: 120000});
-  const aircraft = await page.evaluate(() => window.inspGui.world);
-  check(aircraft.triangles >= 20000 &&
-            await page.evaluate(() => window.inspGui.view.triangleCount) === aircraft.triangles,
+  const aircraft = await loadScene(page, 'aircraft');
+  check(aircraft.triangles >= 20000,
         `the page draws all ${aircraft.triangles} triangles of the aircraft`);
-  await page.mouse.move(700, 400);
-  await page.mouse.down();
-  for (let i = 0; i < 60; ++i) await page.mouse.move(700 + 5 * i, 400, {steps: 2});
-  await page.mouse.up();
+  await orbit(page);
   const frames = await page.evaluate(() => window.inspGui.frameStats());
   console.log(`aircraft frame interval (software GL): median ${frames.median_ms.toFixed(1)} ms, ` +
               `p95 ${frames.p95_ms.toFixed(1)} ms over ${frames.frames} frames`);
@@ -204,8 +160,7 @@ try {
     await page.screenshot({path: join(out, 'failure.png')}).catch(() => {});
   }
 } finally {
-  if (browser) await browser.close();
-  for (const c of children) c.kill('SIGTERM');
+  if (env) await env.close();
 }
 console.log(failures === 0 ? 'gui test passed' : `gui test: ${failures} failed`);
 process.exit(failures === 0 ? 0 : 1);

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace insp::service {
 
@@ -25,6 +26,11 @@ struct ServerConfig {
   size_t max_message_bytes = 64u << 20;  // larger requests get RESOURCE_EXHAUSTED
   int max_sessions = 64;
   std::string scene;  // loaded at start (empty: none until LoadScene)
+  // CurveZMQ on the tcp endpoint: the server's key file (`insp keys new`), and the clients
+  // allowed in (Z85 public keys or .pub files). Empty = no encryption, no authentication.
+  // The ws endpoint never uses it (ZWS2.0 has no security mechanism): keep it on loopback.
+  std::string curve_key_file;
+  std::vector<std::string> curve_clients;
 
   bool IsValid(std::string* why) const;
 };
