@@ -391,6 +391,56 @@ TEST(Inspectord, APacedSimulatedMissionStopsAtOnceAndBadViewerInputIsRefused) {
             v1::NOT_FOUND);  // stopping twice
 }
 
+TEST(Inspectord, AMeshUploadedInPartsLoadsLikeTheWholeFile) {
+  RpcClient rpc(Server().endpoint(), 30.0, 0);
+  std::ifstream in("/usr/share/assimp/models/STL/sphereWithHole.stl", std::ios::binary);
+  const std::string file((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GT(file.size(), 30000u);
+  v1::LoadMeshRequest whole;
+  whole.set_data(file);
+  whole.set_format("stl");
+  v1::WorldInfo direct;
+  rpc.Call("/insp.v1.World/LoadMesh", whole, &direct, 60.0);
+  auto part = [&](const std::string& id, size_t offset, size_t size) {
+    v1::UploadPartRequest p;
+    p.set_upload_id(id);
+    p.set_offset(offset);
+    p.set_data(file.substr(offset, size));
+    return p;
+  };
+  using Part = v1::UploadPartReply;
+  const size_t third = file.size() / 3 + 1;
+  EXPECT_EQ((CodeOf<v1::UploadPartRequest, Part>(rpc, "/insp.v1.World/UploadPart",
+                                                 part("a/b", 0, third))),
+            v1::INVALID_ARGUMENT);  // not a plain id
+  EXPECT_EQ((CodeOf<v1::UploadPartRequest, Part>(rpc, "/insp.v1.World/UploadPart",
+                                                 part("late", third, third))),
+            v1::FAILED_PRECONDITION);  // does not start at 0
+  for (size_t offset = 0; offset < file.size(); offset += third) {
+    Part r;
+    rpc.Call("/insp.v1.World/UploadPart", part("sphere-1", offset, third), &r);
+    EXPECT_EQ(r.received(), std::min(file.size(), offset + third));
+    if (offset == 0) {  // a retried part changes nothing; a gap is refused
+      rpc.Call("/insp.v1.World/UploadPart", part("sphere-1", 0, third), &r);
+      EXPECT_EQ(r.received(), third);
+      EXPECT_EQ((CodeOf<v1::UploadPartRequest, Part>(rpc, "/insp.v1.World/UploadPart",
+                                                     part("sphere-1", 2 * third, third))),
+                v1::FAILED_PRECONDITION);
+    }
+  }
+  v1::LoadMeshRequest uploaded;
+  uploaded.set_upload_id("sphere-1");
+  uploaded.set_format("stl");
+  v1::WorldInfo info;
+  rpc.Call("/insp.v1.World/LoadMesh", uploaded, &info, 60.0);
+  EXPECT_EQ(info.triangles(), direct.triangles());
+  EXPECT_DOUBLE_EQ(info.surface_area_m2(), direct.surface_area_m2());
+  EXPECT_NE(info.world_id(), direct.world_id());
+  // Used up: loading it again finds nothing.
+  EXPECT_EQ((CodeOf<v1::LoadMeshRequest, v1::WorldInfo>(rpc, "/insp.v1.World/LoadMesh", uploaded)),
+            v1::NOT_FOUND);
+}
+
 TEST(Inspectord, ZSigtermEndsTheServerCleanly) {
   std::string rest;
   const auto t0 = std::chrono::steady_clock::now();

@@ -24,6 +24,8 @@ namespace {
 
 constexpr size_t kRepliesPerSession = 32;
 constexpr size_t kStoppedKept = 32;
+constexpr size_t kMaxUploads = 8;
+constexpr size_t kMaxUploadBytes = size_t{1} << 30;
 constexpr const char* kSimulated =
     "this mission is flown by the server's simulator: watch it (Mission/Watch), do not step it";
 
@@ -236,6 +238,10 @@ void ServiceState::ExpireSessions() {
       ++it;
     }
   }
+  for (auto it = uploads_.begin(); it != uploads_.end();) {
+    const double idle = std::chrono::duration<double>(now - it->second.last_used).count();
+    it = idle > config_.session_idle_s ? uploads_.erase(it) : std::next(it);
+  }
   stopped_.remove_if([&](const auto& entry) {
     return std::chrono::duration<double>(now - entry.second->last_used).count() >
            config_.session_idle_s;
@@ -368,7 +374,19 @@ void ServiceState::Register(Dispatcher* d) {
               if (!file.empty()) std::remove(file.c_str());
             }
           } temp;
-          if (req.has_data()) {
+          std::string uploaded;
+          if (req.has_upload_id()) {
+            std::lock_guard<std::mutex> lock(mutex_);
+            const auto it = uploads_.find(req.upload_id());
+            if (it == uploads_.end())
+              throw RpcError(v1::NOT_FOUND, "upload '" + req.upload_id() + "' not found");
+            uploaded = std::move(it->second.data);
+            uploads_.erase(it);
+          }
+          const std::string* data = req.has_data()        ? &req.data()
+                                    : req.has_upload_id() ? &uploaded
+                                                          : nullptr;
+          if (data) {
             const std::string ext = req.format().empty() ? "stl" : req.format();
             if (ext.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
               throw RpcError(v1::INVALID_ARGUMENT, "format '" + ext + "' is not a file extension");
@@ -376,8 +394,8 @@ void ServiceState::Register(Dispatcher* d) {
             const int fd = mkstemps(name.data(), static_cast<int>(ext.size() + 1));
             if (fd < 0) throw RpcError(v1::INTERNAL, "cannot create a temporary file");
             temp.file = path = name;
-            const bool written = write(fd, req.data().data(), req.data().size()) ==
-                                 static_cast<ssize_t>(req.data().size());
+            const bool written =
+                write(fd, data->data(), data->size()) == static_cast<ssize_t>(data->size());
             close(fd);
             if (!written) throw RpcError(v1::INTERNAL, "cannot write the temporary mesh file");
           }
@@ -387,6 +405,46 @@ void ServiceState::Register(Dispatcher* d) {
           Install(world, world);
         });
         Describe(*CurrentWorld(), reply);
+      });
+  d->Register<v1::UploadPartRequest, v1::UploadPartReply>(
+      "/insp.v1.World/UploadPart", [this](const auto& req, auto* reply, CallContext&) {
+        const std::string& id = req.upload_id();
+        if (id.empty() || id.size() > 64 ||
+            id.find_first_not_of(
+                "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_") !=
+                std::string::npos)
+          throw RpcError(v1::INVALID_ARGUMENT, "upload_id must be 1 to 64 letters, digits, - or _");
+        std::lock_guard<std::mutex> lock(mutex_);
+        auto it = uploads_.find(id);
+        if (it == uploads_.end()) {
+          if (req.offset() != 0)
+            throw RpcError(v1::FAILED_PRECONDITION,
+                           "upload '" + id + "' has not started: its first part is at offset 0");
+          if (uploads_.size() >= kMaxUploads)
+            throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
+                                                       std::to_string(kMaxUploads) +
+                                                       " unfinished uploads");
+          it = uploads_.emplace(id, Upload{}).first;
+        }
+        Upload& u = it->second;
+        u.last_used = Clock::now();
+        const uint64_t have = u.data.size();
+        if (req.offset() + req.data().size() == have && req.offset() <= have &&
+            u.data.compare(req.offset(), req.data().size(), req.data()) == 0) {
+          reply->set_received(have);  // the last part again (a retry)
+          return;
+        }
+        if (req.offset() != have)
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "upload '" + id + "' has " + std::to_string(have) +
+                             " bytes; a part at offset " + std::to_string(req.offset()) +
+                             " does not follow");
+        if (have + req.data().size() > kMaxUploadBytes)
+          throw RpcError(
+              v1::RESOURCE_EXHAUSTED,
+              "upload '" + id + "' would pass " + std::to_string(kMaxUploadBytes >> 20) + " MiB");
+        u.data += req.data();
+        reply->set_received(u.data.size());
       });
   d->Register<v1::InfoRequest, v1::WorldInfo>(
       "/insp.v1.World/Info",

@@ -107,6 +107,11 @@ class ServiceState {
   // Stopped missions, read-only for viewers (Watch, Status, Report, List): the most recent
   // kStoppedKept, each until it has been idle for the session timeout.
   std::list<std::pair<std::string, std::shared_ptr<Session>>> stopped_;
+  struct Upload {
+    std::string data;
+    Clock::time_point last_used;
+  };
+  std::map<std::string, Upload> uploads_;  // UploadPart, by upload_id
   std::mutex plan_mutex_;  // one default plan computation at a time
 };
 

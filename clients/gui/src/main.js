@@ -9,6 +9,9 @@ const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
 const serverUrl = params.get('server') || 'ws://127.0.0.1:5556';
 const POLL_MS = Number(params.get('poll_ms') || 100);
+// Bytes per message for mesh uploads. Larger browser messages stall in libzmq 4.3.4's ws
+// transport: one of 186 KB never arrived, and 64 KiB parts stalled once in a few tries.
+const UPLOAD_PART = 32 * 1024;
 
 const view = new MissionScene($('view'), {antialias: params.get('aa') !== '0'});
 const plot = new CoveragePlot($('plot'));
@@ -145,13 +148,24 @@ action('upload', async () => {
   const dot = file.name.lastIndexOf('.');
   const format = dot >= 0 ? file.name.slice(dot + 1).toLowerCase() : '';
   const data = new Uint8Array(await file.arrayBuffer());
+  const request = {format, units: $('units').value, up_axis: 'auto'};
+  if (data.length <= UPLOAD_PART) {
+    request.data = data;
+  } else {  // in parts: larger WebSocket messages do not reach libzmq's ws transport whole
+    request.upload_id = `gui-${Date.now().toString(36)}-${Math.random().toString(36).slice(2, 8)}`;
+    for (let offset = 0; offset < data.length; offset += UPLOAD_PART) {
+      $('world-info').textContent =
+          `sending ${file.name}… ${Math.round((100 * offset) / data.length)} %`;
+      await rpc.call('/insp.v1.World/UploadPart', {
+        upload_id: request.upload_id,
+        offset,
+        data: data.subarray(offset, offset + UPLOAD_PART),
+      });
+    }
+  }
   const info = await withTicker($('world-info'), `loading ${file.name}`,
-                                rpc.call('/insp.v1.World/LoadMesh', {
-                                  data,
-                                  format,
-                                  units: $('units').value,
-                                  up_axis: 'auto',
-                                }, {timeoutMs: 300000}));
+                                rpc.call('/insp.v1.World/LoadMesh', request,
+                                         {timeoutMs: 300000}));
   await showWorld(info);
 });
 
@@ -222,6 +236,7 @@ async function watch(session) {
   showPlan(JSON.parse(first.plan_json), plan && plan.plan_id);
   view.resetMission();
   plot.reset();
+  window.inspGui.last = null;  // what the page shows is this mission's from now on
   watching = w;
   w.simulated = first.simulated;
   updateButtons();
