@@ -122,6 +122,7 @@ int main(int argc, char** argv) {
   insp::service::ServerConfig config;
   config.endpoint = "tcp://127.0.0.1:*";
   config.workers = 4;
+  config.max_sessions_per_client = 64;  // every mission of the bench comes from one address
   insp::service::Server server(config);
   std::atomic<bool> stop{false};
   std::thread serving([&] { server.Serve(stop); });

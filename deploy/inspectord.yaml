@@ -6,4 +6,10 @@ workers: 4
 session_idle_s: 300
 max_message_bytes: 67108864
 max_sessions: 64
+max_sessions_per_client: 16    # a client: its CURVE key, else its address (one for all of loopback)
+max_in_flight_per_session: 2   # a session's requests being served at once
+max_mesh_triangles: 5000000
+# CURVE on the tcp endpoint (keys: insp keys new NAME); the ws endpoint stays plain:
+# curve_key_file: /etc/inspectord/server.key
+# curve_clients: [/etc/inspectord/clients/alice.pub]
 heartbeat_ms: 2000

@@ -40,6 +40,17 @@ add_dependencies(curve_auth_test inspectord insp)
 add_test(NAME curve_auth_test COMMAND curve_auth_test)
 set_tests_properties(curve_auth_test PROPERTIES TIMEOUT 120)
 
+# Limits: mesh size, sessions per client, requests in flight per session.
+add_executable(limits_test limits_test.cc)
+target_link_libraries(limits_test PRIVATE insp::client PkgConfig::ZMQ GTest::gtest GTest::gtest_main
+                                          Threads::Threads)
+insp_project_target(limits_test)
+target_compile_definitions(limits_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>")
+set_target_properties(limits_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(limits_test inspectord)
+add_test(NAME limits_test COMMAND limits_test)
+set_tests_properties(limits_test PROPERTIES TIMEOUT 120)
+
 # insp against inspectord: plan --server, mission start, mission report.
 add_test(NAME cli_server
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_server_test.sh $<TARGET_FILE:insp>

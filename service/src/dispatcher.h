@@ -30,6 +30,7 @@ class RpcError : public std::runtime_error {
 struct CallContext {
   std::string session;
   std::string request_id;
+  std::string client;     // who asks: the CURVE public key, else the peer's address
   std::string telemetry;  // set by a handler: an insp.v1.Telemetry to publish for the session
 };
 

@@ -177,6 +177,11 @@ std::shared_ptr<const LoadedWorld> ServiceState::CurrentWorld() const {
 
 void ServiceState::Install(std::shared_ptr<const geometry::World> world,
                            std::shared_ptr<const geometry::World> truth) {
+  const int n = world->mesh->num_triangles();
+  if (n > config_.max_mesh_triangles)
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "the mesh has " + std::to_string(n) + " triangles; this server takes at most " +
+                       std::to_string(config_.max_mesh_triangles) + " (max_mesh_triangles)");
   auto loaded = std::make_shared<LoadedWorld>();
   loaded->world = std::move(world);
   loaded->truth = std::move(truth);
@@ -218,6 +223,25 @@ std::shared_ptr<Session> ServiceState::FindViewable(const std::string& token) {
     }
   }
   return FindSession(token);
+}
+
+std::shared_ptr<void> ServiceState::Admit(const std::string& session) {
+  const std::shared_ptr<Session> s = session.empty() ? nullptr : SessionIfAny(session);
+  if (!s) return nullptr;
+  if (s->in_flight.fetch_add(1) >= config_.max_in_flight_per_session) {
+    --s->in_flight;
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "session '" + session + "' already has " +
+                       std::to_string(config_.max_in_flight_per_session) +
+                       " requests in flight (max_in_flight_per_session): wait for their replies");
+  }
+  return std::shared_ptr<void>(nullptr, [s](void*) { --s->in_flight; });
+}
+
+int ServiceState::SessionsOf(const std::string& client) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int>(std::count_if(sessions_.begin(), sessions_.end(),
+                                        [&](const auto& s) { return s.second->client == client; }));
 }
 
 int ServiceState::sessions() const {
@@ -525,7 +549,7 @@ void ServiceState::Register(Dispatcher* d) {
       });
 
   d->Register<v1::StartRequest, v1::StartReply>(
-      "/insp.v1.Mission/Start", [this](const auto& req, auto* reply, CallContext&) {
+      "/insp.v1.Mission/Start", [this](const auto& req, auto* reply, CallContext& c) {
         mission::ExecutiveOptions o;
         switch (req.method()) {
           case v1::P2P:
@@ -547,6 +571,11 @@ void ServiceState::Register(Dispatcher* d) {
           throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
                                                      std::to_string(config_.max_sessions) +
                                                      " sessions");
+        if (SessionsOf(c.client) >= config_.max_sessions_per_client)
+          throw RpcError(v1::RESOURCE_EXHAUSTED,
+                         "this client already has " +
+                             std::to_string(config_.max_sessions_per_client) +
+                             " sessions (max_sessions_per_client): stop one first");
         if (req.simulate() && !(std::isfinite(req.speed()) && req.speed() >= 0.0))
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
         if (!req.simulate() && req.speed() != 0.0)
@@ -556,6 +585,7 @@ void ServiceState::Register(Dispatcher* d) {
         auto session = std::make_shared<Session>();
         session->world = w;
         session->plan = plan;
+        session->client = c.client;
         session->view.method = mission::ToString(o.method);
         session->view.scene = w->world->name;
         session->view.simulated = req.simulate();

@@ -58,6 +58,8 @@ struct Session {
   std::shared_ptr<const planner::Plan> plan;
   std::unique_ptr<mission::Executive> executive;  // null when the server simulates
   Clock::time_point last_used;
+  std::string client;             // who started it (max_sessions_per_client)
+  std::atomic<int> in_flight{0};  // its requests being served now
   // Replies of recent requests by request_id: a retried request gets the same reply.
   std::list<std::pair<std::string, std::string>> replies;
   std::mutex view_mutex;
@@ -76,9 +78,13 @@ class ServiceState {
   bool CachedReply(const std::string& session, const std::string& request_id, std::string* reply);
   void CacheReply(const std::string& session, const std::string& request_id,
                   const std::string& reply);
+  /// Counts a request of `session` in flight until the returned token goes; RESOURCE_EXHAUSTED
+  /// past max_in_flight_per_session (nothing is counted for no session or an unknown one).
+  std::shared_ptr<void> Admit(const std::string& session);
   /// Drops sessions idle for longer than the configured timeout.
   void ExpireSessions();
   int sessions() const;
+  int SessionsOf(const std::string& client) const;  // running sessions a client started
   void LoadScene(const std::string& scene, bool obstacles_known);
 
  private:
@@ -112,7 +118,7 @@ class ServiceState {
     Clock::time_point last_used;
   };
   std::map<std::string, Upload> uploads_;  // UploadPart, by upload_id
-  std::mutex plan_mutex_;  // one default plan computation at a time
+  std::mutex plan_mutex_;                  // one default plan computation at a time
 };
 
 }  // namespace insp::service

@@ -26,7 +26,18 @@ constexpr const char* kTelemetry = "inproc://telemetry";
 struct Job {
   std::vector<zmq::message_t> route;  // identity (and the REQ delimiter), echoed back
   std::string payload;
+  std::string client;  // the CURVE key (ZAP User-Id) or the peer's address
 };
+
+// Who sent a message: the ZAP user id (the client's CURVE key) when there is one, else the
+// peer's address ("" when libzmq knows neither).
+std::string ClientOf(zmq::message_t& m) {
+  for (const char* property : {"User-Id", "Peer-Address"}) {
+    const char* value = zmq_msg_gets(m.handle(), property);
+    if (value && *value) return value;
+  }
+  return "";
+}
 
 std::string ErrorReply(const std::string& request_id, v1::Code code, const std::string& message) {
   v1::ReplyEnvelope r;
@@ -81,6 +92,10 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "max_sessions must be >= 1";
     return false;
   }
+  if (max_sessions_per_client < 1 || max_in_flight_per_session < 1 || max_mesh_triangles < 1) {
+    *why = "max_sessions_per_client, max_in_flight_per_session and max_mesh_triangles must be >= 1";
+    return false;
+  }
   if (curve_key_file.empty() != curve_clients.empty()) {
     *why = "curve_key_file and curve_clients go together (CURVE needs both)";
     return false;
@@ -121,6 +136,12 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.pub_endpoint = kv.second.as<std::string>();
       } else if (key == "heartbeat_ms") {
         c.heartbeat_ms = kv.second.as<int>();
+      } else if (key == "max_sessions_per_client") {
+        c.max_sessions_per_client = kv.second.as<int>();
+      } else if (key == "max_in_flight_per_session") {
+        c.max_in_flight_per_session = kv.second.as<int>();
+      } else if (key == "max_mesh_triangles") {
+        c.max_mesh_triangles = kv.second.as<int>();
       } else if (key == "curve_key_file") {
         c.curve_key_file = kv.second.as<std::string>();
       } else if (key == "curve_clients") {
@@ -241,6 +262,7 @@ class Server::Impl {
       return;
     if (parts.size() < 2) return;  // no identity: nothing to answer
     Job job;
+    job.client = ClientOf(parts.back());
     job.payload = parts.back().to_string();
     parts.pop_back();
     job.route = std::move(parts);
@@ -267,7 +289,7 @@ class Server::Impl {
         jobs_.pop_front();
       }
       std::string topic, message;
-      const std::string reply = Handle(job.payload, &topic, &message);
+      const std::string reply = Handle(job.payload, job.client, &topic, &message);
       if (!topic.empty() && publisher_) {
         telemetry.send(zmq::buffer(topic), zmq::send_flags::sndmore);
         telemetry.send(zmq::buffer(message), zmq::send_flags::dontwait);
@@ -277,7 +299,8 @@ class Server::Impl {
     }
   }
 
-  std::string Handle(const std::string& payload, std::string* topic, std::string* telemetry) {
+  std::string Handle(const std::string& payload, const std::string& client, std::string* topic,
+                     std::string* telemetry) {
     if (payload.size() > config_.max_message_bytes) {
       return ErrorReply("", v1::RESOURCE_EXHAUSTED,
                         "request of " + std::to_string(payload.size()) + " bytes exceeds the " +
@@ -299,8 +322,10 @@ class Server::Impl {
       return cached;  // a retry: the same reply, the request is not run twice
     v1::ReplyEnvelope reply;
     reply.set_request_id(request.request_id());
-    CallContext context{request.session(), request.request_id(), {}};
+    CallContext context{request.session(), request.request_id(), client, {}};
     try {
+      // At most max_in_flight_per_session of a session's requests hold workers at once.
+      const auto admitted = state_.Admit(request.session());
       reply.set_payload(dispatcher_.Call(request.method(), request.payload(), context));
       reply.set_code(v1::OK);
     } catch (const RpcError& e) {
@@ -315,7 +340,9 @@ class Server::Impl {
       *telemetry = context.telemetry;
     }
     std::string out = reply.SerializeAsString();
-    if (!request.session().empty()) state_.CacheReply(request.session(), request.request_id(), out);
+    // Not a transient refusal: the retry of a request refused for load must run.
+    if (!request.session().empty() && reply.code() != v1::RESOURCE_EXHAUSTED)
+      state_.CacheReply(request.session(), request.request_id(), out);
     return out;
   }
 

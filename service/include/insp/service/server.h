@@ -25,7 +25,10 @@ struct ServerConfig {
   double session_idle_s = 300.0;         // a session unused this long is dropped
   size_t max_message_bytes = 64u << 20;  // larger requests get RESOURCE_EXHAUSTED
   int max_sessions = 64;
-  std::string scene;  // loaded at start (empty: none until LoadScene)
+  int max_sessions_per_client = 16;    // a client: its CURVE key, else its address
+  int max_in_flight_per_session = 2;   // requests of one session being served at once
+  int max_mesh_triangles = 5'000'000;  // LoadMesh / LoadScene
+  std::string scene;                   // loaded at start (empty: none until LoadScene)
   // CurveZMQ on the tcp endpoint: the server's key file (`insp keys new`), and the clients
   // allowed in (Z85 public keys or .pub files). Empty = no encryption, no authentication.
   // The ws endpoint never uses it (ZWS2.0 has no security mechanism): keep it on loopback.

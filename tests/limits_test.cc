@@ -1,0 +1,121 @@
+// inspectord's configurable limits over real sockets, each refused with RESOURCE_EXHAUSTED
+// and a reason naming the setting: mesh size, sessions per client, requests in flight per
+// session; a request refused for load runs when retried.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <string>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+#include "insp/v1/mission.pb.h"
+#include "insp/v1/world.pb.h"
+#include "rpc_client.h"
+#include "support.h"
+
+namespace {
+
+using insp::client::RpcClient;
+using insp::client::RpcFailure;
+namespace v1 = insp::v1;
+
+insp::test::Daemon& Server() {
+  static insp::test::Daemon d(
+      "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+      "pub_endpoint: tcp://127.0.0.1:*\nmax_sessions_per_client: 2\n"
+      "max_in_flight_per_session: 1\nmax_mesh_triangles: 200\n");
+  return d;
+}
+
+TEST(Limits, AMeshOverMaxMeshTrianglesIsRefusedNamingTheLimit) {
+  RpcClient rpc(Server().endpoint(), 60.0, 0);
+  EXPECT_EQ(insp::client::LoadScene(rpc, "cube").triangles(), 192);  // under 200
+  try {
+    insp::client::LoadScene(rpc, "aircraft-tail");
+    ADD_FAILURE() << "a mesh over the limit was loaded";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::RESOURCE_EXHAUSTED);
+    EXPECT_NE(std::string(e.what()).find("max_mesh_triangles"), std::string::npos) << e.what();
+  }
+  v1::WorldInfo info;  // the cube is still the world
+  rpc.Call("/insp.v1.World/Info", v1::InfoRequest{}, &info);
+  EXPECT_EQ(info.triangles(), 192);
+}
+
+TEST(Limits, AClientGetsMaxSessionsPerClientThenAfterAStopOneMore) {
+  RpcClient rpc(Server().endpoint(), 60.0, 0);
+  insp::client::LoadScene(rpc, "cube");
+  v1::StartReply a, b, c;
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &a, 120.0);
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &b, 120.0);
+  try {
+    rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &c, 120.0);
+    ADD_FAILURE() << "a third session for one client";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::RESOURCE_EXHAUSTED);
+    EXPECT_NE(std::string(e.what()).find("max_sessions_per_client"), std::string::npos);
+  }
+  rpc.set_session(a.session());
+  v1::StopReply stopped;
+  rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &c, 120.0);
+  EXPECT_FALSE(c.session().empty());
+  for (const std::string& s : {b.session(), c.session()}) {
+    rpc.set_session(s);
+    rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+  }
+}
+
+TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) {
+  RpcClient rpc(Server().endpoint(), 60.0, 0);
+  insp::client::LoadScene(rpc, "cube");
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+  auto step = [&](const std::string& id) {
+    v1::StepRequest r;
+    r.set_time_s(0.0);
+    *r.mutable_state()->mutable_position() = started.home();
+    r.mutable_state()->mutable_velocity();
+    v1::RequestEnvelope e;
+    e.set_method("/insp.v1.Mission/Step");
+    e.set_request_id(id);
+    e.set_session(started.session());
+    e.set_api_version(1);
+    e.set_payload(r.SerializeAsString());
+    return e.SerializeAsString();
+  };
+  // Four at once on one DEALER: the first (the cold MPC solve, milliseconds) holds the
+  // session while the others arrive.
+  zmq::context_t context;
+  zmq::socket_t dealer(context, zmq::socket_type::dealer);
+  dealer.connect(Server().endpoint());
+  for (int i = 0; i < 4; ++i) dealer.send(zmq::buffer(step("p-" + std::to_string(i))));
+  dealer.set(zmq::sockopt::rcvtimeo, 30000);
+  int ok = 0, refused = 0;
+  std::string refused_id;
+  for (int i = 0; i < 4; ++i) {
+    zmq::message_t m;
+    ASSERT_TRUE(dealer.recv(m));
+    v1::ReplyEnvelope reply;
+    ASSERT_TRUE(reply.ParseFromArray(m.data(), static_cast<int>(m.size())));
+    if (reply.code() == v1::OK) ++ok;
+    if (reply.code() == v1::RESOURCE_EXHAUSTED) {
+      ++refused;
+      refused_id = reply.request_id();
+      EXPECT_NE(reply.message().find("max_in_flight_per_session"), std::string::npos);
+    }
+  }
+  EXPECT_GE(ok, 1);
+  EXPECT_GE(refused, 1);
+  EXPECT_EQ(ok + refused, 4);
+  // The refused request, retried with its id, runs now (a refusal is not cached).
+  ASSERT_FALSE(refused_id.empty());
+  dealer.send(zmq::buffer(step(refused_id)));
+  zmq::message_t m;
+  ASSERT_TRUE(dealer.recv(m));
+  v1::ReplyEnvelope again;
+  ASSERT_TRUE(again.ParseFromArray(m.data(), static_cast<int>(m.size())));
+  EXPECT_EQ(again.code(), v1::OK) << again.message();
+}
+
+}  // namespace
