@@ -154,6 +154,15 @@ TEST(Inspectord, EveryBadInputGetsTheRightCodeAndTheMissionKeepsRunning) {
   } catch (const RpcFailure& e) {
     EXPECT_EQ(e.code(), v1::INVALID_ARGUMENT) << e.what();
   }
+  v1::LoadMeshRequest device;  // would never end as a mesh file
+  device.set_path("/dev/zero");
+  try {
+    v1::WorldInfo info;
+    rpc.Call("/insp.v1.World/LoadMesh", device, &info, 10.0);
+    ADD_FAILURE() << "/dev/zero was read as a mesh";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::INVALID_ARGUMENT) << e.what();
+  }
   // The mission is still served.
   const v1::ReplyEnvelope after = rpc.Exchange(StepEnvelope(session, "ok-2", started, 0.05));
   EXPECT_EQ(after.code(), v1::OK) << after.message();

@@ -1,5 +1,6 @@
 #include "handlers.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -157,7 +158,63 @@ void Guard(F&& f) {
   }
 }
 
+std::string ErrorReply(const std::string& request_id, v1::Code code, const std::string& message) {
+  v1::ReplyEnvelope r;
+  r.set_request_id(request_id);
+  r.set_code(code);
+  r.set_message(message);
+  return r.SerializeAsString();
+}
+
 }  // namespace
+
+std::string HandleRequest(const ServerConfig& config, ServiceState& state,
+                          const Dispatcher& dispatcher, const std::string& payload,
+                          const std::string& client, std::string* topic, std::string* telemetry) {
+  if (payload.size() > config.max_message_bytes) {
+    return ErrorReply("", v1::RESOURCE_EXHAUSTED,
+                      "request of " + std::to_string(payload.size()) + " bytes exceeds the " +
+                          std::to_string(config.max_message_bytes) + "-byte limit");
+  }
+  v1::RequestEnvelope request;
+  if (!request.ParseFromString(payload) || request.method().empty()) {
+    return ErrorReply("", v1::INVALID_ARGUMENT,
+                      "the frame is not an insp.v1.RequestEnvelope with a method");
+  }
+  if (request.api_version() != 1) {
+    return ErrorReply(request.request_id(), v1::FAILED_PRECONDITION,
+                      "api_version " + std::to_string(request.api_version()) +
+                          " is not supported (this server speaks 1)");
+  }
+  std::string cached;
+  if (!request.session().empty() &&
+      state.CachedReply(request.session(), request.request_id(), &cached))
+    return cached;  // a retry: the same reply, the request is not run twice
+  v1::ReplyEnvelope reply;
+  reply.set_request_id(request.request_id());
+  CallContext context{request.session(), request.request_id(), client, {}};
+  try {
+    // At most max_in_flight_per_session of a session's requests hold workers at once.
+    const auto admitted = state.Admit(request.session());
+    reply.set_payload(dispatcher.Call(request.method(), request.payload(), context));
+    reply.set_code(v1::OK);
+  } catch (const RpcError& e) {
+    reply.set_code(e.code());
+    reply.set_message(e.what());
+  } catch (const std::exception& e) {
+    reply.set_code(v1::INTERNAL);
+    reply.set_message(std::string("internal error: ") + e.what());
+  }
+  if (reply.code() == v1::OK && !context.telemetry.empty()) {
+    *topic = "telemetry." + request.session();
+    *telemetry = context.telemetry;
+  }
+  std::string out = reply.SerializeAsString();
+  // Not a transient refusal: the retry of a request refused for load must run.
+  if (!request.session().empty() && reply.code() != v1::RESOURCE_EXHAUSTED)
+    state.CacheReply(request.session(), request.request_id(), out);
+  return out;
+}
 
 Session::~Session() {
   stop = true;
@@ -424,6 +481,10 @@ void ServiceState::Register(Dispatcher* d) {
             if (!written) throw RpcError(v1::INTERNAL, "cannot write the temporary mesh file");
           }
           if (path.empty()) throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data or path");
+          struct stat st {};
+          if (req.has_path() && (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
+            throw RpcError(v1::INVALID_ARGUMENT,
+                           "path '" + path + "' is not a regular file on the server");
           auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
           world->obstacles = obstacles;
           Install(world, world);

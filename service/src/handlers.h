@@ -121,4 +121,11 @@ class ServiceState {
   std::mutex plan_mutex_;                  // one default plan computation at a time
 };
 
+/// One request's bytes to the reply envelope's bytes (every problem is an error reply):
+/// envelope checks, the reply cache of retried requests, admission, the handler. `topic` and
+/// `telemetry` are set when the call publishes telemetry.
+std::string HandleRequest(const ServerConfig& config, ServiceState& state,
+                          const Dispatcher& dispatcher, const std::string& payload,
+                          const std::string& client, std::string* topic, std::string* telemetry);
+
 }  // namespace insp::service

@@ -39,14 +39,6 @@ std::string ClientOf(zmq::message_t& m) {
   return "";
 }
 
-std::string ErrorReply(const std::string& request_id, v1::Code code, const std::string& message) {
-  v1::ReplyEnvelope r;
-  r.set_request_id(request_id);
-  r.set_code(code);
-  r.set_message(message);
-  return r.SerializeAsString();
-}
-
 }  // namespace
 
 bool ServerConfig::IsValid(std::string* why) const {
@@ -301,49 +293,7 @@ class Server::Impl {
 
   std::string Handle(const std::string& payload, const std::string& client, std::string* topic,
                      std::string* telemetry) {
-    if (payload.size() > config_.max_message_bytes) {
-      return ErrorReply("", v1::RESOURCE_EXHAUSTED,
-                        "request of " + std::to_string(payload.size()) + " bytes exceeds the " +
-                            std::to_string(config_.max_message_bytes) + "-byte limit");
-    }
-    v1::RequestEnvelope request;
-    if (!request.ParseFromString(payload) || request.method().empty()) {
-      return ErrorReply("", v1::INVALID_ARGUMENT,
-                        "the frame is not an insp.v1.RequestEnvelope with a method");
-    }
-    if (request.api_version() != 1) {
-      return ErrorReply(request.request_id(), v1::FAILED_PRECONDITION,
-                        "api_version " + std::to_string(request.api_version()) +
-                            " is not supported (this server speaks 1)");
-    }
-    std::string cached;
-    if (!request.session().empty() &&
-        state_.CachedReply(request.session(), request.request_id(), &cached))
-      return cached;  // a retry: the same reply, the request is not run twice
-    v1::ReplyEnvelope reply;
-    reply.set_request_id(request.request_id());
-    CallContext context{request.session(), request.request_id(), client, {}};
-    try {
-      // At most max_in_flight_per_session of a session's requests hold workers at once.
-      const auto admitted = state_.Admit(request.session());
-      reply.set_payload(dispatcher_.Call(request.method(), request.payload(), context));
-      reply.set_code(v1::OK);
-    } catch (const RpcError& e) {
-      reply.set_code(e.code());
-      reply.set_message(e.what());
-    } catch (const std::exception& e) {
-      reply.set_code(v1::INTERNAL);
-      reply.set_message(std::string("internal error: ") + e.what());
-    }
-    if (reply.code() == v1::OK && !context.telemetry.empty()) {
-      *topic = "telemetry." + request.session();
-      *telemetry = context.telemetry;
-    }
-    std::string out = reply.SerializeAsString();
-    // Not a transient refusal: the retry of a request refused for load must run.
-    if (!request.session().empty() && reply.code() != v1::RESOURCE_EXHAUSTED)
-      state_.CacheReply(request.session(), request.request_id(), out);
-    return out;
+    return HandleRequest(config_, state_, dispatcher_, payload, client, topic, telemetry);
   }
 
   // CURVE: the server's secret key on the frontend, and a ZAP handler (RFC 27) that lets in
