@@ -2,7 +2,8 @@
 
 # insp_project_target(<target>): warnings (as errors unless INSP_WERROR=OFF) for project code.
 function(insp_project_target target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
+                                           $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
                                            $<$<BOOL:${INSP_WERROR}>:-Werror>)
 endfunction()
 

@@ -19,6 +19,8 @@ packages=(
   python3-matplotlib python3-numpy python3-zmq
   # the browser GUI's test (Playwright drives Debian's Chromium)
   chromium
+  # the libFuzzer targets (fuzz/: clang with its sanitizer and fuzzer runtimes)
+  clang libclang-rt-14-dev
 )
 # Node.js and npm for the GUI's packages: Debian's, unless the machine has its own.
 if ! command -v npm >/dev/null 2>&1; then packages+=(nodejs npm); fi

@@ -154,6 +154,19 @@ TEST(Inspectord, EveryBadInputGetsTheRightCodeAndTheMissionKeepsRunning) {
   } catch (const RpcFailure& e) {
     EXPECT_EQ(e.code(), v1::INVALID_ARGUMENT) << e.what();
   }
+  // Found by fuzz/fuzz_request: an error message that echoes the file's raw bytes was not
+  // UTF-8, so the reply itself could not be parsed. Now the bad bytes show as '?'.
+  v1::LoadMeshRequest raw;
+  raw.set_data("solide\xf6\x8a\x61 tfc normal 0 0 1\nouter loop\n");
+  raw.set_format("stl");
+  v1::RequestEnvelope raw_request = StepEnvelope(session, "raw", started, 0.0);
+  raw_request.set_method("/insp.v1.World/LoadMesh");
+  raw_request.set_session("");
+  raw_request.set_payload(raw.SerializeAsString());
+  const v1::ReplyEnvelope raw_reply = rpc.Exchange(raw_request, 60.0);
+  EXPECT_EQ(raw_reply.code(), v1::INVALID_ARGUMENT) << raw_reply.message();
+  EXPECT_EQ(raw_reply.message().find('\xf6'), std::string::npos) << raw_reply.message();
+  EXPECT_NE(raw_reply.message().find("e??a"), std::string::npos) << raw_reply.message();  // echoed
   v1::LoadMeshRequest device;  // would never end as a mesh file
   device.set_path("/dev/zero");
   try {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
@@ -107,6 +108,41 @@ TEST(MeshIo, UnusableFilesGetErrorsNamingFileAndProblem) {
   const std::string flat = TempPath("flat.obj");
   WriteText(flat, "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
   EXPECT_NE(LoadError(flat).find("no usable faces"), std::string::npos) << LoadError(flat);
+}
+
+// Found by fuzz/fuzz_mesh: assimp 5.2 spins on this 330-byte PLY (a property line run into a
+// glTF fragment) for good, at full CPU. The isolated importer stops it at the import timeout.
+TEST(MeshIo, AnImporterThatNeverReturnsIsStoppedAtTheImportTimeout) {
+  const std::string path = TempPath("assimp_spins.ply");
+  WriteText(path, R"PLY(ply
+format ascii 1.0          
+element vertex 8          
+property float32 x         
+property float32 y         
+propget":34962,"byteStride":12},{"buffer":0,"byteOffset":288,"byteLength":288,"target":34962,"byteStride":12},{"buff 1
+0 1 1
+0 1 0
+1 0 0
+1 0 1
+1 1 1
+1 1 0
+4 0 1 2 3
+4 7 6 5 4
+4 0 4 5 1
+4 1 5 6 2
+4 2 6 7 3
+4 3 7 4 0
+)PLY");
+  MeshLoadOptions o;
+  o.import_timeout_s = 2.0;
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    LoadMesh(path, o);
+    ADD_FAILURE() << "the file loaded";
+  } catch (const MeshLoadError& e) {
+    EXPECT_NE(std::string(e.what()).find("took longer than 2 s"), std::string::npos) << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 10.0);
 }
 
 #ifdef INSP_ASSIMP_MODELS

@@ -2,6 +2,7 @@
 
 #include <GeographicLib/LocalCartesian.hpp>
 
+#include <climits>
 #include <cmath>
 #include <iomanip>
 #include <nlohmann/json.hpp>
@@ -127,11 +128,36 @@ std::string PlanToJson(const Plan& plan) {
   return j.dump(1);
 }
 
+namespace {
+
+// An integer field: a JSON integer within int's range (a float, even 1e58, is refused rather
+// than converted, which would be undefined behaviour).
+int ReadInt(const json& v, const std::string& what) {
+  const bool fits = v.is_number_unsigned() ? v.get<uint64_t>() <= INT_MAX
+                    : v.is_number_integer()
+                        ? v.get<int64_t>() >= INT_MIN && v.get<int64_t>() <= INT_MAX
+                        : false;
+  if (!fits) throw std::invalid_argument("plan JSON: " + what + " must be an integer (int range)");
+  return static_cast<int>(v.get<int64_t>());
+}
+
+std::vector<int> ReadInts(const json& object, const std::string& key) {
+  if (!object.contains(key)) return {};
+  const json& a = object.at(key);
+  if (!a.is_array()) throw std::invalid_argument("plan JSON: " + key + " must be an array");
+  std::vector<int> out;
+  out.reserve(a.size());
+  for (const json& v : a) out.push_back(ReadInt(v, key + "[]"));
+  return out;
+}
+
+}  // namespace
+
 Plan PlanFromJson(const std::string& text) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e9999
     throw std::invalid_argument(std::string("plan JSON: not valid JSON: ") + e.what());
   }
   if (!j.is_object() || j.value("format", "") != "insp-plan") {
@@ -146,15 +172,15 @@ Plan PlanFromJson(const std::string& text) {
       vp.position = ReadVec3(Field(v, "position", "viewpoints[]."), "viewpoint position");
       vp.yaw = Field(v, "yaw_deg", "viewpoints[].").get<double>() / kDeg;
       vp.pitch = Field(v, "pitch_deg", "viewpoints[].").get<double>() / kDeg;
-      vp.support = v.value("support", std::vector<int>{});
-      vp.triangles = v.value("triangles", std::vector<int>{});
+      vp.support = ReadInts(v, "support");
+      vp.triangles = ReadInts(v, "triangles");
       plan.viewpoints.push_back(std::move(vp));
     }
     const int p = static_cast<int>(plan.viewpoints.size());
     for (const json& e : Field(j, "edges", "")) {
       Edge edge;
-      edge.from = Field(e, "from", "edges[].").get<int>();
-      edge.to = Field(e, "to", "edges[].").get<int>();
+      edge.from = ReadInt(Field(e, "from", "edges[]."), "edges[].from");
+      edge.to = ReadInt(Field(e, "to", "edges[]."), "edges[].to");
       if (edge.from < -1 || edge.from >= p || edge.to < -1 || edge.to >= p) {
         throw std::invalid_argument("plan JSON: an edge refers to a viewpoint that does not exist");
       }
@@ -165,18 +191,20 @@ Plan PlanFromJson(const std::string& text) {
       edge.collision_free = e.value("collision_free", false);
       plan.edges.push_back(std::move(edge));
     }
-    plan.m_gp = j.value("m_gp", std::vector<int>{});
-    plan.selection = j.value("selection", std::vector<int>{});
+    plan.m_gp = ReadInts(j, "m_gp");
+    plan.selection = ReadInts(j, "selection");
     for (const json& u : j.value("unobservable", json::array())) {
       plan.unobservable.push_back(
-          {u.at("triangle").get<int>(), static_cast<Unobservable>(u.at("code").get<int>())});
+          {ReadInt(u.at("triangle"), "unobservable[].triangle"),
+           static_cast<Unobservable>(ReadInt(u.at("code"), "unobservable[].code"))});
     }
     plan.coverage_mesh_pct = j.value("coverage_mesh_pct", 0.0);
     plan.coverage_selection_pct = j.value("coverage_selection_pct", 0.0);
     plan.tour_length_m = j.value("tour_length_m", 0.0);
     plan.tour_cost = j.value("tour_cost", 0.0);
-    plan.candidates = j.value("candidates", 0);
-    plan.candidate_views = j.value("candidate_views", 0);
+    plan.candidates = j.contains("candidates") ? ReadInt(j["candidates"], "candidates") : 0;
+    plan.candidate_views =
+        j.contains("candidate_views") ? ReadInt(j["candidate_views"], "candidate_views") : 0;
     plan.planning_time_s = j.value("planning_time_s", 0.0);
     plan.all_edges_collision_free = j.value("all_edges_collision_free", false);
     plan.time_budget_hit = j.value("time_budget_hit", false);

@@ -50,6 +50,14 @@ TEST(PlanJson, RoundTrips) {
 
 TEST(PlanJson, BrokenInputIsNamed) {
   EXPECT_THROW(PlanFromJson("{not json"), std::invalid_argument);
+  // Found by fuzz/fuzz_plan_json: a number out of double's range made nlohmann throw
+  // out_of_range, which escaped as an uncaught exception (abort).
+  EXPECT_THROW(PlanFromJson(R"({"format": "insp-plan", "tour_cost": 4.3e33333})"),
+               std::invalid_argument);
+  // And (UBSan) a float where an integer goes was converted to int: undefined behaviour.
+  EXPECT_THROW(PlanFromJson(R"({"format": "insp-plan", "home": [0, 0, 0], "viewpoints": [],
+                                "edges": [], "m_gp": [1e58]})"),
+               std::invalid_argument);
   try {
     PlanFromJson(R"({"format": "insp-plan", "home": [0, 0], "viewpoints": [], "edges": []})");
     FAIL();

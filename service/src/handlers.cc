@@ -27,6 +27,8 @@ constexpr size_t kRepliesPerSession = 32;
 constexpr size_t kStoppedKept = 32;
 constexpr size_t kMaxUploads = 8;
 constexpr size_t kMaxUploadBytes = size_t{1} << 30;
+std::string ValidUtf8(const std::string& text);  // below
+
 constexpr const char* kSimulated =
     "this mission is flown by the server's simulator: watch it (Mission/Watch), do not step it";
 
@@ -121,7 +123,7 @@ std::string Bytes(const void* data, size_t size) {
 
 void Describe(const LoadedWorld& w, v1::WorldInfo* info) {
   const geometry::World& world = *w.world;
-  info->set_name(world.name);
+  info->set_name(ValidUtf8(world.name));
   info->set_world_id(w.id);
   info->set_triangles(world.mesh->num_triangles());
   info->set_surface_area_m2(world.mesh->surface_area());
@@ -129,7 +131,8 @@ void Describe(const LoadedWorld& w, v1::WorldInfo* info) {
   ToProto(world.workspace.min, info->mutable_workspace_min());
   ToProto(world.workspace.max, info->mutable_workspace_max());
   info->set_known_obstacles(static_cast<int>(world.obstacles.size()));
-  for (const std::string& warning : world.mesh_report.warnings) info->add_warnings(warning);
+  for (const std::string& warning : world.mesh_report.warnings)
+    info->add_warnings(ValidUtf8(warning));
 }
 
 std::string NewToken() {
@@ -158,11 +161,45 @@ void Guard(F&& f) {
   }
 }
 
+// `text` with every byte that does not start a well-formed UTF-8 sequence (no overlongs, no
+// surrogates, at most U+10FFFF) replaced by '?': proto3 string fields must be UTF-8, and a
+// client cannot parse a reply whose message echoes a user's raw bytes otherwise.
+std::string ValidUtf8(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  const auto* b = reinterpret_cast<const unsigned char*>(text.data());
+  const size_t n = text.size();
+  for (size_t i = 0; i < n;) {
+    const unsigned char c = b[i];
+    size_t len = c < 0x80           ? 1
+                 : (c >> 5) == 0x6  ? 2
+                 : (c >> 4) == 0xe  ? 3
+                 : (c >> 3) == 0x1e ? 4
+                                    : 0;
+    bool ok = len > 0 && i + len <= n;
+    for (size_t k = 1; ok && k < len; ++k) ok = (b[i + k] & 0xc0) == 0x80;
+    if (ok && len > 1) {
+      uint32_t cp = c & (0xff >> (len + 1));
+      for (size_t k = 1; k < len; ++k) cp = (cp << 6) | (b[i + k] & 0x3f);
+      const uint32_t min[] = {0, 0, 0x80, 0x800, 0x10000};
+      ok = cp >= min[len] && cp <= 0x10ffff && !(cp >= 0xd800 && cp <= 0xdfff);
+    }
+    if (ok) {
+      out.append(text, i, len);
+      i += len;
+    } else {
+      out += '?';
+      ++i;
+    }
+  }
+  return out;
+}
+
 std::string ErrorReply(const std::string& request_id, v1::Code code, const std::string& message) {
   v1::ReplyEnvelope r;
   r.set_request_id(request_id);
   r.set_code(code);
-  r.set_message(message);
+  r.set_message(ValidUtf8(message));
   return r.SerializeAsString();
 }
 
@@ -200,10 +237,10 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
     reply.set_code(v1::OK);
   } catch (const RpcError& e) {
     reply.set_code(e.code());
-    reply.set_message(e.what());
+    reply.set_message(ValidUtf8(e.what()));
   } catch (const std::exception& e) {
     reply.set_code(v1::INTERNAL);
-    reply.set_message(std::string("internal error: ") + e.what());
+    reply.set_message(ValidUtf8(std::string("internal error: ") + e.what()));
   }
   if (reply.code() == v1::OK && !context.telemetry.empty()) {
     *topic = "telemetry." + request.session();
@@ -648,7 +685,7 @@ void ServiceState::Register(Dispatcher* d) {
         session->plan = plan;
         session->client = c.client;
         session->view.method = mission::ToString(o.method);
-        session->view.scene = w->world->name;
+        session->view.scene = ValidUtf8(w->world->name);
         session->view.simulated = req.simulate();
         session->view.segments = static_cast<int>(plan->viewpoints.size());
         if (req.simulate()) {
@@ -832,8 +869,9 @@ void ServiceState::Register(Dispatcher* d) {
           sessions.assign(sessions_.begin(), sessions_.end());
           sessions.insert(sessions.end(), stopped_.begin(), stopped_.end());
         }
-        for (const auto& [token, session] : sessions) {
-          WithView(*session, [&](const MissionView& v) {
+        for (const auto& entry : sessions) {  // (clang 14 cannot capture a structured binding)
+          const std::string& token = entry.first;
+          WithView(*entry.second, [&](const MissionView& v) {
             v1::MissionSummary* m = reply->add_missions();
             m->set_session(token);
             m->set_method(v.method);

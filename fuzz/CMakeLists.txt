@@ -1,0 +1,15 @@
+# libFuzzer targets; run them with fuzz/run.sh (see there). Built by the `fuzz` preset only.
+function(insp_fuzz_target name)
+  add_executable(${name} ${name}.cc)
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  insp_project_target(${name})
+endfunction()
+
+# The request decoder and dispatcher: raw bytes as one message from a client.
+insp_fuzz_target(fuzz_request insp::service)
+target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR}/service/src)
+# The mesh loader (every supported format: the first byte picks the file extension).
+insp_fuzz_target(fuzz_mesh insp::geometry)
+# The plan JSON reader.
+insp_fuzz_target(fuzz_plan_json insp::planner)
