@@ -17,6 +17,7 @@ namespace {
 
 using insp::client::RpcClient;
 using insp::client::RpcFailure;
+using insp::test::StepEnvelope;
 namespace v1 = insp::v1;
 
 insp::test::Daemon& Server() {
@@ -71,25 +72,14 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
   insp::client::LoadScene(rpc, "cube");
   v1::StartReply started;
   rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
-  auto step = [&](const std::string& id) {
-    v1::StepRequest r;
-    r.set_time_s(0.0);
-    *r.mutable_state()->mutable_position() = started.home();
-    r.mutable_state()->mutable_velocity();
-    v1::RequestEnvelope e;
-    e.set_method("/insp.v1.Mission/Step");
-    e.set_request_id(id);
-    e.set_session(started.session());
-    e.set_api_version(1);
-    e.set_payload(r.SerializeAsString());
-    return e.SerializeAsString();
-  };
   // Four at once on one DEALER: the first (the cold MPC solve, milliseconds) holds the
   // session while the others arrive.
   zmq::context_t context;
   zmq::socket_t dealer(context, zmq::socket_type::dealer);
   dealer.connect(Server().endpoint());
-  for (int i = 0; i < 4; ++i) dealer.send(zmq::buffer(step("p-" + std::to_string(i))));
+  for (int i = 0; i < 4; ++i)
+    dealer.send(zmq::buffer(StepEnvelope(started.session(), "p-" + std::to_string(i), started, 0.0)
+                                .SerializeAsString()));
   dealer.set(zmq::sockopt::rcvtimeo, 30000);
   int ok = 0, refused = 0;
   std::string refused_id;
@@ -110,7 +100,8 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
   EXPECT_EQ(ok + refused, 4);
   // The refused request, retried with its id, runs now (a refusal is not cached).
   ASSERT_FALSE(refused_id.empty());
-  dealer.send(zmq::buffer(step(refused_id)));
+  dealer.send(
+      zmq::buffer(StepEnvelope(started.session(), refused_id, started, 0.0).SerializeAsString()));
   zmq::message_t m;
   ASSERT_TRUE(dealer.recv(m));
   v1::ReplyEnvelope again;

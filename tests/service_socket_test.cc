@@ -35,6 +35,7 @@ using insp::client::RpcFailure;
 namespace v1 = insp::v1;
 using insp::test::Daemon;
 using insp::test::Spawn;
+using insp::test::StepEnvelope;
 using insp::test::Wait;
 using insp::test::ZwsClient;
 
@@ -87,22 +88,6 @@ std::string StartMission(RpcClient& rpc, v1::StartReply* started) {
   start.set_method(v1::P2P);
   rpc.Call("/insp.v1.Mission/Start", start, started, 120.0);
   return started->session();
-}
-
-v1::RequestEnvelope StepEnvelope(const std::string& session, const std::string& id,
-                                 const v1::StartReply& started, double t, double z_offset = 0.0) {
-  v1::StepRequest step;
-  step.set_time_s(t);
-  *step.mutable_state()->mutable_position() = started.home();
-  step.mutable_state()->mutable_position()->set_z(started.home().z() + z_offset);
-  step.mutable_state()->mutable_velocity();
-  v1::RequestEnvelope e;
-  e.set_method("/insp.v1.Mission/Step");
-  e.set_request_id(id);
-  e.set_session(session);
-  e.set_api_version(1);
-  e.set_payload(step.SerializeAsString());
-  return e;
 }
 
 TEST(Inspectord, EveryBadInputGetsTheRightCodeAndTheMissionKeepsRunning) {

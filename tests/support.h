@@ -17,9 +17,30 @@
 #include <string>
 #include <vector>
 
+#include "insp/v1/common.pb.h"
+#include "insp/v1/mission.pb.h"
+
 extern char** environ;
 
 namespace insp::test {
+
+// A Mission/Step envelope: at rest at the mission's home (z raised by z_offset) at time t.
+insp::v1::RequestEnvelope StepEnvelope(const std::string& session, const std::string& id,
+                                       const insp::v1::StartReply& started, double t,
+                                       double z_offset = 0.0) {
+  insp::v1::StepRequest step;
+  step.set_time_s(t);
+  *step.mutable_state()->mutable_position() = started.home();
+  step.mutable_state()->mutable_position()->set_z(started.home().z() + z_offset);
+  step.mutable_state()->mutable_velocity();
+  insp::v1::RequestEnvelope e;
+  e.set_method("/insp.v1.Mission/Step");
+  e.set_request_id(id);
+  e.set_session(session);
+  e.set_api_version(1);
+  e.set_payload(step.SerializeAsString());
+  return e;
+}
 
 inline pid_t Spawn(std::vector<std::string> args, int stdout_fd = -1, int stderr_fd = -1) {
   std::vector<char*> argv;

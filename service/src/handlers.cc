@@ -65,20 +65,21 @@ void ToProto(const geometry::Ellipsoid& e, v1::Ellipsoid* out) {
   ToProto(geometry::RollPitchYawFromRotation(e.rotation), out->mutable_rpy());
 }
 
-// The coverage part of a view, from the executive; triangle states are rebuilt (and their
-// version moves) only when a photo or an infeasible declaration may have changed them.
+// The coverage part of a view, from the executive; coverage, score and triangle states are
+// recomputed (and the version moves) only when a photo or an infeasible declaration may have
+// changed them.
 void Refresh(const mission::Executive& e, MissionView* v) {
   v->segment = e.segment();
   v->segments = e.segments();
-  v->coverage_gp_pct = e.coverage_gp_pct();
-  v->coverage_feasible_pct = e.coverage_feasible_pct();
-  v->coverage_mesh_pct = e.coverage_mesh_pct();
-  v->score = e.score();
   if (e.known_obstacles().size() != v->known_obstacles.size())
     v->known_obstacles = e.known_obstacles();
   if (v->triangles_version != 0 && e.photos() == v->photos &&
       e.infeasible().size() == v->infeasible.size())
-    return;
+    return;  // coverage and score move only with these (each sum is over every triangle)
+  v->coverage_gp_pct = e.coverage_gp_pct();
+  v->coverage_feasible_pct = e.coverage_feasible_pct();
+  v->coverage_mesh_pct = e.coverage_mesh_pct();
+  v->score = e.score();
   v->photos = e.photos();
   const std::vector<char>& covered = e.covered();
   std::vector<char> states(covered.size(), static_cast<char>(v1::UNOBSERVABLE));
@@ -741,11 +742,13 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_solve_time_s(cmd.solve.solve_time_s);
         reply->set_solve_status(cmd.solve.message);
         const std::vector<mission::Event> events = e.TakeEvents();
+        double coverage;  // the view's, computed only when a photo changed it
         {
           std::lock_guard<std::mutex> view_lock(s->view_mutex);
           Observe(e, req.time_s(), x, cmd, &s->view);
           for (const mission::Event& ev : events)
             if (ev.type == mission::Event::Type::kMissionDone) s->view.end = ev.detail;
+          coverage = s->view.coverage_gp_pct;
         }
         for (const mission::Event& ev : events) {
           v1::Event* out = reply->add_events();
@@ -756,7 +759,7 @@ void ServiceState::Register(Dispatcher* d) {
           out->set_detail(ev.detail);
         }
         reply->set_segment(e.segment());
-        reply->set_coverage_gp_pct(e.coverage_gp_pct());
+        reply->set_coverage_gp_pct(coverage);
         for (const mpc::State& p : e.predicted_states())
           ToProto(p.head<3>(), reply->add_predicted());
         if (config_.pub_endpoint.empty()) return;  // nobody to publish to
@@ -767,7 +770,7 @@ void ServiceState::Register(Dispatcher* d) {
         *t.mutable_state() = req.state();
         t.set_segment(e.segment());
         t.set_segments(e.segments());
-        t.set_coverage_gp_pct(e.coverage_gp_pct());
+        t.set_coverage_gp_pct(coverage);
         *t.mutable_events() = reply->events();
         *t.mutable_predicted() = reply->predicted();
         t.set_solve_time_s(cmd.solve.solve_time_s);

@@ -4,6 +4,7 @@
 import {CoveragePlot} from './plot.js';
 import {loadApi, Rpc, ZwsSocket} from './rpc.js';
 import {MissionScene, STATE} from './scene.js';
+import {percentiles} from './stats.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -21,12 +22,6 @@ let plan = null;      // {plan_id, json}
 let watching = null;  // {session, photos, version, timeline, stop}
 const watchTimes = [];  // round trips of the last Watch calls (ms)
 
-function percentiles(values) {
-  const s = [...values].sort((a, b) => a - b);
-  const at = (q) => (s.length ? s[Math.min(s.length - 1, Math.floor(q * s.length))] : NaN);
-  return {count: s.length, median_ms: at(0.5), p95_ms: at(0.95), p99_ms: at(0.99),
-          max_ms: s.length ? s[s.length - 1] : NaN};
-}
 
 // For tests and the console: what the page shows.
 window.inspGui = {

@@ -3,6 +3,8 @@
 import * as THREE from 'three';
 import {OrbitControls} from 'three/addons/controls/OrbitControls.js';
 
+import {percentiles} from './stats.js';
+
 // Per TriangleState (mission.proto), plus "no plan yet".
 export const STATE = {UNOBSERVABLE: 0, TO_DO: 1, COVERED: 2, INFEASIBLE: 3, UNPLANNED: 4};
 export const PALETTE = {
@@ -275,10 +277,8 @@ export class MissionScene {
 
   /** Frame intervals over the last frames (ms). */
   frameStats() {
-    const s = [...this.frameTimes].sort((a, b) => a - b);
-    const at = (q) => (s.length ? s[Math.min(s.length - 1, Math.floor(q * s.length))] : NaN);
-    return {frames: s.length, median_ms: at(0.5), p95_ms: at(0.95), p99_ms: at(0.99),
-            max_ms: s.length ? s[s.length - 1] : NaN};
+    const {count, ...rest} = percentiles(this.frameTimes);
+    return {frames: count, ...rest};
   }
 
   resetFrameStats() {

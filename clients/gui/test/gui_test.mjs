@@ -58,7 +58,7 @@ async function main() {
   page.on('console', (m) => m.type() === 'error' && errors.push(m.text()));
   await page.goto(env.url);
   await page.waitForSelector('#status.ok', {timeout: 20000});
-  check(true, `page connected to inspectord over ZWS2.0 (${await page.textContent('#status')})`);
+  console.log(`page connected to inspectord over ZWS2.0 (${await page.textContent('#status')})`);
 
   // cube: load, plan, fly flat out.
   const cube = await loadScene(page, 'cube');
