@@ -8,6 +8,15 @@ target_link_libraries(insp_mission_core PUBLIC insp::geometry insp::mpc_model Ei
                                         PRIVATE nlohmann_json::nlohmann_json)
 insp_project_target(insp_mission_core)
 
+# The durable mission log (SQLite): the server writes it, `insp` reads it.
+find_package(SQLite3 REQUIRED)
+add_library(insp_mission_log STATIC src/log.cc)
+add_library(insp::mission_log ALIAS insp_mission_log)
+target_include_directories(insp_mission_log PUBLIC include)
+target_link_libraries(insp_mission_log PUBLIC insp::mission_core PRIVATE SQLite::SQLite3
+                                       nlohmann_json::nlohmann_json)
+insp_project_target(insp_mission_log)
+
 # The executive of Algorithm 1 and the in-process runner (MPC, planner).
 add_library(insp_mission STATIC src/executive.cc src/run.cc)
 add_library(insp::mission ALIAS insp_mission)
@@ -20,4 +29,7 @@ if(INSP_BUILD_TESTS)
                 LIBS insp::mission_core)
   insp_add_test(NAME mission_executive_test SOURCES test/executive_test.cc LIBS insp::mission)
   target_link_libraries(mission_executive_test PRIVATE nlohmann_json::nlohmann_json)
+  insp_add_test(NAME mission_log_test SOURCES test/log_test.cc LIBS insp::mission_log
+                insp::mission)
+  target_link_libraries(mission_log_test PRIVATE SQLite::SQLite3)
 endif()

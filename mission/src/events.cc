@@ -42,4 +42,16 @@ const char* ToString(Event::Type t) {
   return "unknown";
 }
 
+bool ParseEventType(const std::string& text, Event::Type* out) {
+  using T = Event::Type;
+  for (T t : {T::kPhoto, T::kSegmentDone, T::kObstacleLearned, T::kRepairPlanned, T::kInfeasible,
+              T::kMissionDone}) {
+    if (text == ToString(t)) {
+      *out = t;
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace insp::mission

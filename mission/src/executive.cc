@@ -584,6 +584,7 @@ void Executive::ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacle
     if (known) continue;
     s.paths.AddObstacle(e);
     s.Emit(Event::Type::kObstacleLearned, s.last_time, s.segment, {}, Describe(e));
+    s.events.back().obstacle = e;
     learned = true;
   }
   if (!learned) return;
@@ -604,6 +605,46 @@ void Executive::ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacle
 }
 
 std::vector<Event> Executive::TakeEvents() { return std::exchange(impl_->events, {}); }
+const std::vector<Event>& Executive::pending_events() const { return impl_->events; }
+
+void Executive::Restore(const Progress& p) {
+  Impl& s = *impl_;
+  if (!s.history.empty() || s.photos > 0)
+    throw std::logic_error("Executive::Restore after the mission started");
+  const int n = s.mesh().num_triangles();
+  auto check = [&](int t) {
+    if (t < 0 || t >= n)
+      throw std::invalid_argument("restore: triangle " + std::to_string(t) +
+                                  " is not in the mesh (" + std::to_string(n) + " triangles)");
+  };
+  for (int t : p.covered) check(t);
+  for (const InfeasibleTriangle& f : p.infeasible) check(f.triangle);
+  if (p.segment < 0 || p.segment > segments())
+    throw std::invalid_argument("restore: segment " + std::to_string(p.segment) +
+                                " is not in the plan (" + std::to_string(segments()) +
+                                " segments)");
+  if (p.photos < 0 || !std::isfinite(p.score))
+    throw std::invalid_argument("restore: photos or score out of range");
+  bool learned = false;
+  for (const geometry::Ellipsoid& e : p.obstacles) {
+    e.Validate();
+    bool known = false;
+    for (const geometry::Ellipsoid& k : s.model().obstacles) known = known || k.SameShapeAs(e);
+    if (known) continue;
+    s.paths.AddObstacle(e);
+    learned = true;
+  }
+  if (learned) s.controller->SetObstacles(s.model().obstacles);
+  for (int t : p.covered) s.covered[static_cast<size_t>(t)] = 1;
+  for (const InfeasibleTriangle& f : p.infeasible) {
+    if (s.infeasible_flag[static_cast<size_t>(f.triangle)]) continue;
+    s.infeasible_flag[static_cast<size_t>(f.triangle)] = 1;
+    s.infeasible.push_back(f);
+  }
+  s.segment = p.segment;
+  s.photos = p.photos;
+  s.score = p.score;
+}
 bool Executive::done() const { return impl_->done; }
 int Executive::segment() const { return impl_->segment; }
 int Executive::segments() const { return static_cast<int>(impl_->plan.viewpoints.size()); }

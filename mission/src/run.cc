@@ -33,12 +33,18 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
   Executive executive(model, plan, options.executive);
   mpc::State x0 = mpc::State::Zero();
   x0.head<3>() = plan.home;
-  Simulator sim(truth, x0, options.simulator);
+  double t0 = 0.0;
+  if (options.resume) {
+    executive.Restore(options.resume->progress);
+    x0.head<3>() = options.resume->position;
+    t0 = options.resume->time_s;
+  }
+  Simulator sim(truth, x0, options.simulator, t0);
   const double h = options.executive.mpc.params.h;
   const geometry::CoverageOptions coverage = PhotoCoverage(options.executive.planner);
   std::vector<double> solve_ms;
   std::deque<std::pair<double, Vec3>> recent;  // positions over the last hover window
-  double squared_settle = 0.0, next_sample = 0.0, sample_solve = 0.0, last_photo_time = 0.0;
+  double squared_settle = 0.0, next_sample = t0, sample_solve = 0.0, last_photo_time = t0;
   auto sample = [&](int segment) {
     MissionSample s;
     s.time_s = sim.time();

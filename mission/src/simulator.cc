@@ -31,8 +31,9 @@ bool SimulatorOptions::IsValid(std::string* why) const {
 }
 
 Simulator::Simulator(std::shared_ptr<const geometry::World> truth, const State& x0,
-                     const SimulatorOptions& options)
-    : truth_(std::move(truth)), options_(options), x_(x0), rng_(options.seed) {
+                     const SimulatorOptions& options, double t0)
+    : truth_(std::move(truth)), options_(options), x_(x0), time_(t0), rng_(options.seed) {
+  if (!std::isfinite(t0)) throw std::invalid_argument("simulator start time is not finite");
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("simulator options: " + why);
   if (!x0.allFinite()) {

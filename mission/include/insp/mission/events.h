@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "insp/geometry/camera.h"
+#include "insp/geometry/ellipsoid.h"
 
 namespace insp::mission {
 
@@ -36,12 +37,26 @@ struct Event {
   std::vector<int> triangles;
   geometry::CameraPose pose;
   std::string detail;
+  geometry::Ellipsoid obstacle;  // kObstacleLearned: the obstacle
 };
 const char* ToString(Event::Type t);
+/// The type named by ToString; false for anything else.
+bool ParseEventType(const std::string& text, Event::Type* out);
 
 struct InfeasibleTriangle {
   int triangle = -1;
   std::string reason;
+};
+
+/// What a mission has done so far, as its log records it: an executive restored from it
+/// (Executive::Restore) goes on from there.
+struct Progress {
+  std::vector<int> covered;  // every triangle some photo covered
+  std::vector<InfeasibleTriangle> infeasible;
+  std::vector<geometry::Ellipsoid> obstacles;  // learned in flight
+  int segment = 0;                             // the first segment not done
+  int photos = 0;
+  double score = 0.0;
 };
 
 }  // namespace insp::mission

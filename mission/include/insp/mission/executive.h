@@ -82,6 +82,13 @@ class Executive {
   void ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacles);
   /// Events since the last call.
   std::vector<Event> TakeEvents();
+  /// The events TakeEvents would return now.
+  const std::vector<Event>& pending_events() const;
+  /// Goes on from what a mission did before (its log): covered and infeasible triangles,
+  /// obstacles learned, the segment, photos and score; no events for them. Only before the
+  /// first Step. Throws std::invalid_argument for triangles not in the mesh or a segment
+  /// beyond the plan.
+  void Restore(const Progress& progress);
 
   bool done() const;
   int segment() const;  // the segment being flown (0-based), segments() when done

@@ -6,6 +6,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,11 +16,20 @@
 
 namespace insp::mission {
 
+/// Where a resumed mission goes on from: what it did (its log) and where and when the drone
+/// is, at rest.
+struct ResumePoint {
+  Progress progress;
+  Vec3 position = Vec3::Zero();
+  double time_s = 0.0;
+};
+
 struct RunOptions {
   ExecutiveOptions executive;
   SimulatorOptions simulator;
   double sample_period_s = 0.5;    // of the timeline
   bool latency_from_solve = true;  // apply each command after its measured solve time
+  std::optional<ResumePoint> resume;  // go on from here instead of starting at the plan's home
   bool IsValid(std::string* why) const;
 };
 
@@ -28,7 +38,7 @@ struct RunOptions {
 /// report's `end` is then "stopped").
 using StepObserver = std::function<bool(const Executive&, const Simulator&, const Command&)>;
 
-/// Runs the mission from rest at the plan's home. `truth`: the real world (all obstacles);
+/// Runs the mission from rest at the plan's home (or options.resume). `truth`: the real world (all obstacles);
 /// `model`: what the executive knows at the start. `progress` (optional) is called every
 /// sample period, `observer` (optional) every step. Throws std::invalid_argument for bad
 /// options.

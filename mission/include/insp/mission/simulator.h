@@ -34,10 +34,10 @@ struct SimulatorOptions {
 
 class Simulator {
  public:
-  /// Starts at x0 at time 0 with the hover command. Throws std::invalid_argument for bad
-  /// options or a non-finite x0.
+  /// Starts at x0 at time `t0` (a resumed mission goes on from its clock) with the hover
+  /// command. Throws std::invalid_argument for bad options or a non-finite x0 or t0.
   Simulator(std::shared_ptr<const geometry::World> truth, const mpc::State& x0,
-            const SimulatorOptions& options);
+            const SimulatorOptions& options, double t0 = 0.0);
 
   /// `u` (clamped to the thrust and tilt limits) takes effect `latency_s` from now, rounded up
   /// to the integration step. Throws std::invalid_argument for a non-finite command.

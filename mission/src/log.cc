@@ -1,0 +1,432 @@
+#include "insp/mission/log.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+namespace insp::mission {
+namespace {
+
+using nlohmann::json;
+
+constexpr int kApplicationId = 0x494E5350;  // "INSP"
+constexpr int kSchemaVersion = 1;
+
+// A prepared statement, finalised when it goes.
+class Statement {
+ public:
+  Statement(sqlite3* db, const std::string& sql) {
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK) stmt_ = nullptr;
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+  bool ok() const { return stmt_ != nullptr; }
+  void Bind(int i, const std::string& text) {
+    sqlite3_bind_text(stmt_, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
+  }
+  void Bind(int i, int64_t v) { sqlite3_bind_int64(stmt_, i, v); }
+  void Bind(int i, double v) { sqlite3_bind_double(stmt_, i, v); }
+  int Step() { return sqlite3_step(stmt_); }
+  std::string Text(int i) const {
+    const unsigned char* t = sqlite3_column_text(stmt_, i);
+    return t ? std::string(reinterpret_cast<const char*>(t),
+                           static_cast<size_t>(sqlite3_column_bytes(stmt_, i)))
+             : std::string();
+  }
+  int64_t Int(int i) const { return sqlite3_column_int64(stmt_, i); }
+  bool Null(int i) const { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
+  sqlite3_stmt* get() const { return stmt_; }
+
+ private:
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+json ToJson(const geometry::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+geometry::Vec3 Vec3From(const json& j) {
+  return geometry::Vec3(j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>());
+}
+
+json RecordJson(const MissionRecord& r) {
+  return {{"scene", r.scene},
+          {"method", r.method},
+          {"client", r.client},
+          {"simulated", r.simulated},
+          {"speed", r.speed},
+          {"time_budget_s", r.time_budget_s},
+          {"started_unix", r.started_unix},
+          {"home", ToJson(r.home)},
+          {"triangles", r.triangles},
+          {"segments", r.segments}};
+}
+
+json EventJson(const LoggedEvent& e) {
+  json j = {{"segment", e.event.segment},
+            {"triangles", e.event.triangles},
+            {"detail", e.event.detail},
+            {"coverage_gp_pct", e.totals.coverage_gp_pct},
+            {"coverage_feasible_pct", e.totals.coverage_feasible_pct},
+            {"coverage_mesh_pct", e.totals.coverage_mesh_pct},
+            {"score", e.totals.score}};
+  if (e.event.type == Event::Type::kPhoto) {
+    j["pose"] = {{"position", ToJson(e.event.pose.position)},
+                 {"yaw", e.event.pose.yaw},
+                 {"pitch", e.event.pose.pitch}};
+  }
+  if (e.event.type == Event::Type::kObstacleLearned) {
+    const geometry::Ellipsoid& o = e.event.obstacle;
+    json rotation = json::array();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rotation.push_back(o.rotation(r, c));
+    j["obstacle"] = {{"centre", ToJson(o.centre)},
+                     {"radii", ToJson(o.radii)},
+                     {"rotation", rotation},
+                     {"name", o.name}};
+  }
+  return j;
+}
+
+geometry::Ellipsoid ObstacleFrom(const json& j) {
+  geometry::Ellipsoid o;
+  o.centre = Vec3From(j.at("centre"));
+  o.radii = Vec3From(j.at("radii"));
+  const json& rotation = j.at("rotation");
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) o.rotation(r, c) = rotation.at(3 * r + c).get<double>();
+  o.name = j.at("name").get<std::string>();
+  o.Validate();
+  return o;
+}
+
+void Fnv(const void* data, size_t size, uint64_t* h) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t i = 0; i < size; ++i) {
+    *h ^= p[i];
+    *h *= 1099511628211ull;
+  }
+}
+
+std::string Hex(uint64_t h) {
+  static const char* digits = "0123456789abcdef";
+  std::string out(16, '0');
+  for (int i = 15; i >= 0; --i, h >>= 4) out[static_cast<size_t>(i)] = digits[h & 15u];
+  return out;
+}
+
+constexpr uint64_t kFnvOffset = 14695981039346656037ull;
+
+}  // namespace
+
+std::string LoggedMission::State() const {
+  if (!done) return "interrupted";
+  return end == "stopped" ? "stopped" : "done";
+}
+
+std::string ContentHash(const std::string& bytes) {
+  uint64_t h = kFnvOffset;
+  Fnv(bytes.data(), bytes.size(), &h);
+  return Hex(h);
+}
+
+std::string WorldHash(const geometry::TriangleMesh& mesh,
+                      const std::vector<geometry::Ellipsoid>& obstacles) {
+  uint64_t h = kFnvOffset;
+  for (const geometry::Vec3& v : mesh.vertices()) Fnv(v.data(), 3 * sizeof(double), &h);
+  for (const auto& f : mesh.faces()) Fnv(f.data(), sizeof(f), &h);
+  for (const geometry::Ellipsoid& o : obstacles) {
+    Fnv(o.centre.data(), 3 * sizeof(double), &h);
+    Fnv(o.radii.data(), 3 * sizeof(double), &h);
+    Fnv(o.rotation.data(), 9 * sizeof(double), &h);
+  }
+  return Hex(h);
+}
+
+MissionLog::MissionLog(const std::string& path, bool create) : path_(path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    if (!create) throw MissionLogError("mission log " + path + ": no such file");
+    const fs::path dir = fs::path(path).parent_path();
+    if (!dir.empty() && !fs::is_directory(dir, ec))
+      throw MissionLogError("mission log " + path + ": directory " + dir.string() +
+                            " does not exist");
+  } else if (!fs::is_regular_file(path, ec)) {
+    throw MissionLogError("mission log " + path + ": not a regular file");
+  }
+  const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX | (create ? SQLITE_OPEN_CREATE : 0);
+  if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) Fail("cannot open");
+  sqlite3_busy_timeout(db_, 5000);
+  // The first read tells a file that is not SQLite ("file is not a database").
+  const int64_t id = Integer("PRAGMA application_id");
+  if (id == 0 && Integer("SELECT count(*) FROM sqlite_master") == 0) {  // a new file
+    if (!create) throw MissionLogError("mission log " + path + ": empty, not a mission log");
+    Exec("PRAGMA journal_mode=WAL");
+    Exec("PRAGMA application_id=" + std::to_string(kApplicationId));
+    Exec("PRAGMA user_version=" + std::to_string(kSchemaVersion));
+    Exec(
+        "CREATE TABLE IF NOT EXISTS missions(id TEXT PRIMARY KEY, world_hash TEXT NOT NULL, "
+        "plan_hash TEXT NOT NULL, plan_json TEXT NOT NULL, record TEXT NOT NULL, end TEXT)");
+    Exec(
+        "CREATE TABLE IF NOT EXISTS events(mission TEXT NOT NULL REFERENCES missions(id), "
+        "seq INTEGER NOT NULL, type TEXT NOT NULL, time_s REAL NOT NULL, payload TEXT NOT NULL, "
+        "PRIMARY KEY(mission, seq)) WITHOUT ROWID");
+  } else if (id != kApplicationId) {
+    throw MissionLogError("mission log " + path +
+                          ": an SQLite database, but not a mission log (application_id " +
+                          std::to_string(id) + ")");
+  } else {
+    const int64_t version = Integer("PRAGMA user_version");
+    if (version != kSchemaVersion)
+      throw MissionLogError("mission log " + path + ": schema version " +
+                            std::to_string(version) + ", this server reads " +
+                            std::to_string(kSchemaVersion));
+    Exec("PRAGMA journal_mode=WAL");
+  }
+  Exec("PRAGMA synchronous=FULL");
+  Exec("PRAGMA foreign_keys=ON");
+  Statement check(db_, "PRAGMA quick_check");
+  if (!check.ok() || check.Step() != SQLITE_ROW) Fail("cannot check");
+  if (check.Text(0) != "ok")
+    throw MissionLogError("mission log " + path + ": damaged (" + check.Text(0) + ")");
+}
+
+int64_t MissionLog::Integer(const std::string& sql) {
+  Statement s(db_, sql);
+  if (!s.ok() || s.Step() != SQLITE_ROW) Fail("cannot read");
+  return s.Int(0);
+}
+
+MissionLog::~MissionLog() { sqlite3_close_v2(db_); }
+
+void MissionLog::Fail(const std::string& what) const {
+  throw MissionLogError("mission log " + path_ + ": " + what + ": " +
+                        (db_ ? sqlite3_errmsg(db_) : "out of memory"));
+}
+
+void MissionLog::Exec(const std::string& sql) {
+  char* error = nullptr;
+  if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &error) != SQLITE_OK) {
+    const std::string why = error ? error : sqlite3_errmsg(db_);
+    sqlite3_free(error);
+    throw MissionLogError("mission log " + path_ + ": " + why);
+  }
+}
+
+void MissionLog::Begin(const MissionRecord& r) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement find(db_, "SELECT world_hash, plan_hash FROM missions WHERE id = ?1");
+  if (!find.ok()) Fail("cannot read");
+  find.Bind(1, r.id);
+  if (find.Step() == SQLITE_ROW) {
+    if (find.Text(0) != r.world_hash || find.Text(1) != r.plan_hash)
+      throw std::invalid_argument("mission " + r.id + " is in the log with another world or plan");
+    return;
+  }
+  Statement insert(db_,
+                   "INSERT INTO missions(id, world_hash, plan_hash, plan_json, record) "
+                   "VALUES(?1, ?2, ?3, ?4, ?5)");
+  if (!insert.ok()) Fail("cannot write");
+  insert.Bind(1, r.id);
+  insert.Bind(2, r.world_hash);
+  insert.Bind(3, r.plan_hash);
+  insert.Bind(4, r.plan_json);
+  insert.Bind(5, RecordJson(r).dump());
+  if (insert.Step() != SQLITE_DONE) Fail("cannot write mission " + r.id);
+}
+
+bool MissionLog::Append(const std::string& mission, const LoggedEvent& e) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return AppendLocked(mission, e);
+}
+
+bool MissionLog::AppendLocked(const std::string& mission, const LoggedEvent& e) {
+  Statement insert(db_,
+                   "INSERT OR IGNORE INTO events(mission, seq, type, time_s, payload) "
+                   "VALUES(?1, ?2, ?3, ?4, ?5)");
+  if (!insert.ok()) Fail("cannot write");
+  insert.Bind(1, mission);
+  insert.Bind(2, e.seq);
+  insert.Bind(3, std::string(ToString(e.event.type)));
+  insert.Bind(4, e.event.time_s);
+  insert.Bind(5, EventJson(e).dump(-1, ' ', false, json::error_handler_t::replace));
+  if (insert.Step() != SQLITE_DONE) Fail("cannot write an event of mission " + mission);
+  return sqlite3_changes(db_) > 0;
+}
+
+void MissionLog::AppendAll(const std::string& mission, const std::vector<Event>& events,
+                           size_t from, const Totals& totals, int64_t* next_seq) {
+  if (from >= events.size()) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  Exec("BEGIN IMMEDIATE");  // one commit (one fsync) for a step's events
+  try {
+    for (size_t i = from; i < events.size(); ++i) {
+      LoggedEvent e;
+      e.seq = *next_seq + static_cast<int64_t>(i - from);
+      e.event = events[i];
+      e.totals = totals;
+      AppendLocked(mission, e);
+    }
+    Exec("COMMIT");
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+  *next_seq += static_cast<int64_t>(events.size() - from);
+}
+
+void MissionLog::End(const std::string& mission, const std::string& end) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement update(db_, "UPDATE missions SET end = ?2 WHERE id = ?1 AND end IS NULL");
+  if (!update.ok()) Fail("cannot write");
+  update.Bind(1, mission);
+  update.Bind(2, end);
+  if (update.Step() != SQLITE_DONE) Fail("cannot write the end of mission " + mission);
+}
+
+int64_t MissionLog::NextSeq(const std::string& mission) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement max(db_, "SELECT max(seq) FROM events WHERE mission = ?1");
+  if (!max.ok()) Fail("cannot read");
+  max.Bind(1, mission);
+  if (max.Step() != SQLITE_ROW) Fail("cannot read");
+  return max.Null(0) ? 0 : max.Int(0) + 1;
+}
+
+std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {
+  Statement select(db_, std::string("SELECT id, world_hash, plan_hash, plan_json, record "
+                                    "FROM missions") +
+                            (where_id.empty() ? "" : " WHERE id = ?1") + " ORDER BY rowid");
+  if (!select.ok()) Fail("cannot read");
+  if (!where_id.empty()) select.Bind(1, where_id);
+  std::vector<MissionRecord> out;
+  int rc;
+  while ((rc = select.Step()) == SQLITE_ROW) {
+    MissionRecord r;
+    r.id = select.Text(0);
+    r.world_hash = select.Text(1);
+    r.plan_hash = select.Text(2);
+    r.plan_json = select.Text(3);
+    try {
+      const json j = json::parse(select.Text(4));
+      r.scene = j.at("scene").get<std::string>();
+      r.method = j.at("method").get<std::string>();
+      r.client = j.at("client").get<std::string>();
+      r.simulated = j.at("simulated").get<bool>();
+      r.speed = j.at("speed").get<double>();
+      r.time_budget_s = j.at("time_budget_s").get<double>();
+      r.started_unix = j.at("started_unix").get<double>();
+      r.home = Vec3From(j.at("home"));
+      r.triangles = j.at("triangles").get<int>();
+      r.segments = j.at("segments").get<int>();
+    } catch (const json::exception& e) {
+      throw MissionLogError("mission log " + path_ + ": mission " + r.id + ": " + e.what());
+    }
+    out.push_back(std::move(r));
+  }
+  if (rc != SQLITE_DONE) Fail("cannot read");
+  return out;
+}
+
+std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
+  LoggedMission m;
+  m.record = r;
+  m.resume_position = r.home;
+  {
+    Statement end(db_, "SELECT end FROM missions WHERE id = ?1");
+    if (!end.ok()) Fail("cannot read");
+    end.Bind(1, r.id);
+    if (end.Step() == SQLITE_ROW && !end.Null(0)) {
+      m.done = true;
+      m.end = end.Text(0);
+    }
+  }
+  Statement select(db_,
+                   "SELECT seq, type, time_s, payload FROM events WHERE mission = ?1 ORDER BY seq");
+  if (!select.ok()) Fail("cannot read");
+  select.Bind(1, r.id);
+  std::vector<char> covered(static_cast<size_t>(std::max(0, r.triangles)), 0);
+  auto bad = [&](int64_t seq, const std::string& why) {
+    throw MissionLogError("mission log " + path_ + ": mission " + r.id + ", event " +
+                          std::to_string(seq) + ": " + why);
+  };
+  int rc;
+  while ((rc = select.Step()) == SQLITE_ROW) {
+    ++m.events;
+    const int64_t seq = select.Int(0);
+    Event::Type type;
+    if (!ParseEventType(select.Text(1), &type)) bad(seq, "type '" + select.Text(1) + "'");
+    const double time = sqlite3_column_double(select.get(), 2);
+    m.time_s = std::max(m.time_s, time);
+    try {
+      const json j = json::parse(select.Text(3));
+      std::vector<int> triangles = j.at("triangles").get<std::vector<int>>();
+      for (int t : triangles)
+        if (t < 0 || t >= r.triangles) bad(seq, "triangle " + std::to_string(t));
+      m.totals.coverage_gp_pct = j.at("coverage_gp_pct").get<double>();
+      m.totals.coverage_feasible_pct = j.at("coverage_feasible_pct").get<double>();
+      m.totals.coverage_mesh_pct = j.at("coverage_mesh_pct").get<double>();
+      m.totals.score = m.progress.score = j.at("score").get<double>();
+      switch (type) {
+        case Event::Type::kPhoto: {
+          geometry::CameraPose pose;
+          pose.position = Vec3From(j.at("pose").at("position"));
+          pose.yaw = j.at("pose").at("yaw").get<double>();
+          pose.pitch = j.at("pose").at("pitch").get<double>();
+          ++m.progress.photos;
+          m.photos.emplace_back(time, pose);
+          for (int t : triangles) covered[static_cast<size_t>(t)] = 1;
+          m.resume_position = pose.position;
+          m.resume_time_s = time;
+          break;
+        }
+        case Event::Type::kSegmentDone:
+          m.progress.segment = std::max(m.progress.segment, j.at("segment").get<int>() + 1);
+          break;
+        case Event::Type::kObstacleLearned: {
+          const geometry::Ellipsoid o = ObstacleFrom(j.at("obstacle"));
+          bool known = false;
+          for (const geometry::Ellipsoid& k : m.progress.obstacles) known = known || k.SameShapeAs(o);
+          if (!known) m.progress.obstacles.push_back(o);
+          break;
+        }
+        case Event::Type::kInfeasible:
+          for (int t : triangles)
+            m.progress.infeasible.push_back({t, j.at("detail").get<std::string>()});
+          break;
+        case Event::Type::kMissionDone:
+          m.done = true;
+          m.end = j.at("detail").get<std::string>();
+          break;
+        case Event::Type::kRepairPlanned:
+          break;
+      }
+    } catch (const json::exception& e) {
+      bad(seq, e.what());
+    } catch (const std::invalid_argument& e) {
+      bad(seq, e.what());
+    }
+  }
+  for (size_t t = 0; t < covered.size(); ++t)
+    if (covered[t]) m.progress.covered.push_back(static_cast<int>(t));
+  if (rc != SQLITE_DONE) Fail("cannot read");
+  return m;
+}
+
+std::vector<LoggedMission> MissionLog::Missions() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<LoggedMission> out;
+  for (const MissionRecord& r : Records("")) out.push_back(*Load(r));
+  return out;
+}
+
+std::optional<LoggedMission> MissionLog::Mission(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const std::vector<MissionRecord> records = Records(id);
+  if (records.empty()) return std::nullopt;
+  return Load(records.front());
+}
+
+}  // namespace insp::mission

@@ -1,0 +1,263 @@
+#include "insp/mission/log.h"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "insp/geometry/scenes.h"
+#include "insp/mission/run.h"
+#include "insp/planner/export.h"
+
+namespace insp::mission {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh directory per test.
+class MissionLogTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("insp-log-test-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+MissionRecord Record(const std::string& id) {
+  MissionRecord r;
+  r.id = id;
+  r.scene = "cube";
+  r.method = "online";
+  r.world_hash = "w1";
+  r.plan_hash = "p1";
+  r.plan_json = "{}";
+  r.home = Vec3(1, 2, 3);
+  r.triangles = 10;
+  r.segments = 3;
+  return r;
+}
+
+LoggedEvent Photo(int64_t seq, double t, std::vector<int> triangles, Vec3 at) {
+  LoggedEvent e;
+  e.seq = seq;
+  e.event.type = Event::Type::kPhoto;
+  e.event.time_s = t;
+  e.event.triangles = std::move(triangles);
+  e.event.pose.position = at;
+  e.event.pose.yaw = 0.25;
+  e.event.pose.pitch = -0.125;
+  e.totals.score = 1.5 * static_cast<double>(seq + 1);
+  return e;
+}
+
+TEST_F(MissionLogTest, AMissionIsReadBackFromItsEventsAlone) {
+  {
+    MissionLog log(Path("m.db"), true);
+    log.Begin(Record("a"));
+    EXPECT_TRUE(log.Append("a", Photo(0, 4.0, {0, 1, 2}, Vec3(5, 0, 1))));
+    LoggedEvent seg;
+    seg.seq = 1;
+    seg.event.type = Event::Type::kSegmentDone;
+    seg.event.segment = 0;
+    EXPECT_TRUE(log.Append("a", seg));
+    LoggedEvent obstacle;
+    obstacle.seq = 2;
+    obstacle.event.type = Event::Type::kObstacleLearned;
+    obstacle.event.obstacle.centre = Vec3(0.1, 0.2, 1.0 / 3.0);  // not exact in decimal
+    obstacle.event.obstacle.radii = Vec3(0.5, 0.7, 0.9);
+    obstacle.event.obstacle.rotation = Eigen::AngleAxisd(0.3, Vec3::UnitZ()).toRotationMatrix();
+    obstacle.event.obstacle.name = "person";
+    EXPECT_TRUE(log.Append("a", obstacle));
+    EXPECT_TRUE(log.Append("a", Photo(3, 9.5, {2, 3, 7}, Vec3(6, 1, 2))));
+    LoggedEvent infeasible;
+    infeasible.seq = 4;
+    infeasible.event.type = Event::Type::kInfeasible;
+    infeasible.event.triangles = {9, 8};
+    infeasible.event.detail = "no free-space view: occluded";
+    infeasible.totals.coverage_gp_pct = 60.0;
+    infeasible.totals.score = 3.0;
+    EXPECT_TRUE(log.Append("a", infeasible));
+    EXPECT_EQ(log.NextSeq("a"), 5);
+    EXPECT_EQ(log.NextSeq("other"), 0);
+    // Interrupted: no end yet.
+    const LoggedMission m = *log.Mission("a");
+    EXPECT_EQ(m.State(), "interrupted");
+    EXPECT_EQ(m.record.scene, "cube");
+    EXPECT_EQ(m.record.home, Vec3(1, 2, 3));
+    EXPECT_EQ(m.progress.covered, (std::vector<int>{0, 1, 2, 3, 7}));  // union, ascending
+    EXPECT_EQ(m.progress.photos, 2);
+    EXPECT_EQ(m.progress.segment, 1);
+    ASSERT_EQ(m.progress.infeasible.size(), 2u);
+    EXPECT_EQ(m.progress.infeasible[0].triangle, 9);
+    EXPECT_EQ(m.progress.infeasible[1].reason, "no free-space view: occluded");
+    ASSERT_EQ(m.progress.obstacles.size(), 1u);
+    EXPECT_TRUE(m.progress.obstacles[0].SameShapeAs(obstacle.event.obstacle));  // bit-exact
+    EXPECT_EQ(m.progress.obstacles[0].name, "person");
+    EXPECT_EQ(m.resume_position, Vec3(6, 1, 2));  // the last photo's
+    EXPECT_EQ(m.resume_time_s, 9.5);
+    EXPECT_EQ(m.totals.coverage_gp_pct, 60.0);
+    EXPECT_EQ(m.progress.score, 3.0);
+    ASSERT_EQ(m.photos.size(), 2u);
+    EXPECT_EQ(m.photos[1].second.pitch, -0.125);
+  }
+  // Reopened (as after a restart): the same, and an end makes it stopped.
+  MissionLog log(Path("m.db"), false);
+  log.End("a", "stopped");
+  log.End("a", "error: later");  // the first end stays
+  const LoggedMission m = *log.Mission("a");
+  EXPECT_EQ(m.State(), "stopped");
+  EXPECT_EQ(m.end, "stopped");
+  EXPECT_EQ(m.progress.covered.size(), 5u);
+  EXPECT_FALSE(log.Mission("nope"));
+}
+
+TEST_F(MissionLogTest, ReplayingAnEventOrAStartTwiceChangesNothing) {
+  MissionLog log(Path("m.db"), true);
+  log.Begin(Record("a"));
+  log.Begin(Record("a"));  // the same start again
+  MissionRecord other = Record("a");
+  other.plan_hash = "p2";
+  EXPECT_THROW(log.Begin(other), std::invalid_argument);
+  EXPECT_TRUE(log.Append("a", Photo(0, 1.0, {1, 2}, Vec3(1, 1, 1))));
+  const LoggedMission before = *log.Mission("a");
+  EXPECT_FALSE(log.Append("a", Photo(0, 1.0, {1, 2}, Vec3(1, 1, 1))));  // re-sent
+  EXPECT_FALSE(log.Append("a", Photo(0, 2.0, {5}, Vec3(2, 2, 2))));     // same id, other body
+  const LoggedMission after = *log.Mission("a");
+  EXPECT_EQ(after.events, 1);
+  EXPECT_EQ(after.progress.covered, before.progress.covered);
+  EXPECT_EQ(after.progress.photos, 1);
+  EXPECT_EQ(after.resume_position, Vec3(1, 1, 1));
+  // A whole step's events re-sent with their ids: nothing new either.
+  std::vector<Event> step = {Photo(1, 3.0, {4}, Vec3(3, 3, 3)).event};
+  int64_t next = 1;
+  log.AppendAll("a", step, 0, {}, &next);
+  EXPECT_EQ(next, 2);
+  int64_t again = 1;
+  log.AppendAll("a", step, 0, {}, &again);
+  EXPECT_EQ(log.Mission("a")->events, 2);
+  EXPECT_EQ(log.Mission("a")->progress.covered, (std::vector<int>{1, 2, 4}));
+  EXPECT_THROW(log.Append("never-begun", Photo(0, 1.0, {1}, Vec3::Zero())), MissionLogError);
+}
+
+TEST_F(MissionLogTest, AMissingOrCorruptFileIsAClearError) {
+  auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const MissionLogError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message([&] { MissionLog(Path("absent.db"), false); }).find("no such file"),
+            std::string::npos);
+  EXPECT_NE(message([&] { MissionLog(Path("no/such/dir/m.db"), true); }).find("does not exist"),
+            std::string::npos);
+  std::ofstream(Path("text.db")) << "this is not a database, it is a shopping list\n"
+                                 << std::string(4096, 'x');
+  EXPECT_NE(message([&] { MissionLog(Path("text.db"), true); }).find("not a database"),
+            std::string::npos);
+  {  // SQLite, but someone else's
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(Path("other.db").c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE songs(title TEXT)", nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  EXPECT_NE(message([&] { MissionLog(Path("other.db"), true); }).find("not a mission log"),
+            std::string::npos);
+  // A mission log whose pages were overwritten in the middle (a disk error).
+  {
+    MissionLog log(Path("big.db"), true);
+    log.Begin(Record("a"));
+    for (int i = 0; i < 400; ++i)
+      log.Append("a", Photo(i, i, {i % 10}, Vec3(i, 0, 0)));
+  }
+  {
+    std::fstream f(Path("big.db"), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(4096 * 2);
+    const std::string junk(4096 * 3, '\x5a');
+    f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+  }
+  const std::string damaged = message([&] {
+    MissionLog log(Path("big.db"), false);
+    log.Missions();
+  });
+  EXPECT_NE(damaged.find("mission log " + Path("big.db")), std::string::npos) << damaged;
+  EXPECT_EQ(damaged.find("no error"), std::string::npos);
+  EXPECT_NE(message([&] { MissionLog(dir_.string(), true); }).find("not a regular file"),
+            std::string::npos);
+}
+
+// The cube flown once straight through, and once stopped after its third photo, logged, read
+// back and resumed from the log: nothing covered before the stop is lost and the resumed
+// mission ends with the same coverage as the uninterrupted one.
+TEST_F(MissionLogTest, AMissionResumedFromItsLogEndsWithTheUninterruptedCoverage) {
+  auto truth = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+  RunOptions run;
+  const planner::Plan plan = planner::PlanInspection(*truth, run.executive.planner);
+  const MissionReport whole = RunSimulatedMission(truth, *truth, plan, run);
+  ASSERT_EQ(whole.end, "complete");
+
+  MissionLog log(Path("m.db"), true);
+  MissionRecord record = Record("cube-1");
+  record.world_hash = WorldHash(*truth->mesh, truth->obstacles);
+  record.plan_json = planner::PlanToJson(plan);
+  record.plan_hash = ContentHash(record.plan_json);
+  record.home = plan.home;
+  record.triangles = truth->mesh->num_triangles();
+  record.segments = static_cast<int>(plan.viewpoints.size());
+  log.Begin(record);
+  int64_t next = 0;
+  size_t logged = 0;
+  std::vector<int> covered_at_stop;
+  const auto observe = [&](const Executive& e, const Simulator&, const Command&) {
+    log.AppendAll("cube-1", e.pending_events(), logged,
+                  {e.coverage_gp_pct(), e.coverage_feasible_pct(), e.coverage_mesh_pct(),
+                   e.score()},
+                  &next);
+    logged = e.pending_events().size();
+    if (e.photos() < 3) return true;
+    for (size_t t = 0; t < e.covered().size(); ++t)
+      if (e.covered()[t]) covered_at_stop.push_back(static_cast<int>(t));
+    return false;
+  };
+  const MissionReport first = RunSimulatedMission(truth, *truth, plan, run, {}, observe);
+  ASSERT_EQ(first.end, "stopped");
+  ASSERT_FALSE(covered_at_stop.empty());
+
+  const LoggedMission m = *log.Mission("cube-1");
+  EXPECT_EQ(m.State(), "interrupted");
+  EXPECT_EQ(m.progress.covered, covered_at_stop);
+  EXPECT_EQ(m.progress.photos, 3);
+  EXPECT_NEAR(m.totals.coverage_gp_pct, first.coverage_gp_pct, 1e-9);
+  EXPECT_EQ(planner::PlanToJson(planner::PlanFromJson(m.record.plan_json)), record.plan_json);
+
+  RunOptions resumed = run;
+  resumed.resume = ResumePoint{m.progress, m.resume_position, m.resume_time_s};
+  std::set<int> covered_after;
+  const auto keep = [&](const Executive& e, const Simulator&, const Command&) {
+    covered_after.clear();
+    for (size_t t = 0; t < e.covered().size(); ++t)
+      if (e.covered()[t]) covered_after.insert(static_cast<int>(t));
+    return true;
+  };
+  const MissionReport rest = RunSimulatedMission(truth, *truth, plan, resumed, {}, keep);
+  EXPECT_EQ(rest.end, "complete");
+  for (int t : covered_at_stop) EXPECT_TRUE(covered_after.count(t)) << "lost triangle " << t;
+  EXPECT_NEAR(rest.coverage_gp_pct, whole.coverage_gp_pct, 1e-9);
+  EXPECT_NEAR(rest.coverage_feasible_pct, whole.coverage_feasible_pct, 1e-9);
+  EXPECT_GE(rest.photos, 3);  // the restored photos count on
+  EXPECT_GE(rest.duration_s, m.resume_time_s);  // its clock went on from the log's
+}
+
+}  // namespace
+}  // namespace insp::mission
