@@ -63,3 +63,15 @@ add_test(NAME gui_browser
          COMMAND node ${PROJECT_SOURCE_DIR}/clients/gui/test/gui_test.mjs
                  --bin $<TARGET_FILE_DIR:inspectord> --out ${CMAKE_CURRENT_BINARY_DIR}/gui)
 set_tests_properties(gui_browser PROPERTIES TIMEOUT 600)
+
+# The mission log: kill -9 mid-mission and resume (insp-sim and server-simulated), bad logs.
+add_executable(resume_test resume_test.cc)
+target_link_libraries(resume_test PRIVATE insp::client insp::mission_log nlohmann_json::nlohmann_json
+                                          GTest::gtest GTest::gtest_main Threads::Threads)
+insp_project_target(resume_test)
+target_compile_definitions(resume_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"
+                                               INSP_SIM="$<TARGET_FILE:insp-sim>")
+set_target_properties(resume_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(resume_test inspectord insp-sim)
+add_test(NAME resume_test COMMAND resume_test)
+set_tests_properties(resume_test PROPERTIES TIMEOUT 300)

@@ -107,6 +107,12 @@ class Daemon {
   const std::string& endpoint() const { return endpoint_; }
   const std::string& ws_endpoint() const { return ws_endpoint_; }
   const std::string& pub_endpoint() const { return pub_endpoint_; }
+  // kill -9, as a crash or a power cut would: nothing is flushed or closed.
+  void Kill() {
+    kill(pid_, SIGKILL);
+    Wait(pid_);
+    pid_ = -1;
+  }
   // SIGTERM; returns the exit status and what it printed after the first line.
   int Terminate(std::string* rest) {
     kill(pid_, SIGTERM);

@@ -11,6 +11,7 @@
 
 #include "cli_util.h"
 #include "insp/geometry/world.h"
+#include "insp/mission/log.h"
 #include "insp/mission/run.h"
 #include "insp/planner/export.h"
 #include "insp/v1/mission.pb.h"
@@ -21,6 +22,47 @@ extern char** environ;
 
 namespace insp::ground {
 namespace {
+
+// A mission's report from the mission log file alone.
+v1::ReportReply ReportFromLog(const std::string& file, const std::string& id) {
+  mission::MissionLog log(file, false);
+  const std::optional<mission::LoggedMission> m = log.Mission(id);
+  if (!m) throw std::invalid_argument("mission " + id + " is not in the mission log " + file);
+  v1::ReportReply r;
+  r.set_coverage_gp_pct(m->totals.coverage_gp_pct);
+  r.set_coverage_feasible_pct(m->totals.coverage_feasible_pct);
+  r.set_coverage_mesh_pct(m->totals.coverage_mesh_pct);
+  r.set_infeasible_triangles(static_cast<int>(m->progress.infeasible.size()));
+  r.set_score(m->progress.score);
+  r.set_photos(m->progress.photos);
+  r.set_done(m->done);
+  nlohmann::json infeasible = nlohmann::json::array();
+  for (const auto& t : m->progress.infeasible)
+    infeasible.push_back({{"triangle", t.triangle}, {"reason", t.reason}});
+  r.set_infeasible_json(infeasible.dump());
+  for (int t : m->progress.covered) r.add_covered(t);
+  r.set_end(m->done ? m->end : "interrupted");
+  return r;
+}
+
+v1::ListReply ListFromLog(const std::string& file) {
+  mission::MissionLog log(file, false);
+  v1::ListReply out;
+  for (const mission::LoggedMission& m : log.Missions()) {
+    v1::MissionSummary* s = out.add_missions();
+    s->set_session(m.record.id);
+    s->set_method(m.record.method);
+    s->set_scene(m.record.scene);
+    s->set_simulated(m.record.simulated);
+    s->set_done(m.done);
+    s->set_segment(m.progress.segment);
+    s->set_segments(m.record.segments);
+    s->set_coverage_gp_pct(m.totals.coverage_gp_pct);
+    s->set_photos(m.progress.photos);
+    s->set_state(m.State());
+  }
+  return out;
+}
 
 struct MissionArgs {
   std::string scene, method = "online", out, plan_file;
@@ -186,16 +228,26 @@ void AddMissionCommands(CLI::App& app) {
               << s.coverage_gp_pct() << " % of M_gp, " << s.coverage_feasible_pct()
               << " % of the feasible set, " << s.photos() << " photos\n";
   });
-  CLI::App* fetch = mission->add_subcommand("report", "print a mission's report from inspectord");
+  auto log_file = std::make_shared<std::string>();
+  CLI::App* fetch = mission->add_subcommand(
+      "report", "print a mission's report from inspectord, or from a mission log file");
   fetch->add_option("--server", std::get<0>(*w), "inspectord endpoint")->capture_default_str();
-  fetch->add_option("session", std::get<1>(*w), "the session token")->required();
+  fetch->add_option("session", std::get<1>(*w), "the session token (the mission's id)")
+      ->required();
   fetch->add_flag("--json", std::get<3>(*w), "JSON instead of one line");
-  fetch->callback([w] {
+  fetch->add_option("--log", *log_file,
+                    "read the mission log (inspectord's mission_log file) instead of asking the "
+                    "server");
+  fetch->callback([w, log_file] {
     const auto& [server, session, interval, json] = *w;
-    client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
-    rpc.set_session(session);
     v1::ReportReply r;
-    rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &r);
+    if (!log_file->empty()) {
+      r = ReportFromLog(*log_file, session);
+    } else {
+      client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
+      rpc.set_session(session);
+      rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &r);
+    }
     if (json) {
       const nlohmann::json j = {{"coverage_gp_pct", r.coverage_gp_pct()},
                                 {"coverage_feasible_pct", r.coverage_feasible_pct()},
@@ -209,11 +261,39 @@ void AddMissionCommands(CLI::App& app) {
                                 {"end", r.end()}};
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << std::fixed << std::setprecision(1) << (r.done() ? "done" : "in flight")
+      std::cout << std::fixed << std::setprecision(1)
+                << (r.done() ? r.end() : r.end().empty() ? "in flight" : r.end())
                 << ": coverage " << r.coverage_gp_pct() << " % of M_gp ("
                 << r.coverage_feasible_pct() << " % of the feasible set, "
                 << r.infeasible_triangles() << " infeasible), score " << r.score() << ", "
                 << r.photos() << " photos\n";
+    }
+  });
+  auto listing = std::make_shared<std::pair<std::string, std::string>>("tcp://127.0.0.1:5555", "");
+  CLI::App* list = mission->add_subcommand(
+      "list",
+      "the missions inspectord holds and those its mission log keeps from earlier runs "
+      "(interrupted ones can be resumed: insp-sim --resume MISSION)");
+  list->add_option("--server", listing->first, "inspectord endpoint")->capture_default_str();
+  list->add_option("--log", listing->second, "read a mission log file instead");
+  list->callback([listing] {
+    v1::ListReply missions;
+    if (!listing->second.empty()) {
+      missions = ListFromLog(listing->second);
+    } else {
+      client::RpcClient rpc(listing->first, 10.0, 2, CommandLineCurve());
+      rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &missions);
+    }
+    std::cout << std::left << std::setw(34) << "MISSION" << std::setw(13) << "STATE"
+              << std::setw(18) << "SCENE" << std::setw(9) << "METHOD" << std::setw(10) << "SEGMENT"
+              << std::setw(10) << "COVERAGE" << "PHOTOS\n";
+    for (const v1::MissionSummary& m : missions.missions()) {
+      std::ostringstream seg, cov;
+      seg << std::min(m.segment() + 1, m.segments()) << "/" << m.segments();
+      cov << std::fixed << std::setprecision(1) << m.coverage_gp_pct() << " %";
+      std::cout << std::left << std::setw(34) << m.session() << std::setw(13) << m.state()
+                << std::setw(18) << m.scene() << std::setw(9) << m.method() << std::setw(10)
+                << seg.str() << std::setw(10) << cov.str() << m.photos() << "\n";
     }
   });
 

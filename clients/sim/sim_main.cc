@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -29,13 +30,21 @@ void ToProto(const Vec3& v, insp::v1::Vec3* out) {
   out->set_z(v.z());
 }
 
-insp::mission::Event::Type EventType(const std::string& name) {
-  using T = insp::mission::Event::Type;
-  for (T t : {T::kPhoto, T::kSegmentDone, T::kObstacleLearned, T::kRepairPlanned, T::kInfeasible,
-              T::kMissionDone}) {
-    if (name == insp::mission::ToString(t)) return t;
-  }
-  return T::kPhoto;
+// What Start or Resume said: where and when the drone starts, at rest.
+struct Begun {
+  std::string session;
+  Vec3 home = Vec3::Zero();
+  double time_s = 0.0, period_s = 0.05;
+  int segments = 0;
+};
+
+// The scene a logged mission flew on, from the server's list.
+std::string SceneOf(insp::client::RpcClient& rpc, const std::string& mission) {
+  insp::v1::ListReply list;
+  rpc.Call("/insp.v1.Mission/List", insp::v1::ListRequest{}, &list);
+  for (const insp::v1::MissionSummary& m : list.missions())
+    if (m.session() == mission) return m.scene();
+  throw std::invalid_argument("mission " + mission + " is not on the server's list");
 }
 
 }  // namespace
@@ -43,14 +52,18 @@ insp::mission::Event::Type EventType(const std::string& name) {
 int main(int argc, char** argv) {
   CLI::App app{"insp-sim: a simulated drone flying a mission planned by inspectord"};
   std::string server = "tcp://127.0.0.1:5555", scene, method = "online", report_dir;
-  std::string server_key, key_file;
+  std::string server_key, key_file, resume;
   double timeout_s = 10.0, time_budget_s = 3600.0, wind = 0.0;
   int retries = 3;
   unsigned seed = 1;
   bool known = false, quiet = false;
   app.add_option("--server", server, "inspectord endpoint")->capture_default_str();
-  app.add_option("--scene", scene, "built-in scene (the server loads it; this holds the truth)")
-      ->required();
+  app.add_option("--scene", scene,
+                 "built-in scene (the server loads it; this holds the truth); with --resume, "
+                 "default: the mission's");
+  app.add_option("--resume", resume,
+                 "go on with an interrupted mission of the server's mission log (insp mission "
+                 "list), from its last photo, with what it covered");
   app.add_option("--method", method, "p2p, offline or online")->capture_default_str();
   app.add_option("--report", report_dir, "write report.json here");
   app.add_option("--timeout", timeout_s, "seconds to wait for a reply before retrying")
@@ -64,6 +77,10 @@ int main(int argc, char** argv) {
   app.add_option("--server-key", server_key, "inspectord's public key (Z85 or .pub) for CURVE");
   app.add_option("--key", key_file, "this client's .key file (insp keys new) for CURVE");
   CLI11_PARSE(app, argc, argv);
+  if (scene.empty() && resume.empty()) {
+    std::cerr << "insp-sim: error: --scene is required (or --resume MISSION)\n";
+    return 2;
+  }
   quiet = quiet || !::isatty(STDERR_FILENO);  // the progress line only on a terminal
   insp::v1::Method m;
   if (!insp::client::ParseMethod(method, &m)) {
@@ -73,32 +90,50 @@ int main(int argc, char** argv) {
   try {
     insp::client::RpcClient rpc(server, timeout_s, retries,
                                 insp::client::LoadCurveKeys(server_key, key_file));
+    if (scene.empty()) scene = SceneOf(rpc, resume);
     insp::client::LoadScene(rpc, scene, known);
-    insp::v1::StartRequest start;
-    start.set_method(m);
-    start.set_time_budget_s(time_budget_s);
-    insp::v1::StartReply started;
-    rpc.Call("/insp.v1.Mission/Start", start, &started, 600.0);  // plans the world first
-    rpc.set_session(started.session());
+    Begun started;
+    if (resume.empty()) {
+      insp::v1::StartRequest start;
+      start.set_method(m);
+      start.set_time_budget_s(time_budget_s);
+      insp::v1::StartReply reply;
+      rpc.Call("/insp.v1.Mission/Start", start, &reply, 600.0);  // plans the world first
+      started = {reply.session(), Vec3(reply.home().x(), reply.home().y(), reply.home().z()), 0.0,
+                 reply.period_s(), reply.segments()};
+    } else {
+      insp::v1::ResumeRequest request;
+      request.set_mission(resume);
+      insp::v1::ResumeReply reply;
+      rpc.Call("/insp.v1.Mission/Resume", request, &reply, 600.0);
+      started = {reply.session(), Vec3(reply.home().x(), reply.home().y(), reply.home().z()),
+                 reply.time_s(), reply.period_s(), reply.segments()};
+      method = insp::v1::Method_Name(reply.method());
+      std::transform(method.begin(), method.end(), method.begin(), ::tolower);
+      std::cerr << "insp-sim: resuming mission " << resume << " at t " << reply.time_s()
+                << " s, segment " << reply.segment() + 1 << "/" << reply.segments() << ", "
+                << reply.photos() << " photos, coverage " << reply.coverage_gp_pct() << " %\n";
+    }
+    rpc.set_session(started.session);
 
     auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld(scene));
     insp::mission::SimulatorOptions so;
     so.wind_force_sigma_n = wind;
     so.seed = seed;
     insp::mpc::State x0 = insp::mpc::State::Zero();
-    x0.head<3>() = Vec3(started.home().x(), started.home().y(), started.home().z());
-    insp::mission::Simulator sim(truth, x0, so);
+    x0.head<3>() = started.home;
+    insp::mission::Simulator sim(truth, x0, so, started.time_s);
     insp::geometry::CoverageOptions coverage;  // the frustum camera the planner plans with
     coverage.camera = insp::geometry::CameraModel::kFrustum;
 
     insp::mission::MissionReport report;
     report.scene = scene;
     report.method = method;
-    report.segments = started.segments();
+    report.segments = started.segments;
     std::vector<double> solve_ms;
     std::optional<insp::geometry::Photo> pending;
-    double next_sample = 0.0, last_photo = 0.0, coverage_pct = 0.0;
-    const double h = started.period_s();
+    double next_sample = started.time_s, last_photo = started.time_s, coverage_pct = 0.0;
+    const double h = started.period_s;
     while (true) {
       const std::vector<int> sensed = sim.NewlySensed();
       if (!sensed.empty()) {
@@ -126,7 +161,10 @@ int main(int argc, char** argv) {
       rpc.Call("/insp.v1.Mission/Step", step, &cmd);
       for (const insp::v1::Event& e : cmd.events()) {
         insp::mission::Event ev;
-        ev.type = EventType(e.type());
+        if (!insp::mission::ParseEventType(e.type(), &ev.type)) {  // e.g. log_error
+          std::cerr << "\ninsp-sim: server: " << e.type() << ": " << e.detail() << "\n";
+          continue;
+        }
         ev.time_s = e.time_s();
         ev.segment = e.segment();
         ev.triangles.assign(e.triangles().begin(), e.triangles().end());
@@ -173,7 +211,7 @@ int main(int argc, char** argv) {
         if (!quiet) {
           std::cerr << "\r" << std::fixed << std::setprecision(1) << scene << " " << method
                     << "  t " << sim.time() << " s  segment " << cmd.segment() + 1 << "/"
-                    << started.segments() << "  coverage " << coverage_pct << " %   " << std::flush;
+                    << started.segments << "  coverage " << coverage_pct << " %   " << std::flush;
         }
       }
     }

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/scenes.h"
@@ -108,6 +109,36 @@ void Observe(const mission::Executive& e, double t, const mpc::State& x,
   if (v->timeline.empty() || t >= v->timeline.back().first + kSamplePeriod || cmd.done)
     v->timeline.emplace_back(t, v->coverage_gp_pct);
   v->done = cmd.done;
+}
+
+// A mission's view from its log alone (an earlier run of the server).
+void ViewFromLog(const mission::LoggedMission& m, const planner::Plan& plan, MissionView* v) {
+  v->method = m.record.method;
+  v->scene = m.record.scene;
+  v->simulated = m.record.simulated;
+  v->time_s = m.time_s;
+  v->state.head<3>() = m.resume_position;
+  v->segment = m.progress.segment;
+  v->segments = m.record.segments;
+  v->photos = m.progress.photos;
+  v->coverage_gp_pct = m.totals.coverage_gp_pct;
+  v->coverage_feasible_pct = m.totals.coverage_feasible_pct;
+  v->coverage_mesh_pct = m.totals.coverage_mesh_pct;
+  v->score = m.totals.score;
+  v->done = m.done;
+  v->end = m.done ? m.end : "interrupted";
+  v->photo_poses = m.photos;
+  std::vector<char> states(static_cast<size_t>(m.record.triangles),
+                           static_cast<char>(v1::UNOBSERVABLE));
+  for (int t : plan.m_gp)
+    if (t >= 0 && t < m.record.triangles) states[static_cast<size_t>(t)] = static_cast<char>(v1::TO_DO);
+  for (const mission::InfeasibleTriangle& f : m.progress.infeasible)
+    states[static_cast<size_t>(f.triangle)] = static_cast<char>(v1::INFEASIBLE);
+  for (int t : m.progress.covered) states[static_cast<size_t>(t)] = static_cast<char>(v1::COVERED);
+  v->triangle_states = std::move(states);
+  v->triangles_version = 1;
+  v->infeasible = m.progress.infeasible;
+  v->known_obstacles = m.progress.obstacles;
 }
 
 template <typename F>
@@ -260,7 +291,67 @@ Session::~Session() {
 }
 
 ServiceState::ServiceState(const ServerConfig& config) : config_(config) {
+  if (!config.mission_log.empty())
+    log_ = std::make_unique<mission::MissionLog>(config.mission_log, true);
   if (!config.scene.empty()) LoadScene(config.scene, false);
+}
+
+void ServiceState::CheckCapacity(const std::string& client) const {
+  if (sessions() >= config_.max_sessions)
+    throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
+                                               std::to_string(config_.max_sessions) +
+                                               " sessions");
+  if (SessionsOf(client) >= config_.max_sessions_per_client)
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "this client already has " + std::to_string(config_.max_sessions_per_client) +
+                       " sessions (max_sessions_per_client): stop one first");
+}
+
+std::string ServiceState::LogEvents(Session& s, const std::vector<mission::Event>& events,
+                                    size_t from) {
+  if (!log_ || from >= events.size()) return {};
+  mission::Totals totals;
+  {
+    std::lock_guard<std::mutex> lock(s.view_mutex);
+    totals = {s.view.coverage_gp_pct, s.view.coverage_feasible_pct, s.view.coverage_mesh_pct,
+              s.view.score};
+  }
+  try {
+    log_->AppendAll(s.id, events, from, totals, &s.next_seq);
+    return {};
+  } catch (const std::exception& e) {  // the drone still needs its commands
+    std::fprintf(stderr, "inspectord: mission %s: %s\n", s.id.c_str(), e.what());
+    return e.what();
+  }
+}
+
+void ServiceState::LogEnd(const Session& s, const std::string& end) {
+  if (!log_) return;
+  try {
+    log_->End(s.id, end);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "inspectord: mission %s: %s\n", s.id.c_str(), e.what());
+  }
+}
+
+std::shared_ptr<Session> ServiceState::FromLog(const std::string& token) {
+  if (!log_ || token.empty()) return nullptr;
+  std::optional<mission::LoggedMission> m;
+  try {
+    m = log_->Mission(token);
+  } catch (const mission::MissionLogError& e) {
+    throw RpcError(v1::DATA_LOSS, e.what());
+  }
+  if (!m) return nullptr;
+  auto s = std::make_shared<Session>();
+  s->id = token;
+  try {
+    s->plan = std::make_shared<const planner::Plan>(planner::PlanFromJson(m->record.plan_json));
+  } catch (const std::exception& e) {
+    throw RpcError(v1::DATA_LOSS, "mission " + token + ": its logged plan: " + e.what());
+  }
+  ViewFromLog(*m, *s->plan, &s->view);
+  return s;
 }
 
 std::shared_ptr<const LoadedWorld> ServiceState::CurrentWorld() const {
@@ -317,7 +408,9 @@ std::shared_ptr<Session> ServiceState::FindViewable(const std::string& token) {
       }
     }
   }
-  return FindSession(token);
+  if (SessionIfAny(token)) return FindSession(token);
+  if (std::shared_ptr<Session> logged = FromLog(token)) return logged;
+  return FindSession(token);  // NOT_FOUND
 }
 
 std::shared_ptr<void> ServiceState::Admit(const std::string& session) {
@@ -369,17 +462,21 @@ void ServiceState::ExpireSessions() {
 
 void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
                                    std::shared_ptr<const planner::Plan> plan,
-                                   const mission::ExecutiveOptions& options, double speed) {
+                                   const mission::ExecutiveOptions& options, double speed,
+                                   std::optional<mission::ResumePoint> resume) {
   mission::RunOptions run;
   run.executive = options;
+  const double t0 = resume ? resume->time_s : 0.0;
+  run.resume = std::move(resume);
   std::string why;
   if (!run.IsValid(&why)) throw RpcError(v1::INVALID_ARGUMENT, "mission options: " + why);
   Session* s = session.get();  // the session joins this thread before it goes
   s->view.truth_obstacles = s->world->truth->obstacles;
   s->running = true;
-  s->runner = std::thread([s, plan = std::move(plan), run, speed] {
+  s->runner = std::thread([this, s, plan = std::move(plan), run, speed, t0] {
     const auto wall_start = Clock::now();
     std::string end;
+    size_t logged = 0;  // of the executive's events
     try {
       const auto observe = [&](const mission::Executive& e, const mission::Simulator& sim,
                                const mission::Command& cmd) {
@@ -387,9 +484,12 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
           std::lock_guard<std::mutex> lock(s->view_mutex);
           Observe(e, sim.time(), sim.state(), cmd, &s->view);
         }
+        LogEvents(*s, e.pending_events(), logged);
+        logged = e.pending_events().size();
         if (speed > 0.0) {  // paced: simulated time runs `speed` times the wall clock
-          const auto due = wall_start + std::chrono::duration_cast<Clock::duration>(
-                                            std::chrono::duration<double>(sim.time() / speed));
+          const auto due =
+              wall_start + std::chrono::duration_cast<Clock::duration>(
+                               std::chrono::duration<double>((sim.time() - t0) / speed));
           while (!s->stop && Clock::now() < due)
             std::this_thread::sleep_for(
                 std::min<Clock::duration>(due - Clock::now(), std::chrono::milliseconds(20)));
@@ -401,6 +501,8 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
     } catch (const std::exception& err) {
       end = std::string("error: ") + err.what();
     }
+    // Stopped because the server is going away: interrupted, to be resumed.
+    if (end != "stopped" || s->stopped_by_client) LogEnd(*s, end);
     std::lock_guard<std::mutex> lock(s->view_mutex);
     s->view.done = true;
     s->view.end = end;
@@ -666,15 +768,7 @@ void ServiceState::Register(Dispatcher* d) {
                            "method " + std::to_string(req.method()) + " is not p2p/offline/online");
         }
         if (req.time_budget_s() != 0.0) o.time_budget_s = req.time_budget_s();
-        if (sessions() >= config_.max_sessions)
-          throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
-                                                     std::to_string(config_.max_sessions) +
-                                                     " sessions");
-        if (SessionsOf(c.client) >= config_.max_sessions_per_client)
-          throw RpcError(v1::RESOURCE_EXHAUSTED,
-                         "this client already has " +
-                             std::to_string(config_.max_sessions_per_client) +
-                             " sessions (max_sessions_per_client): stop one first");
+        CheckCapacity(c.client);
         if (req.simulate() && !(std::isfinite(req.speed()) && req.speed() >= 0.0))
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
         if (!req.simulate() && req.speed() != 0.0)
@@ -689,6 +783,32 @@ void ServiceState::Register(Dispatcher* d) {
         session->view.scene = ValidUtf8(w->world->name);
         session->view.simulated = req.simulate();
         session->view.segments = static_cast<int>(plan->viewpoints.size());
+        const std::string token = NewToken();
+        session->id = token;
+        if (log_) {
+          mission::MissionRecord r;
+          r.id = token;
+          r.scene = session->view.scene;
+          r.method = session->view.method;
+          r.client = ValidUtf8(c.client);
+          r.simulated = req.simulate();
+          r.speed = req.speed();
+          r.time_budget_s = o.time_budget_s;
+          r.started_unix = std::chrono::duration<double>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
+          r.world_hash = mission::WorldHash(*w->world->mesh, w->world->obstacles);
+          r.plan_json = planner::PlanToJson(*plan);
+          r.plan_hash = mission::ContentHash(r.plan_json);
+          r.home = plan->home;
+          r.triangles = w->world->mesh->num_triangles();
+          r.segments = static_cast<int>(plan->viewpoints.size());
+          try {
+            log_->Begin(r);
+          } catch (const std::exception& e) {  // no mission that could not be recorded
+            throw RpcError(v1::UNAVAILABLE, e.what());
+          }
+        }
         if (req.simulate()) {
           StartSimulation(session, plan, o, req.speed());
         } else {
@@ -698,7 +818,6 @@ void ServiceState::Register(Dispatcher* d) {
           Refresh(*session->executive, &session->view);
         }
         session->last_used = Clock::now();
-        const std::string token = NewToken();
         {
           std::lock_guard<std::mutex> lock(mutex_);
           sessions_[token] = session;
@@ -707,6 +826,93 @@ void ServiceState::Register(Dispatcher* d) {
         ToProto(plan->home, reply->mutable_home());
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
+      });
+  d->Register<v1::ResumeRequest, v1::ResumeReply>(
+      "/insp.v1.Mission/Resume", [this](const auto& req, auto* reply, CallContext& c) {
+        const std::string& id = req.mission();
+        if (!log_)
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "this server keeps no mission log (mission_log in its config)");
+        if (id.empty()) throw RpcError(v1::INVALID_ARGUMENT, "which mission? (mission is empty)");
+        if (!(std::isfinite(req.speed()) && req.speed() >= 0.0))
+          throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
+        std::lock_guard<std::mutex> resume_lock(resume_mutex_);  // one Resume of it at a time
+        if (const std::shared_ptr<Session> live = SessionIfAny(id)) {
+          WithView(*live, [&](const MissionView& v) {
+            throw RpcError(v1::FAILED_PRECONDITION,
+                           "mission " + id +
+                               (v.done ? " ended (" + v.end + "): nothing to resume"
+                                       : " is flying: nothing to resume"));
+          });
+        }
+        std::optional<mission::LoggedMission> m;
+        try {
+          m = log_->Mission(id);
+        } catch (const mission::MissionLogError& e) {
+          throw RpcError(v1::DATA_LOSS, e.what());
+        }
+        if (!m) throw RpcError(v1::NOT_FOUND, "mission " + id + " is not in the mission log");
+        if (m->done)
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "mission " + id + " ended (" + m->end + "): nothing to resume");
+        CheckCapacity(c.client);
+        const auto w = CurrentWorld();
+        if (mission::WorldHash(*w->world->mesh, w->world->obstacles) != m->record.world_hash)
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "mission " + id + " flew on another world (scene '" + m->record.scene +
+                             "', world hash " + m->record.world_hash + "); the loaded one is '" +
+                             ValidUtf8(w->world->name) +
+                             "': load that scene, with the same obstacles known, first");
+        std::shared_ptr<const planner::Plan> plan;
+        try {
+          plan = std::make_shared<const planner::Plan>(planner::PlanFromJson(m->record.plan_json));
+        } catch (const std::exception& e) {
+          throw RpcError(v1::DATA_LOSS, "mission " + id + ": its logged plan: " + e.what());
+        }
+        mission::ExecutiveOptions o;
+        if (!mission::ParseMethod(m->record.method, &o.method))
+          throw RpcError(v1::DATA_LOSS, "mission " + id + ": method '" + m->record.method + "'");
+        o.time_budget_s = m->record.time_budget_s;
+        auto session = std::make_shared<Session>();
+        session->id = id;
+        session->world = w;
+        session->plan = plan;
+        session->client = c.client;
+        session->next_seq = log_->NextSeq(id);
+        ViewFromLog(*m, *plan, &session->view);
+        session->view.done = false;
+        session->view.end.clear();
+        session->view.triangles_version = 0;  // the executive's refresh takes over
+        const mission::ResumePoint from{m->progress, m->resume_position, m->resume_time_s};
+        if (m->record.simulated) {
+          session->view.truth_obstacles = w->truth->obstacles;
+          StartSimulation(session, plan, o, req.speed(), from);
+        } else {
+          Guard([&] {
+            session->executive = std::make_unique<mission::Executive>(*w->world, *plan, o);
+            session->executive->Restore(m->progress);
+          });
+          Refresh(*session->executive, &session->view);
+        }
+        session->last_used = Clock::now();
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          stopped_.remove_if([&](const auto& entry) { return entry.first == id; });
+          sessions_[id] = session;
+        }
+        reply->set_session(id);
+        ToProto(m->resume_position, reply->mutable_home());
+        reply->set_time_s(m->resume_time_s);
+        reply->set_segments(static_cast<int>(plan->viewpoints.size()));
+        reply->set_period_s(o.mpc.params.h);
+        reply->set_segment(m->progress.segment);
+        reply->set_photos(m->progress.photos);
+        reply->set_coverage_gp_pct(m->totals.coverage_gp_pct);
+        reply->set_scene(ValidUtf8(m->record.scene));
+        reply->set_method(o.method == mission::Method::kP2p       ? v1::P2P
+                          : o.method == mission::Method::kOffline ? v1::OFFLINE
+                                                                  : v1::ONLINE);
+        reply->set_simulated(m->record.simulated);
       });
   d->Register<v1::StepRequest, v1::StepReply>(
       "/insp.v1.Mission/Step", [this](const auto& req, auto* reply, CallContext& c) {
@@ -750,6 +956,7 @@ void ServiceState::Register(Dispatcher* d) {
             if (ev.type == mission::Event::Type::kMissionDone) s->view.end = ev.detail;
           coverage = s->view.coverage_gp_pct;
         }
+        const std::string log_error = LogEvents(*s, events, 0);  // committed before the reply
         for (const mission::Event& ev : events) {
           v1::Event* out = reply->add_events();
           out->set_type(mission::ToString(ev.type));
@@ -757,6 +964,13 @@ void ServiceState::Register(Dispatcher* d) {
           out->set_segment(ev.segment);
           for (int t : ev.triangles) out->add_triangles(t);
           out->set_detail(ev.detail);
+        }
+        if (!log_error.empty()) {
+          v1::Event* out = reply->add_events();
+          out->set_type("log_error");
+          out->set_time_s(req.time_s());
+          out->set_segment(e.segment());
+          out->set_detail(ValidUtf8(log_error));
         }
         reply->set_segment(e.segment());
         reply->set_coverage_gp_pct(coverage);
@@ -825,6 +1039,11 @@ void ServiceState::Register(Dispatcher* d) {
         if (req.photos_seen() < 0 || req.timeline_seen() < 0)
           throw RpcError(v1::INVALID_ARGUMENT, "photos_seen and timeline_seen must be >= 0");
         const auto s = FindViewable(c.session);
+        if (!s->world)
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "mission " + c.session +
+                             " is only in the mission log (an earlier run of the server): "
+                             "Report and List read it, Resume flies it on");
         reply->set_world_id(s->world->id);
         if (req.with_plan()) reply->set_plan_json(planner::PlanToJson(*s->plan));
         WithView(*s, [&](const MissionView& v) {
@@ -872,19 +1091,47 @@ void ServiceState::Register(Dispatcher* d) {
           sessions.assign(sessions_.begin(), sessions_.end());
           sessions.insert(sessions.end(), stopped_.begin(), stopped_.end());
         }
+        std::set<std::string> listed;
+        const auto add = [&](const std::string& token, const MissionView& v,
+                             const std::string& state) {
+          v1::MissionSummary* m = reply->add_missions();
+          m->set_session(token);
+          m->set_method(v.method);
+          m->set_scene(v.scene);
+          m->set_simulated(v.simulated);
+          m->set_done(v.done);
+          m->set_segment(v.segment);
+          m->set_segments(v.segments);
+          m->set_coverage_gp_pct(v.coverage_gp_pct);
+          m->set_photos(v.photos);
+          m->set_state(state);
+          listed.insert(token);
+        };
         for (const auto& entry : sessions) {  // (clang 14 cannot capture a structured binding)
           const std::string& token = entry.first;
           WithView(*entry.second, [&](const MissionView& v) {
-            v1::MissionSummary* m = reply->add_missions();
-            m->set_session(token);
-            m->set_method(v.method);
-            m->set_scene(v.scene);
-            m->set_simulated(v.simulated);
-            m->set_done(v.done);
-            m->set_segment(v.segment);
-            m->set_segments(v.segments);
-            m->set_coverage_gp_pct(v.coverage_gp_pct);
+            add(token, v, !v.done ? "flying" : v.end == "stopped" ? "stopped" : "done");
           });
+        }
+        if (!log_) return;
+        std::vector<mission::LoggedMission> logged;
+        try {
+          logged = log_->Missions();
+        } catch (const mission::MissionLogError& e) {
+          throw RpcError(v1::DATA_LOSS, e.what());
+        }
+        for (const mission::LoggedMission& m : logged) {
+          if (listed.count(m.record.id)) continue;  // in memory: its view is newer
+          MissionView v;
+          v.method = m.record.method;
+          v.scene = m.record.scene;
+          v.simulated = m.record.simulated;
+          v.done = m.done;
+          v.segment = m.progress.segment;
+          v.segments = m.record.segments;
+          v.coverage_gp_pct = m.totals.coverage_gp_pct;
+          v.photos = m.progress.photos;
+          add(m.record.id, v, m.State());
         }
       });
   d->Register<v1::StopRequest, v1::StopReply>("/insp.v1.Mission/Stop",
@@ -896,6 +1143,7 @@ void ServiceState::Register(Dispatcher* d) {
                                                 }
                                                 // The mission ends here; what it did stays visible
                                                 // to viewers.
+                                                s->stopped_by_client = true;
                                                 s->stop = true;
                                                 if (s->runner.joinable()) s->runner.join();
                                                 {
@@ -907,6 +1155,7 @@ void ServiceState::Register(Dispatcher* d) {
                                                   if (!s->view.done) s->view.end = "stopped";
                                                   s->view.done = true;
                                                 }
+                                                LogEnd(*s, "stopped");  // after any mission_done
                                                 std::lock_guard<std::mutex> lock(mutex_);
                                                 stopped_.emplace_front(c.session, std::move(s));
                                                 if (stopped_.size() > kStoppedKept)

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -15,6 +16,8 @@
 #include "dispatcher.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/executive.h"
+#include "insp/mission/log.h"
+#include "insp/mission/run.h"
 #include "insp/planner/plan.h"
 #include "insp/service/server.h"
 
@@ -67,6 +70,11 @@ struct Session {
   // Server-simulated missions: the thread flying it, asked to stop by `stop`.
   std::thread runner;
   std::atomic<bool> stop{false}, running{false};
+  // The mission log: its id (the token) and the seq of its next event. A mission stopped by
+  // Mission/Stop ends there; one whose server went away (kill, restart) stays interrupted.
+  std::string id;
+  int64_t next_seq = 0;
+  std::atomic<bool> stopped_by_client{false};
 };
 
 class ServiceState {
@@ -96,7 +104,17 @@ class ServiceState {
   /// Flies a session's mission in the simulator on its own thread (Start with simulate).
   void StartSimulation(const std::shared_ptr<Session>& session,
                        std::shared_ptr<const planner::Plan> plan,
-                       const mission::ExecutiveOptions& options, double speed);
+                       const mission::ExecutiveOptions& options, double speed,
+                       std::optional<mission::ResumePoint> resume = std::nullopt);
+  /// RESOURCE_EXHAUSTED when the server or this client holds its maximum of sessions.
+  void CheckCapacity(const std::string& client) const;
+  /// Appends a session's events[from…] to the mission log (if any) with the view's totals;
+  /// the error text when that failed (the mission goes on; the server's log says so).
+  std::string LogEvents(Session& s, const std::vector<mission::Event>& events, size_t from);
+  void LogEnd(const Session& s, const std::string& end);
+  /// A mission only the log holds (an earlier run of the server), read-only: its view and
+  /// plan, no world (nullptr if the log has none by that id).
+  std::shared_ptr<Session> FromLog(const std::string& token);
   /// Makes `world` the loaded world (a new world_id), shared read-only from then on.
   void Install(std::shared_ptr<const geometry::World> world,
                std::shared_ptr<const geometry::World> truth);
@@ -104,6 +122,8 @@ class ServiceState {
                                                uint64_t plan_id);
 
   ServerConfig config_;
+  // Declared before the sessions: their simulator threads write to it until they are joined.
+  std::unique_ptr<mission::MissionLog> log_;
   Clock::time_point started_ = Clock::now();
   mutable std::mutex mutex_;  // world_, plans_, sessions_
   std::shared_ptr<const LoadedWorld> world_;
@@ -119,6 +139,7 @@ class ServiceState {
   };
   std::map<std::string, Upload> uploads_;  // UploadPart, by upload_id
   std::mutex plan_mutex_;                  // one default plan computation at a time
+  std::mutex resume_mutex_;                // one Resume at a time
 };
 
 /// One request's bytes to the reply envelope's bytes (every problem is an error reply):

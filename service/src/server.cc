@@ -138,6 +138,8 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.curve_key_file = kv.second.as<std::string>();
       } else if (key == "curve_clients") {
         c.curve_clients = kv.second.as<std::vector<std::string>>();
+      } else if (key == "mission_log") {
+        c.mission_log = kv.second.as<std::string>();
       } else {
         throw std::invalid_argument(path + ": unknown setting '" + key + "'");
       }

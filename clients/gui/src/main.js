@@ -207,7 +207,7 @@ async function refreshMissions() {
     const option = document.createElement('option');
     option.value = m.session;
     option.textContent = `${m.scene} ${m.method}${m.simulated ? ' (server)' : ''} ` +
-        `${m.coverage_gp_pct.toFixed(0)} %${m.done ? ' done' : ''}`;
+        `${m.coverage_gp_pct.toFixed(0)} % ${m.state || (m.done ? 'done' : '')}`;
     select.appendChild(option);
   }
   select.value = list.missions.some((m) => m.session === chosen) ? chosen : '';

@@ -34,6 +34,10 @@ struct ServerConfig {
   // The ws endpoint never uses it (ZWS2.0 has no security mechanism): keep it on loopback.
   std::string curve_key_file;
   std::vector<std::string> curve_clients;
+  // The durable mission log (SQLite; created if absent, its directory must exist): every
+  // mission's events, committed before the reply that follows them. Empty = no log (and no
+  // Resume).
+  std::string mission_log;
 
   bool IsValid(std::string* why) const;
 };

@@ -1,0 +1,284 @@
+// The durable mission log over real processes: inspectord killed with SIGKILL mid-mission, a
+// new inspectord on the same database lists the mission as interrupted, reports it from the
+// log, and `insp-sim --resume` (or Mission/Resume for a server-simulated mission) flies it on
+// to the coverage an uninterrupted run reaches, losing no triangle covered before the kill.
+// Bad database files and bad Resume requests get clear errors.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+#include <thread>
+
+#include "insp/mission/log.h"
+#include "insp/v1/mission.pb.h"
+#include "insp/v1/world.pb.h"
+#include "rpc_client.h"
+#include "support.h"
+
+namespace {
+
+using insp::client::RpcClient;
+using insp::client::RpcFailure;
+namespace fs = std::filesystem;
+namespace v1 = insp::v1;
+
+fs::path Dir() {
+  static const fs::path dir = [] {
+    const fs::path d = fs::temp_directory_path() / ("insp-resume-test-" + std::to_string(getpid()));
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+std::string Config(const fs::path& db) {
+  return "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+         "pub_endpoint: tcp://127.0.0.1:*\nscene: cube\nmission_log: " +
+         db.string() + "\n";
+}
+
+v1::MissionSummary Listed(RpcClient& rpc, const std::string& mission) {
+  v1::ListReply list;
+  rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
+  for (const v1::MissionSummary& m : list.missions())
+    if (m.session() == mission) return m;
+  return {};
+}
+
+// The first mission on the list once it has `photos` photos (empty on timeout).
+std::string WaitForPhotos(RpcClient& rpc, int photos, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    v1::ListReply list;
+    rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
+    for (const v1::MissionSummary& m : list.missions())
+      if (m.photos() >= photos && !m.done()) return m.session();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return {};
+}
+
+v1::ReportReply Report(RpcClient& rpc, const std::string& mission) {
+  rpc.set_session(mission);
+  v1::ReportReply r;
+  rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &r);
+  rpc.set_session("");
+  return r;
+}
+
+std::set<int> Covered(const v1::ReportReply& r) { return {r.covered().begin(), r.covered().end()}; }
+
+nlohmann::json ReadJson(const fs::path& file) {
+  std::ifstream in(file);
+  return nlohmann::json::parse(in);
+}
+
+TEST(Resume, InspSimGoesOnAfterKillNineWithEverythingCoveredAndTheUninterruptedCoverage) {
+  const fs::path db = Dir() / "sim.db";
+  std::string mission;
+  std::set<int> at_kill;
+  {
+    insp::test::Daemon first(Config(db));
+    RpcClient rpc(first.endpoint(), 30.0, 0);
+    const pid_t sim = insp::test::Spawn({INSP_SIM, "--server", first.endpoint(), "--scene", "cube",
+                                         "--quiet", "--timeout", "2", "--retries", "0"});
+    mission = WaitForPhotos(rpc, 4, 120.0);
+    ASSERT_FALSE(mission.empty()) << "no mission with 4 photos";
+    first.Kill();  // mid-mission
+    EXPECT_NE(insp::test::Wait(sim), 0);  // insp-sim lost its server
+    // What the log committed (every photo a Step reply acknowledged).
+    insp::mission::MissionLog log(db.string(), false);
+    const insp::mission::LoggedMission m = *log.Mission(mission);
+    EXPECT_EQ(m.State(), "interrupted");
+    EXPECT_GE(m.progress.photos, 3);  // the 4th may have been in its Step when killed
+    at_kill.insert(m.progress.covered.begin(), m.progress.covered.end());
+    ASSERT_FALSE(at_kill.empty());
+  }
+  insp::test::Daemon second(Config(db));
+  RpcClient rpc(second.endpoint(), 30.0, 0);
+  const v1::MissionSummary listed = Listed(rpc, mission);
+  EXPECT_EQ(listed.state(), "interrupted");
+  EXPECT_FALSE(listed.done());
+  const v1::ReportReply before = Report(rpc, mission);  // from the log alone
+  EXPECT_FALSE(before.done());
+  EXPECT_EQ(before.end(), "interrupted");
+  EXPECT_EQ(Covered(before), at_kill);
+
+  const fs::path resumed_dir = Dir() / "resumed";
+  const pid_t resumed = insp::test::Spawn({INSP_SIM, "--server", second.endpoint(), "--resume",
+                                           mission, "--quiet", "--report", resumed_dir.string()});
+  EXPECT_EQ(insp::test::Wait(resumed), 0) << "the resumed mission did not complete";
+  const v1::ReportReply after = Report(rpc, mission);
+  EXPECT_TRUE(after.done());
+  EXPECT_EQ(after.end(), "complete");
+  const std::set<int> covered = Covered(after);
+  for (int t : at_kill) EXPECT_TRUE(covered.count(t)) << "triangle " << t << " was lost";
+  EXPECT_GT(after.photos(), before.photos());
+
+  // The same scene flown uninterrupted on the same server.
+  const fs::path whole_dir = Dir() / "whole";
+  const pid_t whole = insp::test::Spawn({INSP_SIM, "--server", second.endpoint(), "--scene",
+                                         "cube", "--quiet", "--report", whole_dir.string()});
+  EXPECT_EQ(insp::test::Wait(whole), 0);
+  const nlohmann::json w = ReadJson(whole_dir / "report.json");
+  const nlohmann::json r = ReadJson(resumed_dir / "report.json");
+  EXPECT_NEAR(r["coverage_gp_pct"].get<double>(), w["coverage_gp_pct"].get<double>(), 1e-9);
+  EXPECT_NEAR(after.coverage_gp_pct(), w["coverage_gp_pct"].get<double>(), 1e-9);
+  EXPECT_EQ(r["collisions"].get<int>(), 0);
+  EXPECT_EQ(Listed(rpc, mission).state(), "done");
+}
+
+TEST(Resume, AServerSimulatedMissionIsFlownOnByResume) {
+  const fs::path db = Dir() / "server-sim.db";
+  std::string mission;
+  std::set<int> at_kill;
+  {
+    insp::test::Daemon first(Config(db));
+    RpcClient rpc(first.endpoint(), 30.0, 0);
+    v1::StartRequest start;
+    start.set_simulate(true);
+    start.set_speed(4.0);  // paced, so that the kill comes mid-mission
+    v1::StartReply started;
+    rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+    mission = started.session();
+    ASSERT_EQ(WaitForPhotos(rpc, 3, 120.0), mission);
+    first.Kill();
+    insp::mission::MissionLog log(db.string(), false);
+    const insp::mission::LoggedMission m = *log.Mission(mission);
+    EXPECT_EQ(m.State(), "interrupted");
+    EXPECT_TRUE(m.record.simulated);
+    at_kill.insert(m.progress.covered.begin(), m.progress.covered.end());
+  }
+  insp::test::Daemon second(Config(db));
+  RpcClient rpc(second.endpoint(), 30.0, 0);
+  v1::ResumeRequest request;
+  request.set_mission(mission);
+  v1::ResumeReply resumed;
+  rpc.Call("/insp.v1.Mission/Resume", request, &resumed, 120.0);
+  EXPECT_EQ(resumed.session(), mission);
+  EXPECT_TRUE(resumed.simulated());
+  EXPECT_GE(resumed.photos(), 3);
+  EXPECT_GT(resumed.time_s(), 0.0);
+  // A second Resume while it flies is refused.
+  try {
+    v1::ResumeReply again;
+    rpc.Call("/insp.v1.Mission/Resume", request, &again);
+    ADD_FAILURE() << "resumed twice";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION) << e.what();
+  }
+  v1::ReportReply after;
+  for (int i = 0; i < 1200 && !after.done(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    after = Report(rpc, mission);
+  }
+  ASSERT_TRUE(after.done());
+  EXPECT_EQ(after.end(), "complete");
+  EXPECT_NEAR(after.coverage_feasible_pct(), 100.0, 1e-9);
+  const std::set<int> covered = Covered(after);
+  for (int t : at_kill) EXPECT_TRUE(covered.count(t)) << "triangle " << t << " was lost";
+  // Done in the log too; a done mission is not resumed.
+  EXPECT_EQ(insp::mission::MissionLog(db.string(), false).Mission(mission)->State(), "done");
+  try {
+    v1::ResumeReply again;
+    rpc.Call("/insp.v1.Mission/Resume", request, &again);
+    ADD_FAILURE() << "a complete mission resumed";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION);
+    EXPECT_NE(std::string(e.what()).find("complete"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Resume, BadRequestsAreRefusedWithTheReason) {
+  const fs::path db = Dir() / "bad.db";
+  std::string mission;
+  {
+    insp::test::Daemon first(Config(db));
+    RpcClient rpc(first.endpoint(), 30.0, 0);
+    v1::StartReply started;
+    rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+    mission = started.session();
+    first.Kill();  // never stepped: interrupted at home
+  }
+  insp::test::Daemon second(Config(db));
+  RpcClient rpc(second.endpoint(), 30.0, 0);
+  auto code_of = [&](const std::string& id, std::string* message) {
+    v1::ResumeRequest request;
+    request.set_mission(id);
+    v1::ResumeReply reply;
+    try {
+      rpc.Call("/insp.v1.Mission/Resume", request, &reply);
+    } catch (const RpcFailure& e) {
+      *message = e.what();
+      return e.code();
+    }
+    return v1::OK;
+  };
+  std::string why;
+  EXPECT_EQ(code_of("0123456789abcdef", &why), v1::NOT_FOUND);
+  EXPECT_EQ(code_of("", &why), v1::INVALID_ARGUMENT);
+  // Another world loaded: refused, naming the mission's scene.
+  insp::client::LoadScene(rpc, "cube-clutter", true);
+  EXPECT_EQ(code_of(mission, &why), v1::FAILED_PRECONDITION);
+  EXPECT_NE(why.find("'cube'"), std::string::npos) << why;
+  // The cube again: it goes on from home, with nothing covered.
+  insp::client::LoadScene(rpc, "cube");
+  v1::ResumeRequest request;
+  request.set_mission(mission);
+  v1::ResumeReply resumed;
+  rpc.Call("/insp.v1.Mission/Resume", request, &resumed);
+  EXPECT_EQ(resumed.photos(), 0);
+  EXPECT_EQ(resumed.time_s(), 0.0);
+  EXPECT_FALSE(resumed.simulated());
+  // A server without a log has nothing to resume.
+  insp::test::Daemon plain(
+      "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+      "pub_endpoint: tcp://127.0.0.1:*\nscene: cube\n");
+  RpcClient other(plain.endpoint(), 30.0, 0);
+  v1::ResumeReply none;
+  try {
+    other.Call("/insp.v1.Mission/Resume", request, &none);
+    ADD_FAILURE() << "resumed without a log";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION);
+    EXPECT_NE(std::string(e.what()).find("mission_log"), std::string::npos) << e.what();
+  }
+}
+
+// inspectord with a log it cannot use stops at once with a message naming the file.
+std::string StartFails(const fs::path& db, int* status) {
+  const fs::path config = Dir() / "bad-log.yaml", out = Dir() / "bad-log.out";
+  std::ofstream(config) << Config(db);
+  std::FILE* f = std::fopen(out.c_str(), "w");
+  const pid_t pid = insp::test::Spawn({INSPECTORD, "--config", config.string()}, fileno(f),
+                                      fileno(f));
+  *status = insp::test::Wait(pid);
+  std::fclose(f);
+  std::ifstream in(out);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(Resume, ACorruptOrUnreachableLogStopsInspectordWithAClearError) {
+  int status = 0;
+  const fs::path text = Dir() / "notes.db";
+  std::ofstream(text) << "not a database at all" << std::string(8192, '#');
+  std::string out = StartFails(text, &status);
+  EXPECT_EQ(status, 1) << out;
+  EXPECT_NE(out.find(text.string()), std::string::npos) << out;
+  EXPECT_NE(out.find("not a database"), std::string::npos) << out;
+  out = StartFails(Dir() / "no" / "such" / "dir" / "m.db", &status);
+  EXPECT_EQ(status, 1) << out;
+  EXPECT_NE(out.find("does not exist"), std::string::npos) << out;
+  // The file is untouched: still not a database, nothing written over it.
+  std::ifstream in(text);
+  std::string first;
+  std::getline(in, first);
+  EXPECT_EQ(first.rfind("not a database at all", 0), 0u);
+}
+
+}  // namespace
