@@ -13,3 +13,7 @@ max_mesh_triangles: 5000000
 # curve_key_file: /etc/inspectord/server.key
 # curve_clients: [/etc/inspectord/clients/alice.pub]
 heartbeat_ms: 2000
+# The durable mission log (SQLite; WAL, synchronous=FULL): photos, segments, obstacles, the
+# infeasible; after a crash or restart `insp mission list` shows interrupted missions and
+# `insp-sim --resume MISSION` (Mission/Resume) flies them on. The service's StateDirectory:
+mission_log: /var/lib/inspectord/missions.db

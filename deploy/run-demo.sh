@@ -12,7 +12,8 @@ build/bin/insp world info cube-clutter
 
 log=$(mktemp)
 build/bin/inspectord --config deploy/inspectord.yaml --endpoint "tcp://127.0.0.1:*" \
-  --ws-endpoint "ws://127.0.0.1:*" --pub-endpoint "tcp://127.0.0.1:*" >"$log" 2>&1 &
+  --ws-endpoint "ws://127.0.0.1:*" --pub-endpoint "tcp://127.0.0.1:*" \
+  --mission-log build/missions.db >"$log" 2>&1 &
 server=$!
 trap 'kill -TERM $server 2>/dev/null || true; wait $server 2>/dev/null || true; rm -f "$log"' EXIT
 for _ in $(seq 50); do grep -q "listening on" "$log" && break; sleep 0.1; done

@@ -15,7 +15,7 @@ void OnSignal(int) { g_stop = true; }
 
 int main(int argc, char** argv) {
   CLI::App app{"inspectord: the inspection planning server"};
-  std::string config_file, endpoint, ws_endpoint, pub_endpoint, scene;
+  std::string config_file, endpoint, ws_endpoint, pub_endpoint, scene, mission_log;
   int workers = 0;
   double idle = 0.0;
   app.add_option("--config", config_file, "YAML config file (every setting below, and more)");
@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   app.add_option("--workers", workers, "worker threads (default 4)");
   app.add_option("--scene", scene, "built-in scene to load at start");
   app.add_option("--session-idle", idle, "seconds before an idle session is dropped");
+  app.add_option("--mission-log", mission_log,
+                 "the durable mission log (SQLite file; created if absent) for resume");
   CLI11_PARSE(app, argc, argv);
   try {
     insp::service::ServerConfig c;
@@ -35,6 +37,7 @@ int main(int argc, char** argv) {
     if (workers > 0) c.workers = workers;
     if (!scene.empty()) c.scene = scene;
     if (idle > 0.0) c.session_idle_s = idle;
+    if (!mission_log.empty()) c.mission_log = mission_log;
     std::signal(SIGTERM, OnSignal);
     std::signal(SIGINT, OnSignal);
     insp::service::Server server(c);
