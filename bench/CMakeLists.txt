@@ -22,6 +22,7 @@ target_compile_definitions(insp-bench-mpc PRIVATE INSP_REPORT_DIR="${PROJECT_SOU
 insp_project_target(insp-bench-mpc)
 
 add_executable(insp-bench-service service_bench.cc)
-target_link_libraries(insp-bench-service PRIVATE insp::service insp::client insp::mission_core
+target_link_libraries(insp-bench-service PRIVATE insp::client insp::mission_core insp::geometry
                                                  nlohmann_json::nlohmann_json CLI11::CLI11)
+add_dependencies(insp-bench-service inspectord)  # it runs the server next to it
 insp_project_target(insp-bench-service)

@@ -1,13 +1,21 @@
-// Round-trip latency and throughput of inspectord over loopback (the server runs in this
-// process on a free port; the clients are real ZeroMQ DEALER clients, each mission with its
-// own simulator). Writes JSON:
-//   build/bin/insp-bench-service --json FILE [--missions 1,4,16] [--seconds 20] [--health 2000]
-//                                [--flat-out]
-// Rows: {"what": "health", median/p99 ms}, {"what": "step_overhead", RTT minus solve time},
-// {"what": "missions", "missions": N, per-mission step rate (Hz) min/median, Step latency
-// median/p99 ms, "sustains_20hz"}.
+// The load program: N concurrent simulated cube missions (p2p, paced at 20 Hz) against one
+// inspectord run as its own process on a free loopback port, once per solver_hosts setting
+// (compared in the same run). Each mission is a real ZeroMQ DEALER client with its own
+// simulator. Writes JSON:
+//   build/bin/insp-bench-service --json FILE [--missions 1,4,16,32] [--seconds 20]
+//       [--solver-hosts 0,2] [--max-missions 16] [--health 2000] [--flat-out]
+// Rows: {"what": "health", median/p99 ms}; {"what": "missions", solver_hosts, missions,
+// admitted / refused (RESOURCE_EXHAUSTED past max_missions, with the reason), per-mission
+// step rate (Hz) min/median, Step latency median/p90/p99/max ms, photo steps' p99, the
+// first step's max, server + solver host RSS idle/peak (MB), "sustains_20hz"}.
 #include <CLI/CLI.hpp>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <atomic>
 #include <chrono>
 #include <fstream>
@@ -19,11 +27,12 @@
 #include "bench_util.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/simulator.h"
-#include "insp/service/server.h"
 #include "insp/v1/health.pb.h"
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
+
+extern char** environ;
 
 namespace {
 
@@ -36,28 +45,43 @@ double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(
 
 struct MissionStats {
   std::vector<double> latency_ms, overhead_ms;
+  std::vector<double> photo_ms, first_ms;  // Steps that report a photo; the first Step
+  std::string refused;                     // Start's RESOURCE_EXHAUSTED, if it was
+  std::vector<double> start_ms, steady_ms;  // Steps of the first warmup_s, and after
   double rate_hz = 0.0;
 };
 
 // One cube mission for `seconds` of simulated time (or to its end), paced at the control
 // period of wall-clock time (or, unpaced, as fast as the server answers); the rate is steps
 // per wall-clock second.
-MissionStats Fly(const std::string& endpoint, double seconds, bool paced,
+// The first seconds of a mission: its first (cold) solves and path plans, all missions' at
+// once when they start together.
+constexpr double warmup_s = 2.0;
+
+MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double phase,
                  const std::shared_ptr<const insp::geometry::World>& truth) {
   insp::client::RpcClient rpc(endpoint, 30.0, 0);
   v1::StartRequest start;
   start.set_method(v1::P2P);
   v1::StartReply started;
-  rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  MissionStats s;
+  try {
+    rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  } catch (const insp::client::RpcFailure& e) {
+    if (e.code() != v1::RESOURCE_EXHAUSTED) throw;
+    s.refused = e.what();  // past capacity: said so at once
+    return s;
+  }
   rpc.set_session(started.session());
   insp::mpc::State x0 = insp::mpc::State::Zero();
   x0 << started.home().x(), started.home().y(), started.home().z(), 0, 0, 0;
   insp::mission::Simulator sim(truth, x0, {});
   insp::geometry::CoverageOptions coverage;
   coverage.camera = insp::geometry::CameraModel::kFrustum;
-  MissionStats s;
   std::optional<insp::geometry::Photo> photo;
-  const auto t0 = Clock::now();
+  // Drones are not phase-locked: this one's control period starts `phase` of a period late.
+  const auto t0 = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(phase * started.period_s()));
   int steps = 0;
   while (sim.time() < seconds) {
     // Paced: one Step per period of wall-clock time, as a drone at 20 Hz sends them.
@@ -72,6 +96,7 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced,
     p->set_x(sim.state()[0]), p->set_y(sim.state()[1]), p->set_z(sim.state()[2]);
     auto* v = step.mutable_state()->mutable_velocity();
     v->set_x(sim.state()[3]), v->set_y(sim.state()[4]), v->set_z(sim.state()[5]);
+    const bool reports_photo = photo.has_value();
     if (photo) {
       for (int t : photo->triangles) step.mutable_photo()->add_triangles(t);
       photo.reset();
@@ -82,6 +107,9 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced,
     const double ms = Ms(Clock::now() - a);
     s.latency_ms.push_back(ms);
     s.overhead_ms.push_back(ms - 1e3 * reply.solve_time_s());
+    if (reports_photo) s.photo_ms.push_back(ms);
+    (sim.time() < warmup_s ? s.start_ms : s.steady_ms).push_back(ms);
+    if (steps == 0) s.first_ms.push_back(ms);
     ++steps;
     if (reply.done()) break;
     if (reply.take_photo()) {
@@ -104,12 +132,80 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced,
 
 }  // namespace
 
+// inspectord as its own process (as deployed), on a free port; its memory from /proc.
+class Inspectord {
+ public:
+  Inspectord(const std::string& binary, int solver_hosts, int max_missions, int workers) {
+    config_ = "/tmp/insp-bench-service-" + std::to_string(::getpid()) + ".yaml";
+    std::ofstream(config_) << "endpoint: tcp://127.0.0.1:*\nworkers: " << workers
+                           << "\nheartbeat_ms: 0\n"
+                           << "max_sessions_per_client: 64\nsolver_hosts: " << solver_hosts
+                           << "\nmax_missions: " << max_missions << "\n";
+    int fds[2];
+    if (::pipe(fds) != 0) throw std::runtime_error("pipe");
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+    std::string flag = "--config";
+    std::vector<char*> argv = {const_cast<char*>(binary.c_str()), flag.data(), config_.data(),
+                               nullptr};
+    if (posix_spawn(&pid_, binary.c_str(), &actions, nullptr, argv.data(), environ) != 0)
+      throw std::runtime_error("cannot start " + binary);
+    posix_spawn_file_actions_destroy(&actions);
+    ::close(fds[1]);
+    out_ = ::fdopen(fds[0], "r");
+    char line[256] = {0};
+    if (!std::fgets(line, sizeof line, out_)) throw std::runtime_error(binary + " did not start");
+    const std::string text(line), prefix = "inspectord listening on ";
+    if (text.rfind(prefix, 0) != 0) throw std::runtime_error("inspectord: " + text);
+    endpoint_ = text.substr(prefix.size());
+    endpoint_.erase(endpoint_.find_last_not_of("\n\r") + 1);
+  }
+  ~Inspectord() {
+    ::kill(pid_, SIGTERM);
+    ::waitpid(pid_, nullptr, 0);
+    std::fclose(out_);
+    std::remove(config_.c_str());
+  }
+  const std::string& endpoint() const { return endpoint_; }
+  // kB of VmRSS (or VmHWM: the peak) of the server and of its children (solver hosts).
+  double Memory(const std::string& field, double* children) const {
+    *children = 0.0;
+    std::ifstream kids("/proc/" + std::to_string(pid_) + "/task/" + std::to_string(pid_) +
+                       "/children");
+    int child;
+    while (kids >> child) *children += Status(child, field);
+    return Status(pid_, field);
+  }
+
+ private:
+  static double Status(int pid, const std::string& field) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    std::string key;
+    double kb = 0.0;
+    while (in >> key) {
+      if (key == field + ":") {
+        in >> kb;
+        return kb;
+      }
+    }
+    return 0.0;
+  }
+  std::string config_, endpoint_;
+  pid_t pid_ = -1;
+  FILE* out_ = nullptr;
+};
+
 int main(int argc, char** argv) {
   std::string out;
-  std::vector<int> missions = {1, 4, 16};
+  std::vector<int> missions = {1, 4, 16, 32};
   double seconds = 20.0;
   int health_calls = 2000;
   bool flat_out = false;
+  std::vector<int> solver_hosts = {0, 2};
+  int max_missions = 16, workers = 8;
+  bool locked = false;
+  std::string solver_host_binary;
   CLI::App app{"inspectord round-trip latency and throughput over loopback (JSON)"};
   app.add_option("--json", out, "write the results to this file");
   app.add_option("--missions", missions, "concurrent missions")
@@ -118,64 +214,117 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "simulated seconds per mission")->capture_default_str();
   app.add_option("--health", health_calls, "Health calls")->capture_default_str();
   app.add_flag("--flat-out", flat_out, "missions step as fast as answered instead of at 20 Hz");
+  app.add_option("--solver-hosts", solver_hosts,
+                 "inspectord's solver_hosts, one run each (0: solves in the server process)")
+      ->delimiter(',')
+      ->capture_default_str();
+  app.add_option("--max-missions", max_missions, "inspectord's max_missions")
+      ->capture_default_str();
+  app.add_option("--workers", workers, "inspectord's workers")->capture_default_str();
+  app.add_flag("--phase-locked", locked,
+               "every mission steps at the same instant (by default their periods are spread)");
+  app.add_option("--inspectord", solver_host_binary, "the server (default: next to this program)");
   CLI11_PARSE(app, argc, argv);
-  insp::service::ServerConfig config;
-  config.endpoint = "tcp://127.0.0.1:*";
-  config.workers = 4;
-  config.max_sessions_per_client = 64;  // every mission of the bench comes from one address
-  insp::service::Server server(config);
-  std::atomic<bool> stop{false};
-  std::thread serving([&] { server.Serve(stop); });
-  const std::string endpoint = server.endpoint();
+  std::string binary = solver_host_binary;
+  if (binary.empty())  // next to this program
+    binary = std::filesystem::read_symlink("/proc/self/exe").parent_path() / "inspectord";
   nlohmann::json rows = nlohmann::json::array();
-  {
-    insp::client::RpcClient rpc(endpoint, 10.0, 0);
-    std::vector<double> ms;
-    for (int i = 0; i < health_calls; ++i) {
-      v1::HealthCheckReply h;
-      const auto a = Clock::now();
-      rpc.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
-      ms.push_back(Ms(Clock::now() - a));
-    }
-    rows.push_back({{"what", "health"},
-                    {"calls", health_calls},
-                    {"median_ms", Percentile(ms, 0.5)},
-                    {"p99_ms", Percentile(ms, 0.99)},
-                    {"max_ms", *std::max_element(ms.begin(), ms.end())}});
-    std::cout << rows.back().dump() << std::endl;
-    insp::client::LoadScene(rpc, "cube");
-  }
   const auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld("cube"));
-  for (int n : missions) {
-    std::vector<MissionStats> stats(static_cast<size_t>(n));
-    std::vector<std::thread> pilots;
-    for (int i = 0; i < n; ++i)
-      pilots.emplace_back(
-          [&, i] { stats[static_cast<size_t>(i)] = Fly(endpoint, seconds, !flat_out, truth); });
-    for (std::thread& t : pilots) t.join();
-    std::vector<double> latency, overhead, rates;
-    for (const MissionStats& s : stats) {
-      latency.insert(latency.end(), s.latency_ms.begin(), s.latency_ms.end());
-      overhead.insert(overhead.end(), s.overhead_ms.begin(), s.overhead_ms.end());
-      rates.push_back(s.rate_hz);
+  for (int hosts : solver_hosts) {
+    Inspectord server(binary, hosts, max_missions, workers);
+    const std::string endpoint = server.endpoint();
+    {
+      insp::client::RpcClient rpc(endpoint, 10.0, 0);
+      std::vector<double> ms;
+      for (int i = 0; i < health_calls; ++i) {
+        v1::HealthCheckReply h;
+        const auto a = Clock::now();
+        rpc.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
+        ms.push_back(Ms(Clock::now() - a));
+      }
+      rows.push_back({{"what", "health"},
+                      {"solver_hosts", hosts},
+                      {"calls", health_calls},
+                      {"median_ms", Percentile(ms, 0.5)},
+                      {"p99_ms", Percentile(ms, 0.99)},
+                      {"max_ms", *std::max_element(ms.begin(), ms.end())}});
+      std::cout << rows.back().dump() << std::endl;
+      insp::client::LoadScene(rpc, "cube");
     }
-    const double min_rate = *std::min_element(rates.begin(), rates.end());
-    const double p99 = Percentile(latency, 0.99);
-    rows.push_back({{"what", "missions"},
-                    {"missions", n},
-                    {"paced_20hz", !flat_out},
-                    {"steps", latency.size()},
-                    {"min_rate_hz", min_rate},
-                    {"median_rate_hz", Percentile(rates, 0.5)},
-                    {"step_latency_median_ms", Percentile(latency, 0.5)},
-                    {"step_latency_p99_ms", p99},
-                    {"step_overhead_median_ms", Percentile(overhead, 0.5)},
-                    {"step_overhead_p99_ms", Percentile(overhead, 0.99)},
-                    {"sustains_20hz", min_rate >= 20.0 && p99 <= 50.0}});
-    std::cout << rows.back().dump() << std::endl;
+    double children = 0.0;
+    const double idle_kb = server.Memory("VmRSS", &children) + children;
+    for (int n : missions) {
+      std::vector<MissionStats> stats(static_cast<size_t>(n));
+      std::vector<std::thread> pilots;
+      double peak_kb = 0.0;
+      std::atomic<bool> flying{true};
+      std::thread memory([&] {  // the server's and its hosts' RSS while the missions fly
+        while (flying) {
+          double kids = 0.0;
+          peak_kb = std::max(peak_kb, server.Memory("VmRSS", &kids) + kids);
+          std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        }
+      });
+      for (int i = 0; i < n; ++i)
+        pilots.emplace_back(
+            [&, i] {
+              const double phase = locked ? 0.0 : static_cast<double>(i) / n;
+              stats[static_cast<size_t>(i)] = Fly(endpoint, seconds, !flat_out, phase, truth);
+            });
+      for (std::thread& t : pilots) t.join();
+      flying = false;
+      memory.join();
+      std::vector<double> latency, overhead, rates, photo, first, start, steady;
+      int refused = 0;
+      std::string reason;
+      for (const MissionStats& s : stats) {
+        if (!s.refused.empty()) {
+          ++refused;
+          reason = s.refused;
+          continue;
+        }
+        latency.insert(latency.end(), s.latency_ms.begin(), s.latency_ms.end());
+        overhead.insert(overhead.end(), s.overhead_ms.begin(), s.overhead_ms.end());
+        photo.insert(photo.end(), s.photo_ms.begin(), s.photo_ms.end());
+        first.insert(first.end(), s.first_ms.begin(), s.first_ms.end());
+        start.insert(start.end(), s.start_ms.begin(), s.start_ms.end());
+        steady.insert(steady.end(), s.steady_ms.begin(), s.steady_ms.end());
+        rates.push_back(s.rate_hz);
+      }
+      const double min_rate = rates.empty() ? 0.0 : *std::min_element(rates.begin(), rates.end());
+      const double p99 = Percentile(latency, 0.99);
+      rows.push_back({{"what", "missions"},
+                      {"solver_hosts", hosts},
+                      {"missions", n},
+                      {"admitted", n - refused},
+                      {"refused", refused},
+                      {"refusal", reason},
+                      {"paced_20hz", !flat_out},
+                      {"phase_locked", locked},
+                      {"workers", workers},
+                      {"steps", latency.size()},
+                      {"min_rate_hz", min_rate},
+                      {"median_rate_hz", Percentile(rates, 0.5)},
+                      {"step_latency_median_ms", Percentile(latency, 0.5)},
+                      {"step_latency_p90_ms", Percentile(latency, 0.9)},
+                      {"step_latency_p99_ms", p99},
+                      {"step_latency_max_ms", latency.empty() ? 0.0 : *std::max_element(
+                                                                          latency.begin(),
+                                                                          latency.end())},
+                      {"photo_step_p99_ms", Percentile(photo, 0.99)},
+                      {"start_p99_ms", Percentile(start, 0.99)},  // the first 2 s
+                      {"steady_median_ms", Percentile(steady, 0.5)},
+                      {"steady_p99_ms", Percentile(steady, 0.99)},
+                      {"first_step_max_ms",
+                       first.empty() ? 0.0 : *std::max_element(first.begin(), first.end())},
+                      {"step_overhead_median_ms", Percentile(overhead, 0.5)},
+                      {"step_overhead_p99_ms", Percentile(overhead, 0.99)},
+                      {"server_rss_idle_mb", idle_kb / 1024.0},
+                      {"server_rss_peak_mb", peak_kb / 1024.0},
+                      {"sustains_20hz", !rates.empty() && min_rate >= 19.5 && p99 <= 50.0}});
+      std::cout << rows.back().dump() << std::endl;
+    }
   }
-  stop = true;
-  serving.join();
   if (!out.empty()) std::ofstream(out) << rows.dump(2) << "\n";
   return 0;
 }

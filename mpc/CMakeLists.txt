@@ -10,7 +10,7 @@ target_link_libraries(insp_mpc_model PUBLIC Eigen3::Eigen)
 insp_project_target(insp_mpc_model)
 
 add_library(insp_mpc STATIC src/controller.cc src/information_cost.cc src/problem.cc
-                            src/static_optimizer.cc)
+                            src/solver_pool.cc src/static_optimizer.cc)
 add_library(insp::mpc ALIAS insp_mpc)
 target_include_directories(insp_mpc PUBLIC include PRIVATE src)
 target_link_libraries(insp_mpc PUBLIC insp::mpc_model insp::geometry Eigen3::Eigen PRIVATE PkgConfig::IPOPT TBB::tbb Threads::Threads)
@@ -22,4 +22,11 @@ if(INSP_BUILD_TESTS)
   endforeach()
   target_include_directories(mpc_problem_test PRIVATE src)
   target_include_directories(mpc_controller_test PRIVATE src)  # internal::IpoptMutex
+  # Its own main: the test binary is also the solver host it starts.
+  add_executable(mpc_solver_pool_test test/solver_pool_test.cc)
+  target_link_libraries(mpc_solver_pool_test PRIVATE insp::mpc GTest::gtest)
+  insp_project_target(mpc_solver_pool_test)
+  set_target_properties(mpc_solver_pool_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                        ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(mpc_solver_pool_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()

@@ -39,6 +39,11 @@ bool Photographable(const Triangle& t, const CameraPose& pose, const CoverageOpt
 
 }  // namespace
 
+bool InView(const Triangle& t, const CameraPose& pose, const CoverageOptions& options) {
+  const Frustum frustum(options.frustum, pose);
+  return Photographable(t, pose, options, &frustum);
+}
+
 bool WithinIncidence(const Triangle& t, const Vec3& viewer, double max_incidence) {
   const Vec3 to_camera = viewer - t.centroid;
   const double dist = to_camera.norm();

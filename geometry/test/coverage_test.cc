@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "insp/geometry/scenes.h"
 #include "test_util.h"
 
@@ -125,6 +127,36 @@ TEST_F(CubeCoverage, FrustumCameraSeesWhatItLooksAt) {
     const Triangle& t = mesh_->triangle(id);
     EXPECT_TRUE(frustum.Contains(t.a) && frustum.Contains(t.b) && frustum.Contains(t.c));
     EXPECT_GE((pose.position - t.centroid).normalized().dot(t.normal), 0.5 - 1e-12);
+  }
+}
+
+// IsCovered splits into the orientation part (InView) and the position part
+// (TriangleVisible): the executive scores many orientations from one position with one
+// visibility test per triangle. The split must agree with IsCovered everywhere.
+TEST_F(CubeCoverage, InViewAndVisibleFromThePositionIsIsCovered) {
+  std::vector<Ellipsoid> obstacles(1);
+  obstacles[0].centre = Vec3(5.0, 1.0, 1.5);
+  obstacles[0].radii = Vec3(0.5, 0.5, 1.5);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> coord(-9.0, 9.0), height(0.5, 9.0), angle(0.0, 6.3);
+  for (CameraModel camera : {CameraModel::kFrustum, CameraModel::kWide}) {
+    CoverageOptions options;
+    options.camera = camera;
+    int covered = 0;
+    for (int k = 0; k < 150; ++k) {
+      CameraPose pose;
+      pose.position = Vec3(coord(rng), coord(rng), height(rng));
+      pose.yaw = angle(rng);
+      pose.pitch = angle(rng) / 4.0;
+      for (int id = 0; id < mesh_->num_triangles(); ++id) {
+        const bool split =
+            InView(mesh_->triangle(id), pose, options) &&
+            TriangleVisible(index_, obstacles, id, pose.position, options.inward_pull);
+        EXPECT_EQ(split, IsCovered(index_, obstacles, id, pose, options)) << id;
+        covered += split;
+      }
+    }
+    EXPECT_GT(covered, 50);  // the poses do see the cube
   }
 }
 

@@ -377,11 +377,26 @@ class Executive::Impl {
   // centre and the planner's orientation grid, scored by the executive's prediction (known
   // obstacles) of the target area covered.
   // Area of `targets` a photo from `pose` covers, by the executive's model.
-  double PredictedArea(const CameraPose& pose, const std::vector<int>& targets) const {
-    double seen = 0.0;
-    for (int t : targets) {
-      if (geometry::IsCovered(*model().index, model().obstacles, t, pose, coverage))
-        seen += mesh().triangle(t).area;
+  // `at_least`: give up (return less than it) once the triangles left cannot bring it there.
+  // `visible` (optional, one entry per target: -1 unknown, 0, 1) keeps the occlusion tests of
+  // targets[i] from pose.position for other orientations from the same position.
+  double PredictedArea(const CameraPose& pose, const std::vector<int>& targets,
+                       double at_least = -1.0, std::vector<signed char>* visible = nullptr) const {
+    double seen = 0.0, left = 0.0;
+    for (int t : targets) left += mesh().triangle(t).area;
+    for (size_t i = 0; i < targets.size(); ++i) {
+      if (seen + left < at_least) break;
+      const int t = targets[i];
+      const geometry::Triangle& tri = mesh().triangle(t);
+      left -= tri.area;
+      if (!geometry::InView(tri, pose, coverage)) continue;
+      signed char v = visible ? (*visible)[i] : -1;
+      if (v < 0) {
+        v = geometry::TriangleVisible(*model().index, model().obstacles, t, pose.position,
+                                      coverage.inward_pull);
+        if (visible) (*visible)[i] = v;
+      }
+      if (v) seen += tri.area;
     }
     return seen;
   }
@@ -413,11 +428,15 @@ class Executive::Impl {
     for (double pitch = po.pitch_min; pitch <= po.pitch_max + 1e-9; pitch += po.pitch_step) {
       for (double yaw = po.yaw_min; yaw < po.yaw_max - 1e-9; yaw += po.yaw_step) add(yaw, pitch);
     }
+    // The first candidate with the most area wins; one that cannot beat the best so far is
+    // given up as soon as that is certain, and none can beat all of the targets.
     double best_area = -1.0;
     CameraPose best = candidates.front();
+    std::vector<signed char> visible(targets.size(), -1);  // every candidate is at `pos`
     for (const CameraPose& c : candidates) {
-      const double seen = PredictedArea(c, targets);
+      const double seen = PredictedArea(c, targets, best_area + 1e-12, &visible);
       if (seen > best_area + 1e-12) best_area = seen, best = c;
+      if (best_area >= area - 1e-12) break;
     }
     *predicted = std::max(0.0, best_area);
     return best;

@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "problem_internal.h"
+#include "solver_pool_internal.h"
 
 namespace insp::mpc {
 namespace {
@@ -301,6 +302,9 @@ class MpcController::Impl {
   std::unique_ptr<internal::MpcProblem> problem;
   Ipopt::SmartPtr<Adapter> adapter;
   bool warm_solved_once = false;  // `warm` holds this adapter's structure: re-optimise it
+  // When solver hosts run, the problem lives in one of them and everything goes there.
+  std::unique_ptr<internal::RemoteController> remote;
+  double next_budget_s = 0.0;  // LimitNextBudget (0: none)
 
   // Initial guess: the previous iterate shifted by one stage (primal, and the bound and
   // constraint multipliers when the constraint layout is unchanged), else hover at x0.
@@ -371,6 +375,9 @@ MpcController::MpcController(const MpcOptions& options,
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("MPC options: " + why);
   impl_->options = options;
+  for (const geometry::Ellipsoid& e : obstacles) e.Validate();
+  impl_->remote = internal::RemoteController::CreateIfHosted(options, mesh, obstacles);
+  if (impl_->remote) return;
   impl_->mesh = std::move(mesh);
   SetObstacles(std::move(obstacles));
   std::lock_guard<std::mutex> lock(internal::IpoptMutex());
@@ -379,6 +386,7 @@ MpcController::MpcController(const MpcOptions& options,
 }
 
 MpcController::~MpcController() {
+  if (impl_->remote) return;
   std::lock_guard<std::mutex> lock(internal::IpoptMutex());
   impl_->cold = nullptr;
   impl_->warm = nullptr;
@@ -386,13 +394,16 @@ MpcController::~MpcController() {
 }
 
 void MpcController::SetInformation(std::shared_ptr<const InformationCost> information) {
+  if (impl_->remote) return impl_->remote->SetInformation(std::move(information));
   impl_->information = std::move(information);
 }
 void MpcController::SetTarget(std::optional<Eigen::Vector3d> target) {
   if (target && !target->allFinite()) throw std::invalid_argument("MPC target is not finite");
+  if (impl_->remote) return impl_->remote->SetTarget(target);
   impl_->target = target;
 }
 void MpcController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
+  if (impl_->remote) return impl_->remote->SetObstacles(std::move(obstacles));
   for (const geometry::Ellipsoid& e : obstacles) e.Validate();
   // The constraint layout changes: keep the primal iterate and the bound multipliers, and
   // carry each stage's constraint multipliers over by obstacle (0 for a new one), so that
@@ -432,12 +443,19 @@ void MpcController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
 
 const std::vector<State>& MpcController::predicted_states() const { return impl_->predicted; }
 
+void MpcController::LimitNextBudget(double seconds) {
+  if (!(seconds > 0.0) || !std::isfinite(seconds))
+    throw std::invalid_argument("MPC budget must be finite and > 0");
+  impl_->next_budget_s = std::min(seconds, impl_->options.time_budget_s);
+}
+
 Input MpcController::Solve(const State& x, MpcSummary* summary) {
   if (!x.allFinite()) {
     std::ostringstream s;
     s << x.transpose();
     throw std::invalid_argument("MPC state [" + s.str() + "] is not finite");
   }
+  if (impl_->remote) return impl_->remote->Solve(x, summary, &impl_->predicted);
   const MpcOptions& o = impl_->options;
   const auto start = Clock::now();
   if (!impl_->problem) {
@@ -451,9 +469,12 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
   const Iterate warm = impl_->WarmStart(problem, x);
   const bool duals = !warm.lambda.empty() && !warm.z_l.empty();
   Adapter* adapter = GetRawPtr(impl_->adapter);
-  adapter->Prepare(
-      &warm, start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                         impl_->last.valid() ? o.time_budget_s : o.cold_time_budget_s)));
+  const double budget = !impl_->last.valid()        ? o.cold_time_budget_s
+                        : impl_->next_budget_s > 0.0 ? impl_->next_budget_s
+                                                     : o.time_budget_s;
+  impl_->next_budget_s = 0.0;
+  adapter->Prepare(&warm, start + std::chrono::duration_cast<Clock::duration>(
+                                      std::chrono::duration<double>(budget)));
   Ipopt::ApplicationReturnStatus rc;
   impl_->ipopt_errors.clear();
   {

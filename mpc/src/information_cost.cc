@@ -50,7 +50,7 @@ Smooth SmoothPositive(double x, double eps) {
 InformationCost::InformationCost(const std::vector<geometry::Triangle>& triangles,
                                  const std::vector<geometry::Ellipsoid>& obstacles,
                                  const MpcParameters& params)
-    : params_(params) {
+    : params_(params), triangles_(triangles), source_obstacles_(obstacles) {
   std::string why;
   if (!params.IsValid(&why)) throw std::invalid_argument("MPC parameters: " + why);
   const double logit = params.LogitLevel();

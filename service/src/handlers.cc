@@ -296,8 +296,15 @@ ServiceState::ServiceState(const ServerConfig& config) : config_(config) {
   if (!config.scene.empty()) LoadScene(config.scene, false);
 }
 
-void ServiceState::CheckCapacity(const std::string& client) const {
-  if (sessions() >= config_.max_sessions)
+std::shared_ptr<void> ServiceState::Reserve(const std::string& client) {
+  std::lock_guard<std::mutex> lock(admission_mutex_);
+  // Missions being started count too: concurrent Starts cannot all slip past the limit.
+  if (Flying() + starting_ >= config_.max_missions)
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "the server is flying its maximum of " + std::to_string(config_.max_missions) +
+                       " missions (max_missions): one more would slow every mission below its "
+                       "control rate; start it when one has ended");
+  if (sessions() + starting_ >= config_.max_sessions)
     throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
                                                std::to_string(config_.max_sessions) +
                                                " sessions");
@@ -305,6 +312,11 @@ void ServiceState::CheckCapacity(const std::string& client) const {
     throw RpcError(v1::RESOURCE_EXHAUSTED,
                    "this client already has " + std::to_string(config_.max_sessions_per_client) +
                        " sessions (max_sessions_per_client): stop one first");
+  ++starting_;
+  return std::shared_ptr<void>(nullptr, [this](void*) {
+    std::lock_guard<std::mutex> released(admission_mutex_);
+    --starting_;
+  });
 }
 
 std::string ServiceState::LogEvents(Session& s, const std::vector<mission::Event>& events,
@@ -430,6 +442,20 @@ int ServiceState::SessionsOf(const std::string& client) const {
   std::lock_guard<std::mutex> lock(mutex_);
   return static_cast<int>(std::count_if(sessions_.begin(), sessions_.end(),
                                         [&](const auto& s) { return s.second->client == client; }));
+}
+
+int ServiceState::Flying() const {
+  std::vector<std::shared_ptr<Session>> sessions;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& entry : sessions_) sessions.push_back(entry.second);
+  }
+  int flying = 0;
+  for (const auto& s : sessions) {
+    std::lock_guard<std::mutex> lock(s->view_mutex);
+    flying += s->view.done ? 0 : 1;
+  }
+  return flying;
 }
 
 int ServiceState::sessions() const {
@@ -768,7 +794,7 @@ void ServiceState::Register(Dispatcher* d) {
                            "method " + std::to_string(req.method()) + " is not p2p/offline/online");
         }
         if (req.time_budget_s() != 0.0) o.time_budget_s = req.time_budget_s();
-        CheckCapacity(c.client);
+        const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
         if (req.simulate() && !(std::isfinite(req.speed()) && req.speed() >= 0.0))
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
         if (!req.simulate() && req.speed() != 0.0)
@@ -855,7 +881,7 @@ void ServiceState::Register(Dispatcher* d) {
         if (m->done)
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " ended (" + m->end + "): nothing to resume");
-        CheckCapacity(c.client);
+        const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
         const auto w = CurrentWorld();
         if (mission::WorldHash(*w->world->mesh, w->world->obstacles) != m->record.world_hash)
           throw RpcError(v1::FAILED_PRECONDITION,

@@ -92,6 +92,7 @@ class ServiceState {
   /// Drops sessions idle for longer than the configured timeout.
   void ExpireSessions();
   int sessions() const;
+  int Flying() const;  // missions in memory not done
   int SessionsOf(const std::string& client) const;  // running sessions a client started
   void LoadScene(const std::string& scene, bool obstacles_known);
 
@@ -106,8 +107,10 @@ class ServiceState {
                        std::shared_ptr<const planner::Plan> plan,
                        const mission::ExecutiveOptions& options, double speed,
                        std::optional<mission::ResumePoint> resume = std::nullopt);
-  /// RESOURCE_EXHAUSTED when the server or this client holds its maximum of sessions.
-  void CheckCapacity(const std::string& client) const;
+  /// A place for one more mission, held until the returned token goes (the mission is
+  /// registered by then); RESOURCE_EXHAUSTED, with the reason, past max_missions,
+  /// max_sessions or max_sessions_per_client.
+  std::shared_ptr<void> Reserve(const std::string& client);
   /// Appends a session's events[from…] to the mission log (if any) with the view's totals;
   /// the error text when that failed (the mission goes on; the server's log says so).
   std::string LogEvents(Session& s, const std::vector<mission::Event>& events, size_t from);
@@ -140,6 +143,8 @@ class ServiceState {
   std::map<std::string, Upload> uploads_;  // UploadPart, by upload_id
   std::mutex plan_mutex_;                  // one default plan computation at a time
   std::mutex resume_mutex_;                // one Resume at a time
+  std::mutex admission_mutex_;             // Reserve
+  int starting_ = 0;                       // missions reserved, not registered yet
 };
 
 /// One request's bytes to the reply envelope's bytes (every problem is an error reply):

@@ -6,6 +6,7 @@
 #include <csignal>
 #include <iostream>
 
+#include "insp/mpc/solver_pool.h"
 #include "insp/service/server.h"
 
 namespace {
@@ -14,6 +15,7 @@ void OnSignal(int) { g_stop = true; }
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (insp::mpc::RunSolverHostIfAsked(argc, argv)) return 0;  // a solver host of the server
   CLI::App app{"inspectord: the inspection planning server"};
   std::string config_file, endpoint, ws_endpoint, pub_endpoint, scene, mission_log;
   int workers = 0;

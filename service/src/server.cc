@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <condition_variable>
@@ -15,6 +16,7 @@
 
 #include "dispatcher.h"
 #include "handlers.h"
+#include "insp/mpc/solver_pool.h"
 #include "insp/common/keys.h"
 
 namespace insp::service {
@@ -44,6 +46,14 @@ std::string ClientOf(zmq::message_t& m) {
 bool ServerConfig::IsValid(std::string* why) const {
   if (endpoint.rfind("tcp://", 0) != 0 && endpoint.rfind("ipc://", 0) != 0) {
     *why = "endpoint '" + endpoint + "' must be tcp://HOST:PORT or ipc://PATH";
+    return false;
+  }
+  if (max_missions < 1) {
+    *why = "max_missions must be >= 1";
+    return false;
+  }
+  if (solver_hosts < -1 || solver_hosts > 64) {
+    *why = "solver_hosts must be -1 (one per core), 0 (none) or up to 64";
     return false;
   }
   if (!ws_endpoint.empty()) {
@@ -138,6 +148,10 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.curve_key_file = kv.second.as<std::string>();
       } else if (key == "curve_clients") {
         c.curve_clients = kv.second.as<std::vector<std::string>>();
+      } else if (key == "max_missions") {
+        c.max_missions = kv.second.as<int>();
+      } else if (key == "solver_hosts") {
+        c.solver_hosts = kv.second.as<int>();
       } else if (key == "mission_log") {
         c.mission_log = kv.second.as<std::string>();
       } else {
@@ -150,10 +164,23 @@ ServerConfig ReadServerConfig(const std::string& path) {
   return c;
 }
 
+// The solver host processes for the server's lifetime (-1: one per core).
+class SolverHostsRunning {
+ public:
+  explicit SolverHostsRunning(int hosts) {
+    if (hosts < 0) hosts = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    if (hosts > 0) mpc::StartSolverHosts(hosts);
+  }
+  ~SolverHostsRunning() { mpc::StopSolverHosts(); }
+  SolverHostsRunning(const SolverHostsRunning&) = delete;
+  SolverHostsRunning& operator=(const SolverHostsRunning&) = delete;
+};
+
 class Server::Impl {
  public:
   explicit Impl(const ServerConfig& config)
       : config_(config),
+        hosts_(config.solver_hosts),
         state_(config),
         frontend_(context_, zmq::socket_type::router),
         replies_(context_, zmq::socket_type::pull) {
@@ -340,6 +367,7 @@ class Server::Impl {
   }
 
   ServerConfig config_;
+  SolverHostsRunning hosts_;  // outlives the sessions (their controllers solve there)
   ServiceState state_;
   Dispatcher dispatcher_;
   zmq::context_t context_;

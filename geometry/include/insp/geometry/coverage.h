@@ -44,6 +44,12 @@ bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int
 Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
                 const CameraPose& pose, const CoverageOptions& options);
 
+/// The orientation half of IsCovered: triangle t within the incidence angle and the frustum
+/// (or observable, for the wide camera) from `pose`; no occlusion test. IsCovered is InView
+/// and TriangleVisible from pose.position, so photos from one position in many orientations
+/// can share the visibility.
+bool InView(const Triangle& t, const CameraPose& pose, const CoverageOptions& options);
+
 /// Whether the centroid and the vertices of triangle `id` (pulled `pull` of the way towards
 /// the centroid) are all seen from `viewer` (the occlusion half of IsCovered).
 bool TriangleVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,

@@ -76,6 +76,9 @@ class MpcController {
   /// One MPC iteration from the measured state: the input to apply now (F, roll, pitch).
   /// Throws std::invalid_argument for a non-finite state.
   Input Solve(const State& x, MpcSummary* summary = nullptr);
+  /// The wall-clock budget of the next warm solve only, instead of time_budget_s (a solver
+  /// host gives what is left of the period once the request has waited for it).
+  void LimitNextBudget(double seconds);
 
   /// The predicted states x_0..x_N of the last solve (or fallback).
   const std::vector<State>& predicted_states() const;

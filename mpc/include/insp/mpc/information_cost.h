@@ -43,6 +43,10 @@ class InformationCost {
   Evaluation Occlusion(const Eigen::Vector3d& p) const;
 
   int num_triangles() const { return static_cast<int>(terms_.size()); }
+  /// What it was built from (a solver host process builds the same cost from these).
+  const std::vector<geometry::Triangle>& triangles() const { return triangles_; }
+  const std::vector<geometry::Ellipsoid>& source_obstacles() const { return source_obstacles_; }
+  const MpcParameters& params() const { return params_; }
 
  private:
   struct Plane {
@@ -73,6 +77,8 @@ class InformationCost {
                     Evaluation* out) const;
 
   MpcParameters params_;
+  std::vector<geometry::Triangle> triangles_;
+  std::vector<geometry::Ellipsoid> source_obstacles_;
   std::vector<Term> terms_;
   std::vector<Obstacle> obstacles_;
   // T_i O_c in obstacle q's unit space (O_c at the origin), at [q · triangles + i]: it depends

@@ -22,9 +22,17 @@ struct ServerConfig {
   std::string pub_endpoint;
   int heartbeat_ms = 2000;  // ZMTP heartbeats on the frontend (0 = off); peers gone after 3×
   int workers = 4;
+  // Processes solving the MPC problems (Ipopt/MUMPS solves one at a time per process):
+  // -1 = one per core, 0 = in this process (one solve at a time for all sessions).
+  int solver_hosts = -1;
   double session_idle_s = 300.0;         // a session unused this long is dropped
   size_t max_message_bytes = 64u << 20;  // larger requests get RESOURCE_EXHAUSTED
   int max_sessions = 64;
+  // Missions flying at once (not done): past this a Start or Resume is refused with
+  // RESOURCE_EXHAUSTED rather than slowing every mission below its control rate. The load
+  // program (bench/service_bench.cc) measures what a machine holds: 16 cube missions at
+  // 20 Hz on 2 cores with 2 solver hosts.
+  int max_missions = 16;
   int max_sessions_per_client = 16;    // a client: its CURVE key, else its address
   int max_in_flight_per_session = 2;   // requests of one session being served at once
   int max_mesh_triangles = 5'000'000;  // LoadMesh / LoadScene
