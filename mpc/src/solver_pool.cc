@@ -2,7 +2,6 @@
 
 #include <signal.h>
 #include <spawn.h>
-#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -473,8 +472,10 @@ class Pool {
 bool RunSolverHostIfAsked(int argc, char** argv) {
   if (argc != 3 || std::string(argv[1]) != "--solver-host") return false;
   const int fd = std::atoi(argv[2]);
-  ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // the server went (even by kill -9): so does the host
-  ::signal(SIGINT, SIG_IGN);           // Ctrl-C is for the server; it closes our pipe
+  // The server going away, even by kill -9, closes its end of the pipe: the read below ends
+  // (PR_SET_PDEATHSIG would not do: it fires when the spawning *thread* ends, and a host that
+  // died is started again from whichever thread found out).
+  ::signal(SIGINT, SIG_IGN);  // Ctrl-C is for the server; it closes our pipe
   ::signal(SIGTERM, SIG_IGN);
   std::map<uint64_t, HostMesh> meshes;
   std::map<uint64_t, HostController> controllers;
