@@ -8,16 +8,16 @@
 // admitted / refused (RESOURCE_EXHAUSTED past max_missions, with the reason), per-mission
 // step rate (Hz) min/median, Step latency median/p90/p99/max ms, photo steps' p99, the
 // first step's max, server + solver host RSS idle/peak (MB), "sustains_20hz"}.
-#include <CLI/CLI.hpp>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
-#include <filesystem>
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <mutex>
@@ -45,8 +45,8 @@ double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(
 
 struct MissionStats {
   std::vector<double> latency_ms, overhead_ms;
-  std::vector<double> photo_ms, first_ms;  // Steps that report a photo; the first Step
-  std::string refused;                     // Start's RESOURCE_EXHAUSTED, if it was
+  std::vector<double> photo_ms, first_ms;   // Steps that report a photo; the first Step
+  std::string refused;                      // Start's RESOURCE_EXHAUSTED, if it was
   std::vector<double> start_ms, steady_ms;  // Steps of the first warmup_s, and after
   double rate_hz = 0.0;
 };
@@ -266,11 +266,10 @@ int main(int argc, char** argv) {
         }
       });
       for (int i = 0; i < n; ++i)
-        pilots.emplace_back(
-            [&, i] {
-              const double phase = locked ? 0.0 : static_cast<double>(i) / n;
-              stats[static_cast<size_t>(i)] = Fly(endpoint, seconds, !flat_out, phase, truth);
-            });
+        pilots.emplace_back([&, i] {
+          const double phase = locked ? 0.0 : static_cast<double>(i) / n;
+          stats[static_cast<size_t>(i)] = Fly(endpoint, seconds, !flat_out, phase, truth);
+        });
       for (std::thread& t : pilots) t.join();
       flying = false;
       memory.join();
@@ -308,9 +307,8 @@ int main(int argc, char** argv) {
                       {"step_latency_median_ms", Percentile(latency, 0.5)},
                       {"step_latency_p90_ms", Percentile(latency, 0.9)},
                       {"step_latency_p99_ms", p99},
-                      {"step_latency_max_ms", latency.empty() ? 0.0 : *std::max_element(
-                                                                          latency.begin(),
-                                                                          latency.end())},
+                      {"step_latency_max_ms",
+                       latency.empty() ? 0.0 : *std::max_element(latency.begin(), latency.end())},
                       {"photo_step_p99_ms", Percentile(photo, 0.99)},
                       {"start_p99_ms", Percentile(start, 0.99)},  // the first 2 s
                       {"steady_median_ms", Percentile(steady, 0.5)},

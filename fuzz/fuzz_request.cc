@@ -2,9 +2,13 @@
 // the envelope decoder, the reply cache, admission and the dispatcher to the handlers, against
 // a server state with the cube loaded. Every input must give a reply, never a crash.
 // Mission/Start and Planner/Plan are skipped (see below), so mission methods meet unknown
-// sessions only.
+// sessions only. A mission log is on: List, Report and Resume read it.
+#include <unistd.h>
+
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "dispatcher.h"
@@ -21,6 +25,13 @@ struct Server {
     config.scene = "cube";
     config.max_mesh_triangles = 20000;  // keep each input quick
     config.max_message_bytes = 1 << 20;
+    // A mission log (fresh per process) for List, Report and Resume to read.
+    config.mission_log = "/tmp/insp-fuzz-request-" + std::to_string(::getpid()) + ".db";
+    std::remove(config.mission_log.c_str());
+    static std::string log_file = config.mission_log;
+    std::atexit([] {
+      for (const char* suffix : {"", "-wal", "-shm"}) std::remove((log_file + suffix).c_str());
+    });
     state = new insp::service::ServiceState(config);  // lives for the process
     state->Register(&dispatcher);
   }

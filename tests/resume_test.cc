@@ -89,7 +89,7 @@ TEST(Resume, InspSimGoesOnAfterKillNineWithEverythingCoveredAndTheUninterruptedC
                                          "--quiet", "--timeout", "2", "--retries", "0"});
     mission = WaitForPhotos(rpc, 4, 120.0);
     ASSERT_FALSE(mission.empty()) << "no mission with 4 photos";
-    first.Kill();  // mid-mission
+    first.Kill();                         // mid-mission
     EXPECT_NE(insp::test::Wait(sim), 0);  // insp-sim lost its server
     // What the log committed (every photo a Step reply acknowledged).
     insp::mission::MissionLog log(db.string(), false);
@@ -122,8 +122,8 @@ TEST(Resume, InspSimGoesOnAfterKillNineWithEverythingCoveredAndTheUninterruptedC
 
   // The same scene flown uninterrupted on the same server.
   const fs::path whole_dir = Dir() / "whole";
-  const pid_t whole = insp::test::Spawn({INSP_SIM, "--server", second.endpoint(), "--scene",
-                                         "cube", "--quiet", "--report", whole_dir.string()});
+  const pid_t whole = insp::test::Spawn({INSP_SIM, "--server", second.endpoint(), "--scene", "cube",
+                                         "--quiet", "--report", whole_dir.string()});
   EXPECT_EQ(insp::test::Wait(whole), 0);
   const nlohmann::json w = ReadJson(whole_dir / "report.json");
   const nlohmann::json r = ReadJson(resumed_dir / "report.json");
@@ -255,8 +255,8 @@ std::string StartFails(const fs::path& db, int* status) {
   const fs::path config = Dir() / "bad-log.yaml", out = Dir() / "bad-log.out";
   std::ofstream(config) << Config(db);
   std::FILE* f = std::fopen(out.c_str(), "w");
-  const pid_t pid = insp::test::Spawn({INSPECTORD, "--config", config.string()}, fileno(f),
-                                      fileno(f));
+  const pid_t pid =
+      insp::test::Spawn({INSPECTORD, "--config", config.string()}, fileno(f), fileno(f));
   *status = insp::test::Wait(pid);
   std::fclose(f);
   std::ifstream in(out);

@@ -232,8 +232,7 @@ void AddMissionCommands(CLI::App& app) {
   CLI::App* fetch = mission->add_subcommand(
       "report", "print a mission's report from inspectord, or from a mission log file");
   fetch->add_option("--server", std::get<0>(*w), "inspectord endpoint")->capture_default_str();
-  fetch->add_option("session", std::get<1>(*w), "the session token (the mission's id)")
-      ->required();
+  fetch->add_option("session", std::get<1>(*w), "the session token (the mission's id)")->required();
   fetch->add_flag("--json", std::get<3>(*w), "JSON instead of one line");
   fetch->add_option("--log", *log_file,
                     "read the mission log (inspectord's mission_log file) instead of asking the "
@@ -262,7 +261,9 @@ void AddMissionCommands(CLI::App& app) {
       std::cout << j.dump(2) << "\n";
     } else {
       std::cout << std::fixed << std::setprecision(1)
-                << (r.done() ? r.end() : r.end().empty() ? "in flight" : r.end())
+                << (r.done()          ? r.end()
+                    : r.end().empty() ? "in flight"
+                                      : r.end())
                 << ": coverage " << r.coverage_gp_pct() << " % of M_gp ("
                 << r.coverage_feasible_pct() << " % of the feasible set, "
                 << r.infeasible_triangles() << " infeasible), score " << r.score() << ", "
@@ -286,7 +287,8 @@ void AddMissionCommands(CLI::App& app) {
     }
     std::cout << std::left << std::setw(34) << "MISSION" << std::setw(13) << "STATE"
               << std::setw(18) << "SCENE" << std::setw(9) << "METHOD" << std::setw(10) << "SEGMENT"
-              << std::setw(10) << "COVERAGE" << "PHOTOS\n";
+              << std::setw(10) << "COVERAGE"
+              << "PHOTOS\n";
     for (const v1::MissionSummary& m : missions.missions()) {
       std::ostringstream seg, cov;
       seg << std::min(m.segment() + 1, m.segments()) << "/" << m.segments();

@@ -156,7 +156,8 @@ MissionLog::MissionLog(const std::string& path, bool create) : path_(path) {
   } else if (!fs::is_regular_file(path, ec)) {
     throw MissionLogError("mission log " + path + ": not a regular file");
   }
-  const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX | (create ? SQLITE_OPEN_CREATE : 0);
+  const int flags =
+      SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX | (create ? SQLITE_OPEN_CREATE : 0);
   if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) Fail("cannot open");
   sqlite3_busy_timeout(db_, 5000);
   // The first read tells a file that is not SQLite ("file is not a database").
@@ -180,9 +181,8 @@ MissionLog::MissionLog(const std::string& path, bool create) : path_(path) {
   } else {
     const int64_t version = Integer("PRAGMA user_version");
     if (version != kSchemaVersion)
-      throw MissionLogError("mission log " + path + ": schema version " +
-                            std::to_string(version) + ", this server reads " +
-                            std::to_string(kSchemaVersion));
+      throw MissionLogError("mission log " + path + ": schema version " + std::to_string(version) +
+                            ", this server reads " + std::to_string(kSchemaVersion));
     Exec("PRAGMA journal_mode=WAL");
   }
   Exec("PRAGMA synchronous=FULL");
@@ -388,7 +388,8 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
         case Event::Type::kObstacleLearned: {
           const geometry::Ellipsoid o = ObstacleFrom(j.at("obstacle"));
           bool known = false;
-          for (const geometry::Ellipsoid& k : m.progress.obstacles) known = known || k.SameShapeAs(o);
+          for (const geometry::Ellipsoid& k : m.progress.obstacles)
+            known = known || k.SameShapeAs(o);
           if (!known) m.progress.obstacles.push_back(o);
           break;
         }

@@ -178,8 +178,7 @@ TEST_F(MissionLogTest, AMissingOrCorruptFileIsAClearError) {
   {
     MissionLog log(Path("big.db"), true);
     log.Begin(Record("a"));
-    for (int i = 0; i < 400; ++i)
-      log.Append("a", Photo(i, i, {i % 10}, Vec3(i, 0, 0)));
+    for (int i = 0; i < 400; ++i) log.Append("a", Photo(i, i, {i % 10}, Vec3(i, 0, 0)));
   }
   {
     std::fstream f(Path("big.db"), std::ios::in | std::ios::out | std::ios::binary);
@@ -220,10 +219,9 @@ TEST_F(MissionLogTest, AMissionResumedFromItsLogEndsWithTheUninterruptedCoverage
   size_t logged = 0;
   std::vector<int> covered_at_stop;
   const auto observe = [&](const Executive& e, const Simulator&, const Command&) {
-    log.AppendAll("cube-1", e.pending_events(), logged,
-                  {e.coverage_gp_pct(), e.coverage_feasible_pct(), e.coverage_mesh_pct(),
-                   e.score()},
-                  &next);
+    log.AppendAll(
+        "cube-1", e.pending_events(), logged,
+        {e.coverage_gp_pct(), e.coverage_feasible_pct(), e.coverage_mesh_pct(), e.score()}, &next);
     logged = e.pending_events().size();
     if (e.photos() < 3) return true;
     for (size_t t = 0; t < e.covered().size(); ++t)
@@ -255,7 +253,7 @@ TEST_F(MissionLogTest, AMissionResumedFromItsLogEndsWithTheUninterruptedCoverage
   for (int t : covered_at_stop) EXPECT_TRUE(covered_after.count(t)) << "lost triangle " << t;
   EXPECT_NEAR(rest.coverage_gp_pct, whole.coverage_gp_pct, 1e-9);
   EXPECT_NEAR(rest.coverage_feasible_pct, whole.coverage_feasible_pct, 1e-9);
-  EXPECT_GE(rest.photos, 3);  // the restored photos count on
+  EXPECT_GE(rest.photos, 3);                    // the restored photos count on
   EXPECT_GE(rest.duration_s, m.resume_time_s);  // its clock went on from the log's
 }
 

@@ -469,7 +469,7 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
   const Iterate warm = impl_->WarmStart(problem, x);
   const bool duals = !warm.lambda.empty() && !warm.z_l.empty();
   Adapter* adapter = GetRawPtr(impl_->adapter);
-  const double budget = !impl_->last.valid()        ? o.cold_time_budget_s
+  const double budget = !impl_->last.valid()         ? o.cold_time_budget_s
                         : impl_->next_budget_s > 0.0 ? impl_->next_budget_s
                                                      : o.time_budget_s;
   impl_->next_budget_s = 0.0;

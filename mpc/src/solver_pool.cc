@@ -6,9 +6,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <algorithm>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -91,21 +91,58 @@ class Reader {
 };
 
 void PutParams(Writer& w, const MpcParameters& p) {
-  for (double v : {p.h, p.mass, p.gravity, p.max_thrust, p.max_tilt, p.max_climb, p.max_descent,
-                   p.max_speed, p.drone_radius, p.activation, p.d_min, p.d_max, p.d_opt,
-                   p.max_incidence, p.sigmoid_level, p.occlusion_width, p.w_height, p.w_incidence,
-                   p.w_occlusion, p.w_information, p.w_obstacle, p.w_mesh, p.q})
+  for (double v : {p.h,
+                   p.mass,
+                   p.gravity,
+                   p.max_thrust,
+                   p.max_tilt,
+                   p.max_climb,
+                   p.max_descent,
+                   p.max_speed,
+                   p.drone_radius,
+                   p.activation,
+                   p.d_min,
+                   p.d_max,
+                   p.d_opt,
+                   p.max_incidence,
+                   p.sigmoid_level,
+                   p.occlusion_width,
+                   p.w_height,
+                   p.w_incidence,
+                   p.w_occlusion,
+                   p.w_information,
+                   p.w_obstacle,
+                   p.w_mesh,
+                   p.q})
     w.Put(v);
   w.Put(p.r_diag);
 }
 
 MpcParameters GetParams(Reader& r) {
   MpcParameters p;
-  for (double* v : {&p.h, &p.mass, &p.gravity, &p.max_thrust, &p.max_tilt, &p.max_climb,
-                    &p.max_descent, &p.max_speed, &p.drone_radius, &p.activation, &p.d_min,
-                    &p.d_max, &p.d_opt, &p.max_incidence, &p.sigmoid_level, &p.occlusion_width,
-                    &p.w_height, &p.w_incidence, &p.w_occlusion, &p.w_information, &p.w_obstacle,
-                    &p.w_mesh, &p.q})
+  for (double* v : {&p.h,
+                    &p.mass,
+                    &p.gravity,
+                    &p.max_thrust,
+                    &p.max_tilt,
+                    &p.max_climb,
+                    &p.max_descent,
+                    &p.max_speed,
+                    &p.drone_radius,
+                    &p.activation,
+                    &p.d_min,
+                    &p.d_max,
+                    &p.d_opt,
+                    &p.max_incidence,
+                    &p.sigmoid_level,
+                    &p.occlusion_width,
+                    &p.w_height,
+                    &p.w_incidence,
+                    &p.w_occlusion,
+                    &p.w_information,
+                    &p.w_obstacle,
+                    &p.w_mesh,
+                    &p.q})
     *v = r.Get<double>();
   p.r_diag = r.Vec();
   return p;
@@ -223,8 +260,8 @@ std::string Serve(const std::string& request, std::map<uint64_t, HostMesh>* mesh
       for (geometry::Face& f : faces)
         for (int& i : f) i = r.Get<int>();
       const bool closed = r.Get<bool>();
-      auto mesh = std::make_shared<const geometry::TriangleMesh>(std::move(vertices),
-                                                                 std::move(faces));
+      auto mesh =
+          std::make_shared<const geometry::TriangleMesh>(std::move(vertices), std::move(faces));
       (*meshes)[id].index = std::make_shared<const geometry::MeshIndex>(mesh, closed);
       w.Put(Status::kOk);
       return w.bytes;
@@ -421,8 +458,10 @@ class Pool {
     Close(h, &status);
     Spawn(h);
     std::string why = "solver host " + std::to_string(pid);
-    if (WIFSIGNALED(status)) why += " died of signal " + std::to_string(WTERMSIG(status));
-    else why += " exited (" + std::to_string(WEXITSTATUS(status)) + ")";
+    if (WIFSIGNALED(status))
+      why += " died of signal " + std::to_string(WTERMSIG(status));
+    else
+      why += " exited (" + std::to_string(WEXITSTATUS(status)) + ")";
     throw HostLost(why);
   }
 
@@ -462,7 +501,8 @@ class Pool {
 
   std::mutex mutex_;
   std::vector<std::unique_ptr<Host>> hosts_;
-  std::map<const geometry::MeshIndex*, std::pair<std::weak_ptr<const geometry::MeshIndex>, uint64_t>>
+  std::map<const geometry::MeshIndex*,
+           std::pair<std::weak_ptr<const geometry::MeshIndex>, uint64_t>>
       meshes_;
   uint64_t next_id_ = 0;
 };

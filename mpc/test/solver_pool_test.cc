@@ -51,8 +51,8 @@ Trace Fly(int steps) {
     if (k == 5) c.SetObstacles({Person()});
     if (k == 10) {
       c.SetTarget(std::nullopt);
-      c.SetInformation(std::make_shared<const InformationCost>(tris, std::vector{Person()},
-                                                               o.params));
+      c.SetInformation(
+          std::make_shared<const InformationCost>(tris, std::vector{Person()}, o.params));
     }
     if (k == 20) {
       c.SetInformation(nullptr);

@@ -131,7 +131,8 @@ void ViewFromLog(const mission::LoggedMission& m, const planner::Plan& plan, Mis
   std::vector<char> states(static_cast<size_t>(m.record.triangles),
                            static_cast<char>(v1::UNOBSERVABLE));
   for (int t : plan.m_gp)
-    if (t >= 0 && t < m.record.triangles) states[static_cast<size_t>(t)] = static_cast<char>(v1::TO_DO);
+    if (t >= 0 && t < m.record.triangles)
+      states[static_cast<size_t>(t)] = static_cast<char>(v1::TO_DO);
   for (const mission::InfeasibleTriangle& f : m.progress.infeasible)
     states[static_cast<size_t>(f.triangle)] = static_cast<char>(v1::INFEASIBLE);
   for (int t : m.progress.covered) states[static_cast<size_t>(t)] = static_cast<char>(v1::COVERED);
@@ -306,8 +307,7 @@ std::shared_ptr<void> ServiceState::Reserve(const std::string& client) {
                        "control rate; start it when one has ended");
   if (sessions() + starting_ >= config_.max_sessions)
     throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
-                                               std::to_string(config_.max_sessions) +
-                                               " sessions");
+                                               std::to_string(config_.max_sessions) + " sessions");
   if (SessionsOf(client) >= config_.max_sessions_per_client)
     throw RpcError(v1::RESOURCE_EXHAUSTED,
                    "this client already has " + std::to_string(config_.max_sessions_per_client) +
@@ -820,9 +820,9 @@ void ServiceState::Register(Dispatcher* d) {
           r.simulated = req.simulate();
           r.speed = req.speed();
           r.time_budget_s = o.time_budget_s;
-          r.started_unix = std::chrono::duration<double>(
-                               std::chrono::system_clock::now().time_since_epoch())
-                               .count();
+          r.started_unix =
+              std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+                  .count();
           r.world_hash = mission::WorldHash(*w->world->mesh, w->world->obstacles);
           r.plan_json = planner::PlanToJson(*plan);
           r.plan_hash = mission::ContentHash(r.plan_json);

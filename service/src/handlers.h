@@ -92,7 +92,7 @@ class ServiceState {
   /// Drops sessions idle for longer than the configured timeout.
   void ExpireSessions();
   int sessions() const;
-  int Flying() const;  // missions in memory not done
+  int Flying() const;                               // missions in memory not done
   int SessionsOf(const std::string& client) const;  // running sessions a client started
   void LoadScene(const std::string& scene, bool obstacles_known);
 

@@ -16,8 +16,8 @@
 
 #include "dispatcher.h"
 #include "handlers.h"
-#include "insp/mpc/solver_pool.h"
 #include "insp/common/keys.h"
+#include "insp/mpc/solver_pool.h"
 
 namespace insp::service {
 namespace {

@@ -60,7 +60,7 @@ struct LoggedMission {
   MissionRecord record;
   Progress progress;
   std::vector<std::pair<double, geometry::CameraPose>> photos;  // (time, pose)
-  Totals totals;  // after the last event (score: progress.score)
+  Totals totals;        // after the last event (score: progress.score)
   double time_s = 0.0;  // of the last event
   // Where to go on from: the last photo's pose (the drone hovered there), else home, and when.
   geometry::Vec3 resume_position = geometry::Vec3::Zero();

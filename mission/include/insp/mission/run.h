@@ -27,8 +27,8 @@ struct ResumePoint {
 struct RunOptions {
   ExecutiveOptions executive;
   SimulatorOptions simulator;
-  double sample_period_s = 0.5;    // of the timeline
-  bool latency_from_solve = true;  // apply each command after its measured solve time
+  double sample_period_s = 0.5;       // of the timeline
+  bool latency_from_solve = true;     // apply each command after its measured solve time
   std::optional<ResumePoint> resume;  // go on from here instead of starting at the plan's home
   bool IsValid(std::string* why) const;
 };
@@ -38,9 +38,9 @@ struct RunOptions {
 /// report's `end` is then "stopped").
 using StepObserver = std::function<bool(const Executive&, const Simulator&, const Command&)>;
 
-/// Runs the mission from rest at the plan's home (or options.resume). `truth`: the real world (all obstacles);
-/// `model`: what the executive knows at the start. `progress` (optional) is called every
-/// sample period, `observer` (optional) every step. Throws std::invalid_argument for bad
+/// Runs the mission from rest at the plan's home (or options.resume). `truth`: the real world (all
+/// obstacles); `model`: what the executive knows at the start. `progress` (optional) is called
+/// every sample period, `observer` (optional) every step. Throws std::invalid_argument for bad
 /// options.
 MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
                                   const geometry::World& model, const planner::Plan& plan,
