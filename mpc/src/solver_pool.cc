@@ -375,18 +375,22 @@ class Pool {
     std::lock_guard<std::mutex> lock(mutex_);
     hosts_.clear();
     for (int i = 0; i < n; ++i) {
-      hosts_.push_back(std::make_unique<Host>());
+      hosts_.push_back(std::make_shared<Host>());
       Spawn(*hosts_.back());
     }
   }
 
+  // (A host's mutex is never taken with the pool's held: Solve takes them the other way.)
   void Stop() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    for (auto& h : hosts_) {
+    std::vector<std::shared_ptr<Host>> hosts;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      hosts.swap(hosts_);
+    }
+    for (auto& h : hosts) {
       std::lock_guard<std::mutex> host_lock(h->mutex);
       Close(*h);
     }
-    hosts_.clear();
   }
 
   int size() {
@@ -395,9 +399,13 @@ class Pool {
   }
 
   std::vector<int> pids() {
-    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<std::shared_ptr<Host>> hosts;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      hosts = hosts_;
+    }
     std::vector<int> out;
-    for (auto& h : hosts_) {
+    for (auto& h : hosts) {
       std::lock_guard<std::mutex> host_lock(h->mutex);
       out.push_back(h->pid);
     }
@@ -438,14 +446,15 @@ class Pool {
   // new generation) when it did not answer. `generation` is the host's, after.
   template <typename F>
   auto With(int host, F&& f) {
-    Host* h;
+    std::shared_ptr<Host> h;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (host < 0 || host >= static_cast<int>(hosts_.size()))
         throw HostLost("solver hosts stopped");
-      h = hosts_[static_cast<size_t>(host)].get();
+      h = hosts_[static_cast<size_t>(host)];
     }
     std::lock_guard<std::mutex> lock(h->mutex);
+    if (h->fd < 0) throw HostLost("solver hosts stopped");
     return f(*h);
   }
 
@@ -500,7 +509,7 @@ class Pool {
   }
 
   std::mutex mutex_;
-  std::vector<std::unique_ptr<Host>> hosts_;
+  std::vector<std::shared_ptr<Host>> hosts_;
   std::map<const geometry::MeshIndex*,
            std::pair<std::weak_ptr<const geometry::MeshIndex>, uint64_t>>
       meshes_;
