@@ -9,6 +9,8 @@ max_sessions: 64
 max_sessions_per_client: 16    # a client: its CURVE key, else its address (one for all of loopback)
 max_in_flight_per_session: 2   # a session's requests being served at once
 max_mesh_triangles: 5000000
+max_missions: 16               # flying at once; more get RESOURCE_EXHAUSTED (bench: 16 on 2 cores)
+solver_hosts: -1               # MPC solver processes: -1 one per core, 0 in the server process
 # CURVE on the tcp endpoint (keys: insp keys new NAME); the ws endpoint stays plain:
 # curve_key_file: /etc/inspectord/server.key
 # curve_clients: [/etc/inspectord/clients/alice.pub]

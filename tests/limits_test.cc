@@ -5,6 +5,8 @@
 
 #include <chrono>
 #include <string>
+#include <thread>
+#include <vector>
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
@@ -64,6 +66,67 @@ TEST(Limits, AClientGetsMaxSessionsPerClientThenAfterAStopOneMore) {
   for (const std::string& s : {b.session(), c.session()}) {
     rpc.set_session(s);
     rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+  }
+}
+
+// Past max_missions a Start is refused at once with the reason, also when many come at
+// the same moment; a mission that ends (Stop, or done) frees its place.
+TEST(Limits, StartsPastMaxMissionsAreRefusedEvenWhenConcurrent) {
+  insp::test::Daemon server(
+      "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+      "pub_endpoint: tcp://127.0.0.1:*\nscene: cube\nmax_missions: 3\n");
+  {
+    RpcClient warm(server.endpoint(), 120.0, 0);  // the plan, computed once
+    v1::StartReply first;
+    warm.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &first, 120.0);
+    warm.set_session(first.session());
+    v1::StopReply stopped;
+    warm.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+  }
+  constexpr int kStarts = 8;
+  std::vector<std::string> sessions(kStarts), refusals(kStarts);
+  std::vector<std::thread> clients;
+  for (int i = 0; i < kStarts; ++i) {
+    clients.emplace_back([&, i] {
+      RpcClient rpc(server.endpoint(), 120.0, 0);
+      v1::StartReply started;
+      try {
+        rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+        sessions[static_cast<size_t>(i)] = started.session();
+      } catch (const RpcFailure& e) {
+        EXPECT_EQ(e.code(), v1::RESOURCE_EXHAUSTED);
+        refusals[static_cast<size_t>(i)] = e.what();
+      }
+    });
+  }
+  for (std::thread& t : clients) t.join();
+  int admitted = 0;
+  for (int i = 0; i < kStarts; ++i) {
+    if (!sessions[static_cast<size_t>(i)].empty()) ++admitted;
+    const std::string& why = refusals[static_cast<size_t>(i)];
+    if (!why.empty()) {
+      EXPECT_NE(why.find("max_missions"), std::string::npos) << why;
+    }
+  }
+  EXPECT_EQ(admitted, 3);
+  RpcClient rpc(server.endpoint(), 120.0, 0);
+  for (const std::string& s : sessions) {
+    if (s.empty()) continue;
+    rpc.set_session(s);
+    v1::StopReply stopped;
+    rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+    break;  // one place free
+  }
+  rpc.set_session("");
+  v1::StartReply again;
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &again, 120.0);
+  EXPECT_FALSE(again.session().empty());
+  try {
+    v1::StartReply more;
+    rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &more, 120.0);
+    ADD_FAILURE() << "a fourth mission flying";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::RESOURCE_EXHAUSTED);
   }
 }
 
