@@ -38,12 +38,18 @@ struct Begun {
   int segments = 0;
 };
 
-// The scene a logged mission flew on, from the server's list.
-std::string SceneOf(insp::client::RpcClient& rpc, const std::string& mission) {
+// A mission to resume, from the server's list: one this client flew.
+insp::v1::MissionSummary Listed(insp::client::RpcClient& rpc, const std::string& mission) {
   insp::v1::ListReply list;
   rpc.Call("/insp.v1.Mission/List", insp::v1::ListRequest{}, &list);
-  for (const insp::v1::MissionSummary& m : list.missions())
-    if (m.session() == mission) return m.scene();
+  for (const insp::v1::MissionSummary& m : list.missions()) {
+    if (m.session() != mission) continue;
+    if (m.simulated())
+      throw std::invalid_argument("mission " + mission +
+                                  " was flown by the server's simulator: resume it with "
+                                  "Mission/Resume (the server flies it again), not insp-sim");
+    return m;
+  }
   throw std::invalid_argument("mission " + mission + " is not on the server's list");
 }
 
@@ -90,7 +96,10 @@ int main(int argc, char** argv) {
   try {
     insp::client::RpcClient rpc(server, timeout_s, retries,
                                 insp::client::LoadCurveKeys(server_key, key_file));
-    if (scene.empty()) scene = SceneOf(rpc, resume);
+    if (!resume.empty()) {
+      const insp::v1::MissionSummary listed = Listed(rpc, resume);
+      if (scene.empty()) scene = listed.scene();
+    }
     insp::client::LoadScene(rpc, scene, known);
     Begun started;
     if (resume.empty()) {

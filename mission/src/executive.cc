@@ -384,8 +384,9 @@ class Executive::Impl {
                        double at_least = -1.0, std::vector<signed char>* visible = nullptr) const {
     double seen = 0.0, left = 0.0;
     for (int t : targets) left += mesh().triangle(t).area;
+    const double slack = 1e-9 * left;  // more than the rounding of the running sums
     for (size_t i = 0; i < targets.size(); ++i) {
-      if (seen + left < at_least) break;
+      if (seen + left + slack < at_least) break;
       const int t = targets[i];
       const geometry::Triangle& tri = mesh().triangle(t);
       left -= tri.area;

@@ -13,6 +13,7 @@ using nlohmann::json;
 
 constexpr int kApplicationId = 0x494E5350;  // "INSP"
 constexpr int kSchemaVersion = 1;
+constexpr int kMaxTriangles = 50'000'000;  // a record claiming more is damaged
 
 // A prepared statement, finalised when it goes.
 class Statement {
@@ -121,6 +122,7 @@ constexpr uint64_t kFnvOffset = 14695981039346656037ull;
 }  // namespace
 
 std::string LoggedMission::State() const {
+  if (!damaged.empty()) return "damaged";
   if (!done) return "interrupted";
   return end == "stopped" ? "stopped" : "done";
 }
@@ -158,30 +160,43 @@ MissionLog::MissionLog(const std::string& path, bool create) : path_(path) {
   }
   const int flags =
       SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX | (create ? SQLITE_OPEN_CREATE : 0);
-  if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) Fail("cannot open");
-  sqlite3_busy_timeout(db_, 5000);
+  try {
+    if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) Fail("cannot open");
+    sqlite3_busy_timeout(db_, 5000);
+    Open(create);
+  } catch (...) {
+    sqlite3_close_v2(db_);
+    db_ = nullptr;
+    throw;
+  }
+}
+
+void MissionLog::Open(bool create) {
   // The first read tells a file that is not SQLite ("file is not a database").
   const int64_t id = Integer("PRAGMA application_id");
   if (id == 0 && Integer("SELECT count(*) FROM sqlite_master") == 0) {  // a new file
-    if (!create) throw MissionLogError("mission log " + path + ": empty, not a mission log");
+    if (!create) throw MissionLogError("mission log " + path_ + ": empty, not a mission log");
     Exec("PRAGMA journal_mode=WAL");
+    // One transaction: a crash leaves an empty file or a whole schema, nothing between.
+    Exec("BEGIN IMMEDIATE");
     Exec("PRAGMA application_id=" + std::to_string(kApplicationId));
     Exec("PRAGMA user_version=" + std::to_string(kSchemaVersion));
     Exec(
-        "CREATE TABLE IF NOT EXISTS missions(id TEXT PRIMARY KEY, world_hash TEXT NOT NULL, "
+        "CREATE TABLE missions(id TEXT PRIMARY KEY, world_hash TEXT NOT NULL, "
         "plan_hash TEXT NOT NULL, plan_json TEXT NOT NULL, record TEXT NOT NULL, end TEXT)");
     Exec(
-        "CREATE TABLE IF NOT EXISTS events(mission TEXT NOT NULL REFERENCES missions(id), "
+        "CREATE TABLE events(mission TEXT NOT NULL REFERENCES missions(id), "
         "seq INTEGER NOT NULL, type TEXT NOT NULL, time_s REAL NOT NULL, payload TEXT NOT NULL, "
         "PRIMARY KEY(mission, seq)) WITHOUT ROWID");
+    Exec("COMMIT");
   } else if (id != kApplicationId) {
-    throw MissionLogError("mission log " + path +
+    throw MissionLogError("mission log " + path_ +
                           ": an SQLite database, but not a mission log (application_id " +
                           std::to_string(id) + ")");
   } else {
     const int64_t version = Integer("PRAGMA user_version");
     if (version != kSchemaVersion)
-      throw MissionLogError("mission log " + path + ": schema version " + std::to_string(version) +
+      throw MissionLogError("mission log " + path_ + ": schema version " + std::to_string(version) +
                             ", this server reads " + std::to_string(kSchemaVersion));
     Exec("PRAGMA journal_mode=WAL");
   }
@@ -190,7 +205,7 @@ MissionLog::MissionLog(const std::string& path, bool create) : path_(path) {
   Statement check(db_, "PRAGMA quick_check");
   if (!check.ok() || check.Step() != SQLITE_ROW) Fail("cannot check");
   if (check.Text(0) != "ok")
-    throw MissionLogError("mission log " + path + ": damaged (" + check.Text(0) + ")");
+    throw MissionLogError("mission log " + path_ + ": damaged (" + check.Text(0) + ")");
 }
 
 int64_t MissionLog::Integer(const std::string& sql) {
@@ -321,8 +336,13 @@ std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {
       r.home = Vec3From(j.at("home"));
       r.triangles = j.at("triangles").get<int>();
       r.segments = j.at("segments").get<int>();
-    } catch (const json::exception& e) {
-      throw MissionLogError("mission log " + path_ + ": mission " + r.id + ": " + e.what());
+      if (r.triangles < 0 || r.triangles > kMaxTriangles || r.segments < 0 ||
+          r.segments > kMaxTriangles)
+        r.damaged = "mission log " + path_ + ": mission " + r.id + ": " +
+                    std::to_string(r.triangles) + " triangles, " + std::to_string(r.segments) +
+                    " segments";
+    } catch (const json::exception& e) {  // Load says so; the other missions still read
+      r.damaged = "mission log " + path_ + ": mission " + r.id + ": " + e.what();
     }
     out.push_back(std::move(r));
   }
@@ -331,6 +351,7 @@ std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {
 }
 
 std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
+  if (!r.damaged.empty()) throw MissionLogError(r.damaged);
   LoggedMission m;
   m.record = r;
   m.resume_position = r.home;
@@ -382,9 +403,12 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
           m.resume_time_s = time;
           break;
         }
-        case Event::Type::kSegmentDone:
-          m.progress.segment = std::max(m.progress.segment, j.at("segment").get<int>() + 1);
+        case Event::Type::kSegmentDone: {
+          const int k = j.at("segment").get<int>();
+          if (k < 0 || k >= r.segments) bad(seq, "segment " + std::to_string(k));
+          m.progress.segment = std::max(m.progress.segment, k + 1);
           break;
+        }
         case Event::Type::kObstacleLearned: {
           const geometry::Ellipsoid o = ObstacleFrom(j.at("obstacle"));
           bool known = false;
@@ -419,7 +443,16 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
 std::vector<LoggedMission> MissionLog::Missions() {
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<LoggedMission> out;
-  for (const MissionRecord& r : Records("")) out.push_back(*Load(r));
+  for (const MissionRecord& r : Records("")) {
+    try {
+      out.push_back(*Load(r));
+    } catch (const MissionLogError& e) {  // one damaged mission does not hide the others
+      LoggedMission m;
+      m.record = r;
+      m.damaged = e.what();
+      out.push_back(std::move(m));
+    }
+  }
   return out;
 }
 

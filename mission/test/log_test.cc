@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "insp/geometry/scenes.h"
@@ -194,6 +195,38 @@ TEST_F(MissionLogTest, AMissingOrCorruptFileIsAClearError) {
   EXPECT_EQ(damaged.find("no error"), std::string::npos);
   EXPECT_NE(message([&] { MissionLog(dir_.string(), true); }).find("not a regular file"),
             std::string::npos);
+}
+
+TEST_F(MissionLogTest, OneDamagedMissionDoesNotHideTheOthers) {
+  {
+    MissionLog log(Path("m.db"), true);
+    log.Begin(Record("good"));
+    log.Append("good", Photo(0, 1.0, {1, 2}, Vec3(1, 1, 1)));
+    MissionRecord huge = Record("huge");
+    huge.triangles = 2'000'000'000;  // would allocate gigabytes per read
+    log.Begin(huge);
+    log.Begin(Record("bad-event"));
+    log.Append("bad-event", Photo(0, 1.0, {99}, Vec3(1, 1, 1)));  // not in its 10 triangles
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(Path("m.db").c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db,
+                         "INSERT INTO missions(id, world_hash, plan_hash, plan_json, record) "
+                         "VALUES('garbled', 'w', 'p', '{}', '{not json')",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  MissionLog log(Path("m.db"), false);
+  const std::vector<LoggedMission> all = log.Missions();
+  ASSERT_EQ(all.size(), 4u);
+  std::map<std::string, std::string> state;
+  for (const LoggedMission& m : all) state[m.record.id] = m.State();
+  EXPECT_EQ(state["good"], "interrupted");
+  EXPECT_EQ(state["huge"], "damaged");
+  EXPECT_EQ(state["bad-event"], "damaged");
+  EXPECT_EQ(state["garbled"], "damaged");
+  EXPECT_EQ(log.Mission("good")->progress.covered, (std::vector<int>{1, 2}));
+  EXPECT_THROW(log.Mission("garbled"), MissionLogError);
 }
 
 // The cube flown once straight through, and once stopped after its third photo, logged, read

@@ -1,5 +1,6 @@
 #include "insp/mpc/solver_pool.h"
 
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/socket.h>
@@ -32,7 +33,8 @@ static_assert(sizeof(MpcParameters) == 26 * sizeof(double),
 static_assert(sizeof(MpcOptions) == sizeof(MpcParameters) + 120,
               "MpcOptions changed: update PutOptions/GetOptions");
 
-constexpr double kMinBudgetS = 0.005;  // the least a solve gets after waiting for its host
+constexpr double kMinBudgetS = 0.005;   // the least a solve gets after waiting for its host
+constexpr double kHostTimeoutS = 30.0;  // a host silent this long is hung: killed, restarted
 
 // Requests and replies: a 4-byte length, then the body written by Writer.
 enum class Op : uint8_t { kMesh = 1, kCreate = 2, kSolve = 3, kDrop = 4 };
@@ -230,6 +232,18 @@ bool ReadMessage(int fd, std::string* out) {
   return ReadAll(fd, out->data(), n);
 }
 
+// The server's side: false also when the host has not answered within `timeout_s` (hung or
+// stopped: it is killed and started again).
+bool ReadReply(int fd, std::string* out, double timeout_s) {
+  pollfd p{fd, POLLIN, 0};
+  const int ms = static_cast<int>(1e3 * timeout_s);
+  int rc;
+  do {
+    rc = ::poll(&p, 1, ms);
+  } while (rc < 0 && errno == EINTR);
+  return rc > 0 && ReadMessage(fd, out);
+}
+
 bool WriteMessage(int fd, const std::string& body) {
   const auto n = static_cast<uint32_t>(body.size());
   return WriteAll(fd, &n, sizeof n) && WriteAll(fd, body.data(), body.size());
@@ -278,11 +292,12 @@ std::string Serve(const std::string& request, std::map<uint64_t, HostMesh>* mesh
           return w.bytes;
         }
         index = it->second.index;
-        ++it->second.users;
       }
+      auto controller = std::make_unique<MpcController>(options, index, std::move(obstacles));
+      if (mesh_id != 0) ++(*meshes)[mesh_id].users;  // only once the controller exists
       HostController& c = (*controllers)[id];
       c.mesh = mesh_id;
-      c.controller = std::make_unique<MpcController>(options, index, std::move(obstacles));
+      c.controller = std::move(controller);
       w.Put(Status::kOk);
       return w.bytes;
     }
@@ -361,6 +376,7 @@ struct Host {
   int fd = -1;
   uint64_t generation = 0;
   int controllers = 0;
+  bool retired = false;  // the pool stopped: not started again
 };
 
 class Pool {
@@ -389,6 +405,7 @@ class Pool {
     }
     for (auto& h : hosts) {
       std::lock_guard<std::mutex> host_lock(h->mutex);
+      h->retired = true;
       Close(*h);
     }
   }
@@ -454,24 +471,42 @@ class Pool {
       h = hosts_[static_cast<size_t>(host)];
     }
     std::lock_guard<std::mutex> lock(h->mutex);
-    if (h->fd < 0) throw HostLost("solver hosts stopped");
+    Revive(*h);
     return f(*h);
   }
 
   std::string Call(Host& h, const std::string& request) {
     std::string reply;
-    if (h.fd >= 0 && WriteMessage(h.fd, request) && ReadMessage(h.fd, &reply)) return reply;
-    // The host died (or its pipe broke): start it again; what it held is gone.
+    if (h.fd >= 0 && WriteMessage(h.fd, request) && ReadReply(h.fd, &reply, kHostTimeoutS))
+      return reply;
+    // The host died, hung or its pipe broke: start it again; what it held is gone.
     const pid_t pid = h.pid;
+    if (pid > 0) ::kill(pid, SIGKILL);  // (a dead one: no effect)
     int status = 0;
     Close(h, &status);
-    Spawn(h);
     std::string why = "solver host " + std::to_string(pid);
-    if (WIFSIGNALED(status))
+    if (WIFSIGNALED(status)) {
       why += " died of signal " + std::to_string(WTERMSIG(status));
-    else
+    } else {
       why += " exited (" + std::to_string(WEXITSTATUS(status)) + ")";
+    }
+    try {
+      Spawn(h);
+    } catch (const std::exception& e) {  // tried again on the next request
+      why += std::string("; ") + e.what();
+    }
     throw HostLost(why);
+  }
+
+  // A host whose restart failed is tried again (under its mutex).
+  void Revive(Host& h) {
+    if (h.fd >= 0) return;
+    if (h.retired) throw HostLost("solver hosts stopped");
+    try {
+      Spawn(h);
+    } catch (const std::exception& e) {
+      throw HostLost(e.what());
+    }
   }
 
  private:

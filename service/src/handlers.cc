@@ -308,20 +308,24 @@ std::shared_ptr<void> ServiceState::Reserve(const std::string& client) {
   if (sessions() + starting_ >= config_.max_sessions)
     throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
                                                std::to_string(config_.max_sessions) + " sessions");
-  if (SessionsOf(client) >= config_.max_sessions_per_client)
+  if (SessionsOf(client) + starting_of_[client] >= config_.max_sessions_per_client)
     throw RpcError(v1::RESOURCE_EXHAUSTED,
                    "this client already has " + std::to_string(config_.max_sessions_per_client) +
                        " sessions (max_sessions_per_client): stop one first");
   ++starting_;
-  return std::shared_ptr<void>(nullptr, [this](void*) {
+  ++starting_of_[client];
+  return std::shared_ptr<void>(nullptr, [this, client](void*) {
     std::lock_guard<std::mutex> released(admission_mutex_);
     --starting_;
+    if (--starting_of_[client] == 0) starting_of_.erase(client);
   });
 }
 
 std::string ServiceState::LogEvents(Session& s, const std::vector<mission::Event>& events,
                                     size_t from) {
-  if (!log_ || from >= events.size()) return {};
+  if (!log_) return {};
+  s.unlogged.insert(s.unlogged.end(), events.begin() + static_cast<long>(from), events.end());
+  if (s.unlogged.empty()) return {};
   mission::Totals totals;
   {
     std::lock_guard<std::mutex> lock(s.view_mutex);
@@ -329,9 +333,10 @@ std::string ServiceState::LogEvents(Session& s, const std::vector<mission::Event
               s.view.score};
   }
   try {
-    log_->AppendAll(s.id, events, from, totals, &s.next_seq);
+    log_->AppendAll(s.id, s.unlogged, 0, totals, &s.next_seq);  // seqs move on only if committed
+    s.unlogged.clear();
     return {};
-  } catch (const std::exception& e) {  // the drone still needs its commands
+  } catch (const std::exception& e) {  // the drone still needs its commands; retried next step
     std::fprintf(stderr, "inspectord: mission %s: %s\n", s.id.c_str(), e.what());
     return e.what();
   }
@@ -811,7 +816,9 @@ void ServiceState::Register(Dispatcher* d) {
         session->view.segments = static_cast<int>(plan->viewpoints.size());
         const std::string token = NewToken();
         session->id = token;
-        if (log_) {
+        // Recorded once the mission is known to start (bad options are refused before).
+        const auto record = [&] {
+          if (!log_) return;
           mission::MissionRecord r;
           r.id = token;
           r.scene = session->view.scene;
@@ -834,13 +841,19 @@ void ServiceState::Register(Dispatcher* d) {
           } catch (const std::exception& e) {  // no mission that could not be recorded
             throw RpcError(v1::UNAVAILABLE, e.what());
           }
-        }
+        };
         if (req.simulate()) {
+          mission::RunOptions run;
+          run.executive = o;
+          std::string why;
+          if (!run.IsValid(&why)) throw RpcError(v1::INVALID_ARGUMENT, "mission options: " + why);
+          record();
           StartSimulation(session, plan, o, req.speed());
         } else {
           Guard([&] {
             session->executive = std::make_unique<mission::Executive>(*w->world, *plan, o);
           });
+          record();
           Refresh(*session->executive, &session->view);
         }
         session->last_used = Clock::now();
@@ -887,24 +900,46 @@ void ServiceState::Register(Dispatcher* d) {
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " flew on another world (scene '" + m->record.scene +
                              "', world hash " + m->record.world_hash + "); the loaded one is '" +
-                             ValidUtf8(w->world->name) +
-                             "': load that scene, with the same obstacles known, first");
+                             ValidUtf8(w->world->name) + "', world hash " +
+                             mission::WorldHash(*w->world->mesh, w->world->obstacles) +
+                             ": load that scene with the obstacles known as when it started "
+                             "(insp-sim --known-obstacles, if it was started with it)");
         std::shared_ptr<const planner::Plan> plan;
         try {
           plan = std::make_shared<const planner::Plan>(planner::PlanFromJson(m->record.plan_json));
         } catch (const std::exception& e) {
           throw RpcError(v1::DATA_LOSS, "mission " + id + ": its logged plan: " + e.what());
         }
+        // What the log says must fit this world and plan before anything flies.
+        const auto damaged = [&](const std::string& why) {
+          throw RpcError(v1::DATA_LOSS, "mission " + id + " in the log: " + why);
+        };
+        const int n = w->world->mesh->num_triangles();
+        if (m->record.triangles != n)
+          damaged(std::to_string(m->record.triangles) + " triangles, the world has " +
+                  std::to_string(n));
+        for (int t : m->progress.covered)
+          if (t < 0 || t >= n) damaged("covered triangle " + std::to_string(t));
+        for (const mission::InfeasibleTriangle& f : m->progress.infeasible)
+          if (f.triangle < 0 || f.triangle >= n)
+            damaged("infeasible triangle " + std::to_string(f.triangle));
+        if (m->progress.segment < 0 ||
+            m->progress.segment > static_cast<int>(plan->viewpoints.size()))
+          damaged("segment " + std::to_string(m->progress.segment));
         mission::ExecutiveOptions o;
         if (!mission::ParseMethod(m->record.method, &o.method))
-          throw RpcError(v1::DATA_LOSS, "mission " + id + ": method '" + m->record.method + "'");
+          damaged("method '" + m->record.method + "'");
         o.time_budget_s = m->record.time_budget_s;
         auto session = std::make_shared<Session>();
         session->id = id;
         session->world = w;
         session->plan = plan;
         session->client = c.client;
-        session->next_seq = log_->NextSeq(id);
+        try {
+          session->next_seq = log_->NextSeq(id);
+        } catch (const mission::MissionLogError& e) {
+          throw RpcError(v1::DATA_LOSS, e.what());
+        }
         ViewFromLog(*m, *plan, &session->view);
         session->view.done = false;
         session->view.end.clear();
@@ -1160,33 +1195,34 @@ void ServiceState::Register(Dispatcher* d) {
           add(m.record.id, v, m.State());
         }
       });
-  d->Register<v1::StopRequest, v1::StopReply>("/insp.v1.Mission/Stop",
-                                              [this](const auto&, auto*, CallContext& c) {
-                                                std::shared_ptr<Session> s = FindSession(c.session);
-                                                {
-                                                  std::lock_guard<std::mutex> lock(mutex_);
-                                                  sessions_.erase(c.session);
-                                                }
-                                                // The mission ends here; what it did stays visible
-                                                // to viewers.
-                                                s->stopped_by_client = true;
-                                                s->stop = true;
-                                                if (s->runner.joinable()) s->runner.join();
-                                                {
-                                                  std::lock_guard<std::mutex> lock(s->mutex);
-                                                  s->executive.reset();
-                                                }
-                                                {
-                                                  std::lock_guard<std::mutex> lock(s->view_mutex);
-                                                  if (!s->view.done) s->view.end = "stopped";
-                                                  s->view.done = true;
-                                                }
-                                                LogEnd(*s, "stopped");  // after any mission_done
-                                                std::lock_guard<std::mutex> lock(mutex_);
-                                                stopped_.emplace_front(c.session, std::move(s));
-                                                if (stopped_.size() > kStoppedKept)
-                                                  stopped_.pop_back();
-                                              });
+  d->Register<v1::StopRequest, v1::StopReply>(
+      "/insp.v1.Mission/Stop", [this](const auto&, auto*, CallContext& c) {
+        // Under the Resume lock: a Resume cannot take the mission over between its leaving
+        // the sessions and its end being logged.
+        std::lock_guard<std::mutex> resume_lock(resume_mutex_);
+        std::shared_ptr<Session> s = FindSession(c.session);
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          sessions_.erase(c.session);
+        }
+        // The mission ends here; what it did stays visible to viewers.
+        s->stopped_by_client = true;
+        s->stop = true;
+        if (s->runner.joinable()) s->runner.join();
+        {
+          std::lock_guard<std::mutex> lock(s->mutex);
+          s->executive.reset();
+        }
+        {
+          std::lock_guard<std::mutex> lock(s->view_mutex);
+          if (!s->view.done) s->view.end = "stopped";
+          s->view.done = true;
+        }
+        LogEnd(*s, "stopped");  // after any mission_done
+        std::lock_guard<std::mutex> lock(mutex_);
+        stopped_.emplace_front(c.session, std::move(s));
+        if (stopped_.size() > kStoppedKept) stopped_.pop_back();
+      });
   d->CheckComplete({"insp.v1.Health", "insp.v1.World", "insp.v1.Planner", "insp.v1.Mission"});
 }
 

@@ -74,6 +74,7 @@ struct Session {
   // Mission/Stop ends there; one whose server went away (kill, restart) stays interrupted.
   std::string id;
   int64_t next_seq = 0;
+  std::vector<mission::Event> unlogged;  // events a failed log write left, written next time
   std::atomic<bool> stopped_by_client{false};
 };
 
@@ -145,6 +146,7 @@ class ServiceState {
   std::mutex resume_mutex_;                // one Resume at a time
   std::mutex admission_mutex_;             // Reserve
   int starting_ = 0;                       // missions reserved, not registered yet
+  std::map<std::string, int> starting_of_;  // the same per client
 };
 
 /// One request's bytes to the reply envelope's bytes (every problem is an error reply):

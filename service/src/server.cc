@@ -164,6 +164,12 @@ ServerConfig ReadServerConfig(const std::string& path) {
   return c;
 }
 
+const ServerConfig& Validated(const ServerConfig& config) {
+  std::string why;
+  if (!config.IsValid(&why)) throw std::invalid_argument("server config: " + why);
+  return config;
+}
+
 // The solver host processes for the server's lifetime (-1: one per core).
 class SolverHostsRunning {
  public:
@@ -179,7 +185,7 @@ class SolverHostsRunning {
 class Server::Impl {
  public:
   explicit Impl(const ServerConfig& config)
-      : config_(config),
+      : config_(Validated(config)),  // before the hosts start or the log is opened
         hosts_(config.solver_hosts),
         state_(config),
         frontend_(context_, zmq::socket_type::router),

@@ -40,6 +40,7 @@ struct MissionRecord {
   std::string plan_json;
   geometry::Vec3 home = geometry::Vec3::Zero();
   int triangles = 0, segments = 0;
+  std::string damaged;  // read back: why this record could not be read (else empty)
 };
 
 /// A mission's coverage and score at some moment.
@@ -68,7 +69,8 @@ struct LoggedMission {
   bool done = false;
   std::string end;  // complete, time budget spent, stopped, error: …; empty = interrupted
   int64_t events = 0;
-  std::string State() const;  // "done", "stopped", "interrupted"
+  std::string damaged;        // Missions(): why its events could not be read (else empty)
+  std::string State() const;  // "done", "stopped", "interrupted", "damaged"
 };
 
 /// FNV-1a 64 of bytes, as 16 hex digits.
@@ -106,6 +108,7 @@ class MissionLog {
                  const Totals& totals, int64_t* next_seq);
 
  private:
+  void Open(bool create);  // checks or creates the schema
   bool AppendLocked(const std::string& mission, const LoggedEvent& event);
   std::optional<LoggedMission> Load(const MissionRecord& record);
   std::vector<MissionRecord> Records(const std::string& where_id);
