@@ -205,7 +205,7 @@ int main(int argc, char** argv) {
   std::vector<int> solver_hosts = {0, 2};
   int max_missions = 16, workers = 8;
   bool locked = false;
-  std::string solver_host_binary;
+  std::string inspectord_binary;
   CLI::App app{"inspectord round-trip latency and throughput over loopback (JSON)"};
   app.add_option("--json", out, "write the results to this file");
   app.add_option("--missions", missions, "concurrent missions")
@@ -223,9 +223,9 @@ int main(int argc, char** argv) {
   app.add_option("--workers", workers, "inspectord's workers")->capture_default_str();
   app.add_flag("--phase-locked", locked,
                "every mission steps at the same instant (by default their periods are spread)");
-  app.add_option("--inspectord", solver_host_binary, "the server (default: next to this program)");
+  app.add_option("--inspectord", inspectord_binary, "the server (default: next to this program)");
   CLI11_PARSE(app, argc, argv);
-  std::string binary = solver_host_binary;
+  std::string binary = inspectord_binary;
   if (binary.empty())  // next to this program
     binary = std::filesystem::read_symlink("/proc/self/exe").parent_path() / "inspectord";
   nlohmann::json rows = nlohmann::json::array();

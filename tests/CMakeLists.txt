@@ -12,44 +12,42 @@ add_test(NAME assimp_testmodels_sweep
                  ${CMAKE_CURRENT_BINARY_DIR}/assimp_sweep.json)
 set_tests_properties(assimp_testmodels_sweep PROPERTIES TIMEOUT 1200)
 
-# inspectord over real sockets (one server per test process; see the file).
-add_executable(service_socket_test service_socket_test.cc)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
-target_link_libraries(service_socket_test PRIVATE insp::client nlohmann_json::nlohmann_json PkgConfig::ZMQ
-                                                  Eigen3::Eigen
-                                                  GTest::gtest GTest::gtest_main Threads::Threads)
-insp_project_target(service_socket_test)
-target_compile_definitions(service_socket_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"
-                                                       INSP_SIM="$<TARGET_FILE:insp-sim>")
-set_target_properties(service_socket_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-add_dependencies(service_socket_test inspectord insp-sim)
-# One process for the whole file: the tests share the server and end with its SIGTERM.
-add_test(NAME service_socket_test COMMAND service_socket_test)
-set_tests_properties(service_socket_test PROPERTIES TIMEOUT 300)
 
+# A test program driving inspectord (and the tools it names) over real sockets: one ctest
+# entry for the whole file, whose tests share their servers.
+#   insp_add_process_test(NAME n LIBS … TOOLS inspectord insp-sim … TIMEOUT s)
+# Each tool's path is the macro of its name in capitals (INSPECTORD, INSP_SIM, INSP).
+function(insp_add_process_test)
+  cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "LIBS;TOOLS" ${ARGN})
+  add_executable(${ARG_NAME} ${ARG_NAME}.cc)
+  target_link_libraries(${ARG_NAME} PRIVATE insp::client ${ARG_LIBS} GTest::gtest GTest::gtest_main
+                                            Threads::Threads)
+  insp_project_target(${ARG_NAME})
+  foreach(tool ${ARG_TOOLS})
+    string(TOUPPER ${tool} macro)
+    string(REPLACE "-" "_" macro ${macro})
+    target_compile_definitions(${ARG_NAME} PRIVATE ${macro}="$<TARGET_FILE:${tool}>")
+  endforeach()
+  set_target_properties(${ARG_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_dependencies(${ARG_NAME} ${ARG_TOOLS})
+  add_test(NAME ${ARG_NAME} COMMAND ${ARG_NAME})
+  set_tests_properties(${ARG_NAME} PROPERTIES TIMEOUT ${ARG_TIMEOUT})
+endfunction()
+
+# inspectord over real sockets (one server for the file; the tests end with its SIGTERM).
+insp_add_process_test(NAME service_socket_test TIMEOUT 300
+                      LIBS nlohmann_json::nlohmann_json PkgConfig::ZMQ Eigen3::Eigen
+                      TOOLS inspectord insp-sim)
 # CurveZMQ: keys from insp keys new, allowed and refused clients, the ws endpoint, bad settings.
-add_executable(curve_auth_test curve_auth_test.cc)
-target_link_libraries(curve_auth_test PRIVATE insp::client insp::keys GTest::gtest GTest::gtest_main
-                                              Threads::Threads)
-insp_project_target(curve_auth_test)
-target_compile_definitions(curve_auth_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"
-                                                   INSP="$<TARGET_FILE:insp>")
-set_target_properties(curve_auth_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-add_dependencies(curve_auth_test inspectord insp)
-add_test(NAME curve_auth_test COMMAND curve_auth_test)
-set_tests_properties(curve_auth_test PROPERTIES TIMEOUT 120)
-
-# Limits: mesh size, sessions per client, requests in flight per session.
-add_executable(limits_test limits_test.cc)
-target_link_libraries(limits_test PRIVATE insp::client PkgConfig::ZMQ GTest::gtest GTest::gtest_main
-                                          Threads::Threads)
-insp_project_target(limits_test)
-target_compile_definitions(limits_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>")
-set_target_properties(limits_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-add_dependencies(limits_test inspectord)
-add_test(NAME limits_test COMMAND limits_test)
-set_tests_properties(limits_test PROPERTIES TIMEOUT 120)
+insp_add_process_test(NAME curve_auth_test TIMEOUT 120 LIBS insp::keys TOOLS inspectord insp)
+# Limits: mesh size, sessions per client, requests in flight per session, missions flying.
+insp_add_process_test(NAME limits_test TIMEOUT 120 LIBS PkgConfig::ZMQ TOOLS inspectord)
+# The mission log: kill -9 mid-mission and resume (insp-sim and server-simulated), bad logs.
+insp_add_process_test(NAME resume_test TIMEOUT 300
+                      LIBS insp::mission_log nlohmann_json::nlohmann_json
+                      TOOLS inspectord insp-sim)
 
 # insp against inspectord: plan --server, mission start, mission report.
 add_test(NAME cli_server
@@ -63,15 +61,3 @@ add_test(NAME gui_browser
          COMMAND node ${PROJECT_SOURCE_DIR}/clients/gui/test/gui_test.mjs
                  --bin $<TARGET_FILE_DIR:inspectord> --out ${CMAKE_CURRENT_BINARY_DIR}/gui)
 set_tests_properties(gui_browser PROPERTIES TIMEOUT 600)
-
-# The mission log: kill -9 mid-mission and resume (insp-sim and server-simulated), bad logs.
-add_executable(resume_test resume_test.cc)
-target_link_libraries(resume_test PRIVATE insp::client insp::mission_log nlohmann_json::nlohmann_json
-                                          GTest::gtest GTest::gtest_main Threads::Threads)
-insp_project_target(resume_test)
-target_compile_definitions(resume_test PRIVATE INSPECTORD="$<TARGET_FILE:inspectord>"
-                                               INSP_SIM="$<TARGET_FILE:insp-sim>")
-set_target_properties(resume_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-add_dependencies(resume_test inspectord insp-sim)
-add_test(NAME resume_test COMMAND resume_test)
-set_tests_properties(resume_test PROPERTIES TIMEOUT 300)

@@ -186,6 +186,16 @@ class Executive::Impl {
 
   bool Free(const Vec3& p) const { return paths.SegmentFree(p, p); }
 
+  // Adds a validated obstacle to the model unless it is known already (true when added; the
+  // controller is told by the caller, once for all of them).
+  bool Learn(const geometry::Ellipsoid& e) {
+    e.Validate();
+    for (const geometry::Ellipsoid& k : model().obstacles)
+      if (k.SameShapeAs(e)) return false;
+    paths.AddObstacle(e);
+    return true;
+  }
+
   std::vector<Vec3> PathTo(const Vec3& from, const Vec3& goal) const {
     std::vector<Vec3> path = paths.Path(from, goal);
     if (path.empty()) path = {from, goal};  // no grid path: the MPC's hard constraints still hold
@@ -596,13 +606,7 @@ void Executive::ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacle
   Impl& s = *impl_;
   bool learned = false;
   for (const geometry::Ellipsoid& e : obstacles) {
-    e.Validate();
-    bool known = false;
-    for (const geometry::Ellipsoid& k : s.model().obstacles) {
-      known = known || k.SameShapeAs(e);
-    }
-    if (known) continue;
-    s.paths.AddObstacle(e);
+    if (!s.Learn(e)) continue;
     s.Emit(Event::Type::kObstacleLearned, s.last_time, s.segment, {}, Describe(e));
     s.events.back().obstacle = e;
     learned = true;
@@ -646,14 +650,7 @@ void Executive::Restore(const Progress& p) {
   if (p.photos < 0 || !std::isfinite(p.score))
     throw std::invalid_argument("restore: photos or score out of range");
   bool learned = false;
-  for (const geometry::Ellipsoid& e : p.obstacles) {
-    e.Validate();
-    bool known = false;
-    for (const geometry::Ellipsoid& k : s.model().obstacles) known = known || k.SameShapeAs(e);
-    if (known) continue;
-    s.paths.AddObstacle(e);
-    learned = true;
-  }
+  for (const geometry::Ellipsoid& e : p.obstacles) learned = s.Learn(e) || learned;
   if (learned) s.controller->SetObstacles(s.model().obstacles);
   for (int t : p.covered) s.covered[static_cast<size_t>(t)] = 1;
   for (const InfeasibleTriangle& f : p.infeasible) {

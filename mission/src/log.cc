@@ -311,7 +311,7 @@ int64_t MissionLog::NextSeq(const std::string& mission) {
 }
 
 std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {
-  Statement select(db_, std::string("SELECT id, world_hash, plan_hash, plan_json, record "
+  Statement select(db_, std::string("SELECT id, world_hash, plan_hash, plan_json, record, end "
                                     "FROM missions") +
                             (where_id.empty() ? "" : " WHERE id = ?1") + " ORDER BY rowid");
   if (!select.ok()) Fail("cannot read");
@@ -324,6 +324,7 @@ std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {
     r.world_hash = select.Text(1);
     r.plan_hash = select.Text(2);
     r.plan_json = select.Text(3);
+    r.end = select.Text(5);  // NULL: none
     try {
       const json j = json::parse(select.Text(4));
       r.scene = j.at("scene").get<std::string>();
@@ -355,15 +356,8 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
   LoggedMission m;
   m.record = r;
   m.resume_position = r.home;
-  {
-    Statement end(db_, "SELECT end FROM missions WHERE id = ?1");
-    if (!end.ok()) Fail("cannot read");
-    end.Bind(1, r.id);
-    if (end.Step() == SQLITE_ROW && !end.Null(0)) {
-      m.done = true;
-      m.end = end.Text(0);
-    }
-  }
+  m.done = !r.end.empty();  // an end that is no executive event (stopped, error: …)
+  m.end = r.end;
   Statement select(db_,
                    "SELECT seq, type, time_s, payload FROM events WHERE mission = ?1 ORDER BY seq");
   if (!select.ok()) Fail("cannot read");

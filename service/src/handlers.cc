@@ -111,8 +111,9 @@ void Observe(const mission::Executive& e, double t, const mpc::State& x,
   v->done = cmd.done;
 }
 
-// A mission's view from its log alone (an earlier run of the server).
-void ViewFromLog(const mission::LoggedMission& m, const planner::Plan& plan, MissionView* v) {
+// A mission's view from its log alone (an earlier run of the server); the triangle states
+// only with its plan (List needs none).
+void ViewFromLog(const mission::LoggedMission& m, const planner::Plan* plan, MissionView* v) {
   v->method = m.record.method;
   v->scene = m.record.scene;
   v->simulated = m.record.simulated;
@@ -128,9 +129,12 @@ void ViewFromLog(const mission::LoggedMission& m, const planner::Plan& plan, Mis
   v->done = m.done;
   v->end = m.done ? m.end : "interrupted";
   v->photo_poses = m.photos;
+  v->infeasible = m.progress.infeasible;
+  v->known_obstacles = m.progress.obstacles;
+  if (!plan) return;
   std::vector<char> states(static_cast<size_t>(m.record.triangles),
                            static_cast<char>(v1::UNOBSERVABLE));
-  for (int t : plan.m_gp)
+  for (int t : plan->m_gp)
     if (t >= 0 && t < m.record.triangles)
       states[static_cast<size_t>(t)] = static_cast<char>(v1::TO_DO);
   for (const mission::InfeasibleTriangle& f : m.progress.infeasible)
@@ -138,8 +142,6 @@ void ViewFromLog(const mission::LoggedMission& m, const planner::Plan& plan, Mis
   for (int t : m.progress.covered) states[static_cast<size_t>(t)] = static_cast<char>(v1::COVERED);
   v->triangle_states = std::move(states);
   v->triangles_version = 1;
-  v->infeasible = m.progress.infeasible;
-  v->known_obstacles = m.progress.obstacles;
 }
 
 template <typename F>
@@ -367,7 +369,7 @@ std::shared_ptr<Session> ServiceState::FromLog(const std::string& token) {
   } catch (const std::exception& e) {
     throw RpcError(v1::DATA_LOSS, "mission " + token + ": its logged plan: " + e.what());
   }
-  ViewFromLog(*m, *s->plan, &s->view);
+  ViewFromLog(*m, s->plan.get(), &s->view);
   return s;
 }
 
@@ -940,7 +942,7 @@ void ServiceState::Register(Dispatcher* d) {
         } catch (const mission::MissionLogError& e) {
           throw RpcError(v1::DATA_LOSS, e.what());
         }
-        ViewFromLog(*m, *plan, &session->view);
+        ViewFromLog(*m, plan.get(), &session->view);
         session->view.done = false;
         session->view.end.clear();
         session->view.triangles_version = 0;  // the executive's refresh takes over
@@ -1184,14 +1186,7 @@ void ServiceState::Register(Dispatcher* d) {
         for (const mission::LoggedMission& m : logged) {
           if (listed.count(m.record.id)) continue;  // in memory: its view is newer
           MissionView v;
-          v.method = m.record.method;
-          v.scene = m.record.scene;
-          v.simulated = m.record.simulated;
-          v.done = m.done;
-          v.segment = m.progress.segment;
-          v.segments = m.record.segments;
-          v.coverage_gp_pct = m.totals.coverage_gp_pct;
-          v.photos = m.progress.photos;
+          ViewFromLog(m, nullptr, &v);
           add(m.record.id, v, m.State());
         }
       });

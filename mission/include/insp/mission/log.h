@@ -40,7 +40,8 @@ struct MissionRecord {
   std::string plan_json;
   geometry::Vec3 home = geometry::Vec3::Zero();
   int triangles = 0, segments = 0;
-  std::string damaged;  // read back: why this record could not be read (else empty)
+  // Read back: the end End() recorded (empty: none), why the record could not be read.
+  std::string end, damaged;
 };
 
 /// A mission's coverage and score at some moment.
