@@ -26,7 +26,7 @@ insp::test::Daemon& Server() {
   static insp::test::Daemon d(
       "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
       "pub_endpoint: tcp://127.0.0.1:*\nmax_sessions_per_client: 2\n"
-      "max_in_flight_per_session: 1\nmax_mesh_triangles: 200\n");
+      "max_in_flight_per_session: 1\nmax_mesh_triangles: 200\nsolver_hosts: 1\n");
   return d;
 }
 
@@ -135,32 +135,38 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
   insp::client::LoadScene(rpc, "cube");
   v1::StartReply started;
   rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
-  // Four at once on one DEALER: the first (the cold MPC solve, milliseconds) holds the
-  // session while the others arrive.
+  // The first Step is held in flight by freezing the solver host (its MPC solve waits for
+  // the host's reply) while three more of the same session arrive: they are refused at once.
+  const std::vector<pid_t> hosts = insp::test::ChildrenOf(Server().pid());
+  ASSERT_EQ(hosts.size(), 1u);
+  insp::test::Frozen frozen(hosts);
   zmq::context_t context;
   zmq::socket_t dealer(context, zmq::socket_type::dealer);
   dealer.connect(Server().endpoint());
   for (int i = 0; i < 4; ++i)
     dealer.send(zmq::buffer(StepEnvelope(started.session(), "p-" + std::to_string(i), started, 0.0)
                                 .SerializeAsString()));
-  dealer.set(zmq::sockopt::rcvtimeo, 30000);
+  dealer.set(zmq::sockopt::rcvtimeo, 20000);
   int ok = 0, refused = 0;
   std::string refused_id;
   for (int i = 0; i < 4; ++i) {
+    if (i == 3) frozen.Release();  // three refusals came back: let the first one finish
     zmq::message_t m;
-    ASSERT_TRUE(dealer.recv(m));
+    ASSERT_TRUE(dealer.recv(m)) << "reply " << i << " did not come";
     v1::ReplyEnvelope reply;
     ASSERT_TRUE(reply.ParseFromArray(m.data(), static_cast<int>(m.size())));
-    if (reply.code() == v1::OK) ++ok;
+    if (reply.code() == v1::OK) {
+      ++ok;
+      EXPECT_EQ(i, 3) << "the held Step answered before its solver host was let go";
+    }
     if (reply.code() == v1::RESOURCE_EXHAUSTED) {
       ++refused;
       refused_id = reply.request_id();
       EXPECT_NE(reply.message().find("max_in_flight_per_session"), std::string::npos);
     }
   }
-  EXPECT_GE(ok, 1);
-  EXPECT_GE(refused, 1);
-  EXPECT_EQ(ok + refused, 4);
+  EXPECT_EQ(ok, 1);
+  EXPECT_EQ(refused, 3);
   // The refused request, retried with its id, runs now (a refusal is not cached).
   ASSERT_FALSE(refused_id.empty());
   dealer.send(

@@ -184,6 +184,45 @@ TEST(Inspectord, ARetriedStepIsAnsweredFromTheCacheNotRunTwice) {
   EXPECT_NE(a.solve_time_s(), b.solve_time_s());  // a new request is run
 }
 
+// A client that timed out resends on a fresh socket (Lazy Pirate) while the first copy is
+// still being served: the copy waits for that reply instead of running the Step again.
+TEST(Inspectord, ARetryArrivingWhileItsFirstCopyIsServedGetsItsReply) {
+  RpcClient rpc(Server().endpoint(), 20.0, 0);
+  v1::StartReply started;
+  const std::string session = StartMission(rpc, &started);
+  const std::vector<pid_t> hosts = insp::test::ChildrenOf(Server().pid());
+  ASSERT_FALSE(hosts.empty()) << "no solver host";
+  const std::string step = StepEnvelope(session, "held-1", started, 0.0).SerializeAsString();
+  zmq::context_t context;
+  zmq::socket_t first(context, zmq::socket_type::dealer), retry(context, zmq::socket_type::dealer);
+  first.connect(Server().endpoint());
+  retry.connect(Server().endpoint());
+  first.set(zmq::sockopt::rcvtimeo, 20000);
+  retry.set(zmq::sockopt::rcvtimeo, 20000);
+  insp::test::Frozen frozen(hosts);  // the Step's MPC solve waits for its host
+  first.send(zmq::buffer(step));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  retry.send(zmq::buffer(step));
+  // The session's two requests in flight (max_in_flight_per_session 2) hold two of the four
+  // workers; everyone else is still served.
+  RpcClient other(Server().endpoint(), 5.0, 0);
+  v1::HealthCheckReply h;
+  other.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
+  EXPECT_EQ(h.status(), v1::HealthCheckReply::SERVING);
+  zmq::message_t early;
+  EXPECT_FALSE(retry.recv(early, zmq::recv_flags::dontwait)) << "answered before the first";
+  frozen.Release();
+  zmq::message_t a, b;
+  ASSERT_TRUE(first.recv(a));
+  ASSERT_TRUE(retry.recv(b));
+  v1::ReplyEnvelope ra, rb;
+  ASSERT_TRUE(ra.ParseFromArray(a.data(), static_cast<int>(a.size())));
+  ASSERT_TRUE(rb.ParseFromArray(b.data(), static_cast<int>(b.size())));
+  EXPECT_EQ(ra.code(), v1::OK) << ra.message();
+  // Byte-identical, measured solve time included: the MPC solved once.
+  EXPECT_EQ(ra.SerializeAsString(), rb.SerializeAsString());
+}
+
 TEST(Inspectord, TheWebSocketEndpointAnswersHealthOverZws2) {
   ZwsClient ws(Server().ws_endpoint());
   ws.Send(0, "");  // our routing id: none

@@ -62,6 +62,44 @@ inline int Wait(pid_t pid) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+// The processes whose parent is `parent` (from /proc/PID/stat), e.g. inspectord's solver hosts.
+inline std::vector<pid_t> ChildrenOf(pid_t parent) {
+  std::vector<pid_t> children;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(entry.path() / "stat");
+    std::string stat;
+    std::getline(in, stat);
+    const size_t end = stat.rfind(')');  // the command name may hold spaces and parentheses
+    if (end == std::string::npos) continue;
+    char state = 0;
+    int ppid = 0;
+    if (std::sscanf(stat.c_str() + end + 1, " %c %d", &state, &ppid) == 2 && ppid == parent)
+      children.push_back(static_cast<pid_t>(std::stoi(name)));
+  }
+  return children;
+}
+
+// Processes stopped (SIGSTOP) while this lives, e.g. inspectord's solver hosts to hold a Step
+// in flight deterministically; continued when it goes or on Release.
+class Frozen {
+ public:
+  explicit Frozen(std::vector<pid_t> pids) : pids_(std::move(pids)) {
+    for (pid_t p : pids_) kill(p, SIGSTOP);
+  }
+  ~Frozen() { Release(); }
+  Frozen(const Frozen&) = delete;
+  Frozen& operator=(const Frozen&) = delete;
+  void Release() {
+    for (pid_t p : pids_) kill(p, SIGCONT);
+    pids_.clear();
+  }
+
+ private:
+  std::vector<pid_t> pids_;
+};
+
 // inspectord with a given config, killed at the end; its endpoints from its first lines.
 class Daemon {
  public:
@@ -107,6 +145,7 @@ class Daemon {
   const std::string& endpoint() const { return endpoint_; }
   const std::string& ws_endpoint() const { return ws_endpoint_; }
   const std::string& pub_endpoint() const { return pub_endpoint_; }
+  pid_t pid() const { return pid_; }
   // kill -9, as a crash or a power cut would: nothing is flushed or closed.
   void Kill() {
     kill(pid_, SIGKILL);

@@ -258,33 +258,39 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
                       "api_version " + std::to_string(request.api_version()) +
                           " is not supported (this server speaks 1)");
   }
-  std::string cached;
-  if (!request.session().empty() &&
-      state.CachedReply(request.session(), request.request_id(), &cached))
-    return cached;  // a retry: the same reply, the request is not run twice
   v1::ReplyEnvelope reply;
   reply.set_request_id(request.request_id());
   CallContext context{request.session(), request.request_id(), client, {}};
+  std::string out;
+  ServiceState::Served served;
   try {
-    // At most max_in_flight_per_session of a session's requests hold workers at once.
+    // At most max_in_flight_per_session of a session's requests hold workers at once (a
+    // retry waiting for its first copy's reply too).
     const auto admitted = state.Admit(request.session());
-    reply.set_payload(dispatcher.Call(request.method(), request.payload(), context));
-    reply.set_code(v1::OK);
-  } catch (const RpcError& e) {
+    if (state.Begin(request.session(), request.request_id(), &served, &out))
+      return out;  // a retry: the same reply, the request is not run twice
+    try {
+      reply.set_payload(dispatcher.Call(request.method(), request.payload(), context));
+      reply.set_code(v1::OK);
+    } catch (const RpcError& e) {
+      reply.set_code(e.code());
+      reply.set_message(ValidUtf8(e.what()));
+    } catch (const std::exception& e) {
+      reply.set_code(v1::INTERNAL);
+      reply.set_message(ValidUtf8(std::string("internal error: ") + e.what()));
+    }
+    out = reply.SerializeAsString();
+    // Not a transient refusal: the retry of a request refused for load must run.
+    state.Finish(served, out, reply.code() != v1::RESOURCE_EXHAUSTED);
+  } catch (const RpcError& e) {  // refused by Admit: nothing began
     reply.set_code(e.code());
     reply.set_message(ValidUtf8(e.what()));
-  } catch (const std::exception& e) {
-    reply.set_code(v1::INTERNAL);
-    reply.set_message(ValidUtf8(std::string("internal error: ") + e.what()));
+    out = reply.SerializeAsString();
   }
   if (reply.code() == v1::OK && !context.telemetry.empty()) {
     *topic = "telemetry." + request.session();
     *telemetry = context.telemetry;
   }
-  std::string out = reply.SerializeAsString();
-  // Not a transient refusal: the retry of a request refused for load must run.
-  if (!request.session().empty() && reply.code() != v1::RESOURCE_EXHAUSTED)
-    state.CacheReply(request.session(), request.request_id(), out);
   return out;
 }
 
@@ -543,27 +549,37 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
   });
 }
 
-bool ServiceState::CachedReply(const std::string& session, const std::string& request_id,
-                               std::string* reply) {
-  const std::shared_ptr<Session> s = request_id.empty() ? nullptr : SessionIfAny(session);
-  if (!s) return false;
-  std::lock_guard<std::mutex> lock(s->mutex);
-  for (const auto& [id, r] : s->replies) {
+bool ServiceState::Begin(const std::string& session, const std::string& request_id, Served* served,
+                         std::string* reply) {
+  served->session = request_id.empty() ? nullptr : SessionIfAny(session);
+  served->request_id = request_id;
+  if (!served->session) return false;
+  Session& s = *served->session;
+  std::unique_lock<std::mutex> lock(s.replies_mutex);
+  s.replies_ready.wait(lock, [&] { return s.serving.count(request_id) == 0; });
+  for (const auto& [id, r] : s.replies) {
     if (id == request_id) {
       *reply = r;
+      served->session = nullptr;  // nothing to finish
       return true;
     }
   }
+  s.serving.insert(request_id);
   return false;
 }
 
-void ServiceState::CacheReply(const std::string& session, const std::string& request_id,
-                              const std::string& reply) {
-  const std::shared_ptr<Session> s = request_id.empty() ? nullptr : SessionIfAny(session);
-  if (!s) return;
-  std::lock_guard<std::mutex> lock(s->mutex);
-  s->replies.emplace_back(request_id, reply);
-  if (s->replies.size() > kRepliesPerSession) s->replies.pop_front();
+void ServiceState::Finish(const Served& served, const std::string& reply, bool keep) {
+  if (!served.session) return;
+  Session& s = *served.session;
+  {
+    std::lock_guard<std::mutex> lock(s.replies_mutex);
+    s.serving.erase(served.request_id);
+    if (keep) {
+      s.replies.emplace_back(served.request_id, reply);
+      if (s.replies.size() > kRepliesPerSession) s.replies.pop_front();
+    }
+  }
+  s.replies_ready.notify_all();
 }
 
 std::shared_ptr<const planner::Plan> ServiceState::PlanFor(

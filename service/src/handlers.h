@@ -4,11 +4,13 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <list>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -63,8 +65,13 @@ struct Session {
   Clock::time_point last_used;
   std::string client;             // who started it (max_sessions_per_client)
   std::atomic<int> in_flight{0};  // its requests being served now
-  // Replies of recent requests by request_id: a retried request gets the same reply.
+  // Replies of recent requests by request_id: a retried request gets the same reply, and a
+  // retry arriving while its first copy is still served waits for that reply. Not under
+  // `mutex`: a request refused or answered from here never waits for a Step being served.
+  std::mutex replies_mutex;
+  std::condition_variable replies_ready;
   std::list<std::pair<std::string, std::string>> replies;
+  std::set<std::string> serving;  // request ids being served now
   std::mutex view_mutex;
   MissionView view;
   // Server-simulated missions: the thread flying it, asked to stop by `stop`.
@@ -83,10 +90,17 @@ class ServiceState {
   explicit ServiceState(const ServerConfig& config);
   void Register(Dispatcher* d);
 
-  /// The reply cached for a retried request of a session (empty when none).
-  bool CachedReply(const std::string& session, const std::string& request_id, std::string* reply);
-  void CacheReply(const std::string& session, const std::string& request_id,
-                  const std::string& reply);
+  /// A request of a session being served, from Begin to Finish.
+  struct Served {
+    std::shared_ptr<Session> session;  // null: no session or no request id, nothing cached
+    std::string request_id;
+  };
+  /// True with the earlier reply when `request_id` of `session` was answered before (waiting
+  /// for it while its first copy is served); else marks it served and returns false.
+  bool Begin(const std::string& session, const std::string& request_id, Served* served,
+             std::string* reply);
+  /// Ends what Begin marked; `keep`: the reply is what a retry gets (else a retry runs again).
+  void Finish(const Served& served, const std::string& reply, bool keep);
   /// Counts a request of `session` in flight until the returned token goes; RESOURCE_EXHAUSTED
   /// past max_in_flight_per_session (nothing is counted for no session or an unknown one).
   std::shared_ptr<void> Admit(const std::string& session);
@@ -141,11 +155,11 @@ class ServiceState {
     std::string data;
     Clock::time_point last_used;
   };
-  std::map<std::string, Upload> uploads_;  // UploadPart, by upload_id
-  std::mutex plan_mutex_;                  // one default plan computation at a time
-  std::mutex resume_mutex_;                // one Resume at a time
-  std::mutex admission_mutex_;             // Reserve
-  int starting_ = 0;                       // missions reserved, not registered yet
+  std::map<std::string, Upload> uploads_;   // UploadPart, by upload_id
+  std::mutex plan_mutex_;                   // one default plan computation at a time
+  std::mutex resume_mutex_;                 // one Resume at a time
+  std::mutex admission_mutex_;              // Reserve
+  int starting_ = 0;                        // missions reserved, not registered yet
   std::map<std::string, int> starting_of_;  // the same per client
 };
 
