@@ -7,9 +7,14 @@ rm -rf "$work" && mkdir -p "$work"
 "$daemon" --endpoint "tcp://127.0.0.1:*" >"$work/daemon.log" 2>&1 &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null || true; wait $pid 2>/dev/null || true' EXIT
-for _ in $(seq 50); do grep -q "listening on" "$work/daemon.log" && break; sleep 0.1; done
-ep=$(sed -n 's/^inspectord listening on //p' "$work/daemon.log")
 fail() { echo "FAIL: $*"; exit 1; }
+for _ in $(seq 600); do  # up to 60 s: its solver hosts start first, slower on a loaded machine
+  grep -q "listening on" "$work/daemon.log" && break
+  kill -0 $pid 2>/dev/null || fail "inspectord exited: $(cat "$work/daemon.log")"
+  sleep 0.1
+done
+ep=$(sed -n 's/^inspectord listening on //p' "$work/daemon.log")
+[ -n "$ep" ] || fail "inspectord did not start in 60 s: $(cat "$work/daemon.log")"
 
 out=$("$insp" plan cube --server "$ep" --out "$work/plan.json")
 echo "$out"

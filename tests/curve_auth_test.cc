@@ -49,8 +49,10 @@ Daemon& Server() {
   return d;
 }
 
-bool Answers(const std::string& endpoint, const CurveKeys& keys) {
-  RpcClient rpc(endpoint, 1.5, 0, keys);
+// A refused client gets no reply at all (ZAP drops it): 1.5 s tells; an allowed one is given
+// time enough for a loaded machine.
+bool Answers(const std::string& endpoint, const CurveKeys& keys, double timeout_s = 1.5) {
+  RpcClient rpc(endpoint, timeout_s, 0, keys);
   try {
     v1::HealthCheckReply h;
     rpc.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
@@ -75,12 +77,12 @@ TEST(Curve, KeyFilesFromInspKeysNewAreValidAndTheSecretIsPrivate) {
 
 TEST(Curve, AnAllowedClientIsServedOthersGetNothing) {
   const std::string endpoint = Server().endpoint();
-  EXPECT_TRUE(Answers(endpoint, LoadCurveKeys(Key("server.pub"), Key("alice.key"))));
+  EXPECT_TRUE(Answers(endpoint, LoadCurveKeys(Key("server.pub"), Key("alice.key")), 30.0));
   EXPECT_FALSE(Answers(endpoint, LoadCurveKeys(Key("server.pub"), Key("mallory.key"))));
   EXPECT_FALSE(Answers(endpoint, {}));  // plain, no CURVE
   // The right client with a wrong idea of the server's key does not get in either.
   EXPECT_FALSE(Answers(endpoint, LoadCurveKeys(Key("mallory.pub"), Key("alice.key"))));
-  EXPECT_TRUE(Answers(endpoint, LoadCurveKeys(Key("server.pub"), Key("alice.key"))));
+  EXPECT_TRUE(Answers(endpoint, LoadCurveKeys(Key("server.pub"), Key("alice.key")), 30.0));
 }
 
 TEST(Curve, BrowsersStillReachTheWebSocketEndpoint) {

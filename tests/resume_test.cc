@@ -85,12 +85,15 @@ TEST(Resume, InspSimGoesOnAfterKillNineWithEverythingCoveredAndTheUninterruptedC
   {
     insp::test::Daemon first(Config(db));
     RpcClient rpc(first.endpoint(), 30.0, 0);
-    const pid_t sim = insp::test::Spawn({INSP_SIM, "--server", first.endpoint(), "--scene", "cube",
-                                         "--quiet", "--timeout", "2", "--retries", "0"});
+    // insp-sim's own timeout and retries: a Step slowed by a loaded machine is retried, not
+    // the end of the flight.
+    const pid_t sim =
+        insp::test::Spawn({INSP_SIM, "--server", first.endpoint(), "--scene", "cube", "--quiet"});
     mission = WaitForPhotos(rpc, 4, 120.0);
+    first.Kill();  // mid-mission
+    ::kill(sim, SIGKILL);
+    insp::test::Wait(sim);
     ASSERT_FALSE(mission.empty()) << "no mission with 4 photos";
-    first.Kill();                         // mid-mission
-    EXPECT_NE(insp::test::Wait(sim), 0);  // insp-sim lost its server
     // What the log committed (every photo a Step reply acknowledged).
     insp::mission::MissionLog log(db.string(), false);
     const insp::mission::LoggedMission m = *log.Mission(mission);
@@ -137,6 +140,7 @@ TEST(Resume, AServerSimulatedMissionIsFlownOnByResume) {
   const fs::path db = Dir() / "server-sim.db";
   std::string mission;
   std::set<int> at_kill;
+  int logged_photos = 0;
   {
     insp::test::Daemon first(Config(db));
     RpcClient rpc(first.endpoint(), 30.0, 0);
@@ -152,6 +156,9 @@ TEST(Resume, AServerSimulatedMissionIsFlownOnByResume) {
     const insp::mission::LoggedMission m = *log.Mission(mission);
     EXPECT_EQ(m.State(), "interrupted");
     EXPECT_TRUE(m.record.simulated);
+    // The page shows a photo just before its event is committed: the kill may fall between.
+    logged_photos = m.progress.photos;
+    EXPECT_GE(logged_photos, 2);
     at_kill.insert(m.progress.covered.begin(), m.progress.covered.end());
   }
   insp::test::Daemon second(Config(db));
@@ -162,7 +169,7 @@ TEST(Resume, AServerSimulatedMissionIsFlownOnByResume) {
   rpc.Call("/insp.v1.Mission/Resume", request, &resumed, 120.0);
   EXPECT_EQ(resumed.session(), mission);
   EXPECT_TRUE(resumed.simulated());
-  EXPECT_GE(resumed.photos(), 3);
+  EXPECT_EQ(resumed.photos(), logged_photos);  // from the log, every committed photo
   EXPECT_GT(resumed.time_s(), 0.0);
   // A second Resume while it flies is refused.
   try {

@@ -1,6 +1,7 @@
 #include "insp/geometry/world.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -16,12 +17,14 @@ namespace fs = std::filesystem;
 class WorldFile : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::path(::testing::TempDir()) / "world_test";
+    // Its own directory: ctest runs each case as its own process, two at a time.
+    dir_ = fs::path(::testing::TempDir()) / ("world_test-" + std::to_string(::getpid()));
     fs::create_directories(dir_);
     // The cube in millimetres, as a user's CAD export would be.
     const TriangleMesh cube = MakeCubeMesh(Vec3(-2500, -2500, 0), 5000, 4);
     WriteMeshFile(cube, (dir_ / "cube_mm.stl").string());
   }
+  void TearDown() override { fs::remove_all(dir_); }
   std::string Write(const std::string& name, const std::string& text) {
     const std::string path = (dir_ / name).string();
     std::ofstream(path) << text;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <mutex>
 #include <thread>
@@ -64,6 +65,9 @@ TEST(MpcController, PointToPointStepSettlesWithoutOvershoot) {
 // starved one must be good again.
 TEST(MpcController, ASolveStarvedOfItsBudgetByTheIpoptLockDoesNotBreakTheNextOnes) {
   MpcOptions o;
+  // Budgets no loaded machine reaches, but for the one solve starved on purpose.
+  o.time_budget_s = 1.0;
+  o.cold_time_budget_s = 5.0;
   MpcController c(o, nullptr, {});
   c.SetTarget(Vector3d(3.0, 0.0, 5.0));
   State x = State::Zero();
@@ -74,8 +78,14 @@ TEST(MpcController, ASolveStarvedOfItsBudgetByTheIpoptLockDoesNotBreakTheNextOne
   x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
   {
     std::unique_lock<std::mutex> lock(internal::IpoptMutex());
-    std::thread starved([&] { u = c.Solve(x, &s); });
-    std::this_thread::sleep_for(std::chrono::duration<double>(3.0 * o.time_budget_s));
+    std::atomic<bool> asked{false};
+    std::thread starved([&] {
+      c.LimitNextBudget(0.05);
+      asked = true;
+      u = c.Solve(x, &s);
+    });
+    while (!asked) std::this_thread::yield();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // 4 budgets
     lock.unlock();
     starved.join();
   }

@@ -519,12 +519,13 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
     try {
       const auto observe = [&](const mission::Executive& e, const mission::Simulator& sim,
                                const mission::Command& cmd) {
+        // Committed first: what viewers see of a mission is in its log.
+        LogEvents(*s, e.pending_events(), logged);
+        logged = e.pending_events().size();
         {
           std::lock_guard<std::mutex> lock(s->view_mutex);
           Observe(e, sim.time(), sim.state(), cmd, &s->view);
         }
-        LogEvents(*s, e.pending_events(), logged);
-        logged = e.pending_events().size();
         if (speed > 0.0) {  // paced: simulated time runs `speed` times the wall clock
           const auto due =
               wall_start + std::chrono::duration_cast<Clock::duration>(
