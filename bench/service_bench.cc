@@ -4,10 +4,16 @@
 // simulator. Writes JSON:
 //   build/bin/insp-bench-service --json FILE [--missions 1,4,16,32] [--seconds 20]
 //       [--solver-hosts 0,2] [--max-missions 16] [--health 2000] [--flat-out]
+//       [--stagger S] [--trace FILE.csv]
 // Rows: {"what": "health", median/p99 ms}; {"what": "missions", solver_hosts, missions,
 // admitted / refused (RESOURCE_EXHAUSTED past max_missions, with the reason), per-mission
 // step rate (Hz) min/median, Step latency median/p90/p99/max ms, photo steps' p99, the
-// first step's max, server + solver host RSS idle/peak (MB), "sustains_20hz"}.
+// first 2 s' p99 and after, the p99 while all N fly at once (all_flying_*), the MPC solve's
+// median/p99, what a slow solve costs (fallback and budget-hit steps, collisions, photos,
+// the lowest coverage), server + solver host RSS idle/peak (MB), "sustains_20hz"}.
+// By default all missions take off at the same instant and, flying the same plan, make the
+// same manoeuvres at the same instants (the worst case); --stagger spaces take-offs as a
+// fleet launched one drone after another would be.
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -15,6 +21,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -41,6 +48,8 @@ namespace v1 = insp::v1;
 
 using insp::bench::Percentile;
 
+const Clock::time_point kEpoch = Clock::now();  // the trace's time origin
+
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
 struct MissionStats {
@@ -48,6 +57,13 @@ struct MissionStats {
   std::vector<double> photo_ms, first_ms;   // Steps that report a photo; the first Step
   std::string refused;                      // Start's RESOURCE_EXHAUSTED, if it was
   std::vector<double> start_ms, steady_ms;  // Steps of the first warmup_s, and after
+  std::vector<double> solve_ms;             // the MPC solve of each Step (StepReply)
+  // What a cheaper solve must not cost: commands from a fallback (no usable solve this
+  // period), collisions in the simulator, photos taken, coverage of M_gp at the end.
+  int fallbacks = 0, budget_hits = 0, collisions = 0, photos = 0;
+  double coverage_gp_pct = 0.0;
+  // Each Step: when it was sent (s since the program started), latency and solve ms, photo.
+  std::vector<std::array<double, 4>> trace;
   double rate_hz = 0.0;
 };
 
@@ -59,7 +75,8 @@ struct MissionStats {
 constexpr double warmup_s = 2.0;
 
 MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double phase,
-                 const std::shared_ptr<const insp::geometry::World>& truth) {
+                 double delay_s, const std::shared_ptr<const insp::geometry::World>& truth) {
+  std::this_thread::sleep_for(std::chrono::duration<double>(delay_s));  // its take-off time
   insp::client::RpcClient rpc(endpoint, 30.0, 0);
   v1::StartRequest start;
   start.set_method(v1::P2P);
@@ -107,9 +124,19 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
     const double ms = Ms(Clock::now() - a);
     s.latency_ms.push_back(ms);
     s.overhead_ms.push_back(ms - 1e3 * reply.solve_time_s());
+    s.solve_ms.push_back(1e3 * reply.solve_time_s());
+    s.trace.push_back({std::chrono::duration<double>(a - kEpoch).count(), ms,
+                       1e3 * reply.solve_time_s(), reports_photo ? 1.0 : 0.0});
     if (reports_photo) s.photo_ms.push_back(ms);
     (sim.time() < warmup_s ? s.start_ms : s.steady_ms).push_back(ms);
     if (steps == 0) s.first_ms.push_back(ms);
+    const std::string& status = reply.solve_status();
+    if (status.find("shifted previous plan") != std::string::npos ||
+        status.find("hovering") != std::string::npos)
+      ++s.fallbacks;
+    if (status.rfind("time budget hit", 0) == 0) ++s.budget_hits;
+    if (reply.take_photo()) ++s.photos;
+    s.coverage_gp_pct = reply.coverage_gp_pct();
     ++steps;
     if (reply.done()) break;
     if (reply.take_photo()) {
@@ -125,6 +152,7 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
     sim.Advance(started.period_s());
   }
   s.rate_hz = steps / std::chrono::duration<double>(Clock::now() - t0).count();
+  s.collisions = sim.collisions();
   v1::StopReply stopped;
   rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
   return s;
@@ -223,6 +251,16 @@ int main(int argc, char** argv) {
   app.add_option("--workers", workers, "inspectord's workers")->capture_default_str();
   app.add_flag("--phase-locked", locked,
                "every mission steps at the same instant (by default their periods are spread)");
+  double stagger_s = 0.0;
+  app.add_option("--stagger", stagger_s,
+                 "seconds between the missions' starts (0: all start at once and, flying the "
+                 "same plan, do the same manoeuvres at the same instants)")
+      ->check(CLI::Range(0.0, 60.0))
+      ->capture_default_str();
+  std::string trace_file;
+  app.add_option("--trace", trace_file,
+                 "write every Step (solver_hosts, missions, mission, wall_s, latency_ms, "
+                 "solve_ms, photo) to this CSV file");
   app.add_option("--inspectord", inspectord_binary, "the server (default: next to this program)");
   CLI11_PARSE(app, argc, argv);
   std::string binary = inspectord_binary;
@@ -230,6 +268,12 @@ int main(int argc, char** argv) {
     binary = std::filesystem::read_symlink("/proc/self/exe").parent_path() / "inspectord";
   nlohmann::json rows = nlohmann::json::array();
   const auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld("cube"));
+  std::ofstream trace;
+  if (!trace_file.empty()) {
+    trace.open(trace_file);
+    if (!trace) throw std::runtime_error("cannot write " + trace_file);
+    trace << "solver_hosts,missions,mission,wall_s,latency_ms,solve_ms,photo\n";
+  }
   for (int hosts : solver_hosts) {
     Inspectord server(binary, hosts, max_missions, workers);
     const std::string endpoint = server.endpoint();
@@ -268,14 +312,20 @@ int main(int argc, char** argv) {
       for (int i = 0; i < n; ++i)
         pilots.emplace_back([&, i] {
           const double phase = locked ? 0.0 : static_cast<double>(i) / n;
-          stats[static_cast<size_t>(i)] = Fly(endpoint, seconds, !flat_out, phase, truth);
+          stats[static_cast<size_t>(i)] =
+              Fly(endpoint, seconds, !flat_out, phase, i * stagger_s, truth);
         });
       for (std::thread& t : pilots) t.join();
       flying = false;
       memory.join();
-      std::vector<double> latency, overhead, rates, photo, first, start, steady;
-      int refused = 0;
+      std::vector<double> latency, overhead, rates, photo, first, start, steady, solve;
+      int refused = 0, fallbacks = 0, budget_hits = 0, collisions = 0, photos = 0;
+      std::vector<double> coverage;
       std::string reason;
+      for (size_t i = 0; i < stats.size() && trace; ++i)
+        for (const auto& [wall_s, ms, solve_ms, photo_step] : stats[i].trace)
+          trace << hosts << ',' << n << ',' << i << ',' << wall_s << ',' << ms << ',' << solve_ms
+                << ',' << photo_step << '\n';
       for (const MissionStats& s : stats) {
         if (!s.refused.empty()) {
           ++refused;
@@ -288,38 +338,68 @@ int main(int argc, char** argv) {
         first.insert(first.end(), s.first_ms.begin(), s.first_ms.end());
         start.insert(start.end(), s.start_ms.begin(), s.start_ms.end());
         steady.insert(steady.end(), s.steady_ms.begin(), s.steady_ms.end());
+        solve.insert(solve.end(), s.solve_ms.begin(), s.solve_ms.end());
+        fallbacks += s.fallbacks, budget_hits += s.budget_hits, collisions += s.collisions;
+        photos += s.photos;
+        coverage.push_back(s.coverage_gp_pct);
         rates.push_back(s.rate_hz);
       }
+      // The Steps sent while every admitted mission was flying (between the last first Step
+      // and the first last Step): the load of all N at once, without take-offs and landings
+      // outside it.
+      double all_from = 0.0, all_to = 1e300;
+      for (const MissionStats& s : stats) {
+        if (s.trace.empty()) continue;
+        all_from = std::max(all_from, s.trace.front()[0]);
+        all_to = std::min(all_to, s.trace.back()[0]);
+      }
+      std::vector<double> all_flying;
+      for (const MissionStats& s : stats)
+        for (const auto& step : s.trace)
+          if (step[0] >= all_from && step[0] <= all_to) all_flying.push_back(step[1]);
       const double min_rate = rates.empty() ? 0.0 : *std::min_element(rates.begin(), rates.end());
       const double p99 = Percentile(latency, 0.99);
-      rows.push_back({{"what", "missions"},
-                      {"solver_hosts", hosts},
-                      {"missions", n},
-                      {"admitted", n - refused},
-                      {"refused", refused},
-                      {"refusal", reason},
-                      {"paced_20hz", !flat_out},
-                      {"phase_locked", locked},
-                      {"workers", workers},
-                      {"steps", latency.size()},
-                      {"min_rate_hz", min_rate},
-                      {"median_rate_hz", Percentile(rates, 0.5)},
-                      {"step_latency_median_ms", Percentile(latency, 0.5)},
-                      {"step_latency_p90_ms", Percentile(latency, 0.9)},
-                      {"step_latency_p99_ms", p99},
-                      {"step_latency_max_ms",
-                       latency.empty() ? 0.0 : *std::max_element(latency.begin(), latency.end())},
-                      {"photo_step_p99_ms", Percentile(photo, 0.99)},
-                      {"start_p99_ms", Percentile(start, 0.99)},  // the first 2 s
-                      {"steady_median_ms", Percentile(steady, 0.5)},
-                      {"steady_p99_ms", Percentile(steady, 0.99)},
-                      {"first_step_max_ms",
-                       first.empty() ? 0.0 : *std::max_element(first.begin(), first.end())},
-                      {"step_overhead_median_ms", Percentile(overhead, 0.5)},
-                      {"step_overhead_p99_ms", Percentile(overhead, 0.99)},
-                      {"server_rss_idle_mb", idle_kb / 1024.0},
-                      {"server_rss_peak_mb", peak_kb / 1024.0},
-                      {"sustains_20hz", !rates.empty() && min_rate >= 19.5 && p99 <= 50.0}});
+      rows.push_back(
+          {{"what", "missions"},
+           {"solver_hosts", hosts},
+           {"missions", n},
+           {"admitted", n - refused},
+           {"refused", refused},
+           {"refusal", reason},
+           {"paced_20hz", !flat_out},
+           {"phase_locked", locked},
+           {"stagger_s", stagger_s},
+           {"workers", workers},
+           {"steps", latency.size()},
+           {"min_rate_hz", min_rate},
+           {"median_rate_hz", Percentile(rates, 0.5)},
+           {"step_latency_median_ms", Percentile(latency, 0.5)},
+           {"step_latency_p90_ms", Percentile(latency, 0.9)},
+           {"step_latency_p99_ms", p99},
+           {"step_latency_max_ms",
+            latency.empty() ? 0.0 : *std::max_element(latency.begin(), latency.end())},
+           {"photo_step_p99_ms", Percentile(photo, 0.99)},
+           {"start_p99_ms", Percentile(start, 0.99)},  // the first 2 s
+           {"steady_median_ms", Percentile(steady, 0.5)},
+           {"steady_p99_ms", Percentile(steady, 0.99)},
+           {"all_flying_s", std::max(0.0, all_to - all_from)},
+           {"all_flying_steps", all_flying.size()},
+           {"all_flying_p99_ms", Percentile(all_flying, 0.99)},
+           {"first_step_max_ms",
+            first.empty() ? 0.0 : *std::max_element(first.begin(), first.end())},
+           {"solve_median_ms", Percentile(solve, 0.5)},
+           {"solve_p99_ms", Percentile(solve, 0.99)},
+           {"fallback_steps", fallbacks},
+           {"budget_hit_steps", budget_hits},
+           {"collisions", collisions},
+           {"photos_per_mission", rates.empty() ? 0.0 : double(photos) / rates.size()},
+           {"coverage_gp_pct_min",
+            coverage.empty() ? 0.0 : *std::min_element(coverage.begin(), coverage.end())},
+           {"step_overhead_median_ms", Percentile(overhead, 0.5)},
+           {"step_overhead_p99_ms", Percentile(overhead, 0.99)},
+           {"server_rss_idle_mb", idle_kb / 1024.0},
+           {"server_rss_peak_mb", peak_kb / 1024.0},
+           {"sustains_20hz", !rates.empty() && min_rate >= 19.5 && p99 <= 50.0}});
       std::cout << rows.back().dump() << std::endl;
     }
   }
