@@ -7,7 +7,7 @@ session_idle_s: 300
 max_message_bytes: 67108864
 max_sessions: 64
 max_sessions_per_client: 16    # a client: its CURVE key, else its address (one for all of loopback)
-max_in_flight_per_session: 2   # a session's requests being served at once
+max_in_flight_per_session: 2   # a session's Steps (and ReportObstacles) served at once; viewers not counted
 max_mesh_triangles: 5000000
 max_missions: 16               # flying at once; more get RESOURCE_EXHAUSTED (bench: 16 on 2 cores)
 solver_hosts: -1               # MPC solver processes: -1 one per core, 0 in the server process

@@ -150,7 +150,15 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
   int ok = 0, refused = 0;
   std::string refused_id;
   for (int i = 0; i < 4; ++i) {
-    if (i == 3) frozen.Release();  // three refusals came back: let the first one finish
+    if (i == 3) {
+      // A viewer of the mission is neither refused nor kept waiting by the Step held.
+      RpcClient viewer(Server().endpoint(), 20.0, 0);
+      viewer.set_session(started.session());
+      v1::WatchReply w;
+      viewer.Call("/insp.v1.Mission/Watch", v1::WatchRequest{}, &w);
+      EXPECT_FALSE(w.done());
+      frozen.Release();  // three refusals came back: let the first one finish
+    }
     zmq::message_t m;
     ASSERT_TRUE(dealer.recv(m)) << "reply " << i << " did not come";
     v1::ReplyEnvelope reply;

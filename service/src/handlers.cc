@@ -264,9 +264,13 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
   std::string out;
   ServiceState::Served served;
   try {
-    // At most max_in_flight_per_session of a session's requests hold workers at once (a
-    // retry waiting for its first copy's reply too).
-    const auto admitted = state.Admit(request.session());
+    // At most max_in_flight_per_session of a session's Steps and obstacle reports (those
+    // that wait for the session, a retry waiting for its first copy's reply too) hold
+    // workers at once. Viewers (Watch, Status, Report) never wait for a Step: not counted,
+    // so that watching a mission can never get its drone's Step refused.
+    const bool waits = request.method() == "/insp.v1.Mission/Step" ||
+                       request.method() == "/insp.v1.Mission/ReportObstacles";
+    const auto admitted = state.Admit(waits ? request.session() : std::string());
     if (state.Begin(request.session(), request.request_id(), &served, &out))
       return out;  // a retry: the same reply, the request is not run twice
     try {

@@ -103,6 +103,7 @@ class ServiceState {
   void Finish(const Served& served, const std::string& reply, bool keep);
   /// Counts a request of `session` in flight until the returned token goes; RESOURCE_EXHAUSTED
   /// past max_in_flight_per_session (nothing is counted for no session or an unknown one).
+  /// HandleRequest counts the requests that wait for the session (Step, ReportObstacles).
   std::shared_ptr<void> Admit(const std::string& session);
   /// Drops sessions idle for longer than the configured timeout.
   void ExpireSessions();

@@ -34,7 +34,7 @@ struct ServerConfig {
   // 20 Hz on 2 cores with 2 solver hosts.
   int max_missions = 16;
   int max_sessions_per_client = 16;    // a client: its CURVE key, else its address
-  int max_in_flight_per_session = 2;   // requests of one session being served at once
+  int max_in_flight_per_session = 2;   // Steps/ReportObstacles of one session served at once
   int max_mesh_triangles = 5'000'000;  // LoadMesh / LoadScene
   std::string scene;                   // loaded at start (empty: none until LoadScene)
   // CurveZMQ on the tcp endpoint: the server's key file (`insp keys new`), and the clients
