@@ -1,15 +1,19 @@
 #include "insp/mpc/solver_pool.h"
 
+#include <malloc.h>
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -20,6 +24,27 @@
 #include "solver_pool_internal.h"
 
 extern char** environ;
+
+namespace {
+// Set in a solver host: getrusage() answers zeros there (see below).
+std::atomic<bool> quiet_rusage{false};
+}  // namespace
+
+// Ipopt 3.11.9 reads getrusage() (its CpuTime and SysTime) at the start and end of every
+// timed task, dozens of times per iteration, for timing statistics this program never prints
+// and for max_cpu_time, which it does not use (a solve's budget is wall-clock time, checked in
+// the intermediate callback). This definition, in the executable, is the one the dynamic
+// linker binds Ipopt's calls to: in a solver host it answers zeros without a system call
+// (those calls were about 9 % of a host's CPU time, profiled under 16 missions); everywhere
+// else it is the system call. With the heap kept below: a host's CPU time per Step 25-30 %
+// lower under 16 missions (insp-bench-service, measured with and without).
+extern "C" int getrusage(int who, struct rusage* usage) noexcept {
+  if (quiet_rusage.load(std::memory_order_relaxed)) {
+    std::memset(usage, 0, sizeof *usage);
+    return 0;
+  }
+  return static_cast<int>(::syscall(SYS_getrusage, who, usage));
+}
 
 namespace insp::mpc {
 namespace {
@@ -561,6 +586,14 @@ bool RunSolverHostIfAsked(int argc, char** argv) {
   // died is started again from whichever thread found out).
   ::signal(SIGINT, SIG_IGN);  // Ctrl-C is for the server; it closes our pipe
   ::signal(SIGTERM, SIG_IGN);
+  quiet_rusage = true;
+  // Every solve allocates and frees the same few MB (Ipopt's vectors, MUMPS' work arrays):
+  // keep them in the heap instead of giving them back to the system after each solve and
+  // faulting them in again in the next (brk, munmap and page faults were ~10 % of a host's
+  // CPU time). A host's heap stays at its high-water mark, tens of MB.
+  ::mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  ::mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  ::mallopt(M_TOP_PAD, 16 << 20);
   std::map<uint64_t, HostMesh> meshes;
   std::map<uint64_t, HostController> controllers;
   std::string request;

@@ -5,7 +5,11 @@
 
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/resource.h>
 
+#include <time.h>
+
+#include <cerrno>
 #include <thread>
 
 #include "insp/geometry/scenes.h"
@@ -66,6 +70,29 @@ Trace Fly(int steps) {
     x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
   }
   return t;
+}
+
+// The pool's getrusage (it answers zeros in solver hosts for Ipopt's timing) is every caller's
+// in this program: outside a host it is the system call, for each `who`.
+TEST(SolverHosts, GetrusageOutsideAHostIsTheSystemCall) {
+  const auto thread_cpu_s = [] {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+  };
+  volatile double sink = 0.0;
+  while (thread_cpu_s() < 0.2) sink = sink + 1.0;  // 0.2 s of this thread's CPU time
+  for (int who : {RUSAGE_SELF, RUSAGE_THREAD}) {
+    rusage u{};
+    ASSERT_EQ(getrusage(who, &u), 0);
+    const double cpu_s = static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+                         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    EXPECT_GT(cpu_s, 0.15) << "who " << who;  // the kernel's accounting, to a few ticks
+    EXPECT_GT(u.ru_maxrss, 0) << "who " << who;
+  }
+  rusage u{};
+  EXPECT_EQ(getrusage(12345, &u), -1);  // an invalid `who`: the kernel's EINVAL
+  EXPECT_EQ(errno, EINVAL);
 }
 
 TEST(SolverHosts, GiveTheSameCommandsAsSolvingInProcess) {
