@@ -4,16 +4,19 @@
 // simulator. Writes JSON:
 //   build/bin/insp-bench-service --json FILE [--missions 1,4,16,32] [--seconds 20]
 //       [--solver-hosts 0,2] [--max-missions 16] [--health 2000] [--flat-out]
-//       [--stagger S] [--trace FILE.csv]
+//       [--take-off-spacing S] [--stagger S] [--trace FILE.csv]
 // Rows: {"what": "health", median/p99 ms}; {"what": "missions", solver_hosts, missions,
 // admitted / refused (RESOURCE_EXHAUSTED past max_missions, with the reason), per-mission
 // step rate (Hz) min/median, Step latency median/p90/p99/max ms, photo steps' p99, the
 // first 2 s' p99 and after, the p99 while all N fly at once (all_flying_*), the MPC solve's
 // median/p99, what a slow solve costs (fallback and budget-hit steps, collisions, photos,
 // the lowest coverage), server + solver host RSS idle/peak (MB), "sustains_20hz"}.
-// By default all missions take off at the same instant and, flying the same plan, make the
-// same manoeuvres at the same instants (the worst case); --stagger spaces take-offs as a
-// fleet launched one drone after another would be.
+// All missions are started at the same instant; flying the same plan, they would make the
+// same manoeuvres at the same instants. inspectord spaces their take-offs by
+// take_off_spacing_s (--take-off-spacing, default as deployed; 0 = all at once, the worst
+// case): the Steps of a mission held for its slot are not counted as flight Steps (latency,
+// rate of flight), take_off_wait_max_s says how long the last one waited. --stagger starts
+// the missions themselves that far apart, as a fleet launched one drone after another.
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -62,6 +65,7 @@ struct MissionStats {
   // period), collisions in the simulator, photos taken, coverage of M_gp at the end.
   int fallbacks = 0, budget_hits = 0, collisions = 0, photos = 0;
   double coverage_gp_pct = 0.0;
+  double held_s = 0.0;  // held at home for its take-off slot
   // Each Step: when it was sent (s since the program started), latency and solve ms, photo.
   std::vector<std::array<double, 4>> trace;
   double rate_hz = 0.0;
@@ -100,7 +104,8 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
   const auto t0 = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                      std::chrono::duration<double>(phase * started.period_s()));
   int steps = 0;
-  while (sim.time() < seconds) {
+  double held_s = 0.0;  // waiting for its take-off slot
+  while (sim.time() - held_s < seconds) {
     // Paced: one Step per period of wall-clock time, as a drone at 20 Hz sends them.
     if (paced) {
       std::this_thread::sleep_until(t0 +
@@ -122,14 +127,23 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
     const auto a = Clock::now();
     rpc.Call("/insp.v1.Mission/Step", step, &reply);
     const double ms = Ms(Clock::now() - a);
+    ++steps;
+    if (reply.solve_status().rfind("waiting to take off", 0) == 0) {
+      // Held at home for its take-off slot (take_off_spacing_s): a hover, no solve. Not a
+      // Step of the flight: counted apart, the flight's seconds start after it.
+      held_s += started.period_s();
+      sim.Command(insp::mpc::Input(reply.thrust_n(), reply.roll(), reply.pitch()), 0.0);
+      sim.Advance(started.period_s());
+      continue;
+    }
     s.latency_ms.push_back(ms);
     s.overhead_ms.push_back(ms - 1e3 * reply.solve_time_s());
     s.solve_ms.push_back(1e3 * reply.solve_time_s());
     s.trace.push_back({std::chrono::duration<double>(a - kEpoch).count(), ms,
                        1e3 * reply.solve_time_s(), reports_photo ? 1.0 : 0.0});
     if (reports_photo) s.photo_ms.push_back(ms);
-    (sim.time() < warmup_s ? s.start_ms : s.steady_ms).push_back(ms);
-    if (steps == 0) s.first_ms.push_back(ms);
+    (sim.time() - held_s < warmup_s ? s.start_ms : s.steady_ms).push_back(ms);
+    if (s.latency_ms.size() == 1) s.first_ms.push_back(ms);
     const std::string& status = reply.solve_status();
     if (status.find("shifted previous plan") != std::string::npos ||
         status.find("hovering") != std::string::npos)
@@ -137,7 +151,6 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
     if (status.rfind("time budget hit", 0) == 0) ++s.budget_hits;
     if (reply.take_photo()) ++s.photos;
     s.coverage_gp_pct = reply.coverage_gp_pct();
-    ++steps;
     if (reply.done()) break;
     if (reply.take_photo()) {
       insp::geometry::CameraPose pose;
@@ -153,6 +166,7 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
   }
   s.rate_hz = steps / std::chrono::duration<double>(Clock::now() - t0).count();
   s.collisions = sim.collisions();
+  s.held_s = held_s;
   v1::StopReply stopped;
   rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
   return s;
@@ -163,12 +177,14 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
 // inspectord as its own process (as deployed), on a free port; its memory from /proc.
 class Inspectord {
  public:
-  Inspectord(const std::string& binary, int solver_hosts, int max_missions, int workers) {
+  Inspectord(const std::string& binary, int solver_hosts, int max_missions, int workers,
+             double take_off_spacing_s) {
     config_ = "/tmp/insp-bench-service-" + std::to_string(::getpid()) + ".yaml";
     std::ofstream(config_) << "endpoint: tcp://127.0.0.1:*\nworkers: " << workers
                            << "\nheartbeat_ms: 0\n"
                            << "max_sessions_per_client: 64\nsolver_hosts: " << solver_hosts
-                           << "\nmax_missions: " << max_missions << "\n";
+                           << "\nmax_missions: " << max_missions
+                           << "\ntake_off_spacing_s: " << take_off_spacing_s << "\n";
     int fds[2];
     if (::pipe(fds) != 0) throw std::runtime_error("pipe");
     posix_spawn_file_actions_t actions;
@@ -251,6 +267,11 @@ int main(int argc, char** argv) {
   app.add_option("--workers", workers, "inspectord's workers")->capture_default_str();
   app.add_flag("--phase-locked", locked,
                "every mission steps at the same instant (by default their periods are spread)");
+  double take_off_spacing_s = 0.25;
+  app.add_option("--take-off-spacing", take_off_spacing_s,
+                 "inspectord's take_off_spacing_s (0: missions started together take off at once)")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
   double stagger_s = 0.0;
   app.add_option("--stagger", stagger_s,
                  "seconds between the missions' starts (0: all start at once and, flying the "
@@ -275,7 +296,7 @@ int main(int argc, char** argv) {
     trace << "solver_hosts,missions,mission,wall_s,latency_ms,solve_ms,photo\n";
   }
   for (int hosts : solver_hosts) {
-    Inspectord server(binary, hosts, max_missions, workers);
+    Inspectord server(binary, hosts, max_missions, workers, take_off_spacing_s);
     const std::string endpoint = server.endpoint();
     {
       insp::client::RpcClient rpc(endpoint, 10.0, 0);
@@ -320,6 +341,7 @@ int main(int argc, char** argv) {
       memory.join();
       std::vector<double> latency, overhead, rates, photo, first, start, steady, solve;
       int refused = 0, fallbacks = 0, budget_hits = 0, collisions = 0, photos = 0;
+      double held_max = 0.0;
       std::vector<double> coverage;
       std::string reason;
       for (size_t i = 0; i < stats.size() && trace; ++i)
@@ -341,6 +363,7 @@ int main(int argc, char** argv) {
         solve.insert(solve.end(), s.solve_ms.begin(), s.solve_ms.end());
         fallbacks += s.fallbacks, budget_hits += s.budget_hits, collisions += s.collisions;
         photos += s.photos;
+        held_max = std::max(held_max, s.held_s);
         coverage.push_back(s.coverage_gp_pct);
         rates.push_back(s.rate_hz);
       }
@@ -369,6 +392,8 @@ int main(int argc, char** argv) {
            {"paced_20hz", !flat_out},
            {"phase_locked", locked},
            {"stagger_s", stagger_s},
+           {"take_off_spacing_s", take_off_spacing_s},
+           {"take_off_wait_max_s", held_max},
            {"workers", workers},
            {"steps", latency.size()},
            {"min_rate_hz", min_rate},

@@ -42,8 +42,11 @@ insp_add_process_test(NAME service_socket_test TIMEOUT 300
                       TOOLS inspectord insp-sim)
 # CurveZMQ: keys from insp keys new, allowed and refused clients, the ws endpoint, bad settings.
 insp_add_process_test(NAME curve_auth_test TIMEOUT 120 LIBS insp::keys TOOLS inspectord insp)
-# Limits: mesh size, sessions per client, requests in flight per session, missions flying.
-insp_add_process_test(NAME limits_test TIMEOUT 120 LIBS PkgConfig::ZMQ TOOLS inspectord)
+# Limits: mesh size, sessions per client, requests in flight per session, missions flying,
+# take-off spacing (the hover thrust from the MPC parameters' header).
+insp_add_process_test(NAME limits_test TIMEOUT 120 LIBS PkgConfig::ZMQ Eigen3::Eigen
+                      TOOLS inspectord)
+target_include_directories(limits_test PRIVATE ${PROJECT_SOURCE_DIR}/mpc/include)
 # The mission log: kill -9 mid-mission and resume (insp-sim and server-simulated), bad logs.
 insp_add_process_test(NAME resume_test TIMEOUT 300
                       LIBS insp::mission_log nlohmann_json::nlohmann_json

@@ -10,6 +10,7 @@
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
+#include "insp/mpc/parameters.h"
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
@@ -26,7 +27,8 @@ insp::test::Daemon& Server() {
   static insp::test::Daemon d(
       "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
       "pub_endpoint: tcp://127.0.0.1:*\nmax_sessions_per_client: 2\n"
-      "max_in_flight_per_session: 1\nmax_mesh_triangles: 200\nsolver_hosts: 1\n");
+      "max_in_flight_per_session: 1\nmax_mesh_triangles: 200\nsolver_hosts: 1\n"
+      "take_off_spacing_s: 0\n");
   return d;
 }
 
@@ -184,6 +186,59 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
   v1::ReplyEnvelope again;
   ASSERT_TRUE(again.ParseFromArray(m.data(), static_cast<int>(m.size())));
   EXPECT_EQ(again.code(), v1::OK) << again.message();
+}
+
+// Missions started together take off take_off_spacing_s apart: the second one's Steps from
+// rest are answered with a hover, without a solve, until its slot; a drone that moves flies at
+// once and is never held again.
+TEST(Limits, MissionsStartedTogetherTakeOffTakeOffSpacingApart) {
+  static insp::test::Daemon spaced(
+      "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+      "pub_endpoint: tcp://127.0.0.1:*\ntake_off_spacing_s: 10\n");
+  RpcClient rpc(spaced.endpoint(), 60.0, 0);
+  insp::client::LoadScene(rpc, "cube");
+  v1::StartReply a, b;
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &a, 120.0);
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &b, 120.0);
+  EXPECT_EQ(a.take_off_in_s(), 0.0);  // the first takes off at once
+  EXPECT_GT(b.take_off_in_s(), 5.0);
+  EXPECT_LE(b.take_off_in_s(), 10.0);
+  const auto step = [&](const v1::StartReply& m, const std::string& id, double vx) {
+    v1::RequestEnvelope e = StepEnvelope(m.session(), id, m, 0.0);
+    v1::StepRequest request;
+    request.ParseFromString(e.payload());
+    request.mutable_state()->mutable_velocity()->set_x(vx);
+    e.set_payload(request.SerializeAsString());
+    const v1::ReplyEnvelope r = rpc.Exchange(e);
+    EXPECT_EQ(r.code(), v1::OK) << r.message();
+    v1::StepReply reply;
+    EXPECT_TRUE(reply.ParseFromString(r.payload()));
+    return reply;
+  };
+  const auto held = [](const v1::StepReply& r) {
+    return r.solve_status().rfind("waiting to take off", 0) == 0;
+  };
+  const v1::StepReply first = step(a, "a-1", 0.0);
+  EXPECT_FALSE(held(first)) << first.solve_status();
+  EXPECT_GT(first.solve_time_s(), 0.0);
+  const v1::StepReply waiting = step(b, "b-1", 0.0);
+  EXPECT_TRUE(held(waiting)) << waiting.solve_status();
+  const insp::mpc::MpcParameters p;
+  EXPECT_DOUBLE_EQ(waiting.thrust_n(), p.mass * p.gravity);  // hover, level
+  EXPECT_EQ(waiting.roll(), 0.0);
+  EXPECT_EQ(waiting.pitch(), 0.0);
+  EXPECT_EQ(waiting.solve_time_s(), 0.0);
+  EXPECT_TRUE(waiting.predicted().empty());
+  const v1::StepReply moving = step(b, "b-2", 1.0);  // a drone that moves is not held
+  EXPECT_FALSE(held(moving)) << moving.solve_status();
+  EXPECT_GT(moving.solve_time_s(), 0.0);
+  const v1::StepReply after = step(b, "b-3", 0.0);  // nor again once it flew
+  EXPECT_FALSE(held(after)) << after.solve_status();
+  for (const v1::StartReply* m : {&a, &b}) {
+    rpc.set_session(m->session());
+    v1::StopReply stopped;
+    rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+  }
 }
 
 }  // namespace

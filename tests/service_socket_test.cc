@@ -42,7 +42,8 @@ using insp::test::ZwsClient;
 Daemon& Server() {
   static Daemon d(
       "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
-      "pub_endpoint: tcp://127.0.0.1:*\nworkers: 4\nmax_message_bytes: 1048576\n");
+      "pub_endpoint: tcp://127.0.0.1:*\nworkers: 4\nmax_message_bytes: 1048576\n"
+      "take_off_spacing_s: 0\n");  // (tested in limits_test)
   return d;
 }
 

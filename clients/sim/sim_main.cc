@@ -110,6 +110,9 @@ int main(int argc, char** argv) {
       rpc.Call("/insp.v1.Mission/Start", start, &reply, 600.0);  // plans the world first
       started = {reply.session(), Vec3(reply.home().x(), reply.home().y(), reply.home().z()), 0.0,
                  reply.period_s(), reply.segments()};
+      if (!quiet && reply.take_off_in_s() > 0.0)
+        std::cerr << "insp-sim: the server holds this drone at home " << reply.take_off_in_s()
+                  << " s for its take-off slot\n";
     } else {
       insp::v1::ResumeRequest request;
       request.set_mission(resume);

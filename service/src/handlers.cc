@@ -7,9 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iomanip>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <set>
+#include <sstream>
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/scenes.h"
@@ -26,12 +28,17 @@ namespace {
 
 constexpr size_t kRepliesPerSession = 32;
 constexpr size_t kStoppedKept = 32;
+constexpr double kAtRestMps = 0.1;  // slower than this, a drone may be held for its take-off
 constexpr size_t kMaxUploads = 8;
 constexpr size_t kMaxUploadBytes = size_t{1} << 30;
 std::string ValidUtf8(const std::string& text);  // below
 
 constexpr const char* kSimulated =
     "this mission is flown by the server's simulator: watch it (Mission/Watch), do not step it";
+
+double SecondsUntil(Clock::time_point t) {
+  return std::max(0.0, std::chrono::duration<double>(t - Clock::now()).count());
+}
 
 geometry::Vec3 FromProto(const v1::Vec3& v, const std::string& what) {
   const geometry::Vec3 out(v.x(), v.y(), v.z());
@@ -309,6 +316,16 @@ ServiceState::ServiceState(const ServerConfig& config) : config_(config) {
   if (!config.scene.empty()) LoadScene(config.scene, false);
 }
 
+Clock::time_point ServiceState::TakeOffSlot() {
+  const auto now = Clock::now();
+  if (!(config_.take_off_spacing_s > 0.0)) return now;
+  std::lock_guard<std::mutex> lock(take_off_mutex_);
+  const Clock::time_point slot = std::max(now, next_take_off_);
+  next_take_off_ = slot + std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(config_.take_off_spacing_s));
+  return slot;
+}
+
 std::shared_ptr<void> ServiceState::Reserve(const std::string& client) {
   std::lock_guard<std::mutex> lock(admission_mutex_);
   // Missions being started count too: concurrent Starts cannot all slip past the limit.
@@ -517,6 +534,8 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
   s->view.truth_obstacles = s->world->truth->obstacles;
   s->running = true;
   s->runner = std::thread([this, s, plan = std::move(plan), run, speed, t0] {
+    while (!s->stop && Clock::now() < s->take_off_at)  // its take-off slot (take_off_spacing_s)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const auto wall_start = Clock::now();
     std::string end;
     size_t logged = 0;  // of the executive's events
@@ -871,6 +890,7 @@ void ServiceState::Register(Dispatcher* d) {
           std::string why;
           if (!run.IsValid(&why)) throw RpcError(v1::INVALID_ARGUMENT, "mission options: " + why);
           record();
+          session->take_off_at = TakeOffSlot();
           StartSimulation(session, plan, o, req.speed());
         } else {
           Guard([&] {
@@ -878,7 +898,9 @@ void ServiceState::Register(Dispatcher* d) {
           });
           record();
           Refresh(*session->executive, &session->view);
+          session->take_off_at = TakeOffSlot();
         }
+        session->hover_thrust_n = mpc::HoverThrust(o.mpc.params.mass, o.mpc.params.gravity);
         session->last_used = Clock::now();
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -888,6 +910,7 @@ void ServiceState::Register(Dispatcher* d) {
         ToProto(plan->home, reply->mutable_home());
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
+        reply->set_take_off_in_s(SecondsUntil(session->take_off_at));
       });
   d->Register<v1::ResumeRequest, v1::ResumeReply>(
       "/insp.v1.Mission/Resume", [this](const auto& req, auto* reply, CallContext& c) {
@@ -970,6 +993,7 @@ void ServiceState::Register(Dispatcher* d) {
         const mission::ResumePoint from{m->progress, m->resume_position, m->resume_time_s};
         if (m->record.simulated) {
           session->view.truth_obstacles = w->truth->obstacles;
+          session->take_off_at = TakeOffSlot();
           StartSimulation(session, plan, o, req.speed(), from);
         } else {
           Guard([&] {
@@ -977,7 +1001,9 @@ void ServiceState::Register(Dispatcher* d) {
             session->executive->Restore(m->progress);
           });
           Refresh(*session->executive, &session->view);
+          session->take_off_at = TakeOffSlot();
         }
+        session->hover_thrust_n = mpc::HoverThrust(o.mpc.params.mass, o.mpc.params.gravity);
         session->last_used = Clock::now();
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -989,6 +1015,7 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_time_s(m->resume_time_s);
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
+        reply->set_take_off_in_s(SecondsUntil(session->take_off_at));
         reply->set_segment(m->progress.segment);
         reply->set_photos(m->progress.photos);
         reply->set_coverage_gp_pct(m->totals.coverage_gp_pct);
@@ -1009,6 +1036,23 @@ void ServiceState::Register(Dispatcher* d) {
             req.state().velocity().x(), req.state().velocity().y(), req.state().velocity().z();
         if (!std::isfinite(req.time_s()) || !x.allFinite())
           throw RpcError(v1::INVALID_ARGUMENT, "state or time is not finite (NaN or inf)");
+        // Before its take-off slot a drone at rest hovers where it is, without a solve; one
+        // that moves (or reports a photo) flies at once, and from then on always.
+        if (s->take_off_at != Clock::time_point{}) {
+          const double wait_s = SecondsUntil(s->take_off_at);
+          if (wait_s > 0.0 && !req.has_photo() && x.tail<3>().norm() <= kAtRestMps) {
+            reply->set_thrust_n(s->hover_thrust_n);
+            std::ostringstream why;
+            why << "waiting to take off in " << std::fixed << std::setprecision(2) << wait_s
+                << " s (missions take off take_off_spacing_s apart)";
+            reply->set_solve_status(why.str());
+            reply->set_segment(e.segment());
+            WithView(*s,
+                     [&](const MissionView& v) { reply->set_coverage_gp_pct(v.coverage_gp_pct); });
+            return;
+          }
+          s->take_off_at = {};
+        }
         mission::Command cmd;
         Guard([&] {
           if (req.has_photo()) {

@@ -83,6 +83,9 @@ struct Session {
   int64_t next_seq = 0;
   std::vector<mission::Event> unlogged;  // events a failed log write left, written next time
   std::atomic<bool> stopped_by_client{false};
+  // Take-off spacing (take_off_spacing_s): until then Steps from rest hover (epoch: none).
+  Clock::time_point take_off_at{};
+  double hover_thrust_n = 0.0;
 };
 
 class ServiceState {
@@ -127,6 +130,8 @@ class ServiceState {
   /// registered by then); RESOURCE_EXHAUSTED, with the reason, past max_missions,
   /// max_sessions or max_sessions_per_client.
   std::shared_ptr<void> Reserve(const std::string& client);
+  /// A mission's take-off time: take_off_spacing_s after the previous one's, or now.
+  Clock::time_point TakeOffSlot();
   /// Appends a session's events[from…] to the mission log (if any) with the view's totals;
   /// the error text when that failed (the mission goes on; the server's log says so).
   std::string LogEvents(Session& s, const std::vector<mission::Event>& events, size_t from);
@@ -160,6 +165,8 @@ class ServiceState {
   std::mutex plan_mutex_;                   // one default plan computation at a time
   std::mutex resume_mutex_;                 // one Resume at a time
   std::mutex admission_mutex_;              // Reserve
+  std::mutex take_off_mutex_;               // next_take_off_
+  Clock::time_point next_take_off_{};       // the next free take-off slot
   int starting_ = 0;                        // missions reserved, not registered yet
   std::map<std::string, int> starting_of_;  // the same per client
 };

@@ -52,6 +52,10 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "max_missions must be >= 1";
     return false;
   }
+  if (!(take_off_spacing_s >= 0.0 && take_off_spacing_s <= 10.0)) {
+    *why = "take_off_spacing_s must be in [0, 10] seconds";
+    return false;
+  }
   if (solver_hosts < -1 || solver_hosts > 64) {
     *why = "solver_hosts must be -1 (one per core), 0 (none) or up to 64";
     return false;
@@ -150,6 +154,8 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.curve_clients = kv.second.as<std::vector<std::string>>();
       } else if (key == "max_missions") {
         c.max_missions = kv.second.as<int>();
+      } else if (key == "take_off_spacing_s") {
+        c.take_off_spacing_s = kv.second.as<double>();
       } else if (key == "solver_hosts") {
         c.solver_hosts = kv.second.as<int>();
       } else if (key == "mission_log") {

@@ -33,6 +33,12 @@ struct ServerConfig {
   // program (bench/service_bench.cc) measures what a machine holds: 16 cube missions at
   // 20 Hz on 2 cores with 2 solver hosts.
   int max_missions = 16;
+  // Missions started together take off this far apart (0 = at once): flying the same plan in
+  // step, their heaviest MPC solves would all come in the same instants (the load program:
+  // 16 cube missions' p99 Step latency ~90 ms started at once, ~20 ms 0.25 s apart). Until
+  // its slot a drone at rest is answered with a hover where it is, without a solve; a drone
+  // that moves is never held.
+  double take_off_spacing_s = 0.25;
   int max_sessions_per_client = 16;    // a client: its CURVE key, else its address
   int max_in_flight_per_session = 2;   // Steps/ReportObstacles of one session served at once
   int max_mesh_triangles = 5'000'000;  // LoadMesh / LoadScene
