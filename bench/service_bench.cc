@@ -104,7 +104,8 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
   const auto t0 = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                      std::chrono::duration<double>(phase * started.period_s()));
   int steps = 0;
-  double held_s = 0.0;  // waiting for its take-off slot
+  double held_s = 0.0;               // waiting for its take-off slot
+  Clock::time_point flew_from = t0;  // its first Step after take-off
   while (sim.time() - held_s < seconds) {
     // Paced: one Step per period of wall-clock time, as a drone at 20 Hz sends them.
     if (paced) {
@@ -128,7 +129,7 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
     rpc.Call("/insp.v1.Mission/Step", step, &reply);
     const double ms = Ms(Clock::now() - a);
     ++steps;
-    if (reply.solve_status().rfind("waiting to take off", 0) == 0) {
+    if (reply.take_off_in_s() > 0.0) {
       // Held at home for its take-off slot (take_off_spacing_s): a hover, no solve. Not a
       // Step of the flight: counted apart, the flight's seconds start after it.
       held_s += started.period_s();
@@ -136,6 +137,7 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
       sim.Advance(started.period_s());
       continue;
     }
+    if (s.latency_ms.empty()) flew_from = a;
     s.latency_ms.push_back(ms);
     s.overhead_ms.push_back(ms - 1e3 * reply.solve_time_s());
     s.solve_ms.push_back(1e3 * reply.solve_time_s());
@@ -164,7 +166,9 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
                 reply.solve_time_s());
     sim.Advance(started.period_s());
   }
-  s.rate_hz = steps / std::chrono::duration<double>(Clock::now() - t0).count();
+  // The flight's rate: its Steps after take-off over the time since.
+  s.rate_hz = static_cast<double>(s.latency_ms.size()) /
+              std::chrono::duration<double>(Clock::now() - flew_from).count();
   s.collisions = sim.collisions();
   s.held_s = held_s;
   v1::StopReply stopped;
@@ -280,8 +284,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   std::string trace_file;
   app.add_option("--trace", trace_file,
-                 "write every Step (solver_hosts, missions, mission, wall_s, latency_ms, "
-                 "solve_ms, photo) to this CSV file");
+                 "write every Step of the flights (solver_hosts, missions, mission, wall_s, "
+                 "latency_ms, solve_ms, photo; not those held for take-off) to this CSV file");
   app.add_option("--inspectord", inspectord_binary, "the server (default: next to this program)");
   CLI11_PARSE(app, argc, argv);
   std::string binary = inspectord_binary;
@@ -376,6 +380,7 @@ int main(int argc, char** argv) {
         all_from = std::max(all_from, s.trace.front()[0]);
         all_to = std::min(all_to, s.trace.back()[0]);
       }
+      if (all_to < all_from) all_to = all_from;  // never all at once (or no Step): none
       std::vector<double> all_flying;
       for (const MissionStats& s : stats)
         for (const auto& step : s.trace)

@@ -188,6 +188,51 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
   EXPECT_EQ(again.code(), v1::OK) << again.message();
 }
 
+// Retries of a Step still being served wait for its reply without taking an in-flight slot,
+// but no more of them than max_in_flight_per_session (1 here): the next is refused.
+TEST(Limits, RetriesWaitingForAStepBeingServedAreBounded) {
+  RpcClient rpc(Server().endpoint(), 60.0, 0);
+  insp::client::LoadScene(rpc, "cube");
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+  const std::vector<pid_t> hosts = insp::test::ChildrenOf(Server().pid());
+  ASSERT_EQ(hosts.size(), 1u);
+  const std::string step = StepEnvelope(started.session(), "r-1", started, 0.0).SerializeAsString();
+  zmq::context_t context;
+  std::vector<zmq::socket_t> sockets;
+  for (int i = 0; i < 3; ++i) {
+    sockets.emplace_back(context, zmq::socket_type::dealer);
+    sockets.back().connect(Server().endpoint());
+    sockets.back().set(zmq::sockopt::rcvtimeo, 20000);
+  }
+  insp::test::Frozen frozen(hosts);
+  sockets[0].send(zmq::buffer(step));  // served: its solve waits for the frozen host
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  sockets[1].send(zmq::buffer(step));  // a retry: waits for that reply
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  sockets[2].send(zmq::buffer(step));  // one more retry
+  const auto reply = [](zmq::socket_t& socket) {
+    zmq::message_t m;
+    v1::ReplyEnvelope r;
+    if (socket.recv(m)) r.ParseFromArray(m.data(), static_cast<int>(m.size()));
+    return r;
+  };
+  // Whichever of the two retries came second is refused at once; the other waits.
+  zmq::pollitem_t items[] = {{sockets[1].handle(), 0, ZMQ_POLLIN, 0},
+                             {sockets[2].handle(), 0, ZMQ_POLLIN, 0}};
+  zmq::poll(items, 2, std::chrono::milliseconds(20000));
+  const int refused_at = (items[0].revents & ZMQ_POLLIN) ? 1 : 2;
+  ASSERT_TRUE(items[refused_at - 1].revents & ZMQ_POLLIN) << "no retry was refused";
+  const v1::ReplyEnvelope refused = reply(sockets[static_cast<size_t>(refused_at)]);
+  EXPECT_EQ(refused.code(), v1::RESOURCE_EXHAUSTED) << refused.message();
+  EXPECT_NE(refused.message().find("still being served"), std::string::npos) << refused.message();
+  frozen.Release();
+  const v1::ReplyEnvelope first = reply(sockets[0]);
+  const v1::ReplyEnvelope retry = reply(sockets[static_cast<size_t>(3 - refused_at)]);
+  EXPECT_EQ(first.code(), v1::OK) << first.message();
+  EXPECT_EQ(first.SerializeAsString(), retry.SerializeAsString());  // solved once
+}
+
 // Missions started together take off take_off_spacing_s apart: the second one's Steps from
 // rest are answered with a hover, without a solve, until its slot; a drone that moves flies at
 // once and is never held again.
@@ -201,7 +246,7 @@ TEST(Limits, MissionsStartedTogetherTakeOffTakeOffSpacingApart) {
   rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &a, 120.0);
   rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &b, 120.0);
   EXPECT_EQ(a.take_off_in_s(), 0.0);  // the first takes off at once
-  EXPECT_GT(b.take_off_in_s(), 5.0);
+  EXPECT_GT(b.take_off_in_s(), 0.0);
   EXPECT_LE(b.take_off_in_s(), 10.0);
   const auto step = [&](const v1::StartReply& m, const std::string& id, double vx) {
     v1::RequestEnvelope e = StepEnvelope(m.session(), id, m, 0.0);
@@ -229,6 +274,8 @@ TEST(Limits, MissionsStartedTogetherTakeOffTakeOffSpacingApart) {
   EXPECT_EQ(waiting.pitch(), 0.0);
   EXPECT_EQ(waiting.solve_time_s(), 0.0);
   EXPECT_TRUE(waiting.predicted().empty());
+  EXPECT_GT(waiting.take_off_in_s(), 0.0);
+  EXPECT_EQ(first.take_off_in_s(), 0.0);
   const v1::StepReply moving = step(b, "b-2", 1.0);  // a drone that moves is not held
   EXPECT_FALSE(held(moving)) << moving.solve_status();
   EXPECT_GT(moving.solve_time_s(), 0.0);

@@ -188,8 +188,10 @@ int main(int argc, char** argv) {
       }
       coverage_pct = cmd.coverage_gp_pct();
       if (cmd.done()) break;
-      solve_ms.push_back(1e3 * cmd.solve_time_s());
-      report.solve_us.push_back(static_cast<int>(std::lround(1e6 * cmd.solve_time_s())));
+      if (cmd.take_off_in_s() <= 0.0) {  // (a Step held for its take-off made no solve)
+        solve_ms.push_back(1e3 * cmd.solve_time_s());
+        report.solve_us.push_back(static_cast<int>(std::lround(1e6 * cmd.solve_time_s())));
+      }
       if (cmd.take_photo()) {
         insp::geometry::CameraPose pose;
         pose.position = Vec3(cmd.photo().position().x(), cmd.photo().position().y(),

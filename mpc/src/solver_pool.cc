@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <map>
@@ -590,10 +591,11 @@ bool RunSolverHostIfAsked(int argc, char** argv) {
   // Every solve allocates and frees the same few MB (Ipopt's vectors, MUMPS' work arrays):
   // keep them in the heap instead of giving them back to the system after each solve and
   // faulting them in again in the next (brk, munmap and page faults were ~10 % of a host's
-  // CPU time). A host's heap stays at its high-water mark, tens of MB.
-  ::mallopt(M_MMAP_THRESHOLD, 64 << 20);
-  ::mallopt(M_TRIM_THRESHOLD, 256 << 20);
-  ::mallopt(M_TOP_PAD, 16 << 20);
+  // CPU time). A host's heap stays at its high-water mark, tens of MB. (Setting these turns
+  // glibc's dynamic mmap threshold off, so it is set too: 32 MiB is glibc's largest.)
+  if (::mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || ::mallopt(M_TRIM_THRESHOLD, 256 << 20) != 1 ||
+      ::mallopt(M_TOP_PAD, 16 << 20) != 1)
+    std::fprintf(stderr, "inspectord solver host: mallopt refused a setting\n");
   std::map<uint64_t, HostMesh> meshes;
   std::map<uint64_t, HostController> controllers;
   std::string request;

@@ -12,6 +12,7 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/scenes.h"
@@ -269,17 +270,20 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
   reply.set_request_id(request.request_id());
   CallContext context{request.session(), request.request_id(), client, {}};
   std::string out;
-  ServiceState::Served served;
   try {
-    // At most max_in_flight_per_session of a session's Steps and obstacle reports (those
-    // that wait for the session, a retry waiting for its first copy's reply too) hold
-    // workers at once. Viewers (Watch, Status, Report) never wait for a Step: not counted,
-    // so that watching a mission can never get its drone's Step refused.
-    const bool waits = request.method() == "/insp.v1.Mission/Step" ||
-                       request.method() == "/insp.v1.Mission/ReportObstacles";
-    const auto admitted = state.Admit(waits ? request.session() : std::string());
+    // A retry of a request answered before gets that reply; one whose first copy is still
+    // served waits for its reply (a Lazy-Pirate resend on a new socket), not a slot.
+    ServiceState::Served served;
     if (state.Begin(request.session(), request.request_id(), &served, &out))
-      return out;  // a retry: the same reply, the request is not run twice
+      return out;  // the request is not run twice
+    // At most max_in_flight_per_session of a session's requests that wait for the session
+    // (Step, ReportObstacles, Stop) hold workers at once. Viewers (Watch, Status, Report)
+    // never wait for a Step: not counted, so that watching a mission can never get its
+    // drone's Step refused.
+    const std::string& m = request.method();
+    const bool waits = m == "/insp.v1.Mission/Step" || m == "/insp.v1.Mission/ReportObstacles" ||
+                       m == "/insp.v1.Mission/Stop";
+    const auto admitted = state.Admit(waits ? request.session() : std::string());
     try {
       reply.set_payload(dispatcher.Call(request.method(), request.payload(), context));
       reply.set_code(v1::OK);
@@ -292,10 +296,14 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
     }
     out = reply.SerializeAsString();
     // Not a transient refusal: the retry of a request refused for load must run.
-    state.Finish(served, out, reply.code() != v1::RESOURCE_EXHAUSTED);
-  } catch (const RpcError& e) {  // refused by Admit: nothing began
+    served.Finish(out, reply.code() != v1::RESOURCE_EXHAUSTED);
+  } catch (const RpcError& e) {  // refused (load, a retry waiting too long): nothing ran
     reply.set_code(e.code());
     reply.set_message(ValidUtf8(e.what()));
+    out = reply.SerializeAsString();
+  } catch (const std::exception& e) {
+    reply.set_code(v1::INTERNAL);
+    reply.set_message(ValidUtf8(std::string("internal error: ") + e.what()));
     out = reply.SerializeAsString();
   }
   if (reply.code() == v1::OK && !context.telemetry.empty()) {
@@ -320,9 +328,13 @@ Clock::time_point ServiceState::TakeOffSlot() {
   const auto now = Clock::now();
   if (!(config_.take_off_spacing_s > 0.0)) return now;
   std::lock_guard<std::mutex> lock(take_off_mutex_);
-  const Clock::time_point slot = std::max(now, next_take_off_);
-  next_take_off_ = slot + std::chrono::duration_cast<Clock::duration>(
-                              std::chrono::duration<double>(config_.take_off_spacing_s));
+  const auto spacing = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(config_.take_off_spacing_s));
+  // Slots of missions that never flew (stopped, expired, moving at once) are not given back:
+  // the wait is capped at what max_missions flying missions can need.
+  const Clock::time_point slot =
+      std::min(std::max(now, next_take_off_), now + (config_.max_missions - 1) * spacing);
+  next_take_off_ = slot + spacing;
   return slot;
 }
 
@@ -542,13 +554,13 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
     try {
       const auto observe = [&](const mission::Executive& e, const mission::Simulator& sim,
                                const mission::Command& cmd) {
-        // Committed first: what viewers see of a mission is in its log.
-        LogEvents(*s, e.pending_events(), logged);
-        logged = e.pending_events().size();
+        // The view first: the events are logged with its totals (coverage, score).
         {
           std::lock_guard<std::mutex> lock(s->view_mutex);
           Observe(e, sim.time(), sim.state(), cmd, &s->view);
         }
+        LogEvents(*s, e.pending_events(), logged);
+        logged = e.pending_events().size();
         if (speed > 0.0) {  // paced: simulated time runs `speed` times the wall clock
           const auto due =
               wall_start + std::chrono::duration_cast<Clock::duration>(
@@ -559,8 +571,13 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
         }
         return !s->stop;
       };
-      end = mission::RunSimulatedMission(s->world->truth, *s->world->world, *plan, run, {}, observe)
+      if (s->stop) {
+        end = "stopped";  // before its take-off: nothing flown
+      } else {
+        end =
+            mission::RunSimulatedMission(s->world->truth, *s->world->world, *plan, run, {}, observe)
                 .end;
+      }
     } catch (const std::exception& err) {
       end = std::string("error: ") + err.what();
     }
@@ -575,35 +592,49 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
 
 bool ServiceState::Begin(const std::string& session, const std::string& request_id, Served* served,
                          std::string* reply) {
-  served->session = request_id.empty() ? nullptr : SessionIfAny(session);
-  served->request_id = request_id;
-  if (!served->session) return false;
-  Session& s = *served->session;
-  std::unique_lock<std::mutex> lock(s.replies_mutex);
-  s.replies_ready.wait(lock, [&] { return s.serving.count(request_id) == 0; });
-  for (const auto& [id, r] : s.replies) {
+  const std::shared_ptr<Session> s = request_id.empty() ? nullptr : SessionIfAny(session);
+  if (!s) return false;
+  std::unique_lock<std::mutex> lock(s->replies_mutex);
+  if (s->serving.count(request_id) != 0) {
+    if (s->retries_waiting >= config_.max_in_flight_per_session)
+      throw RpcError(v1::RESOURCE_EXHAUSTED,
+                     "request '" + request_id + "' of session '" + session +
+                         "' is still being served and its retries are already waiting for it");
+    ++s->retries_waiting;
+    const bool answered = s->replies_ready.wait_for(
+        lock, std::chrono::seconds(60), [&] { return s->serving.count(request_id) == 0; });
+    --s->retries_waiting;
+    if (!answered)
+      throw RpcError(v1::UNAVAILABLE,
+                     "request '" + request_id + "' is still being served after 60 s: retry later");
+  }
+  for (const auto& [id, r] : s->replies) {
     if (id == request_id) {
       *reply = r;
-      served->session = nullptr;  // nothing to finish
       return true;
     }
   }
-  s.serving.insert(request_id);
+  s->serving.insert(request_id);
+  served->session_ = s;
+  served->request_id_ = request_id;
   return false;
 }
 
-void ServiceState::Finish(const Served& served, const std::string& reply, bool keep) {
-  if (!served.session) return;
-  Session& s = *served.session;
+void ServiceState::Served::Finish(const std::string& reply, bool keep) {
+  const std::shared_ptr<Session> s = std::exchange(session_, nullptr);
+  if (!s) return;
   {
-    std::lock_guard<std::mutex> lock(s.replies_mutex);
-    s.serving.erase(served.request_id);
+    std::lock_guard<std::mutex> lock(s->replies_mutex);
+    s->serving.erase(request_id_);
     if (keep) {
-      s.replies.emplace_back(served.request_id, reply);
-      if (s.replies.size() > kRepliesPerSession) s.replies.pop_front();
+      try {
+        s->replies.emplace_back(request_id_, reply);
+        if (s->replies.size() > kRepliesPerSession) s->replies.pop_front();
+      } catch (const std::bad_alloc&) {  // not cached: a retry runs it again
+      }
     }
   }
-  s.replies_ready.notify_all();
+  s->replies_ready.notify_all();
 }
 
 std::shared_ptr<const planner::Plan> ServiceState::PlanFor(
@@ -884,13 +915,14 @@ void ServiceState::Register(Dispatcher* d) {
             throw RpcError(v1::UNAVAILABLE, e.what());
           }
         };
+        Clock::time_point take_off;  // its take-off slot
         if (req.simulate()) {
           mission::RunOptions run;
           run.executive = o;
           std::string why;
           if (!run.IsValid(&why)) throw RpcError(v1::INVALID_ARGUMENT, "mission options: " + why);
           record();
-          session->take_off_at = TakeOffSlot();
+          session->take_off_at = take_off = TakeOffSlot();
           StartSimulation(session, plan, o, req.speed());
         } else {
           Guard([&] {
@@ -898,7 +930,7 @@ void ServiceState::Register(Dispatcher* d) {
           });
           record();
           Refresh(*session->executive, &session->view);
-          session->take_off_at = TakeOffSlot();
+          session->take_off_at = take_off = TakeOffSlot();
         }
         session->hover_thrust_n = mpc::HoverThrust(o.mpc.params.mass, o.mpc.params.gravity);
         session->last_used = Clock::now();
@@ -910,7 +942,7 @@ void ServiceState::Register(Dispatcher* d) {
         ToProto(plan->home, reply->mutable_home());
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
-        reply->set_take_off_in_s(SecondsUntil(session->take_off_at));
+        reply->set_take_off_in_s(SecondsUntil(take_off));  // (the session is published)
       });
   d->Register<v1::ResumeRequest, v1::ResumeReply>(
       "/insp.v1.Mission/Resume", [this](const auto& req, auto* reply, CallContext& c) {
@@ -991,9 +1023,10 @@ void ServiceState::Register(Dispatcher* d) {
         session->view.end.clear();
         session->view.triangles_version = 0;  // the executive's refresh takes over
         const mission::ResumePoint from{m->progress, m->resume_position, m->resume_time_s};
+        Clock::time_point take_off;  // its take-off slot
         if (m->record.simulated) {
           session->view.truth_obstacles = w->truth->obstacles;
-          session->take_off_at = TakeOffSlot();
+          session->take_off_at = take_off = TakeOffSlot();
           StartSimulation(session, plan, o, req.speed(), from);
         } else {
           Guard([&] {
@@ -1001,7 +1034,7 @@ void ServiceState::Register(Dispatcher* d) {
             session->executive->Restore(m->progress);
           });
           Refresh(*session->executive, &session->view);
-          session->take_off_at = TakeOffSlot();
+          session->take_off_at = take_off = TakeOffSlot();
         }
         session->hover_thrust_n = mpc::HoverThrust(o.mpc.params.mass, o.mpc.params.gravity);
         session->last_used = Clock::now();
@@ -1015,7 +1048,7 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_time_s(m->resume_time_s);
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
-        reply->set_take_off_in_s(SecondsUntil(session->take_off_at));
+        reply->set_take_off_in_s(SecondsUntil(take_off));  // (the session is published)
         reply->set_segment(m->progress.segment);
         reply->set_photos(m->progress.photos);
         reply->set_coverage_gp_pct(m->totals.coverage_gp_pct);
@@ -1042,6 +1075,7 @@ void ServiceState::Register(Dispatcher* d) {
           const double wait_s = SecondsUntil(s->take_off_at);
           if (wait_s > 0.0 && !req.has_photo() && x.tail<3>().norm() <= kAtRestMps) {
             reply->set_thrust_n(s->hover_thrust_n);
+            reply->set_take_off_in_s(wait_s);
             std::ostringstream why;
             why << "waiting to take off in " << std::fixed << std::setprecision(2) << wait_s
                 << " s (missions take off take_off_spacing_s apart)";

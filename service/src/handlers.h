@@ -72,6 +72,7 @@ struct Session {
   std::condition_variable replies_ready;
   std::list<std::pair<std::string, std::string>> replies;
   std::set<std::string> serving;  // request ids being served now
+  int retries_waiting = 0;        // requests waiting for a copy in `serving`
   std::mutex view_mutex;
   MissionView view;
   // Server-simulated missions: the thread flying it, asked to stop by `stop`.
@@ -93,17 +94,27 @@ class ServiceState {
   explicit ServiceState(const ServerConfig& config);
   void Register(Dispatcher* d);
 
-  /// A request of a session being served, from Begin to Finish.
-  struct Served {
-    std::shared_ptr<Session> session;  // null: no session or no request id, nothing cached
-    std::string request_id;
+  /// A request of a session being served, from Begin to Finish (or to its end: a request
+  /// that threw is not cached, and its retries run it again).
+  class Served {
+   public:
+    Served() = default;
+    ~Served() { Finish({}, false); }
+    Served(const Served&) = delete;
+    Served& operator=(const Served&) = delete;
+    /// `keep`: the reply is what a retry gets (else a retry runs again).
+    void Finish(const std::string& reply, bool keep);
+
+   private:
+    friend class ServiceState;
+    std::shared_ptr<Session> session_;  // null: nothing marked
+    std::string request_id_;
   };
-  /// True with the earlier reply when `request_id` of `session` was answered before (waiting
-  /// for it while its first copy is served); else marks it served and returns false.
+  /// True with the earlier reply when `request_id` of `session` was answered before (a retry
+  /// arriving while its first copy is served waits for that, up to 60 s and at most
+  /// max_in_flight_per_session retries at once); else marks it served and returns false.
   bool Begin(const std::string& session, const std::string& request_id, Served* served,
              std::string* reply);
-  /// Ends what Begin marked; `keep`: the reply is what a retry gets (else a retry runs again).
-  void Finish(const Served& served, const std::string& reply, bool keep);
   /// Counts a request of `session` in flight until the returned token goes; RESOURCE_EXHAUSTED
   /// past max_in_flight_per_session (nothing is counted for no session or an unknown one).
   /// HandleRequest counts the requests that wait for the session (Step, ReportObstacles).
