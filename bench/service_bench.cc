@@ -10,13 +10,13 @@
 // step rate (Hz) min/median, Step latency median/p90/p99/max ms, photo steps' p99, the
 // first 2 s' p99 and after, the p99 while all N fly at once (all_flying_*), the MPC solve's
 // median/p99, what a slow solve costs (fallback and budget-hit steps, collisions, photos,
-// the lowest coverage), server + solver host RSS idle/peak (MB), "sustains_20hz"}.
-// All missions are started at the same instant; flying the same plan, they would make the
-// same manoeuvres at the same instants. inspectord spaces their take-offs by
-// take_off_spacing_s (--take-off-spacing, default as deployed; 0 = all at once, the worst
-// case): the Steps of a mission held for its slot are not counted as flight Steps (latency,
-// rate of flight), take_off_wait_max_s says how long the last one waited. --stagger starts
-// the missions themselves that far apart, as a fleet launched one drone after another.
+// the lowest coverage), server and solver host CPU ms per flight Step, server + solver host RSS
+// idle/peak (MB), "sustains_20hz"}. All missions are started at the same instant; flying the same
+// plan, they would make the same manoeuvres at the same instants. inspectord spaces their take-offs
+// by take_off_spacing_s (--take-off-spacing, default as deployed; 0 = all at once, the worst case):
+// the Steps of a mission held for its slot are not counted as flight Steps (latency, rate of
+// flight), take_off_wait_max_s says how long the last one waited. --stagger starts the missions
+// themselves that far apart, as a fleet launched one drone after another.
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -32,6 +32,7 @@
 #include <iostream>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
 #include "bench_util.h"
@@ -226,7 +227,30 @@ class Inspectord {
     return Status(pid_, field);
   }
 
+  // CPU seconds (user + system) the server and (in *children) its children used so far.
+  double CpuSeconds(double* children) const {
+    *children = 0.0;
+    std::ifstream kids("/proc/" + std::to_string(pid_) + "/task/" + std::to_string(pid_) +
+                       "/children");
+    int child;
+    while (kids >> child) *children += Cpu(child);
+    return Cpu(pid_);
+  }
+
  private:
+  static double Cpu(int pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string stat;
+    std::getline(in, stat);
+    const size_t end = stat.rfind(')');  // after the command name: state, then 11 fields
+    if (end == std::string::npos) return 0.0;
+    std::istringstream fields(stat.substr(end + 2));
+    std::string skip;
+    for (int i = 0; i < 11; ++i) fields >> skip;
+    double utime = 0.0, stime = 0.0;
+    fields >> utime >> stime;
+    return (utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+  }
   static double Status(int pid, const std::string& field) {
     std::ifstream in("/proc/" + std::to_string(pid) + "/status");
     std::string key;
@@ -326,6 +350,8 @@ int main(int argc, char** argv) {
       std::vector<MissionStats> stats(static_cast<size_t>(n));
       std::vector<std::thread> pilots;
       double peak_kb = 0.0;
+      double hosts_cpu0 = 0.0;
+      const double server_cpu0 = server.CpuSeconds(&hosts_cpu0);
       std::atomic<bool> flying{true};
       std::thread memory([&] {  // the server's and its hosts' RSS while the missions fly
         while (flying) {
@@ -385,6 +411,9 @@ int main(int argc, char** argv) {
       for (const MissionStats& s : stats)
         for (const auto& step : s.trace)
           if (step[0] >= all_from && step[0] <= all_to) all_flying.push_back(step[1]);
+      double hosts_cpu1 = 0.0;
+      const double server_cpu1 = server.CpuSeconds(&hosts_cpu1);
+      const double flight_steps = std::max<double>(1.0, static_cast<double>(latency.size()));
       const double min_rate = rates.empty() ? 0.0 : *std::min_element(rates.begin(), rates.end());
       const double p99 = Percentile(latency, 0.99);
       rows.push_back(
@@ -427,6 +456,9 @@ int main(int argc, char** argv) {
             coverage.empty() ? 0.0 : *std::min_element(coverage.begin(), coverage.end())},
            {"step_overhead_median_ms", Percentile(overhead, 0.5)},
            {"step_overhead_p99_ms", Percentile(overhead, 0.99)},
+           // CPU per flight Step: the server's process, and its solver hosts'.
+           {"server_cpu_ms_per_step", 1e3 * (server_cpu1 - server_cpu0) / flight_steps},
+           {"hosts_cpu_ms_per_step", 1e3 * (hosts_cpu1 - hosts_cpu0) / flight_steps},
            {"server_rss_idle_mb", idle_kb / 1024.0},
            {"server_rss_peak_mb", peak_kb / 1024.0},
            {"sustains_20hz", !rates.empty() && min_rate >= 19.5 && p99 <= 50.0}});

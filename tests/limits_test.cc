@@ -32,6 +32,14 @@ insp::test::Daemon& Server() {
   return d;
 }
 
+// A cube mission started on the server (the cube loaded first).
+v1::StartReply StartCube(RpcClient& rpc) {
+  insp::client::LoadScene(rpc, "cube");
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+  return started;
+}
+
 TEST(Limits, AMeshOverMaxMeshTrianglesIsRefusedNamingTheLimit) {
   RpcClient rpc(Server().endpoint(), 60.0, 0);
   EXPECT_EQ(insp::client::LoadScene(rpc, "cube").triangles(), 192);  // under 200
@@ -134,9 +142,7 @@ TEST(Limits, StartsPastMaxMissionsAreRefusedEvenWhenConcurrent) {
 
 TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) {
   RpcClient rpc(Server().endpoint(), 60.0, 0);
-  insp::client::LoadScene(rpc, "cube");
-  v1::StartReply started;
-  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+  const v1::StartReply started = StartCube(rpc);
   // The first Step is held in flight by freezing the solver host (its MPC solve waits for
   // the host's reply) while three more of the same session arrive: they are refused at once.
   const std::vector<pid_t> hosts = insp::test::ChildrenOf(Server().pid());
@@ -192,9 +198,7 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
 // but no more of them than max_in_flight_per_session (1 here): the next is refused.
 TEST(Limits, RetriesWaitingForAStepBeingServedAreBounded) {
   RpcClient rpc(Server().endpoint(), 60.0, 0);
-  insp::client::LoadScene(rpc, "cube");
-  v1::StartReply started;
-  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+  const v1::StartReply started = StartCube(rpc);
   const std::vector<pid_t> hosts = insp::test::ChildrenOf(Server().pid());
   ASSERT_EQ(hosts.size(), 1u);
   const std::string step = StepEnvelope(started.session(), "r-1", started, 0.0).SerializeAsString();

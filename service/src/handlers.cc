@@ -273,8 +273,10 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
   try {
     // A retry of a request answered before gets that reply; one whose first copy is still
     // served waits for its reply (a Lazy-Pirate resend on a new socket), not a slot.
+    const std::shared_ptr<Session> session =
+        request.session().empty() ? nullptr : state.SessionIfAny(request.session());
     ServiceState::Served served;
-    if (state.Begin(request.session(), request.request_id(), &served, &out))
+    if (state.Begin(session, request.request_id(), &served, &out))
       return out;  // the request is not run twice
     // At most max_in_flight_per_session of a session's requests that wait for the session
     // (Step, ReportObstacles, Stop) hold workers at once. Viewers (Watch, Status, Report)
@@ -283,7 +285,7 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
     const std::string& m = request.method();
     const bool waits = m == "/insp.v1.Mission/Step" || m == "/insp.v1.Mission/ReportObstacles" ||
                        m == "/insp.v1.Mission/Stop";
-    const auto admitted = state.Admit(waits ? request.session() : std::string());
+    const auto admitted = state.Admit(waits ? session : nullptr);
     try {
       reply.set_payload(dispatcher.Call(request.method(), request.payload(), context));
       reply.set_code(v1::OK);
@@ -471,13 +473,12 @@ std::shared_ptr<Session> ServiceState::FindViewable(const std::string& token) {
   return FindSession(token);  // NOT_FOUND
 }
 
-std::shared_ptr<void> ServiceState::Admit(const std::string& session) {
-  const std::shared_ptr<Session> s = session.empty() ? nullptr : SessionIfAny(session);
+std::shared_ptr<void> ServiceState::Admit(const std::shared_ptr<Session>& s) {
   if (!s) return nullptr;
   if (s->in_flight.fetch_add(1) >= config_.max_in_flight_per_session) {
     --s->in_flight;
     throw RpcError(v1::RESOURCE_EXHAUSTED,
-                   "session '" + session + "' already has " +
+                   "session '" + s->id + "' already has " +
                        std::to_string(config_.max_in_flight_per_session) +
                        " requests in flight (max_in_flight_per_session): wait for their replies");
   }
@@ -590,15 +591,14 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
   });
 }
 
-bool ServiceState::Begin(const std::string& session, const std::string& request_id, Served* served,
-                         std::string* reply) {
-  const std::shared_ptr<Session> s = request_id.empty() ? nullptr : SessionIfAny(session);
-  if (!s) return false;
+bool ServiceState::Begin(const std::shared_ptr<Session>& s, const std::string& request_id,
+                         Served* served, std::string* reply) {
+  if (!s || request_id.empty()) return false;
   std::unique_lock<std::mutex> lock(s->replies_mutex);
   if (s->serving.count(request_id) != 0) {
     if (s->retries_waiting >= config_.max_in_flight_per_session)
       throw RpcError(v1::RESOURCE_EXHAUSTED,
-                     "request '" + request_id + "' of session '" + session +
+                     "request '" + request_id + "' of session '" + s->id +
                          "' is still being served and its retries are already waiting for it");
     ++s->retries_waiting;
     const bool answered = s->replies_ready.wait_for(

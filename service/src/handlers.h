@@ -110,15 +110,19 @@ class ServiceState {
     std::shared_ptr<Session> session_;  // null: nothing marked
     std::string request_id_;
   };
+  /// The session of a token in memory, null if none (HandleRequest looks it up once for
+  /// Begin and Admit).
+  std::shared_ptr<Session> SessionIfAny(const std::string& token);
   /// True with the earlier reply when `request_id` of `session` was answered before (a retry
   /// arriving while its first copy is served waits for that, up to 60 s and at most
   /// max_in_flight_per_session retries at once); else marks it served and returns false.
-  bool Begin(const std::string& session, const std::string& request_id, Served* served,
+  /// Nothing for no session or no request id.
+  bool Begin(const std::shared_ptr<Session>& session, const std::string& request_id, Served* served,
              std::string* reply);
   /// Counts a request of `session` in flight until the returned token goes; RESOURCE_EXHAUSTED
-  /// past max_in_flight_per_session (nothing is counted for no session or an unknown one).
-  /// HandleRequest counts the requests that wait for the session (Step, ReportObstacles).
-  std::shared_ptr<void> Admit(const std::string& session);
+  /// past max_in_flight_per_session (nothing is counted for no session). HandleRequest counts
+  /// the requests that wait for the session (Step, ReportObstacles, Stop).
+  std::shared_ptr<void> Admit(const std::shared_ptr<Session>& session);
   /// Drops sessions idle for longer than the configured timeout.
   void ExpireSessions();
   int sessions() const;
@@ -128,8 +132,7 @@ class ServiceState {
 
  private:
   std::shared_ptr<const LoadedWorld> CurrentWorld() const;
-  std::shared_ptr<Session> FindSession(const std::string& token);   // NOT_FOUND if none
-  std::shared_ptr<Session> SessionIfAny(const std::string& token);  // null if none
+  std::shared_ptr<Session> FindSession(const std::string& token);  // NOT_FOUND if none
   /// A session or, for viewers, a stopped one kept read-only (NOT_FOUND if neither).
   std::shared_ptr<Session> FindViewable(const std::string& token);
   /// Flies a session's mission in the simulator on its own thread (Start with simulate).
