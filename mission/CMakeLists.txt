@@ -1,7 +1,8 @@
 find_package(nlohmann_json 3 REQUIRED)
 
-# What simulator clients link (SPEC §3: never the solvers): events, reports, the simulator.
-add_library(insp_mission_core STATIC src/events.cc src/report.cc src/simulator.cc)
+# What simulator clients link (SPEC §3: never the solvers): events, reports, the simulator and
+# the drone side of the Step protocol.
+add_library(insp_mission_core STATIC src/events.cc src/flight.cc src/report.cc src/simulator.cc)
 add_library(insp::mission_core ALIAS insp_mission_core)
 target_include_directories(insp_mission_core PUBLIC include)
 target_link_libraries(insp_mission_core PUBLIC insp::geometry insp::mpc_model Eigen3::Eigen

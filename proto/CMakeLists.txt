@@ -9,3 +9,14 @@ protobuf_generate(TARGET insp_proto LANGUAGE cpp IMPORT_DIRS ${CMAKE_CURRENT_SOU
 # Generated code: the project's warning flags are not applied to it.
 target_include_directories(insp_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(insp_proto PUBLIC protobuf::libprotobuf)
+
+# The messages ⇄ the domain types (events, obstacles, the Step protocol), shared by inspectord
+# and its clients.
+add_library(insp_wire STATIC wire/src/convert.cc)
+add_library(insp::wire ALIAS insp_wire)
+target_include_directories(insp_wire PUBLIC wire/include)
+target_link_libraries(insp_wire PUBLIC insp::proto insp::mission_core)
+insp_project_target(insp_wire)
+if(INSP_BUILD_TESTS)
+  insp_add_test(NAME wire_convert_test SOURCES wire/test/convert_test.cc LIBS insp::wire)
+endif()

@@ -64,3 +64,7 @@ add_test(NAME gui_browser
          COMMAND node ${PROJECT_SOURCE_DIR}/clients/gui/test/gui_test.mjs
                  --bin $<TARGET_FILE_DIR:inspectord> --out ${CMAKE_CURRENT_BINARY_DIR}/gui)
 set_tests_properties(gui_browser PROPERTIES TIMEOUT 600)
+
+# One mission in process and through inspectord + insp-sim: the same events (issue 19).
+insp_add_process_test(NAME paths_test TIMEOUT 300
+                      LIBS insp::mission nlohmann_json::nlohmann_json TOOLS inspectord insp-sim)

@@ -1,5 +1,6 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+find_package(nlohmann_json 3 REQUIRED)
 
 # The clients' side of the protocol: protobuf envelopes over ZeroMQ with Lazy Pirate retries.
 add_library(insp_client STATIC rpc_client.cc)
@@ -7,3 +8,12 @@ add_library(insp::client ALIAS insp_client)
 target_include_directories(insp_client PUBLIC .)
 target_link_libraries(insp_client PUBLIC insp::proto PRIVATE insp::keys PkgConfig::ZMQ)
 insp_project_target(insp_client)
+
+# A simulated drone flying a mission of inspectord (insp-sim, insp … --server): the simulator
+# core and the Step protocol's messages, never the solvers (SPEC §3).
+add_library(insp_server_flight STATIC server_flight.cc)
+add_library(insp::server_flight ALIAS insp_server_flight)
+target_include_directories(insp_server_flight PUBLIC .)
+target_link_libraries(insp_server_flight PUBLIC insp::client insp::mission_core
+                                         PRIVATE insp::wire nlohmann_json::nlohmann_json)
+insp_project_target(insp_server_flight)

@@ -17,6 +17,7 @@
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
+#include "server_flight.h"
 
 extern char** environ;
 
@@ -66,8 +67,9 @@ v1::ListReply ListFromLog(const std::string& file) {
 
 struct MissionArgs {
   std::string scene, method = "online", out, plan_file;
+  std::string server;  // fly through this inspectord instead of in process
   bool quiet = false, known_obstacles = false, no_plots = false;
-  double time_budget_s = 3600.0, wind_n = 0.0;
+  double time_budget_s = 3600.0, wind_n = 0.0, latency_s = -1.0, mpc_budget_s = 0.0;
   unsigned seed = 1;
   int threads = 0;
 };
@@ -93,10 +95,45 @@ struct Outcome {
 // Plans on the model (the scene without its obstacles unless they are known) and flies the
 // mission against the truth (the scene with all of them); writes plan.json, report.json and
 // the plots into `dir`.
+// The same mission flown through inspectord at a.server: its planner and executive, the
+// simulator here (client::FlyOnServer, what insp-sim runs).
+Outcome RunOnServer(const MissionArgs& a, const std::string& dir) {
+  // What the server cannot be told is refused, never dropped.
+  if (!a.plan_file.empty())
+    throw std::invalid_argument("--plan cannot be flown with --server (the server plans)");
+  if (a.threads != 0)
+    throw std::invalid_argument("--threads cannot be used with --server (the server's own)");
+  client::ServerFlightOptions o;
+  o.scene = a.scene;
+  o.method = a.method;
+  o.known_obstacles = a.known_obstacles;
+  o.time_budget_s = a.time_budget_s;
+  o.wind_force_sigma_n = a.wind_n;
+  o.seed = a.seed;
+  o.latency_s = a.latency_s;
+  o.mpc_time_budget_s = a.mpc_budget_s;
+  o.quiet = a.quiet;
+  client::RpcClient rpc(a.server, 10.0, 3, CommandLineCurve());
+  std::filesystem::create_directories(dir);
+  ProgressBar bar(!a.quiet);
+  mission::MissionReport r = client::FlyOnServer(rpc, o, [&](const mission::MissionReport& p) {
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(1) << a.scene << " " << a.method << " (server)  t "
+      << p.duration_s << " s  coverage " << p.coverage_gp_pct << " %  photos " << p.photos;
+    bar.Line(s.str());
+  });
+  WriteFile(dir + "/report.json", mission::ReportToJson(r));
+  if (!a.no_plots && !RunPlotter("plot_mission.py", {dir + "/report.json", dir})) {
+    std::cerr << "insp: warning: plots not drawn (is python3-matplotlib installed?)\n";
+  }
+  return {std::move(r), dir};
+}
+
 Outcome RunOne(const MissionArgs& a, const std::string& dir) {
   mission::Method method;
   if (!mission::ParseMethod(a.method, &method))
     throw std::invalid_argument("method '" + a.method + "': use p2p, offline or online");
+  if (!a.server.empty()) return RunOnServer(a, dir);
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
   geometry::World model = *truth;
   if (!a.known_obstacles) model.obstacles.clear();
@@ -106,6 +143,12 @@ Outcome RunOne(const MissionArgs& a, const std::string& dir) {
   o.executive.planner.threads = a.threads;
   o.simulator.wind_force_sigma_n = a.wind_n;
   o.simulator.seed = a.seed;
+  o.latency_s = a.latency_s;
+  if (a.mpc_budget_s > 0.0) {
+    o.executive.mpc.time_budget_s = a.mpc_budget_s;
+    o.executive.mpc.cold_time_budget_s =
+        std::max(o.executive.mpc.cold_time_budget_s, a.mpc_budget_s);
+  }
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("mission options: " + why);
   std::filesystem::create_directories(dir);
@@ -167,6 +210,18 @@ void AddMissionCommands(CLI::App& app) {
   run->add_option("--wind", a->wind_n, "wind force std per axis (N)")->capture_default_str();
   run->add_option("--seed", a->seed, "wind seed")->capture_default_str();
   run->add_option("--threads", a->threads, "planner threads (0 = all cores)");
+  run->add_option("--latency", a->latency_s,
+                  "apply each command this many seconds after it was asked for (default: after "
+                  "its measured solve time); fixed, the flight does not depend on the machine's "
+                  "load")
+      ->check(CLI::NonNegativeNumber);
+  run->add_option("--mpc-budget", a->mpc_budget_s,
+                  "wall-clock budget of each MPC solve in seconds, up to 10 (default 0.045); one "
+                  "no solve reaches, with --latency, makes the flight reproducible")
+      ->check(CLI::Range(0.0, 10.0));
+  run->add_option("--server", a->server,
+                  "fly it through this inspectord (its planner and executive, the simulator "
+                  "here: what insp-sim does) instead of in process");
   run->add_flag("--no-plots", a->no_plots, "skip the PNG plots");
   run->add_flag("--quiet", a->quiet, "no progress line");
   run->callback([a] {
@@ -313,6 +368,17 @@ void AddMissionCommands(CLI::App& app) {
       ->delimiter(',')
       ->capture_default_str();
   thesis->add_flag("--no-plots", e->no_plots, "skip the PNG plots");
+  thesis->add_option("--server", e->server,
+                     "fly every mission through this inspectord (as insp-sim does) instead of in "
+                     "process");
+  thesis
+      ->add_option("--latency", e->latency_s,
+                   "a fixed command latency in seconds (default: each solve's measured time)")
+      ->check(CLI::NonNegativeNumber);
+  thesis
+      ->add_option("--mpc-budget", e->mpc_budget_s,
+                   "wall-clock budget of each MPC solve in seconds (default 0.045)")
+      ->check(CLI::Range(0.0, 10.0));
   thesis->add_flag("--quiet", e->quiet, "no progress line");
   thesis->callback([e, scenes] {
     struct Row {
@@ -341,7 +407,11 @@ void AddMissionCommands(CLI::App& app) {
         {{"cube-clutter", "offline"}, {384.23, 263.68}},
         {{"cube-clutter", "online"}, {366.78, 120.14}}};
     std::ostringstream md;
-    md << "# Experiments (insp experiment thesis)\n\n"
+    md << "# Experiments (insp experiment thesis" << (e->server.empty() ? "" : " --server")
+       << ")\n\n"
+       << (e->server.empty() ? "Flown in process.\n\n"
+                             : "Flown through inspectord at " + e->server +
+                                   " (its planner and executive; the simulator in insp).\n\n")
        << "| scene | method | coverage of M_gp % | of the feasible set % | infeasible | "
           "time s | thesis time s | score | thesis score | collisions | min obstacle "
           "clearance m | min mesh clearance m | solve median / p99 / max ms | photos |\n"

@@ -42,6 +42,10 @@ const char* ToString(Event::Type t) {
   return "unknown";
 }
 
+bool PhotoTaken(const Event& e) {
+  return e.type == Event::Type::kPhoto && e.detail.rfind(kPhotoNotReported, 0) != 0;
+}
+
 bool ParseEventType(const std::string& text, Event::Type* out) {
   using T = Event::Type;
   for (T t : {T::kPhoto, T::kSegmentDone, T::kObstacleLearned, T::kRepairPlanned, T::kInfeasible,

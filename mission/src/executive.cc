@@ -90,6 +90,8 @@ bool ExecutiveOptions::IsValid(std::string* why) const {
   if (!(information_d_opt > 0.0 && information_d_opt < 1.0))
     return fail("information_d_opt must be in (0, 1)");
   if (repair_rounds < 0) return fail("repair_rounds must be >= 0");
+  if (empty_photos_limit < 1) return fail("empty_photos_limit must be >= 1");
+  if (!positive(photo_wait_s)) return fail("photo_wait_s must be finite and > 0");
   if (!positive(time_budget_s)) return fail("time_budget_s must be finite and > 0");
   return true;
 }
@@ -245,6 +247,7 @@ class Executive::Impl {
   // Candidate views for what segment k left, with the obstacles known now; queued nearest
   // first. Triangles no candidate sees are declared infeasible with the reason.
   void PlanRepair(int k, const std::vector<int>& remaining, const Vec3& pos, double time) {
+    empty_streak = 0;  // each round gets empty_photos_limit tries
     planner::PlannerOptions po = options.planner;
     po.selection = remaining;
     po.selection_box.reset();
@@ -348,6 +351,7 @@ class Executive::Impl {
       if (remaining.empty()) {
         Emit(Event::Type::kSegmentDone, time, segment);
         ++segment;
+        empty_streak = 0;
         continue;
       }
       const int allowed = options.method == Method::kOnline ? options.online_attempts : 1;
@@ -453,6 +457,42 @@ class Executive::Impl {
     return best;
   }
 
+  // What a photo from `pose` covered (triangles checked by the caller); its event.
+  void Cover(const std::vector<int>& triangles, const CameraPose& pose, int seg,
+             const std::string& detail) {
+    std::vector<int> fresh;
+    for (int t : triangles) {
+      if (covered[static_cast<size_t>(t)]) continue;
+      covered[static_cast<size_t>(t)] = 1;
+      score += Score(t, pose.position);
+      fresh.push_back(t);
+    }
+    empty_streak = fresh.empty() ? empty_streak + 1 : 0;
+    Emit(Event::Type::kPhoto, last_time, seg, std::move(fresh), detail, pose);
+  }
+
+  // The move's photo is in (or given up on): the move ends. A segment whose photos added
+  // nothing empty_photos_limit times in a row moves on: to its next repair round, or, after
+  // the last, what it has left is declared infeasible.
+  void EndMove(double time) {
+    if (move && move->kind == Move::Kind::kViewpoint)
+      ++attempts[static_cast<size_t>(move->segment)];
+    move.reset();
+    if (empty_streak < options.empty_photos_limit || segment >= segments()) return;
+    const size_t k = static_cast<size_t>(segment);
+    const std::string why = std::to_string(empty_streak) + " photos in a row added nothing";
+    empty_streak = 0;
+    repair_queue.clear();
+    attempts[k] = 1 << 20;  // no more viewpoint moves for it
+    if (repairs[k] >= options.repair_rounds) {
+      DeclareInfeasible(time, segment, Remaining(plan.viewpoints[k].triangles),
+                        why + " (after " + std::to_string(repairs[k]) +
+                            " repair round(s)): the views the model predicts do not see it");
+    }
+  }
+
+  int segments() const { return static_cast<int>(plan.viewpoints.size()); }
+
   // (4-20) for a triangle seen from p.
   double Score(int t, const Vec3& p) const {
     const geometry::Triangle& tri = mesh().triangle(t);
@@ -477,7 +517,10 @@ class Executive::Impl {
   std::optional<Move> move;
   std::deque<std::pair<double, State>> history;
   bool awaiting_photo = false;
+  double photo_asked_at = 0.0;
   CameraPose photo_pose;
+  std::optional<CameraPose> given_up;  // a photo not reported in time (a late result covers)
+  int empty_streak = 0;                // photos in a row that added nothing
   std::vector<Event> events;
   bool done = false;
   int segment = 0;
@@ -513,6 +556,17 @@ Command Executive::Step(double time_s, const State& x) {
   const mpc::MpcParameters& p = s.options.mpc.params;
   const mpc::Input hover(mpc::HoverThrust(p.mass, p.gravity), 0.0, 0.0);
   if (!s.done && time_s > s.options.time_budget_s) s.Finish(time_s, "time budget spent");
+  if (!s.done && s.awaiting_photo && time_s - s.photo_asked_at > s.options.photo_wait_s) {
+    // Never reported: it counts as a photo that saw nothing (a late result still covers).
+    s.awaiting_photo = false;
+    s.given_up = s.photo_pose;
+    std::ostringstream why;
+    why << kPhotoNotReported << " (" << s.options.photo_wait_s << " s): counted as seeing nothing";
+    const int seg = s.move ? s.move->segment : s.segment;
+    s.empty_streak += 1;
+    s.Emit(Event::Type::kPhoto, s.photo_asked_at, seg, {}, why.str(), s.photo_pose);
+    s.EndMove(time_s);
+  }
   if (!s.done && !s.move && !s.awaiting_photo) s.NextMove(time_s, pos);
   if (s.done) {
     cmd.input = hover;
@@ -576,30 +630,34 @@ Command Executive::Step(double time_s, const State& x) {
   }
   s.photo_pose = pose;
   s.awaiting_photo = true;
+  s.photo_asked_at = time_s;
   cmd.photo = s.photo_pose;
   return cmd;
 }
 
 void Executive::ReportPhoto(const geometry::Photo& photo) {
   Impl& s = *impl_;
-  if (!s.awaiting_photo) throw std::logic_error("ReportPhoto without a photo request");
-  s.awaiting_photo = false;
-  ++s.photos;
-  std::vector<int> fresh;
+  if (!s.awaiting_photo && !s.given_up)
+    throw std::logic_error("a photo result, but no photo was asked for");
   for (int t : photo.triangles) {
     if (t < 0 || t >= static_cast<int>(s.covered.size()))
-      throw std::invalid_argument("photo names triangle " + std::to_string(t) +
-                                  ", not in the mesh");
-    if (s.covered[static_cast<size_t>(t)]) continue;
-    s.covered[static_cast<size_t>(t)] = 1;
-    s.score += s.Score(t, s.photo_pose.position);
-    fresh.push_back(t);
+      throw std::invalid_argument("photo names triangle " + std::to_string(t) + ", the mesh has " +
+                                  std::to_string(s.covered.size()));
   }
   const int seg = s.move ? s.move->segment : s.segment;
-  s.Emit(Event::Type::kPhoto, s.last_time, seg, fresh, {}, s.photo_pose);
-  if (s.move && s.move->kind == Move::Kind::kViewpoint)
-    ++s.attempts[static_cast<size_t>(s.move->segment)];
-  s.move.reset();
+  if (!s.awaiting_photo) {  // the one given up on: it covers, the mission has moved on
+    const CameraPose pose = *std::exchange(s.given_up, std::nullopt);
+    const int streak = s.empty_streak;
+    ++s.photos;
+    s.Cover(photo.triangles, pose, seg, "reported after photo_wait_s");
+    s.empty_streak = streak;
+    return;
+  }
+  s.awaiting_photo = false;
+  s.given_up.reset();
+  ++s.photos;
+  s.Cover(photo.triangles, s.photo_pose, seg, {});
+  s.EndMove(s.last_time);
 }
 
 void Executive::ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacles) {

@@ -72,6 +72,7 @@ json EventJson(const LoggedEvent& e) {
             {"coverage_feasible_pct", e.totals.coverage_feasible_pct},
             {"coverage_mesh_pct", e.totals.coverage_mesh_pct},
             {"score", e.totals.score}};
+  if (e.totals.photos >= 0) j["photos"] = e.totals.photos;
   if (e.event.type == Event::Type::kPhoto) {
     j["pose"] = {{"position", ToJson(e.event.pose.position)},
                  {"yaw", e.event.pose.yaw},
@@ -273,14 +274,21 @@ bool MissionLog::AppendLocked(const std::string& mission, const LoggedEvent& e) 
 
 void MissionLog::AppendAll(const std::string& mission, const std::vector<Event>& events,
                            size_t from, const Totals& totals, int64_t* next_seq) {
-  if (from >= events.size()) return;
+  // A photo that covered nothing new is not a row: what a resume needs of it (the count)
+  // travels in the totals of the next event written.
+  std::vector<const Event*> kept;
+  for (size_t i = from; i < events.size(); ++i) {
+    if (events[i].type == Event::Type::kPhoto && events[i].triangles.empty()) continue;
+    kept.push_back(&events[i]);
+  }
+  if (kept.empty()) return;
   std::lock_guard<std::mutex> lock(mutex_);
   Exec("BEGIN IMMEDIATE");  // one commit (one fsync) for a step's events
   try {
-    for (size_t i = from; i < events.size(); ++i) {
+    for (size_t i = 0; i < kept.size(); ++i) {
       LoggedEvent e;
-      e.seq = *next_seq + static_cast<int64_t>(i - from);
-      e.event = events[i];
+      e.seq = *next_seq + static_cast<int64_t>(i);
+      e.event = *kept[i];
       e.totals = totals;
       AppendLocked(mission, e);
     }
@@ -289,7 +297,7 @@ void MissionLog::AppendAll(const std::string& mission, const std::vector<Event>&
     sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
     throw;
   }
-  *next_seq += static_cast<int64_t>(events.size() - from);
+  *next_seq += static_cast<int64_t>(kept.size());
 }
 
 void MissionLog::End(const std::string& mission, const std::string& end) {
@@ -368,6 +376,7 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
                           std::to_string(seq) + ": " + why);
   };
   int rc;
+  int logged_photos = 0;
   while ((rc = select.Step()) == SQLITE_ROW) {
     ++m.events;
     const int64_t seq = select.Int(0);
@@ -384,6 +393,11 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
       m.totals.coverage_feasible_pct = j.at("coverage_feasible_pct").get<double>();
       m.totals.coverage_mesh_pct = j.at("coverage_mesh_pct").get<double>();
       m.totals.score = m.progress.score = j.at("score").get<double>();
+      if (j.contains("photos")) {  // photos taken by then, those that covered nothing too
+        const int photos = j.at("photos").get<int>();
+        if (photos < 0) bad(seq, "photos " + std::to_string(photos));
+        logged_photos = std::max(logged_photos, photos);
+      }
       switch (type) {
         case Event::Type::kPhoto: {
           geometry::CameraPose pose;
@@ -431,6 +445,7 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
   for (size_t t = 0; t < covered.size(); ++t)
     if (covered[t]) m.progress.covered.push_back(static_cast<int>(t));
   if (rc != SQLITE_DONE) Fail("cannot read");
+  m.progress.photos = std::max(m.progress.photos, logged_photos);
   return m;
 }
 

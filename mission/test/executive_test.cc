@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "insp/geometry/scenes.h"
 #include "insp/mission/run.h"
@@ -143,6 +144,126 @@ TEST(Executive, AnObstacleOnTheWayIsLearnedAndAvoided) {
   EXPECT_GE(r.obstacles_learned, 1);
   EXPECT_EQ(r.collisions, 0);
   EXPECT_GT(r.min_obstacle_clearance_m, 0.0);
+}
+
+// The cube's first two segments alone (M_gp: their triangles): short missions for the tests of
+// what happens when photos see nothing.
+planner::Plan FirstSegments(int k) {
+  planner::Plan p = CubePlan().plan;
+  p.viewpoints.resize(static_cast<size_t>(k));
+  std::set<int> gp;
+  for (const planner::Viewpoint& v : p.viewpoints)
+    gp.insert(v.triangles.begin(), v.triangles.end());
+  p.m_gp.assign(gp.begin(), gp.end());
+  return p;
+}
+
+// A drone whose photos go wrong: each result is blanked (`blank`) or never sent (`drop`).
+class FaultyCamera : public ControlLink {
+ public:
+  FaultyCamera(Executive* e, bool drop) : local_(e), drop_(drop) {}
+  DroneCommand Step(const DroneReport& report) override {
+    DroneReport r = report;
+    if (r.photo) {
+      if (drop_)
+        r.photo.reset();
+      else
+        r.photo->triangles.clear();
+    }
+    DroneCommand c = local_.Step(r);
+    asks_in_a_row_ = c.photo ? asks_in_a_row_ + 1 : 0;
+    longest_asks_ = std::max(longest_asks_, asks_in_a_row_);
+    return c;
+  }
+  int longest_asks() const { return longest_asks_; }
+
+ private:
+  LocalLink local_;
+  bool drop_;
+  int asks_in_a_row_ = 0, longest_asks_ = 0;
+};
+
+MissionReport FlyWithFaultyCamera(const planner::Plan& plan, const ExecutiveOptions& o, bool drop,
+                                  int* longest_asks) {
+  Executive e(CubePlan().model, plan, o);
+  mpc::State x0 = mpc::State::Zero();
+  x0.head<3>() = plan.home;
+  Simulator sim(CubePlan().truth, x0, SimulatorOptions{});
+  FaultyCamera link(&e, drop);
+  FlightOptions f;
+  f.camera = PhotoCoverage(o.planner);
+  MissionReport r;
+  Fly(sim, link, f, &r);
+  r.infeasible = e.infeasible();
+  r.photos = e.photos();
+  *longest_asks = link.longest_asks();
+  return r;
+}
+
+// No livelock: photos that all see nothing. With empty_photos_limit 1 the first empty photo of
+// a segment ends its viewpoint moves and each repair round ends with its first empty photo, so
+// a segment takes at most 1 + repair_rounds photos (hand-worked from EndMove/NextMove); then
+// what it has left is declared infeasible, and the mission ends.
+TEST(Executive, PhotosThatSeeNothingEndTheMissionWithEveryTriangleInfeasibleAndWhy) {
+  const planner::Plan plan = FirstSegments(2);
+  ExecutiveOptions o;
+  o.empty_photos_limit = 1;
+  o.time_budget_s = 600.0;
+  int longest = 0;
+  const MissionReport r = FlyWithFaultyCamera(plan, o, /*drop=*/false, &longest);
+  EXPECT_EQ(r.end, "complete");  // every segment done or declared
+  EXPECT_EQ(longest, 1);         // each photo asked for once: its (empty) result came back
+  EXPECT_GE(r.photos, 2);
+  EXPECT_LE(r.photos, 2 * (1 + o.repair_rounds));
+  std::set<int> infeasible;
+  bool named = false;
+  for (const InfeasibleTriangle& t : r.infeasible) {
+    infeasible.insert(t.triangle);
+    named = named || t.reason.find("1 photos in a row added nothing") != std::string::npos;
+  }
+  EXPECT_EQ(std::vector<int>(infeasible.begin(), infeasible.end()), plan.m_gp);
+  EXPECT_TRUE(named);
+}
+
+// A drone that never reports its photos: each counts as seeing nothing after photo_wait_s
+// (asked for again meanwhile, at most photo_wait_s / h + 1 times in a row), and the mission
+// still ends.
+TEST(Executive, PhotosNeverReportedCountAsSeeingNothingAndTheMissionEnds) {
+  const planner::Plan plan = FirstSegments(1);
+  ExecutiveOptions o;
+  o.time_budget_s = 600.0;
+  int longest = 0;
+  const MissionReport r = FlyWithFaultyCamera(plan, o, /*drop=*/true, &longest);
+  EXPECT_EQ(r.end, "complete");
+  EXPECT_EQ(r.photos, 0);  // none was reported
+  const int h_steps = static_cast<int>(std::lround(o.photo_wait_s / o.mpc.params.h));
+  EXPECT_GE(longest, h_steps);
+  EXPECT_LE(longest, h_steps + 1);
+  int given_up = 0;
+  for (const Event& e : r.events)
+    given_up += e.type == Event::Type::kPhoto && !PhotoTaken(e) ? 1 : 0;
+  EXPECT_GE(given_up, 1);
+  EXPECT_EQ(r.infeasible.size(), plan.m_gp.size());
+}
+
+// The executive's side of a period, in one order, and nothing applied of a refused report.
+TEST(Executive, ServeStepRefusesABadReportWholeAndAppliesNothing) {
+  Executive e(CubePlan().model, CubePlan().plan, ExecutiveOptions{});
+  DroneReport r;
+  r.state.head<3>() = CubePlan().plan.home;
+  r.photo = geometry::Photo{{0, 1, 2}};  // nobody asked for one
+  EXPECT_THROW(ServeStep(e, r), std::logic_error);
+  geometry::Ellipsoid bad;
+  bad.radii = Vector3d(0, 1, 1);
+  r.photo.reset();
+  r.obstacles = {bad};
+  EXPECT_THROW(ServeStep(e, r), std::invalid_argument);
+  EXPECT_TRUE(e.known_obstacles().empty());
+  r.obstacles.clear();
+  r.state[0] = NAN;
+  EXPECT_THROW(ServeStep(e, r), std::invalid_argument);
+  EXPECT_EQ(e.photos(), 0);
+  for (char c : e.covered()) EXPECT_EQ(c, 0);
 }
 
 TEST(Executive, BadInputIsAnErrorNamingTheProblem) {

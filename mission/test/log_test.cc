@@ -121,6 +121,33 @@ TEST_F(MissionLogTest, AMissionIsReadBackFromItsEventsAlone) {
   EXPECT_FALSE(log.Mission("nope"));
 }
 
+// Photos that covered nothing new are not rows (a drone that photographs nothing at 20 Hz
+// must not grow the log by 20 rows a second); their count travels in the totals.
+TEST_F(MissionLogTest, PhotosThatCoverNothingNewAreCountedButNotRows) {
+  MissionLog log(Path("m.db"), true);
+  log.Begin(Record("a"));
+  Event seen, nothing;
+  seen.type = nothing.type = Event::Type::kPhoto;
+  seen.triangles = {4, 5};
+  seen.pose.position = Vec3(2, 0, 1);
+  nothing.pose.position = Vec3(7, 7, 7);
+  int64_t next = 0;
+  log.AppendAll("a", {seen}, 0, {10.0, 10.0, 10.0, 1.0, 1}, &next);
+  for (int i = 0; i < 100; ++i)
+    log.AppendAll("a", {nothing}, 0, {10.0, 10.0, 10.0, 1.0, 2 + i}, &next);
+  EXPECT_EQ(next, 1);  // nothing written for them
+  Event done;
+  done.type = Event::Type::kSegmentDone;
+  done.segment = 0;
+  log.AppendAll("a", {nothing, done}, 0, {10.0, 10.0, 10.0, 1.0, 102}, &next);
+  EXPECT_EQ(next, 2);  // the segment only
+  const LoggedMission m = *log.Mission("a");
+  EXPECT_EQ(m.events, 2);
+  EXPECT_EQ(m.progress.photos, 102);            // 1 + 100 + 1, from the last totals
+  EXPECT_EQ(m.resume_position, Vec3(2, 0, 1));  // where a photo saw something
+  EXPECT_EQ(m.progress.covered, (std::vector<int>{4, 5}));
+}
+
 TEST_F(MissionLogTest, ReplayingAnEventOrAStartTwiceChangesNothing) {
   MissionLog log(Path("m.db"), true);
   log.Begin(Record("a"));
@@ -249,13 +276,13 @@ TEST_F(MissionLogTest, AMissionResumedFromItsLogEndsWithTheUninterruptedCoverage
   record.segments = static_cast<int>(plan.viewpoints.size());
   log.Begin(record);
   int64_t next = 0;
-  size_t logged = 0;
   std::vector<int> covered_at_stop;
-  const auto observe = [&](const Executive& e, const Simulator&, const Command&) {
-    log.AppendAll(
-        "cube-1", e.pending_events(), logged,
-        {e.coverage_gp_pct(), e.coverage_feasible_pct(), e.coverage_mesh_pct(), e.score()}, &next);
-    logged = e.pending_events().size();
+  const auto observe = [&](const Executive& e, const Simulator&, const Command&,
+                           const std::vector<Event>& events) {
+    log.AppendAll("cube-1", events, 0,
+                  {e.coverage_gp_pct(), e.coverage_feasible_pct(), e.coverage_mesh_pct(), e.score(),
+                   e.photos()},
+                  &next);
     if (e.photos() < 3) return true;
     for (size_t t = 0; t < e.covered().size(); ++t)
       if (e.covered()[t]) covered_at_stop.push_back(static_cast<int>(t));
@@ -275,7 +302,8 @@ TEST_F(MissionLogTest, AMissionResumedFromItsLogEndsWithTheUninterruptedCoverage
   RunOptions resumed = run;
   resumed.resume = ResumePoint{m.progress, m.resume_position, m.resume_time_s};
   std::set<int> covered_after;
-  const auto keep = [&](const Executive& e, const Simulator&, const Command&) {
+  const auto keep = [&](const Executive& e, const Simulator&, const Command&,
+                        const std::vector<Event>&) {
     covered_after.clear();
     for (size_t t = 0; t < e.covered().size(); ++t)
       if (e.covered()[t]) covered_after.insert(static_cast<int>(t));

@@ -23,6 +23,7 @@
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/planner.pb.h"
 #include "insp/v1/world.pb.h"
+#include "insp/wire/convert.h"
 
 namespace insp::service {
 namespace {
@@ -41,37 +42,15 @@ double SecondsUntil(Clock::time_point t) {
   return std::max(0.0, std::chrono::duration<double>(t - Clock::now()).count());
 }
 
-geometry::Vec3 FromProto(const v1::Vec3& v, const std::string& what) {
-  const geometry::Vec3 out(v.x(), v.y(), v.z());
-  if (!out.allFinite()) throw RpcError(v1::INVALID_ARGUMENT, what + " is not finite");
-  return out;
-}
+using wire::ToProto;
 
-void ToProto(const geometry::Vec3& v, v1::Vec3* out) {
-  out->set_x(v.x());
-  out->set_y(v.y());
-  out->set_z(v.z());
-}
-
+// An obstacle of a request, validated; INVALID_ARGUMENT naming it.
 geometry::Ellipsoid FromProto(const v1::Ellipsoid& e, int index) {
-  const std::string name = "obstacle " + std::to_string(index);
-  geometry::Ellipsoid out;
-  out.centre = FromProto(e.centre(), name + " centre");
-  out.radii = FromProto(e.radii(), name + " radii");
-  const geometry::Vec3 rpy = FromProto(e.rpy(), name + " rpy");
-  out.rotation = geometry::RotationFromRollPitchYaw(rpy.x(), rpy.y(), rpy.z());
   try {
-    out.Validate();
+    return wire::FromProto(e, "obstacle " + std::to_string(index));
   } catch (const std::invalid_argument& err) {
-    throw RpcError(v1::INVALID_ARGUMENT, name + ": " + err.what());
+    throw RpcError(v1::INVALID_ARGUMENT, err.what());
   }
-  return out;
-}
-
-void ToProto(const geometry::Ellipsoid& e, v1::Ellipsoid* out) {
-  ToProto(e.centre, out->mutable_centre());
-  ToProto(e.radii, out->mutable_radii());
-  ToProto(geometry::RollPitchYawFromRotation(e.rotation), out->mutable_rpy());
 }
 
 // The coverage part of a view, from the executive; coverage, score and triangle states are
@@ -102,9 +81,10 @@ void Refresh(const mission::Executive& e, MissionView* v) {
   ++v->triangles_version;
 }
 
-// A view after one control step at time t from state x.
+// A view after one control step at time t from state x, with the step's events.
 void Observe(const mission::Executive& e, double t, const mpc::State& x,
-             const mission::Command& cmd, MissionView* v) {
+             const mission::Command& cmd, const std::vector<mission::Event>& events,
+             MissionView* v) {
   Refresh(e, v);
   v->time_s = t;
   v->state = x;
@@ -112,7 +92,11 @@ void Observe(const mission::Executive& e, double t, const mpc::State& x,
   v->solve_status = cmd.solve.message;
   v->predicted.clear();
   for (const mpc::State& p : e.predicted_states()) v->predicted.push_back(p.head<3>());
-  if (cmd.photo) v->photo_poses.emplace_back(t, *cmd.photo);
+  for (const mission::Event& ev : events) {
+    if (ev.type == mission::Event::Type::kPhoto && mission::PhotoTaken(ev))
+      v->photo_poses.emplace_back(ev.time_s, ev.pose);
+    if (ev.type == mission::Event::Type::kMissionDone) v->end = ev.detail;
+  }
   constexpr double kSamplePeriod = 0.5;
   if (v->timeline.empty() || t >= v->timeline.back().first + kSamplePeriod || cmd.done)
     v->timeline.emplace_back(t, v->coverage_gp_pct);
@@ -373,7 +357,7 @@ std::string ServiceState::LogEvents(Session& s, const std::vector<mission::Event
   {
     std::lock_guard<std::mutex> lock(s.view_mutex);
     totals = {s.view.coverage_gp_pct, s.view.coverage_feasible_pct, s.view.coverage_mesh_pct,
-              s.view.score};
+              s.view.score, s.view.photos};
   }
   try {
     log_->AppendAll(s.id, s.unlogged, 0, totals, &s.next_seq);  // seqs move on only if committed
@@ -551,17 +535,16 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const auto wall_start = Clock::now();
     std::string end;
-    size_t logged = 0;  // of the executive's events
     try {
       const auto observe = [&](const mission::Executive& e, const mission::Simulator& sim,
-                               const mission::Command& cmd) {
+                               const mission::Command& cmd,
+                               const std::vector<mission::Event>& events) {
         // The view first: the events are logged with its totals (coverage, score).
         {
           std::lock_guard<std::mutex> lock(s->view_mutex);
-          Observe(e, sim.time(), sim.state(), cmd, &s->view);
+          Observe(e, sim.time(), sim.state(), cmd, events, &s->view);
         }
-        LogEvents(*s, e.pending_events(), logged);
-        logged = e.pending_events().size();
+        LogEvents(*s, events, 0);
         if (speed > 0.0) {  // paced: simulated time runs `speed` times the wall clock
           const auto due =
               wall_start + std::chrono::duration_cast<Clock::duration>(
@@ -872,6 +855,13 @@ void ServiceState::Register(Dispatcher* d) {
                            "method " + std::to_string(req.method()) + " is not p2p/offline/online");
         }
         if (req.time_budget_s() != 0.0) o.time_budget_s = req.time_budget_s();
+        if (req.mpc_time_budget_s() != 0.0) {
+          const double b = req.mpc_time_budget_s();
+          if (!(b > 0.0 && b <= 10.0))
+            throw RpcError(v1::INVALID_ARGUMENT, "mpc_time_budget_s must be in (0, 10] s");
+          o.mpc.time_budget_s = b;
+          o.mpc.cold_time_budget_s = std::max(o.mpc.cold_time_budget_s, b);
+        }
         const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
         if (req.simulate() && !(std::isfinite(req.speed()) && req.speed() >= 0.0))
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
@@ -1058,101 +1048,73 @@ void ServiceState::Register(Dispatcher* d) {
                                                                   : v1::ONLINE);
         reply->set_simulated(m->record.simulated);
       });
-  d->Register<v1::StepRequest, v1::StepReply>(
-      "/insp.v1.Mission/Step", [this](const auto& req, auto* reply, CallContext& c) {
-        const auto s = FindSession(c.session);
-        std::lock_guard<std::mutex> lock(s->mutex);
-        if (!s->executive) throw RpcError(v1::FAILED_PRECONDITION, kSimulated);
-        mission::Executive& e = *s->executive;
-        mpc::State x;
-        x << req.state().position().x(), req.state().position().y(), req.state().position().z(),
-            req.state().velocity().x(), req.state().velocity().y(), req.state().velocity().z();
-        if (!std::isfinite(req.time_s()) || !x.allFinite())
-          throw RpcError(v1::INVALID_ARGUMENT, "state or time is not finite (NaN or inf)");
-        // Before its take-off slot a drone at rest hovers where it is, without a solve; one
-        // that moves (or reports a photo) flies at once, and from then on always.
-        if (s->take_off_at != Clock::time_point{}) {
-          const double wait_s = SecondsUntil(s->take_off_at);
-          if (wait_s > 0.0 && !req.has_photo() && x.tail<3>().norm() <= kAtRestMps) {
-            reply->set_thrust_n(s->hover_thrust_n);
-            reply->set_take_off_in_s(wait_s);
-            std::ostringstream why;
-            why << "waiting to take off in " << std::fixed << std::setprecision(2) << wait_s
-                << " s (missions take off take_off_spacing_s apart)";
-            reply->set_solve_status(why.str());
-            reply->set_segment(e.segment());
-            WithView(*s,
-                     [&](const MissionView& v) { reply->set_coverage_gp_pct(v.coverage_gp_pct); });
-            return;
-          }
-          s->take_off_at = {};
-        }
-        mission::Command cmd;
-        Guard([&] {
-          if (req.has_photo()) {
-            geometry::Photo photo;
-            photo.triangles.assign(req.photo().triangles().begin(), req.photo().triangles().end());
-            e.ReportPhoto(photo);
-          }
-          cmd = e.Step(req.time_s(), x);
-        });
-        reply->set_thrust_n(cmd.input[0]);
-        reply->set_roll(cmd.input[1]);
-        reply->set_pitch(cmd.input[2]);
-        reply->set_yaw(0.0);
-        if (cmd.photo) {
-          reply->set_take_photo(true);
-          ToProto(cmd.photo->position, reply->mutable_photo()->mutable_position());
-          reply->mutable_photo()->set_yaw(cmd.photo->yaw);
-          reply->mutable_photo()->set_pitch(cmd.photo->pitch);
-        }
-        reply->set_done(cmd.done);
-        reply->set_solve_time_s(cmd.solve.solve_time_s);
-        reply->set_solve_status(cmd.solve.message);
-        const std::vector<mission::Event> events = e.TakeEvents();
-        double coverage;  // the view's, computed only when a photo changed it
-        {
-          std::lock_guard<std::mutex> view_lock(s->view_mutex);
-          Observe(e, req.time_s(), x, cmd, &s->view);
-          for (const mission::Event& ev : events)
-            if (ev.type == mission::Event::Type::kMissionDone) s->view.end = ev.detail;
-          coverage = s->view.coverage_gp_pct;
-        }
-        const std::string log_error = LogEvents(*s, events, 0);  // committed before the reply
-        for (const mission::Event& ev : events) {
-          v1::Event* out = reply->add_events();
-          out->set_type(mission::ToString(ev.type));
-          out->set_time_s(ev.time_s);
-          out->set_segment(ev.segment);
-          for (int t : ev.triangles) out->add_triangles(t);
-          out->set_detail(ev.detail);
-        }
-        if (!log_error.empty()) {
-          v1::Event* out = reply->add_events();
-          out->set_type("log_error");
-          out->set_time_s(req.time_s());
-          out->set_segment(e.segment());
-          out->set_detail(ValidUtf8(log_error));
-        }
+  d->Register<v1::StepRequest, v1::StepReply>("/insp.v1.Mission/Step", [this](const auto& req,
+                                                                              auto* reply,
+                                                                              CallContext& c) {
+    const auto s = FindSession(c.session);
+    std::lock_guard<std::mutex> lock(s->mutex);
+    if (!s->executive) throw RpcError(v1::FAILED_PRECONDITION, kSimulated);
+    mission::Executive& e = *s->executive;
+    mpc::State x;
+    x << req.state().position().x(), req.state().position().y(), req.state().position().z(),
+        req.state().velocity().x(), req.state().velocity().y(), req.state().velocity().z();
+    if (!std::isfinite(req.time_s()) || !x.allFinite())
+      throw RpcError(v1::INVALID_ARGUMENT, "state or time is not finite (NaN or inf)");
+    // Before its take-off slot a drone at rest hovers where it is, without a solve; one
+    // that moves (or reports a photo) flies at once, and from then on always.
+    if (s->take_off_at != Clock::time_point{}) {
+      const double wait_s = SecondsUntil(s->take_off_at);
+      if (wait_s > 0.0 && !req.has_photo() && x.tail<3>().norm() <= kAtRestMps) {
+        reply->set_thrust_n(s->hover_thrust_n);
+        reply->set_take_off_in_s(wait_s);
+        std::ostringstream why;
+        why << "waiting to take off in " << std::fixed << std::setprecision(2) << wait_s
+            << " s (missions take off take_off_spacing_s apart)";
+        reply->set_solve_status(why.str());
         reply->set_segment(e.segment());
-        reply->set_coverage_gp_pct(coverage);
-        for (const mpc::State& p : e.predicted_states())
-          ToProto(p.head<3>(), reply->add_predicted());
-        if (config_.pub_endpoint.empty()) return;  // nobody to publish to
-        // For viewers on the PUB endpoint.
-        v1::Telemetry t;
-        t.set_session(c.session);
-        t.set_time_s(req.time_s());
-        *t.mutable_state() = req.state();
-        t.set_segment(e.segment());
-        t.set_segments(e.segments());
-        t.set_coverage_gp_pct(coverage);
-        *t.mutable_events() = reply->events();
-        *t.mutable_predicted() = reply->predicted();
-        t.set_solve_time_s(cmd.solve.solve_time_s);
-        t.set_done(cmd.done);
-        c.telemetry = t.SerializeAsString();
-      });
+        WithView(*s, [&](const MissionView& v) { reply->set_coverage_gp_pct(v.coverage_gp_pct); });
+        return;
+      }
+      s->take_off_at = {};
+    }
+    // The protocol's order, the one the in-process runner uses (mission::ServeStep).
+    mission::Command cmd;
+    mission::DroneCommand answer;
+    Guard([&] { answer = mission::ServeStep(e, wire::FromProto(req), &cmd); });
+    double coverage;  // the view's, computed only when a photo changed it
+    {
+      std::lock_guard<std::mutex> view_lock(s->view_mutex);
+      Observe(e, req.time_s(), x, cmd, answer.events, &s->view);
+      coverage = s->view.coverage_gp_pct;
+    }
+    const std::string log_error = LogEvents(*s, answer.events, 0);  // committed before the reply
+    answer.coverage_gp_pct = coverage;
+    ToProto(answer, reply);
+    reply->set_solve_status(cmd.solve.message);
+    for (v1::Event& out : *reply->mutable_events()) out.set_detail(ValidUtf8(out.detail()));
+    if (!log_error.empty()) {
+      v1::Event* out = reply->add_events();
+      out->set_type("log_error");
+      out->set_time_s(req.time_s());
+      out->set_segment(e.segment());
+      out->set_detail(ValidUtf8(log_error));
+    }
+    for (const mpc::State& p : e.predicted_states()) ToProto(p.head<3>(), reply->add_predicted());
+    if (config_.pub_endpoint.empty()) return;  // nobody to publish to
+    // For viewers on the PUB endpoint.
+    v1::Telemetry t;
+    t.set_session(c.session);
+    t.set_time_s(req.time_s());
+    *t.mutable_state() = req.state();
+    t.set_segment(e.segment());
+    t.set_segments(e.segments());
+    t.set_coverage_gp_pct(coverage);
+    *t.mutable_events() = reply->events();
+    *t.mutable_predicted() = reply->predicted();
+    t.set_solve_time_s(cmd.solve.solve_time_s);
+    t.set_done(cmd.done);
+    c.telemetry = t.SerializeAsString();
+  });
   d->Register<v1::ReportObstaclesRequest, v1::ReportObstaclesReply>(
       "/insp.v1.Mission/ReportObstacles", [this](const auto& req, auto* reply, CallContext& c) {
         const auto s = FindSession(c.session);

@@ -40,6 +40,12 @@ struct Event {
   geometry::Ellipsoid obstacle;  // kObstacleLearned: the obstacle
 };
 const char* ToString(Event::Type t);
+
+/// How the detail of a photo event starts when the photo was asked for and never reported
+/// within the executive's photo_wait_s (it counts as one that saw nothing).
+inline constexpr const char* kPhotoNotReported = "not reported within photo_wait_s";
+/// A photo event of a photo the drone took (not one given up on).
+bool PhotoTaken(const Event& e);
 /// The type named by ToString; false for anything else.
 bool ParseEventType(const std::string& text, Event::Type* out);
 

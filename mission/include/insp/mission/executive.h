@@ -47,7 +47,14 @@ struct ExecutiveOptions {
   // camera (60° vertical) that frames too little, so the optimum is put at d_min + 0.4
   // (d_max − d_min) = 3 m by default.
   double information_d_opt = 0.4;
-  int repair_rounds = 3;          // candidate searches for what a segment leaves
+  int repair_rounds = 3;  // candidate searches for what a segment leaves
+  // Photos in a row that add nothing to a segment before it moves on: to its next repair
+  // round, or, after the last, the triangles it has left are declared infeasible (no livelock
+  // on a segment whose views see nothing).
+  int empty_photos_limit = 3;
+  // A photo asked for and not reported within this counts as one that saw nothing (a drone
+  // that never reports cannot hold the mission); reported later, it still covers.
+  double photo_wait_s = 1.0;
   double time_budget_s = 3600.0;  // simulated mission time
 
   bool IsValid(std::string* why) const;
@@ -76,7 +83,9 @@ class Executive {
   /// One control period at `time_s` from the measured state. Throws std::invalid_argument
   /// for a non-finite state or time.
   Command Step(double time_s, const mpc::State& x);
-  /// The truth of the photo the last Step asked for.
+  /// The truth of the photo the last Step asked for (or of one given up on after
+  /// photo_wait_s, which then only covers). Throws std::invalid_argument for a triangle not in
+  /// the mesh and std::logic_error when no photo was asked for; nothing changes then.
   void ReportPhoto(const geometry::Photo& photo);
   /// Obstacles sensed since the last report (validated; duplicates ignored).
   void ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacles);

@@ -48,6 +48,7 @@ struct MissionRecord {
 struct Totals {
   double coverage_gp_pct = 0.0, coverage_feasible_pct = 0.0, coverage_mesh_pct = 0.0;
   double score = 0.0;
+  int photos = -1;  // photos taken by then (< 0: not recorded)
 };
 
 /// One logged event, with the mission's totals right after it.
@@ -104,7 +105,8 @@ class MissionLog {
   std::optional<LoggedMission> Mission(const std::string& id);
   /// The seq the next event of `mission` gets (0 for none yet).
   int64_t NextSeq(const std::string& mission);
-  /// Appends events[from…] as seqs *next_seq, *next_seq + 1, … (advanced), each with `totals`.
+  /// Appends events[from…] as seqs *next_seq, *next_seq + 1, … (advanced), each with `totals`;
+  /// a photo that covered nothing new is left out (its count is in `totals`).
   void AppendAll(const std::string& mission, const std::vector<Event>& events, size_t from,
                  const Totals& totals, int64_t* next_seq);
 

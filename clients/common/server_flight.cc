@@ -1,0 +1,145 @@
+#include "server_flight.h"
+
+#include <algorithm>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "insp/geometry/world.h"
+#include "insp/v1/mission.pb.h"
+#include "insp/wire/convert.h"
+
+namespace insp::client {
+namespace {
+
+// The executive on inspectord: one Mission/Step per control period.
+class RpcLink : public mission::ControlLink {
+ public:
+  RpcLink(RpcClient* rpc, bool quiet) : rpc_(rpc), quiet_(quiet) {}
+  mission::DroneCommand Step(const mission::DroneReport& report) override {
+    v1::StepRequest request;
+    wire::ToProto(report, &request);
+    v1::StepReply reply;
+    rpc_->Call("/insp.v1.Mission/Step", request, &reply);
+    for (const v1::Event& e : reply.events()) {
+      mission::Event::Type type;
+      if (!quiet_ && !mission::ParseEventType(e.type(), &type))  // e.g. log_error
+        std::cerr << "\nserver: " << e.type() << ": " << e.detail() << "\n";
+    }
+    return wire::FromProto(reply);
+  }
+
+ private:
+  RpcClient* rpc_;
+  bool quiet_;
+};
+
+// A mission to resume, from the server's list: one a client flew.
+v1::MissionSummary Listed(RpcClient& rpc, const std::string& mission) {
+  v1::ListReply list;
+  rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
+  for (const v1::MissionSummary& m : list.missions()) {
+    if (m.session() != mission) continue;
+    if (m.simulated())
+      throw std::invalid_argument("mission " + mission +
+                                  " was flown by the server's simulator: resume it with "
+                                  "Mission/Resume (the server flies it again), not insp-sim");
+    return m;
+  }
+  throw std::invalid_argument("mission " + mission + " is not on the server's list");
+}
+
+geometry::Vec3 Point(const v1::Vec3& v) { return wire::FromProto(v, "the server's home"); }
+
+}  // namespace
+
+mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
+                                   const mission::FlightProgress& progress) {
+  v1::Method method;
+  if (!ParseMethod(o.method, &method))
+    throw std::invalid_argument("method '" + o.method + "': use p2p, offline or online");
+  if (o.scene.empty() && o.resume.empty())
+    throw std::invalid_argument("a scene is required (or a mission to resume)");
+  if (!o.resume.empty() && o.mpc_time_budget_s != 0.0)
+    throw std::invalid_argument("an MPC budget cannot be given to a resumed mission");
+  if (!o.resume.empty()) {
+    const v1::MissionSummary listed = Listed(rpc, o.resume);
+    if (o.scene.empty()) o.scene = listed.scene();
+  }
+  LoadScene(rpc, o.scene, o.known_obstacles);
+  std::string session;
+  geometry::Vec3 home;
+  double t0 = 0.0, period_s = 0.05;
+  int segments = 0;
+  if (o.resume.empty()) {
+    v1::StartRequest start;
+    start.set_method(method);
+    start.set_time_budget_s(o.time_budget_s);
+    start.set_mpc_time_budget_s(o.mpc_time_budget_s);
+    v1::StartReply reply;
+    rpc.Call("/insp.v1.Mission/Start", start, &reply, 600.0);  // plans the world first
+    session = reply.session();
+    home = Point(reply.home());
+    period_s = reply.period_s();
+    segments = reply.segments();
+    if (!o.quiet && reply.take_off_in_s() > 0.0)
+      std::cerr << "the server holds this drone at home " << reply.take_off_in_s()
+                << " s for its take-off slot\n";
+  } else {
+    v1::ResumeRequest request;
+    request.set_mission(o.resume);
+    v1::ResumeReply reply;
+    rpc.Call("/insp.v1.Mission/Resume", request, &reply, 600.0);
+    session = reply.session();
+    home = Point(reply.home());
+    t0 = reply.time_s();
+    period_s = reply.period_s();
+    segments = reply.segments();
+    o.method = v1::Method_Name(reply.method());
+    std::transform(o.method.begin(), o.method.end(), o.method.begin(), ::tolower);
+    if (!o.quiet)
+      std::cerr << "resuming mission " << o.resume << " at t " << reply.time_s() << " s, segment "
+                << reply.segment() + 1 << "/" << reply.segments() << ", " << reply.photos()
+                << " photos, coverage " << reply.coverage_gp_pct() << " %\n";
+  }
+  rpc.set_session(session);
+
+  auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(o.scene));
+  mission::SimulatorOptions so;
+  so.wind_force_sigma_n = o.wind_force_sigma_n;
+  so.seed = o.seed;
+  mpc::State x0 = mpc::State::Zero();
+  x0.head<3>() = home;
+  mission::Simulator sim(truth, x0, so, t0);
+
+  mission::MissionReport report;
+  report.scene = o.scene;
+  report.method = o.method;
+  report.segments = segments;
+  mission::FlightOptions flight;
+  flight.period_s = period_s;
+  flight.latency_s = o.latency_s;
+  flight.camera.camera = geometry::CameraModel::kFrustum;  // the camera the planner plans with
+  RpcLink link(&rpc, o.quiet);
+  mission::Fly(sim, link, flight, &report, progress);
+
+  v1::ReportReply r;
+  rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &r);
+  v1::StopReply stopped;
+  rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+  report.coverage_gp_pct = r.coverage_gp_pct();
+  report.coverage_feasible_pct = r.coverage_feasible_pct();
+  report.coverage_mesh_pct = r.coverage_mesh_pct();
+  report.infeasible_triangles = r.infeasible_triangles();
+  report.score = r.score();
+  report.photos = r.photos();
+  try {
+    for (const nlohmann::json& f : nlohmann::json::parse(r.infeasible_json()))
+      report.infeasible.push_back({f.at("triangle").get<int>(), f.at("reason").get<std::string>()});
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(std::string("the server's infeasible_json: ") + e.what());
+  }
+  report.complete = report.end == "complete" && report.coverage_feasible_pct >= 100.0 - 1e-9;
+  return report;
+}
+
+}  // namespace insp::client

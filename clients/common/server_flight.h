@@ -1,0 +1,36 @@
+// A simulated drone flying a mission of inspectord: the simulator here holds the true world
+// (every obstacle of the scene), the server the executive; between them the Step protocol, one
+// Mission/Step per control period, flown by the in-process runner's drone loop (mission::Fly).
+// insp-sim is this on the command line; `insp mission run --server` and `insp experiment
+// thesis --server` fly their missions with it.
+#pragma once
+
+#include <string>
+
+#include "insp/mission/flight.h"
+#include "insp/mission/report.h"
+#include "rpc_client.h"
+
+namespace insp::client {
+
+struct ServerFlightOptions {
+  std::string scene;              // built-in scene (the server loads it, this holds the truth)
+  std::string method = "online";  // p2p, offline, online (a resumed mission keeps its own)
+  std::string resume;             // go on with this interrupted mission of the server's log
+  bool known_obstacles = false;   // the server knows the scene's obstacles from the start
+  double time_budget_s = 3600.0;  // simulated seconds
+  double wind_force_sigma_n = 0.0;
+  unsigned seed = 1;               // of the wind
+  double latency_s = -1.0;         // < 0: each command after its solve time; else fixed
+  double mpc_time_budget_s = 0.0;  // > 0: each MPC solve's wall-clock budget (Start's)
+  bool quiet = true;               // no notes on stderr (take-off hold, resume, server events)
+};
+
+/// Loads the scene on the server, starts (or resumes) a mission, flies it to its end and
+/// fetches the server's report; the mission is stopped on the server when it ends. The report
+/// is what `insp mission run` writes for the same mission flown in process. Throws
+/// std::invalid_argument for bad options, RpcFailure for what the server refused.
+mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions options,
+                                   const mission::FlightProgress& progress = {});
+
+}  // namespace insp::client

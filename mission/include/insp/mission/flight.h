@@ -1,0 +1,76 @@
+// The Step protocol of SPEC §2 and the drone's side of it, one loop for every way a simulated
+// mission flies: in process (RunSimulatedMission), through inspectord (insp-sim) and in the
+// server's own simulator. Each control period the drone reports its time and state, the
+// result of the photo the previous command asked for (an empty result is a result) and the
+// obstacles it sensed since; it gets a command, applies it after the latency, takes the photo
+// asked for on the true world and integrates one period. The executive's side applies a
+// report in one order — photo, obstacles, step (ServeStep in run.h) — so that it gets the
+// same inputs in the same order whichever way the drone reaches it.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include "insp/geometry/coverage.h"
+#include "insp/mission/events.h"
+#include "insp/mission/report.h"
+#include "insp/mission/simulator.h"
+
+namespace insp::mission {
+
+/// What the drone sends each control period.
+struct DroneReport {
+  double time_s = 0.0;
+  mpc::State state = mpc::State::Zero();
+  std::optional<geometry::Photo> photo;        // the photo the previous command asked for
+  std::vector<geometry::Ellipsoid> obstacles;  // sensed since the previous report
+};
+
+/// What it gets back.
+struct DroneCommand {
+  mpc::Input input = mpc::Input::Zero();
+  std::optional<geometry::CameraPose> photo;  // take it now, report it with the next period
+  double solve_time_s = 0.0;
+  bool fallback = false;  // the solve was not used (shifted plan or hover)
+  bool held = false;      // no solve this period (held at rest for its take-off slot)
+  bool done = false;
+  int segment = 0;  // after this step
+  double coverage_gp_pct = 0.0, score = 0.0;
+  std::vector<Event> events;  // what this step did
+};
+
+/// The executive's side of the protocol, however the drone reaches it.
+class ControlLink {
+ public:
+  virtual ~ControlLink() = default;
+  virtual DroneCommand Step(const DroneReport& report) = 0;
+};
+
+struct FlightOptions {
+  double period_s = 0.05;  // the controller's h
+  // < 0: each command takes effect after its measured solve time (a slow controller is
+  // punished as on real hardware); >= 0: after this fixed latency, so that a flight does not
+  // depend on how busy the machine is (comparisons of one mission flown two ways).
+  double latency_s = -1.0;
+  double sample_period_s = 0.5;      // of the timeline
+  double hover_window_s = 1.0;       // the settling RMSE's window before each photo
+  geometry::CoverageOptions camera;  // the truth of a photo
+  bool IsValid(std::string* why) const;
+};
+
+/// Called every sample period with the report so far (timeline, duration, photos).
+using FlightProgress = std::function<void(const MissionReport&)>;
+/// Called after every command, before the drone applies it (the simulator's state is the one
+/// the command was computed for); false ends the flight there (its end is then "stopped").
+using FlightObserver = std::function<bool(const Simulator&, const DroneCommand&)>;
+
+/// Flies `sim` with `link` until a command says done (or the observer stops it). Fills the
+/// flight's part of `report`: events, timeline, solve times and their statistics (held periods
+/// left out), fallbacks, photos taken, settling RMSE, duration (to the last photo), the
+/// simulator's collisions and clearances, and `end` from the mission_done event ("stopped"
+/// when the observer ended it). Throws std::invalid_argument for bad options.
+void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, MissionReport* report,
+         const FlightProgress& progress = {}, const FlightObserver& observer = {});
+
+}  // namespace insp::mission

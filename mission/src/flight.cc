@@ -1,0 +1,112 @@
+#include "insp/mission/flight.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <stdexcept>
+#include <utility>
+
+namespace insp::mission {
+
+bool FlightOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& text) {
+    *why = text;
+    return false;
+  };
+  if (!(period_s > 0.0) || !std::isfinite(period_s)) return fail("period_s must be finite and > 0");
+  if (!std::isfinite(latency_s)) return fail("latency_s must be finite (< 0: measured)");
+  if (!(sample_period_s > 0.0) || !std::isfinite(sample_period_s))
+    return fail("sample_period_s must be finite and > 0");
+  if (!(hover_window_s > 0.0) || !std::isfinite(hover_window_s))
+    return fail("hover_window_s must be finite and > 0");
+  return true;
+}
+
+void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, MissionReport* report,
+         const FlightProgress& progress, const FlightObserver& observer) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("flight options: " + why);
+  std::vector<double> solve_ms;
+  std::deque<std::pair<double, Vec3>> recent;  // positions over the last hover window
+  double squared_settle = 0.0, sample_solve = 0.0, last_photo_time = sim.time();
+  double next_sample = sim.time();
+  int photos = 0, segment = 0;
+  double coverage = 0.0, score = 0.0;
+  auto sample = [&] {
+    MissionSample s;
+    s.time_s = sim.time();
+    s.coverage_gp_pct = coverage;
+    s.score = score;
+    s.mesh_clearance_m = sim.mesh_clearance();
+    s.obstacle_clearance_m = std::min(sim.obstacle_clearance(), 1e3);
+    s.solve_ms = sample_solve;
+    s.segment = segment;
+    s.position = sim.state().head<3>();
+    report->timeline.push_back(s);
+    sample_solve = 0.0;
+  };
+  std::optional<geometry::Photo> taken;  // reported with the next period
+  bool stopped = false;
+  while (true) {
+    DroneReport r;
+    r.time_s = sim.time();
+    r.state = sim.state();
+    r.photo = std::exchange(taken, std::nullopt);
+    for (int q : sim.NewlySensed())
+      r.obstacles.push_back(sim.truth().obstacles[static_cast<size_t>(q)]);
+    const DroneCommand cmd = link.Step(r);
+    for (const Event& e : cmd.events) {
+      if (e.type == Event::Type::kMissionDone) report->end = e.detail;
+      if (e.type == Event::Type::kObstacleLearned) ++report->obstacles_learned;
+      if (e.type == Event::Type::kRepairPlanned) ++report->repairs;
+      report->events.push_back(e);
+    }
+    segment = cmd.segment;
+    coverage = cmd.coverage_gp_pct;
+    score = cmd.score;
+    if (observer && !observer(sim, cmd)) {
+      stopped = true;
+      break;
+    }
+    if (cmd.done) break;
+    if (!cmd.held) {
+      const double ms = 1e3 * cmd.solve_time_s;
+      solve_ms.push_back(ms);
+      report->solve_us.push_back(static_cast<int>(std::lround(1e3 * ms)));
+      if (cmd.fallback) ++report->solve.fallbacks;
+      sample_solve = std::max(sample_solve, ms);
+    }
+    if (cmd.photo) {
+      taken = sim.TakePhoto(*cmd.photo, options.camera);
+      ++photos;
+      for (const auto& [t, p] : recent) squared_settle += (p - cmd.photo->position).squaredNorm();
+      last_photo_time = sim.time();
+    }
+    sim.Command(cmd.input, options.latency_s >= 0.0 ? options.latency_s : cmd.solve_time_s);
+    sim.Advance(options.period_s);
+    recent.emplace_back(sim.time(), sim.state().head<3>());
+    while (!recent.empty() && recent.front().first < sim.time() - options.hover_window_s)
+      recent.pop_front();
+    if (sim.time() >= next_sample) {
+      sample();
+      next_sample += options.sample_period_s;
+      if (progress) {
+        report->coverage_gp_pct = coverage;
+        report->duration_s = sim.time();
+        report->photos = photos;
+        progress(*report);
+      }
+    }
+  }
+  sample();
+  if (stopped) report->end = "stopped";
+  report->photos = photos;
+  report->duration_s = last_photo_time;
+  AddSimulatorMetrics(sim, report);
+  const double samples = static_cast<double>(std::max(1, photos)) *
+                         std::max(1.0, options.hover_window_s / options.period_s);
+  report->settling_rmse_m = std::sqrt(squared_settle / samples);
+  SetSolveStats(solve_ms, &report->solve);
+}
+
+}  // namespace insp::mission

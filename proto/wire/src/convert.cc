@@ -1,0 +1,155 @@
+#include "insp/wire/convert.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace insp::wire {
+
+geometry::Vec3 FromProto(const v1::Vec3& v, const std::string& what) {
+  const geometry::Vec3 out(v.x(), v.y(), v.z());
+  if (!out.allFinite()) throw std::invalid_argument(what + " is not finite");
+  return out;
+}
+
+void ToProto(const geometry::Vec3& v, v1::Vec3* out) {
+  out->set_x(v.x());
+  out->set_y(v.y());
+  out->set_z(v.z());
+}
+
+geometry::Ellipsoid FromProto(const v1::Ellipsoid& e, const std::string& what) {
+  geometry::Ellipsoid out;
+  out.centre = FromProto(e.centre(), what + " centre");
+  out.radii = FromProto(e.radii(), what + " radii");
+  if (e.rotation_size() == 9) {
+    for (int i = 0; i < 9; ++i) out.rotation(i / 3, i % 3) = e.rotation(i);
+    if (!out.rotation.allFinite()) throw std::invalid_argument(what + " rotation is not finite");
+  } else if (e.rotation_size() == 0) {
+    const geometry::Vec3 rpy = FromProto(e.rpy(), what + " rpy");
+    out.rotation = geometry::RotationFromRollPitchYaw(rpy.x(), rpy.y(), rpy.z());
+  } else {
+    throw std::invalid_argument(what + " rotation has " + std::to_string(e.rotation_size()) +
+                                " values: give 9 (row-major 3×3) or none (rpy)");
+  }
+  try {
+    out.Validate();
+  } catch (const std::invalid_argument& err) {
+    throw std::invalid_argument(what + ": " + err.what());
+  }
+  return out;
+}
+
+void ToProto(const geometry::Ellipsoid& e, v1::Ellipsoid* out) {
+  ToProto(e.centre, out->mutable_centre());
+  ToProto(e.radii, out->mutable_radii());
+  ToProto(geometry::RollPitchYawFromRotation(e.rotation), out->mutable_rpy());
+  out->clear_rotation();
+  for (int i = 0; i < 9; ++i) out->add_rotation(e.rotation(i / 3, i % 3));
+}
+
+geometry::CameraPose FromProto(const v1::CameraPose& p, const std::string& what) {
+  geometry::CameraPose out;
+  out.position = FromProto(p.position(), what + " position");
+  out.yaw = p.yaw();
+  out.pitch = p.pitch();
+  if (!std::isfinite(out.yaw) || !std::isfinite(out.pitch))
+    throw std::invalid_argument(what + " yaw or pitch is not finite");
+  return out;
+}
+
+void ToProto(const geometry::CameraPose& p, v1::CameraPose* out) {
+  ToProto(p.position, out->mutable_position());
+  out->set_yaw(p.yaw);
+  out->set_pitch(p.pitch);
+}
+
+void ToProto(const mission::Event& e, v1::Event* out) {
+  out->set_type(mission::ToString(e.type));
+  out->set_time_s(e.time_s);
+  out->set_segment(e.segment);
+  for (int t : e.triangles) out->add_triangles(t);
+  out->set_detail(e.detail);
+  if (e.type == mission::Event::Type::kPhoto) ToProto(e.pose, out->mutable_pose());
+}
+
+mission::Event FromProto(const v1::Event& e) {
+  mission::Event out;
+  if (!mission::ParseEventType(e.type(), &out.type))
+    throw std::invalid_argument("event type '" + e.type() + "' is not an executive event");
+  out.time_s = e.time_s();
+  out.segment = e.segment();
+  out.triangles.assign(e.triangles().begin(), e.triangles().end());
+  out.detail = e.detail();
+  if (e.has_pose()) out.pose = FromProto(e.pose(), "event pose");
+  return out;
+}
+
+void ToProto(const mission::DroneReport& r, v1::StepRequest* out) {
+  out->set_time_s(r.time_s);
+  ToProto(geometry::Vec3(r.state.head<3>()), out->mutable_state()->mutable_position());
+  ToProto(geometry::Vec3(r.state.tail<3>()), out->mutable_state()->mutable_velocity());
+  if (r.photo) {
+    v1::PhotoResult* photo = out->mutable_photo();  // present even when it saw nothing
+    for (int t : r.photo->triangles) photo->add_triangles(t);
+  }
+  for (const geometry::Ellipsoid& e : r.obstacles) ToProto(e, out->add_obstacles());
+}
+
+mission::DroneReport FromProto(const v1::StepRequest& r) {
+  mission::DroneReport out;
+  out.time_s = r.time_s();
+  if (!std::isfinite(out.time_s)) throw std::invalid_argument("time_s is not finite");
+  out.state.head<3>() = FromProto(r.state().position(), "state position");
+  out.state.tail<3>() = FromProto(r.state().velocity(), "state velocity");
+  if (r.has_photo()) {
+    geometry::Photo photo;
+    photo.triangles.assign(r.photo().triangles().begin(), r.photo().triangles().end());
+    out.photo = std::move(photo);
+  }
+  for (int i = 0; i < r.obstacles_size(); ++i)
+    out.obstacles.push_back(FromProto(r.obstacles(i), "obstacle " + std::to_string(i)));
+  return out;
+}
+
+void ToProto(const mission::DroneCommand& c, v1::StepReply* out) {
+  out->set_thrust_n(c.input[0]);
+  out->set_roll(c.input[1]);
+  out->set_pitch(c.input[2]);
+  out->set_yaw(0.0);
+  if (c.photo) {
+    out->set_take_photo(true);
+    ToProto(*c.photo, out->mutable_photo());
+  }
+  out->set_done(c.done);
+  out->set_solve_time_s(c.solve_time_s);
+  out->set_fallback(c.fallback);
+  for (const mission::Event& e : c.events) ToProto(e, out->add_events());
+  out->set_segment(c.segment);
+  out->set_coverage_gp_pct(c.coverage_gp_pct);
+  out->set_score(c.score);
+}
+
+mission::DroneCommand FromProto(const v1::StepReply& r) {
+  mission::DroneCommand c;
+  c.input = mpc::Input(r.thrust_n(), r.roll(), r.pitch());
+  if (!c.input.allFinite()) throw std::invalid_argument("the command is not finite");
+  if (r.take_photo()) c.photo = FromProto(r.photo(), "photo pose");
+  c.solve_time_s = r.solve_time_s();
+  if (!(c.solve_time_s >= 0.0) || !std::isfinite(c.solve_time_s))
+    throw std::invalid_argument("solve_time_s must be finite and >= 0");
+  c.fallback = r.fallback();
+  c.held = r.take_off_in_s() > 0.0;
+  c.done = r.done();
+  c.segment = r.segment();
+  c.coverage_gp_pct = r.coverage_gp_pct();
+  c.score = r.score();
+  for (const v1::Event& e : r.events()) {
+    mission::Event ev;
+    if (!mission::ParseEventType(e.type(), &ev.type))
+      continue;  // e.g. log_error: not the mission's
+    c.events.push_back(FromProto(e));
+  }
+  return c;
+}
+
+}  // namespace insp::wire
