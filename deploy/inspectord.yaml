@@ -9,6 +9,9 @@ max_sessions: 64
 max_sessions_per_client: 16    # a client: its CURVE key, else its address (one for all of loopback)
 max_in_flight_per_session: 2   # a session's Steps (and ReportObstacles) served at once; viewers not counted
 max_mesh_triangles: 5000000
+# Directories whose files a request may name by path (World/LoadMesh path); none by default:
+# clients upload their meshes. realpath-checked, so no '..' or symlink leads out.
+data_dirs: []
 max_missions: 16               # flying at once; more get RESOURCE_EXHAUSTED (bench: 16 on 2 cores)
 take_off_spacing_s: 0.25       # missions started together take off this far apart (a drone at rest hovers until then)
 solver_hosts: -1               # MPC solver processes: -1 one per core, 0 in the server process

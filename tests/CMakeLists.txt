@@ -68,3 +68,5 @@ set_tests_properties(gui_browser PROPERTIES TIMEOUT 600)
 # One mission in process and through inspectord + insp-sim: the same events (issue 19).
 insp_add_process_test(NAME paths_test TIMEOUT 300
                       LIBS insp::mission nlohmann_json::nlohmann_json TOOLS inspectord insp-sim)
+# Files by path only inside data_dirs (realpath; no existence oracle).
+insp_add_process_test(NAME files_test TIMEOUT 120 TOOLS inspectord)

@@ -153,14 +153,14 @@ TEST(Inspectord, EveryBadInputGetsTheRightCodeAndTheMissionKeepsRunning) {
   EXPECT_EQ(raw_reply.code(), v1::INVALID_ARGUMENT) << raw_reply.message();
   EXPECT_EQ(raw_reply.message().find('\xf6'), std::string::npos) << raw_reply.message();
   EXPECT_NE(raw_reply.message().find("e??a"), std::string::npos) << raw_reply.message();  // echoed
-  v1::LoadMeshRequest device;  // would never end as a mesh file
+  v1::LoadMeshRequest device;  // would never end as a mesh file; no data_dirs here anyway
   device.set_path("/dev/zero");
   try {
     v1::WorldInfo info;
     rpc.Call("/insp.v1.World/LoadMesh", device, &info, 10.0);
     ADD_FAILURE() << "/dev/zero was read as a mesh";
   } catch (const RpcFailure& e) {
-    EXPECT_EQ(e.code(), v1::INVALID_ARGUMENT) << e.what();
+    EXPECT_EQ(e.code(), v1::PERMISSION_DENIED) << e.what();
   }
   // The mission is still served.
   const v1::ReplyEnvelope after = rpc.Exchange(StepEnvelope(session, "ok-2", started, 0.05));

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -427,6 +428,37 @@ void ServiceState::LoadScene(const std::string& scene, bool obstacles_known) {
   Install(std::move(model), std::move(truth));
 }
 
+std::string ServiceState::DataPath(const std::string& requested) const {
+  const std::string refused =
+      "path '" + requested + "': files are read by path only inside the server's data_dirs (" +
+      (config_.data_dirs.empty() ? std::string("none configured: upload the file instead")
+                                 : std::to_string(config_.data_dirs.size()) + " configured") +
+      ")";
+  if (config_.data_dirs.empty() || requested.empty() || requested.find('\0') != std::string::npos)
+    throw RpcError(v1::PERMISSION_DENIED, refused);
+  const std::filesystem::path asked(requested);
+  const std::filesystem::path full =
+      asked.is_absolute() ? asked : std::filesystem::path(config_.data_dirs.front()) / asked;
+  // Where it really leads (symlinks, `..`): realpath of the part that exists, which opens
+  // nothing, and the rest lexically — so that the answer outside data_dirs is the same whether
+  // the file exists or not.
+  std::error_code ec;
+  const std::filesystem::path real = std::filesystem::weakly_canonical(full, ec);
+  if (ec) throw RpcError(v1::PERMISSION_DENIED, refused);
+  const bool exists = std::filesystem::exists(real, ec) && !ec;
+  for (const std::string& dir : config_.data_dirs) {
+    std::error_code dec;
+    const std::filesystem::path root = std::filesystem::canonical(dir, dec);
+    if (dec) continue;
+    const auto [end, at] = std::mismatch(root.begin(), root.end(), real.begin(), real.end());
+    if (end != root.end()) continue;  // not under this one
+    if (!exists)
+      throw RpcError(v1::NOT_FOUND, "path '" + requested + "' is not a file in data_dirs");
+    return real.string();
+  }
+  throw RpcError(v1::PERMISSION_DENIED, refused);
+}
+
 std::shared_ptr<Session> ServiceState::SessionIfAny(const std::string& token) {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = sessions_.find(token);
@@ -708,10 +740,11 @@ void ServiceState::Register(Dispatcher* d) {
             if (!written) throw RpcError(v1::INTERNAL, "cannot write the temporary mesh file");
           }
           if (path.empty()) throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data or path");
+          if (!data) path = DataPath(path);  // before anything opens it
           struct stat st {};
-          if (req.has_path() && (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
+          if (!data && (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
             throw RpcError(v1::INVALID_ARGUMENT,
-                           "path '" + path + "' is not a regular file on the server");
+                           "path '" + req.path() + "' is not a regular file in data_dirs");
           auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
           world->obstacles = obstacles;
           Install(world, world);

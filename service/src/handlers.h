@@ -112,6 +112,9 @@ class ServiceState {
   };
   /// The session of a token in memory, null if none (HandleRequest looks it up once for
   /// Begin and Admit).
+  // A path a request names, resolved inside data_dirs (realpath); PERMISSION_DENIED outside
+  // them (whether or not it exists there), NOT_FOUND for a missing file inside.
+  std::string DataPath(const std::string& requested) const;
   std::shared_ptr<Session> SessionIfAny(const std::string& token);
   /// True with the earlier reply when `request_id` of `session` was answered before (a retry
   /// arriving while its first copy is served waits for that, up to 60 s and at most

@@ -29,6 +29,9 @@ int main(int argc, char** argv) {
   app.add_option("--session-idle", idle, "seconds before an idle session is dropped");
   app.add_option("--mission-log", mission_log,
                  "the durable mission log (SQLite file; created if absent) for resume");
+  std::vector<std::string> data_dirs;
+  app.add_option("--data-dir", data_dirs,
+                 "a directory whose files requests may name by path (repeatable; default none)");
   CLI11_PARSE(app, argc, argv);
   try {
     insp::service::ServerConfig c;
@@ -40,6 +43,7 @@ int main(int argc, char** argv) {
     if (!scene.empty()) c.scene = scene;
     if (idle > 0.0) c.session_idle_s = idle;
     if (!mission_log.empty()) c.mission_log = mission_log;
+    if (!data_dirs.empty()) c.data_dirs = data_dirs;
     std::signal(SIGTERM, OnSignal);
     std::signal(SIGINT, OnSignal);
     insp::service::Server server(c);

@@ -1,5 +1,7 @@
 #include "insp/service/server.h"
 
+#include <sys/stat.h>
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -106,6 +108,13 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "curve_key_file and curve_clients go together (CURVE needs both)";
     return false;
   }
+  for (const std::string& d : data_dirs) {
+    struct stat st {};
+    if (d.empty() || d.front() != '/' || stat(d.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+      *why = "data_dirs: '" + d + "' is not an absolute path to a directory";
+      return false;
+    }
+  }
   return true;
 }
 
@@ -160,6 +169,8 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.solver_hosts = kv.second.as<int>();
       } else if (key == "mission_log") {
         c.mission_log = kv.second.as<std::string>();
+      } else if (key == "data_dirs") {
+        c.data_dirs = kv.second.as<std::vector<std::string>>();
       } else {
         throw std::invalid_argument(path + ": unknown setting '" + key + "'");
       }

@@ -42,6 +42,11 @@ struct ServerConfig {
   int max_sessions_per_client = 16;    // a client: its CURVE key, else its address
   int max_in_flight_per_session = 2;   // Steps/ReportObstacles of one session served at once
   int max_mesh_triangles = 5'000'000;  // LoadMesh / LoadScene
+  // Files a request may name by path (LoadMesh's path): only inside these directories,
+  // resolved with realpath (no `..` or symlink leads out); a relative path is taken in the
+  // first. Empty (the default) = none: clients upload their files. Anything else is refused
+  // with PERMISSION_DENIED before the file is opened, the same answer whether it exists or not.
+  std::vector<std::string> data_dirs;
   std::string scene;                   // loaded at start (empty: none until LoadScene)
   // CurveZMQ on the tcp endpoint: the server's key file (`insp keys new`), and the clients
   // allowed in (Z85 public keys or .pub files). Empty = no encryption, no authentication.
