@@ -1,7 +1,8 @@
 find_package(nlohmann_json 3 REQUIRED)
 find_library(GEOGRAPHICLIB_LIBRARY NAMES GeographicLib REQUIRED)
 
-add_library(insp_planner STATIC src/export.cc src/path.cc src/planner.cc src/set_cover.cc src/tsp.cc)
+add_library(insp_planner STATIC src/export.cc src/options_json.cc src/path.cc src/planner.cc
+                               src/set_cover.cc src/tsp.cc)
 add_library(insp::planner ALIAS insp_planner)
 target_include_directories(insp_planner PUBLIC include PRIVATE src)
 target_link_libraries(insp_planner

@@ -20,3 +20,9 @@ insp_project_target(insp_wire)
 if(INSP_BUILD_TESTS)
   insp_add_test(NAME wire_convert_test SOURCES wire/test/convert_test.cc LIBS insp::wire)
 endif()
+
+# The planner's options ⇄ their message (inspectord and insp; not the simulator clients).
+add_library(insp_wire_planner STATIC wire/src/planner_convert.cc)
+add_library(insp::wire_planner ALIAS insp_wire_planner)
+target_link_libraries(insp_wire_planner PUBLIC insp::wire insp::planner)
+insp_project_target(insp_wire_planner)

@@ -7,7 +7,7 @@ find_package(CLI11 REQUIRED)
 add_library(insp_service STATIC src/dispatcher.cc src/handlers.cc src/server.cc)
 add_library(insp::service ALIAS insp_service)
 target_include_directories(insp_service PUBLIC include PRIVATE src)
-target_link_libraries(insp_service PUBLIC insp::mission insp::mission_log insp::proto insp::wire insp::keys
+target_link_libraries(insp_service PUBLIC insp::mission insp::mission_log insp::proto insp::wire insp::wire_planner insp::keys
                                    PRIVATE PkgConfig::ZMQ yaml-cpp nlohmann_json::nlohmann_json
                                            Threads::Threads)
 insp_project_target(insp_service)

@@ -22,6 +22,45 @@ grep -q "viewpoints" <<<"$out" || fail "plan --server printed no summary"
 /usr/bin/python3 -c "import json,sys; p=json.load(open(sys.argv[1])); assert len(p['viewpoints'])>0" \
   "$work/plan.json" || fail "plan.json has no viewpoints"
 
+# The same plan here and on the server, for every option sent (a camera, distances, a gimbal
+# grid, a selection box, home) — on a built-in scene and on a mesh file sent to it: the same
+# JSON summary and the same plan (viewpoints, tour, the options it records) but for the time.
+same_plan() {  # same_plan NAME SCENE OPTIONS...
+  local name=$1; shift
+  "$insp" plan "$@" --json --quiet --out "$work/$name-here.json" >"$work/$name-here.txt"
+  "$insp" plan "$@" --server "$ep" --json --quiet --out "$work/$name-there.json" \
+    >"$work/$name-there.txt"
+  /usr/bin/python3 - "$work/$name" <<'PY' || fail "$name: the plans differ"
+import json, sys
+base = sys.argv[1]
+for kind in ("txt", "json"):
+    a, b = (json.load(open(f"{base}-{w}.{kind}")) for w in ("here", "there"))
+    for d in (a, b):
+        d.pop("planning_time_s", None)
+        d.pop("out", None)
+    assert a == b, (kind, [k for k in a if a.get(k) != b.get(k)])
+plan = json.load(open(f"{base}-here.json"))
+assert plan["viewpoints"] and "options" in plan, "no viewpoints or no options recorded"
+PY
+}
+same_plan cube-camera cube --fov 75 --aspect 1.5 --d-min 1.5 --d-max 5 --incidence 50 \
+  --yaw-step 45 --pitch-max 60 --min-views 1 --home -9 0 1.5
+cp /usr/share/assimp/models/STL/sphereWithHole.stl "$work/site.stl"
+same_plan mesh "$work/site.stl" --units cm --cell 0.75 --select-box -20 -20 0 20 20 40
+# An option out of range: the same message, with the code, from the server.
+if "$insp" plan cube --server "$ep" --d-min 3 --d-max 2 2>"$work/err-range.txt"; then
+  fail "d_min above d_max was planned"
+fi
+grep -q "INVALID_ARGUMENT: planner options: d_min (3.000000) must be below d_max" \
+  "$work/err-range.txt" || fail "range: $(cat "$work/err-range.txt")"
+# A world file cannot be sent yet: said, not dropped.
+printf 'mesh: site.stl\n' >"$work/site.yaml"
+if "$insp" plan "$work/site.yaml" --server "$ep" 2>"$work/err-world.txt"; then
+  fail "a world file was planned on the server"
+fi
+grep -q "world file cannot be planned with --server" "$work/err-world.txt" ||
+  fail "world file: $(cat "$work/err-world.txt")"
+
 session=$("$insp" mission start cube --server "$ep" --method p2p 2>/dev/null)
 [[ "$session" =~ ^[0-9a-f]{32}$ ]] || fail "mission start printed '$session', not a session token"
 report=$("$insp" mission report "$session" --server "$ep" --json)

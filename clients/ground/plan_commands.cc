@@ -4,7 +4,9 @@
 
 #include <unistd.h>
 
+#include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -13,17 +15,26 @@
 #include <sstream>
 
 #include "insp/geometry/mesh_io.h"
+#include "insp/geometry/scenes.h"
 #include "insp/geometry/world.h"
 #include "insp/planner/export.h"
 #include "insp/planner/planner.h"
+#include "insp/v1/mission.pb.h"
 #include "insp/v1/planner.pb.h"
 #include "insp/v1/world.pb.h"
+#include "insp/wire/planner_convert.h"
 #include "rpc_client.h"
 
 namespace insp::ground {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
+
+bool IsWorldFileName(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".yaml" || ext == ".yml";
+}
 
 struct PlanArgs {
   std::string scene, out, units = "m", up_axis = "auto";
@@ -35,23 +46,93 @@ struct PlanArgs {
   std::string server;
 };
 
-// `insp plan SCENE --server EP`: World/LoadScene, then Planner/Plan on the server.
-void PlanRemotely(const std::string& server, const std::string& scene,
-                  const planner::PlannerOptions& o, const std::string& out) {
-  client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
-  client::LoadScene(rpc, scene);
-  v1::PlanRequest request;
-  request.set_cell_m(o.cell);
-  request.set_time_budget_s(o.time_budget_s);
-  v1::PlanReply p;
-  rpc.Call("/insp.v1.Planner/Plan", request, &p, o.time_budget_s + 120.0);
-  if (!out.empty()) WriteFile(out, p.plan_json());
-  std::cout << std::fixed << std::setprecision(1) << scene << " (on " << server << "): plan "
-            << p.plan_id() << ", " << p.viewpoints() << " viewpoints, tour " << p.tour_length_m()
-            << " m, coverage " << p.coverage_mesh_pct() << " % of the mesh ("
-            << p.observable_triangles() << " triangles observable, " << p.unobservable_triangles()
-            << " not), planned in " << std::setprecision(2) << p.planning_time_s() << " s"
+// The summary `insp plan` prints, the same whether it planned here or on a server.
+void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
+               const std::string& where) {
+  if (json) {
+    const nlohmann::json j = {{"scene", p.scene},
+                              {"viewpoints", p.viewpoints.size()},
+                              {"tour_length_m", p.tour_length_m},
+                              {"coverage_mesh_pct", p.coverage_mesh_pct},
+                              {"coverage_selection_pct", p.coverage_selection_pct},
+                              {"observable_triangles", p.m_gp.size()},
+                              {"unobservable_triangles", p.unobservable.size()},
+                              {"candidates", p.candidates},
+                              {"candidate_views", p.candidate_views},
+                              {"planning_time_s", p.planning_time_s},
+                              {"all_edges_collision_free", p.all_edges_collision_free},
+                              {"time_budget_hit", p.time_budget_hit},
+                              {"out", out}};
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << std::fixed << std::setprecision(1) << p.scene << where << ": " << p.viewpoints.size()
+            << " viewpoints, tour " << p.tour_length_m << " m, coverage " << p.coverage_mesh_pct
+            << " % of the mesh (" << p.m_gp.size() << " triangles observable, "
+            << p.unobservable.size() << " not), edges "
+            << (p.all_edges_collision_free ? "all collision-free" : "NOT all collision-free")
+            << ", planned in " << std::setprecision(2) << p.planning_time_s << " s"
+            << (p.time_budget_hit ? " (time budget hit: partial)" : "")
             << (out.empty() ? "" : ", written to " + out) << "\n";
+}
+
+// Sends a local mesh file: in parts (UploadPart) when it is larger than one message should be.
+void LoadMeshOnServer(client::RpcClient& rpc, const PlanArgs& a, double workspace_margin) {
+  const std::string bytes = ReadFile(a.scene);
+  v1::LoadMeshRequest load;
+  constexpr size_t kPart = size_t{8} << 20;
+  if (bytes.size() <= kPart) {
+    load.set_data(bytes);
+  } else {
+    const std::string id = "insp-plan-" + std::to_string(::getpid());
+    for (size_t offset = 0; offset < bytes.size(); offset += kPart) {
+      v1::UploadPartRequest part;
+      part.set_upload_id(id);
+      part.set_offset(offset);
+      part.set_data(bytes.substr(offset, kPart));
+      v1::UploadPartReply r;
+      rpc.Call("/insp.v1.World/UploadPart", part, &r, 120.0);
+    }
+    load.set_upload_id(id);
+  }
+  std::string ext = std::filesystem::path(a.scene).extension().string();
+  if (!ext.empty()) ext.erase(0, 1);
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  load.set_format(ext);
+  load.set_units(a.units);
+  load.set_up_axis(a.up_axis);
+  load.set_name(a.scene);  // the name the plan carries, as when loaded here
+  load.set_workspace_margin_m(workspace_margin);
+  v1::WorldInfo info;
+  rpc.Call("/insp.v1.World/LoadMesh", load, &info, 600.0);
+}
+
+// `insp plan X --server EP`: the world on the server (a built-in scene by name, a mesh file
+// sent), then Planner/Plan with every option; prints what planning here prints.
+void PlanRemotely(const PlanArgs& a, const planner::PlannerOptions& o) {
+  if (IsWorldFileName(a.scene))
+    throw std::invalid_argument(
+        "'" + a.scene +
+        "': a world file cannot be planned with --server yet (the server takes meshes; plan it "
+        "here, or plan its mesh)");
+  client::RpcClient rpc(a.server, 10.0, 2, CommandLineCurve());
+  if (geometry::IsBuiltinScene(a.scene)) {
+    client::LoadScene(rpc, a.scene);
+  } else {
+    LoadMeshOnServer(rpc, a, o.d_max);
+  }
+  v1::PlanRequest request;
+  wire::ToProto(o, request.mutable_options());
+  v1::PlanReply reply;
+  {
+    ProgressBar bar(!a.quiet);
+    bar("plan (server)", 0.0);
+    rpc.Call("/insp.v1.Planner/Plan", request, &reply, o.time_budget_s + 120.0);
+  }
+  const planner::Plan p = planner::PlanFromJson(reply.plan_json());
+  if (!a.out.empty()) WriteFile(a.out, reply.plan_json());
+  PrintPlan(p, a.json, a.out,
+            a.json ? "" : " (on " + a.server + ", plan " + std::to_string(reply.plan_id()) + ")");
 }
 
 }  // namespace
@@ -96,17 +177,12 @@ void AddPlanCommands(CLI::App& app) {
                    "seconds before the planner returns its best")
       ->capture_default_str();
   plan->add_option("--server", a->server,
-                   "plan on inspectord at this endpoint (built-in scenes) instead of here");
+                   "plan on inspectord at this endpoint (a built-in scene, or a mesh file it is "
+                   "sent) with every option above, instead of here");
   plan->callback([a] {
-    if (!a->server.empty()) {
-      PlanRemotely(a->server, a->scene, a->o, a->out);
-      return;
-    }
-    geometry::WorldOptions wo;
-    wo.load.unit_scale = geometry::ParseUnitScale(a->units);
-    wo.load.up_axis = geometry::ParseUpAxis(a->up_axis);
-    wo.workspace_margin = a->o.d_max;
-    const geometry::World world = geometry::LoadWorld(a->scene, wo);
+    if (geometry::IsBuiltinScene(a->scene) && (a->units != "m" || a->up_axis != "auto"))
+      throw std::invalid_argument("--units and --up-axis are for mesh files, not the built-in '" +
+                                  a->scene + "'");
     planner::PlannerOptions o = a->o;
     o.camera.vertical_fov = a->vfov_deg * kDeg;
     o.max_incidence = a->incidence_deg * kDeg;
@@ -119,37 +195,22 @@ void AddPlanCommands(CLI::App& app) {
       o.selection_box = geometry::Box{geometry::Vec3(a->box[0], a->box[1], a->box[2]),
                                       geometry::Vec3(a->box[3], a->box[4], a->box[5])};
     }
+    if (!a->server.empty()) {
+      PlanRemotely(*a, o);
+      return;
+    }
+    geometry::WorldOptions wo;
+    wo.load.unit_scale = geometry::ParseUnitScale(a->units);
+    wo.load.up_axis = geometry::ParseUpAxis(a->up_axis);
+    wo.workspace_margin = o.d_max;
+    const geometry::World world = geometry::LoadWorld(a->scene, wo);
     planner::Plan p;
     {
       ProgressBar bar(!a->quiet);
       p = planner::PlanInspection(world, o, [&bar](const std::string& s, double f) { bar(s, f); });
     }
     if (!a->out.empty()) WriteFile(a->out, planner::PlanToJson(p));
-    if (a->json) {
-      const nlohmann::json j = {{"scene", p.scene},
-                                {"viewpoints", p.viewpoints.size()},
-                                {"tour_length_m", p.tour_length_m},
-                                {"coverage_mesh_pct", p.coverage_mesh_pct},
-                                {"coverage_selection_pct", p.coverage_selection_pct},
-                                {"observable_triangles", p.m_gp.size()},
-                                {"unobservable_triangles", p.unobservable.size()},
-                                {"candidates", p.candidates},
-                                {"candidate_views", p.candidate_views},
-                                {"planning_time_s", p.planning_time_s},
-                                {"all_edges_collision_free", p.all_edges_collision_free},
-                                {"time_budget_hit", p.time_budget_hit},
-                                {"out", a->out}};
-      std::cout << j.dump(2) << "\n";
-    } else {
-      std::cout << std::fixed << std::setprecision(1) << p.scene << ": " << p.viewpoints.size()
-                << " viewpoints, tour " << p.tour_length_m << " m, coverage " << p.coverage_mesh_pct
-                << " % of the mesh (" << p.m_gp.size() << " triangles observable, "
-                << p.unobservable.size() << " not), edges "
-                << (p.all_edges_collision_free ? "all collision-free" : "NOT all collision-free")
-                << ", planned in " << std::setprecision(2) << p.planning_time_s << " s"
-                << (p.time_budget_hit ? " (time budget hit: partial)" : "")
-                << (a->out.empty() ? "" : ", written to " + a->out) << "\n";
-    }
+    PrintPlan(p, a->json, a->out, "");
   });
 
   auto e = std::make_shared<std::tuple<std::string, std::string, std::string, planner::GeoHome>>();

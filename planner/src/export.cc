@@ -1,5 +1,7 @@
 #include "insp/planner/export.h"
 
+#include "insp/planner/planner.h"
+
 #include <GeographicLib/LocalCartesian.hpp>
 
 #include <climits>
@@ -107,24 +109,25 @@ std::string PlanToJson(const Plan& plan) {
                             {"reason", ToString(u.reason)},
                             {"code", static_cast<int>(u.reason)}});
   }
-  const json j = {{"format", "insp-plan"},
-                  {"version", 1},
-                  {"scene", plan.scene},
-                  {"home", ToJson(plan.home)},
-                  {"viewpoints", viewpoints},
-                  {"edges", edges},
-                  {"m_gp", plan.m_gp},
-                  {"selection", plan.selection},
-                  {"unobservable", unobservable},
-                  {"coverage_mesh_pct", plan.coverage_mesh_pct},
-                  {"coverage_selection_pct", plan.coverage_selection_pct},
-                  {"tour_length_m", plan.tour_length_m},
-                  {"tour_cost", plan.tour_cost},
-                  {"candidates", plan.candidates},
-                  {"candidate_views", plan.candidate_views},
-                  {"planning_time_s", plan.planning_time_s},
-                  {"all_edges_collision_free", plan.all_edges_collision_free},
-                  {"time_budget_hit", plan.time_budget_hit}};
+  json j = {{"format", "insp-plan"},
+            {"version", 1},
+            {"scene", plan.scene},
+            {"home", ToJson(plan.home)},
+            {"viewpoints", viewpoints},
+            {"edges", edges},
+            {"m_gp", plan.m_gp},
+            {"selection", plan.selection},
+            {"unobservable", unobservable},
+            {"coverage_mesh_pct", plan.coverage_mesh_pct},
+            {"coverage_selection_pct", plan.coverage_selection_pct},
+            {"tour_length_m", plan.tour_length_m},
+            {"tour_cost", plan.tour_cost},
+            {"candidates", plan.candidates},
+            {"candidate_views", plan.candidate_views},
+            {"planning_time_s", plan.planning_time_s},
+            {"all_edges_collision_free", plan.all_edges_collision_free},
+            {"time_budget_hit", plan.time_budget_hit}};
+  if (!plan.options_json.empty()) j["options"] = json::parse(plan.options_json);
   return j.dump(1);
 }
 
@@ -208,6 +211,10 @@ Plan PlanFromJson(const std::string& text) {
     plan.planning_time_s = j.value("planning_time_s", 0.0);
     plan.all_edges_collision_free = j.value("all_edges_collision_free", false);
     plan.time_budget_hit = j.value("time_budget_hit", false);
+    if (j.contains("options")) {  // checked here: a plan whose options do not read is refused
+      plan.options_json = j.at("options").dump();
+      PlannerOptionsFromJson(plan.options_json);
+    }
     return plan;
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("plan JSON: a field has the wrong type: ") + e.what());

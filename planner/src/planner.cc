@@ -300,6 +300,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
 
   Plan plan;
   plan.scene = world.name;
+  plan.options_json = PlannerOptionsToJson(options);
   plan.selection = Selection(mesh, options);
 
   const Grid grid = MakeGrid(world.workspace, options.cell);

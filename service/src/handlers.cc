@@ -25,6 +25,7 @@
 #include "insp/v1/planner.pb.h"
 #include "insp/v1/world.pb.h"
 #include "insp/wire/convert.h"
+#include "insp/wire/planner_convert.h"
 
 namespace insp::service {
 namespace {
@@ -730,6 +731,12 @@ void ServiceState::Register(Dispatcher* d) {
             const std::string ext = req.format().empty() ? "stl" : req.format();
             if (ext.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
               throw RpcError(v1::INVALID_ARGUMENT, "format '" + ext + "' is not a file extension");
+            // A world file names other files by path: sent bytes of one would open them.
+            if (ext == "yaml" || ext == "yml")
+              throw RpcError(v1::INVALID_ARGUMENT,
+                             "format '" + ext +
+                                 "': a world file cannot be uploaded (it names files on the "
+                                 "server); send its mesh, with its obstacles");
             std::string name = "/tmp/inspectord-mesh-XXXXXX." + ext;
             const int fd = mkstemps(name.data(), static_cast<int>(ext.size() + 1));
             if (fd < 0) throw RpcError(v1::INTERNAL, "cannot create a temporary file");
@@ -745,8 +752,10 @@ void ServiceState::Register(Dispatcher* d) {
           if (!data && (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
             throw RpcError(v1::INVALID_ARGUMENT,
                            "path '" + req.path() + "' is not a regular file in data_dirs");
+          if (req.has_workspace_margin_m()) o.workspace_margin = req.workspace_margin_m();
           auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
           world->obstacles = obstacles;
+          if (!req.name().empty()) world->name = ValidUtf8(req.name());
           Install(world, world);
         });
         Describe(*CurrentWorld(), reply);
@@ -818,8 +827,18 @@ void ServiceState::Register(Dispatcher* d) {
       "/insp.v1.Planner/Plan", [this](const auto& req, auto* reply, CallContext&) {
         const auto w = CurrentWorld();
         planner::PlannerOptions o;
-        if (req.cell_m() != 0.0) o.cell = req.cell_m();
-        if (req.time_budget_s() != 0.0) o.time_budget_s = req.time_budget_s();
+        Guard([&] {
+          v1::PlannerOptions given = req.options();
+          if (req.cell_m() != 0.0 && !given.has_cell_m()) given.set_cell_m(req.cell_m());
+          if (req.time_budget_s() != 0.0 && !given.has_time_budget_s())
+            given.set_time_budget_s(req.time_budget_s());
+          o = wire::FromProto(given);
+        });
+        const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+        if (o.threads > cores)
+          throw RpcError(v1::INVALID_ARGUMENT, "threads (" + std::to_string(o.threads) +
+                                                   ") must be at most the server's " +
+                                                   std::to_string(cores) + " cores (0: all)");
         std::shared_ptr<const planner::Plan> plan;
         Guard([&] {
           plan = std::make_shared<const planner::Plan>(planner::PlanInspection(*w->world, o));

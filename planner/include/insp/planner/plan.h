@@ -63,6 +63,8 @@ struct Plan {
   double planning_time_s = 0.0;
   bool all_edges_collision_free = false;
   bool time_budget_hit = false;  // support evaluation stopped early: the plan is partial
+  // The options it was planned with (PlannerOptionsToJson; empty: not recorded, an older plan).
+  std::string options_json;
 };
 
 }  // namespace insp::planner

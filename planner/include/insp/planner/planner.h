@@ -38,6 +38,13 @@ struct PlannerOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// The options as a JSON object (angles in degrees, `_deg`; lengths in metres, `_m`): what a
+/// plan records it was planned with. `threads` is left out (it does not change the plan).
+std::string PlannerOptionsToJson(const PlannerOptions& options);
+/// The inverse (absent keys keep their defaults); throws std::invalid_argument for bad JSON,
+/// unknown keys or options that are not valid.
+PlannerOptions PlannerOptionsFromJson(const std::string& json);
+
 /// Progress of the long stages, for a progress bar: stage name and fraction done in [0, 1].
 using Progress = std::function<void(const std::string& stage, double fraction)>;
 
