@@ -7,6 +7,7 @@
 // the mission on instead of being asked for again.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -14,6 +15,7 @@
 #include "insp/geometry/scenes.h"
 #include "insp/mission/run.h"
 #include "insp/v1/mission.pb.h"
+#include "insp/v1/planner.pb.h"
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
 #include "support.h"
@@ -145,6 +147,43 @@ TEST(Paths, AnEmptyPhotoResultThroughTheServerMovesTheMissionOn) {
   EXPECT_THROW(rpc.Call("/insp.v1.Mission/Step", step, &reply), insp::client::RpcFailure);
   rpc.Call("/insp.v1.Mission/Status", v1::StatusRequest{}, &status);
   EXPECT_EQ(status.photos(), 1);
+}
+
+// A plan made with its own camera is flown with it: the executive photographs and repairs with
+// the options the plan records, and Start tells the drone that camera (its photos' truth).
+TEST(Paths, AMissionFliesWithTheCameraItsPlanWasPlannedFor) {
+  Daemon server(kConfig);
+  RpcClient rpc(server.endpoint(), 60.0, 2);
+  insp::client::LoadScene(rpc, "cube");
+  v1::PlanRequest request;
+  request.mutable_options()->set_vertical_fov_rad(80.0 * M_PI / 180.0);
+  request.mutable_options()->set_aspect(1.25);
+  request.mutable_options()->set_max_incidence_rad(50.0 * M_PI / 180.0);
+  v1::PlanReply plan;
+  rpc.Call("/insp.v1.Planner/Plan", request, &plan, 120.0);
+  const nlohmann::json recorded = nlohmann::json::parse(plan.plan_json())["options"];
+  EXPECT_DOUBLE_EQ(recorded["camera"]["vertical_fov_deg"].get<double>(), 80.0);
+  EXPECT_DOUBLE_EQ(recorded["max_incidence_deg"].get<double>(), 50.0);
+  v1::StartRequest start;
+  start.set_plan_id(plan.plan_id());
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  EXPECT_DOUBLE_EQ(started.camera().vertical_fov_rad(), 80.0 * M_PI / 180.0);
+  EXPECT_DOUBLE_EQ(started.camera().aspect(), 1.25);
+  EXPECT_DOUBLE_EQ(started.camera().max_incidence_rad(), 50.0 * M_PI / 180.0);
+  EXPECT_DOUBLE_EQ(started.camera().far_m(), 10.0);  // the default, as planned
+  // An option out of range is refused naming it, and nothing is planned.
+  v1::PlanRequest bad;
+  bad.mutable_options()->set_d_min_m(3.0);
+  bad.mutable_options()->set_d_max_m(2.0);
+  try {
+    rpc.Call("/insp.v1.Planner/Plan", bad, &plan, 60.0);
+    ADD_FAILURE() << "planned with d_min above d_max";
+  } catch (const insp::client::RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::INVALID_ARGUMENT);
+    EXPECT_NE(std::string(e.what()).find("d_min (3.000000) must be below d_max"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -70,6 +70,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   geometry::Vec3 home;
   double t0 = 0.0, period_s = 0.05;
   int segments = 0;
+  geometry::CoverageOptions camera;  // the camera the mission's plan was planned for
   if (o.resume.empty()) {
     v1::StartRequest start;
     start.set_method(method);
@@ -81,6 +82,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     home = Point(reply.home());
     period_s = reply.period_s();
     segments = reply.segments();
+    camera = wire::FromProto(reply.camera());
     if (!o.quiet && reply.take_off_in_s() > 0.0)
       std::cerr << "the server holds this drone at home " << reply.take_off_in_s()
                 << " s for its take-off slot\n";
@@ -94,6 +96,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     t0 = reply.time_s();
     period_s = reply.period_s();
     segments = reply.segments();
+    camera = wire::FromProto(reply.camera());
     o.method = v1::Method_Name(reply.method());
     std::transform(o.method.begin(), o.method.end(), o.method.begin(), ::tolower);
     if (!o.quiet)
@@ -118,7 +121,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   mission::FlightOptions flight;
   flight.period_s = period_s;
   flight.latency_s = o.latency_s;
-  flight.camera.camera = geometry::CameraModel::kFrustum;  // the camera the planner plans with
+  flight.camera = camera;
   RpcLink link(&rpc, o.quiet);
   mission::Fly(sim, link, flight, &report, progress);
 

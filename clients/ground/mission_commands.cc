@@ -156,6 +156,10 @@ Outcome RunOne(const MissionArgs& a, const std::string& dir) {
   planner::Plan plan;
   if (!a.plan_file.empty()) {
     plan = planner::PlanFromJson(ReadFile(a.plan_file));
+    if (!plan.options_json.empty()) {  // photos and repairs as it was planned: its camera
+      o.executive.planner = planner::PlannerOptionsFromJson(plan.options_json);
+      o.executive.planner.threads = a.threads;
+    }
   } else {
     plan = planner::PlanInspection(model, o.executive.planner,
                                    [&bar](const std::string& s, double f) { bar("plan " + s, f); });

@@ -55,6 +55,17 @@ geometry::Ellipsoid FromProto(const v1::Ellipsoid& e, int index) {
   }
 }
 
+// A mission flies with the options its plan was planned with (camera, distances, gimbal grid
+// for its photos and repairs), not the defaults.
+void FlyAsPlanned(const planner::Plan& plan, mission::ExecutiveOptions* o) {
+  if (plan.options_json.empty()) return;  // an older plan: the defaults it was planned with
+  try {
+    o->planner = planner::PlannerOptionsFromJson(plan.options_json);
+  } catch (const std::invalid_argument& e) {
+    throw RpcError(v1::INVALID_ARGUMENT, std::string("the plan's options: ") + e.what());
+  }
+}
+
 // The coverage part of a view, from the executive; coverage, score and triangle states are
 // recomputed (and the version moves) only when a photo or an infeasible declaration may have
 // changed them.
@@ -921,6 +932,7 @@ void ServiceState::Register(Dispatcher* d) {
           throw RpcError(v1::INVALID_ARGUMENT, "speed is for simulated missions (simulate: true)");
         const auto w = CurrentWorld();
         const auto plan = PlanFor(w, req.plan_id());
+        FlyAsPlanned(*plan, &o);
         auto session = std::make_shared<Session>();
         session->world = w;
         session->plan = plan;
@@ -985,6 +997,7 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
         reply->set_take_off_in_s(SecondsUntil(take_off));  // (the session is published)
+        ToProto(mission::PhotoCoverage(o.planner), reply->mutable_camera());
       });
   d->Register<v1::ResumeRequest, v1::ResumeReply>(
       "/insp.v1.Mission/Resume", [this](const auto& req, auto* reply, CallContext& c) {
@@ -1050,6 +1063,7 @@ void ServiceState::Register(Dispatcher* d) {
         if (!mission::ParseMethod(m->record.method, &o.method))
           damaged("method '" + m->record.method + "'");
         o.time_budget_s = m->record.time_budget_s;
+        FlyAsPlanned(*plan, &o);
         auto session = std::make_shared<Session>();
         session->id = id;
         session->world = w;
@@ -1091,6 +1105,7 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
         reply->set_take_off_in_s(SecondsUntil(take_off));  // (the session is published)
+        ToProto(mission::PhotoCoverage(o.planner), reply->mutable_camera());
         reply->set_segment(m->progress.segment);
         reply->set_photos(m->progress.photos);
         reply->set_coverage_gp_pct(m->totals.coverage_gp_pct);

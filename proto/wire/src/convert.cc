@@ -84,6 +84,33 @@ mission::Event FromProto(const v1::Event& e) {
   return out;
 }
 
+void ToProto(const geometry::CoverageOptions& c, v1::PhotoCamera* out) {
+  out->set_vertical_fov_rad(c.frustum.vertical_fov);
+  out->set_aspect(c.frustum.aspect);
+  out->set_near_m(c.frustum.near);
+  out->set_far_m(c.frustum.far);
+  out->set_max_incidence_rad(c.observability.max_incidence);
+  out->set_inward_pull(c.inward_pull);
+}
+
+geometry::CoverageOptions FromProto(const v1::PhotoCamera& c) {
+  geometry::CoverageOptions out;
+  out.camera = geometry::CameraModel::kFrustum;
+  out.frustum.vertical_fov = c.vertical_fov_rad();
+  out.frustum.aspect = c.aspect();
+  out.frustum.near = c.near_m();
+  out.frustum.far = c.far_m();
+  out.observability.max_incidence = c.max_incidence_rad();
+  out.inward_pull = c.inward_pull();
+  std::string why;
+  if (!out.frustum.IsValid(&why)) throw std::invalid_argument("photo camera: " + why);
+  if (!(out.observability.max_incidence > 0.0 && out.observability.max_incidence < M_PI / 2))
+    throw std::invalid_argument("photo camera: max_incidence_rad must be in (0, π/2)");
+  if (!(out.inward_pull > 0.0 && out.inward_pull < 1.0))
+    throw std::invalid_argument("photo camera: inward_pull must be in (0, 1)");
+  return out;
+}
+
 void ToProto(const mission::DroneReport& r, v1::StepRequest* out) {
   out->set_time_s(r.time_s);
   ToProto(geometry::Vec3(r.state.head<3>()), out->mutable_state()->mutable_position());

@@ -32,6 +32,10 @@ void ToProto(const mission::Event& e, v1::Event* out);
 /// Throws std::invalid_argument for a type that is not an executive event.
 mission::Event FromProto(const v1::Event& e);
 
+/// The photo camera of a mission (the frustum model); FromProto validates it.
+void ToProto(const geometry::CoverageOptions& c, v1::PhotoCamera* out);
+geometry::CoverageOptions FromProto(const v1::PhotoCamera& c);
+
 /// One control period of a drone (the Step protocol, flight.h).
 void ToProto(const mission::DroneReport& r, v1::StepRequest* out);
 /// Validated: finite time and state, finite photo triangles ids >= 0, valid obstacles.
