@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "insp/geometry/observability.h"
 #include "insp/mpc/static_optimizer.h"
 #include "insp/planner/path.h"
 #include "insp/planner/set_cover.h"
@@ -61,6 +62,17 @@ geometry::CoverageOptions PhotoCoverage(const planner::PlannerOptions& planner) 
   c.observability.max_incidence = planner.max_incidence;
   c.inward_pull = planner.inward_pull;
   return c;
+}
+
+double TriangleScore(const geometry::Triangle& t, const Vec3& p, const mpc::MpcParameters& q) {
+  geometry::ObservabilityOptions o;
+  o.d_min = q.d_min;
+  o.d_max = q.d_max;
+  o.max_incidence = q.max_incidence;
+  if (!geometry::IsObservable(t, p, o)) return 0.0;  // (4-20): 0 otherwise
+  const Vec3 tp = p - t.centroid;
+  const double h = tp.dot(t.normal), len = tp.norm();
+  return t.area * (q.w_incidence * h / len + q.w_height * (q.d_max - h) / (q.d_max - q.d_min));
 }
 
 bool ExecutiveOptions::IsValid(std::string* why) const {
@@ -495,12 +507,7 @@ class Executive::Impl {
 
   // (4-20) for a triangle seen from p.
   double Score(int t, const Vec3& p) const {
-    const geometry::Triangle& tri = mesh().triangle(t);
-    const mpc::MpcParameters& q = options.mpc.params;
-    const Vec3 tp = p - tri.centroid;
-    const double h = tp.dot(tri.normal), len = tp.norm();
-    if (!(len > 0.0)) return 0.0;
-    return tri.area * (q.w_incidence * h / len + q.w_height * (q.d_max - h) / (q.d_max - q.d_min));
+    return TriangleScore(mesh().triangle(t), p, options.mpc.params);
   }
 
   ExecutiveOptions options;

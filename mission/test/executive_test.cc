@@ -266,6 +266,86 @@ TEST(Executive, ServeStepRefusesABadReportWholeAndAppliesNothing) {
   for (char c : e.covered()) EXPECT_EQ(c, 0);
 }
 
+// (4-20) on one triangle: A = (0,0,0), B = (2,0,0), C = (0,2,0) (area 2, normal +z, centroid
+// (2/3, 2/3, 0)), default weights w_incidence 1, w_height 5, d_min 1, d_max 6, δ = 60°.
+TEST(TriangleScore, IsTheThesisScoreWhereObservableAndZeroElsewhere) {
+  geometry::Triangle t;
+  t.a = Vector3d(0, 0, 0);
+  t.b = Vector3d(2, 0, 0);
+  t.c = Vector3d(0, 2, 0);
+  t.normal = Vector3d(0, 0, 1);
+  t.area = 2.0;
+  t.centroid = Vector3d(2.0 / 3.0, 2.0 / 3.0, 0.0);
+  const mpc::MpcParameters q;
+  const Vector3d g = t.centroid;
+  // hand-worked: 3 m straight above, cos γ = 1, d_score = (6 − 3) / 5 = 0.6: 2 (1 + 5·0.6) = 8.
+  EXPECT_NEAR(TriangleScore(t, g + Vector3d(0, 0, 3), q), 8.0, 1e-12);
+  // hand-worked: 3 m up and 3 m east, cos γ = 1/√2, d_score 0.6: 2 (1/√2 + 3) = 6 + √2; inside
+  // every incidence plane (3.06 m from A across BC, at most h tan δ = 5.20 m).
+  EXPECT_NEAR(TriangleScore(t, g + Vector3d(3, 0, 3), q), 6.0 + std::sqrt(2.0), 1e-12);
+  // hand-worked: 8 m above is beyond d_max; the ungated formula gives 2 (1 + 5 (6 − 8) / 5) = −2.
+  EXPECT_EQ(TriangleScore(t, g + Vector3d(0, 0, 8), q), 0.0);
+  // hand-worked: 0.5 m above is below d_min (ungated: 2 (1 + 5·1.1) = 13).
+  EXPECT_EQ(TriangleScore(t, g + Vector3d(0, 0, 0.5), q), 0.0);
+  // hand-worked: 10 m east at 3 m up is 8.0 m from A across BC, beyond h tan δ = 5.20 m.
+  EXPECT_EQ(TriangleScore(t, g + Vector3d(10, 0, 3), q), 0.0);
+  // hand-worked: behind the triangle (h = −3); ungated: 2 (−1 + 5·9/5) = 16.
+  EXPECT_EQ(TriangleScore(t, g + Vector3d(0, 0, -3), q), 0.0);
+}
+
+// A camera that reports, for every photo, the triangles facing away from its pose (T P · n < 0):
+// each is covered, and none may add to the score (4-20).
+class BackFacingCamera : public ControlLink {
+ public:
+  explicit BackFacingCamera(Executive* e) : local_(e) {}
+  DroneCommand Step(const DroneReport& report) override {
+    DroneReport r = report;
+    if (r.photo && asked_) {
+      r.photo->triangles.clear();
+      const geometry::TriangleMesh& mesh = *CubePlan().model.mesh;
+      for (int t = 0; t < mesh.num_triangles(); ++t) {
+        const geometry::Triangle& tri = mesh.triangle(t);
+        if ((asked_->position - tri.centroid).dot(tri.normal) < 0.0)
+          r.photo->triangles.push_back(t);
+      }
+      reported_ += static_cast<int>(r.photo->triangles.size());
+    }
+    DroneCommand c = local_.Step(r);
+    asked_ = c.photo;
+    return c;
+  }
+  int reported() const { return reported_; }
+
+ private:
+  LocalLink local_;
+  std::optional<geometry::CameraPose> asked_;
+  int reported_ = 0;
+};
+
+TEST(Executive, TrianglesPhotographedFromBehindAreCoveredButScoreNothing) {
+  const planner::Plan plan = FirstSegments(1);
+  ExecutiveOptions o;
+  o.empty_photos_limit = 1;
+  o.time_budget_s = 300.0;
+  Executive e(CubePlan().model, plan, o);
+  mpc::State x0 = mpc::State::Zero();
+  x0.head<3>() = plan.home;
+  Simulator sim(CubePlan().truth, x0, SimulatorOptions{});
+  BackFacingCamera link(&e);
+  FlightOptions f;
+  f.camera = PhotoCoverage(o.planner);
+  MissionReport r;
+  Fly(sim, link, f, &r);
+  int covered = 0;
+  for (char c : e.covered()) covered += c;
+  // The cube's faces away from any view: at least one whole face of 32 triangles per photo.
+  EXPECT_GE(link.reported(), 32);
+  EXPECT_GE(covered, 32);
+  EXPECT_GE(e.photos(), 1);
+  // hand-worked from (4-20): a triangle not observable (h < 0 < d_min) scores 0.
+  EXPECT_EQ(e.score(), 0.0);
+}
+
 TEST(Executive, BadInputIsAnErrorNamingTheProblem) {
   ExecutiveOptions o;
   o.hover_epsilon = -1;

@@ -64,6 +64,13 @@ struct ExecutiveOptions {
 /// incidence limit, sample pull): the same test for the executive's predictions and the truth.
 geometry::CoverageOptions PhotoCoverage(const planner::PlannerOptions& planner);
 
+/// The score (4-20) of triangle `t` in a photo taken from `p`:
+///   s = A(T) (w_incidence (T P · n) / ‖T P‖ + w_height (d_max − T P · n) / (d_max − d_min))
+/// when T is observable from P — inside the distance planes d_min < h < d_max (4-2) and the six
+/// incidence planes (4-7), with the MPC's d_min, d_max and δ — and 0 otherwise, so a term is
+/// never negative (SPEC §7). T P runs from the centroid to P, h = T P · n.
+double TriangleScore(const geometry::Triangle& t, const Vec3& p, const mpc::MpcParameters& q);
+
 struct Command {
   mpc::Input input = mpc::Input::Zero();
   std::optional<geometry::CameraPose> photo;  // take a photo from here now (ReportPhoto)
