@@ -4,6 +4,7 @@
 
 #include <GeographicLib/LocalCartesian.hpp>
 
+#include <array>
 #include <climits>
 #include <cmath>
 #include <iomanip>
@@ -36,10 +37,11 @@ const json& Field(const json& j, const std::string& name, const std::string& whe
 
 constexpr double kDeg = 180.0 / M_PI;
 
-struct Waypoint {        // a flyable point of the tour, in order, with its geodetic position
-  double lat, lon, alt;  // alt relative to home ground
+struct Waypoint {            // a flyable point of the tour, in order, with its geodetic position
+  double lat, lon, alt_rel;  // alt_rel: metres above the ENU origin's ground (relative frame)
   bool photo;
-  double yaw_deg, pitch_deg;
+  MavlinkView view;  // for a viewpoint (photo)
+  double yaw_enu_deg, pitch_down_deg;
   int viewpoint;  // -1 for a detour or home point
   Vec3 local;
 };
@@ -53,12 +55,14 @@ std::vector<Waypoint> Waypoints(const Plan& plan, const GeoHome& home) {
     Waypoint w{};
     double h = 0.0;
     frame.Reverse(p.x(), p.y(), p.z(), w.lat, w.lon, h);
-    w.alt = h - home.altitude_m;
+    w.alt_rel = h - home.altitude_m;
     w.viewpoint = viewpoint;
     w.photo = viewpoint >= 0;
     if (w.photo) {
-      w.yaw_deg = plan.viewpoints[static_cast<size_t>(viewpoint)].yaw * kDeg;
-      w.pitch_deg = plan.viewpoints[static_cast<size_t>(viewpoint)].pitch * kDeg;
+      const Viewpoint& v = plan.viewpoints[static_cast<size_t>(viewpoint)];
+      w.view = ToMavlinkView(v.yaw, v.pitch);
+      w.yaw_enu_deg = v.yaw * kDeg;
+      w.pitch_down_deg = v.pitch * kDeg;
     }
     w.local = p;
     out.push_back(w);
@@ -72,6 +76,56 @@ std::vector<Waypoint> Waypoints(const Plan& plan, const GeoHome& home) {
   return out;
 }
 
+// The take-off point on the ground below the plan's home: the home of the mission files.
+void GroundHome(const Plan& plan, const GeoHome& home, double* lat, double* lon) {
+  const GeographicLib::LocalCartesian frame(home.latitude_deg, home.longitude_deg, home.altitude_m);
+  double h = 0.0;
+  frame.Reverse(plan.home.x(), plan.home.y(), 0.0, *lat, *lon, h);
+}
+
+// One mission item (MAVLink MISSION_ITEM_INT fields; QGC's SimpleItem, one WPL line).
+struct MissionItem {
+  int command;
+  int frame;
+  std::array<double, 7> params;
+};
+
+// MAVLink common.xml: MAV_CMD and MAV_FRAME values, GIMBAL_MANAGER_FLAGS bits.
+constexpr int kNavWaypoint = 16, kGimbalManagerPitchYaw = 1000, kImageStartCapture = 2000;
+constexpr int kFrameGlobal = 0, kFrameMission = 2, kFrameGlobalRelativeAlt = 3;
+constexpr int kGimbalPitchLock = 8, kGimbalYawLock = 16;
+constexpr double kHoldS = 1.0;  // the hover check of (6-3) before the photo
+
+// The mission after take-off, in order (see ExportQgcPlan).
+std::vector<MissionItem> MissionItems(const std::vector<Waypoint>& points) {
+  std::vector<MissionItem> items;
+  int images = 0;
+  for (size_t i = 1; i < points.size(); ++i) {
+    const Waypoint& w = points[i];
+    if (!w.photo) {  // NaN heading: keep the current heading mode
+      items.push_back(
+          {kNavWaypoint, kFrameGlobalRelativeAlt, {0.0, 0.0, 0.0, NAN, w.lat, w.lon, w.alt_rel}});
+      continue;
+    }
+    // Pitch (positive up) and yaw (deg clockwise from north, earth-locked), rates unset, flags,
+    // reserved, gimbal device 0 (all / the primary one). Set on the way, done on arrival.
+    items.push_back({kGimbalManagerPitchYaw,
+                     kFrameMission,
+                     {w.view.gimbal_pitch_deg, w.view.gimbal_yaw_deg, NAN, NAN,
+                      static_cast<double>(kGimbalPitchLock | kGimbalYawLock), 0.0, 0.0}});
+    // Hold time, acceptance radius (0: the autopilot's), pass radius, heading, position.
+    items.push_back({kNavWaypoint,
+                     kFrameGlobalRelativeAlt,
+                     {kHoldS, 0.0, 0.0, w.view.heading_ned_deg, w.lat, w.lon, w.alt_rel}});
+    // Camera 0 (all), interval 0, one image, its sequence number (from 1: a re-sent command
+    // does not take it twice).
+    items.push_back({kImageStartCapture,
+                     kFrameMission,
+                     {0.0, 0.0, 1.0, static_cast<double>(++images), 0.0, 0.0, 0.0}});
+  }
+  return items;
+}
+
 }  // namespace
 
 bool GeoHome::IsValid(std::string* why) const {
@@ -81,6 +135,18 @@ bool GeoHome::IsValid(std::string* why) const {
     return false;
   }
   return true;
+}
+
+MavlinkView ToMavlinkView(double yaw_enu, double pitch_down) {
+  // ENU yaw runs counter-clockwise from east, NED heading clockwise from north:
+  // heading = 90° − yaw, here first in [−180, 180] (round-off next to 0 is 0, not 359.99…).
+  double h = std::remainder(90.0 - yaw_enu * kDeg, 360.0);
+  if (std::abs(h) < 1e-9) h = 0.0;
+  MavlinkView v;
+  v.heading_ned_deg = h < 0.0 ? h + 360.0 : h;
+  v.gimbal_yaw_deg = h >= 180.0 ? h - 360.0 : h;
+  v.gimbal_pitch_deg = -pitch_down * kDeg;
+  return v;
 }
 
 std::string PlanToJson(const Plan& plan) {
@@ -222,38 +288,20 @@ Plan PlanFromJson(const std::string& text) {
 }
 
 std::string ExportQgcPlan(const Plan& plan, const GeoHome& home) {
-  const std::vector<Waypoint> points = Waypoints(plan, home);
   json items = json::array();
   int id = 1;
-  auto item = [&](int command, int frame, std::array<double, 7> params) {
+  for (const MissionItem& m : MissionItems(Waypoints(plan, home))) {
     json p = json::array();
-    for (double v : params) p.push_back(v);
+    for (double v : m.params) p.push_back(std::isnan(v) ? json(nullptr) : json(v));  // NaN: null
     items.push_back({{"type", "SimpleItem"},
-                     {"command", command},
-                     {"frame", frame},
+                     {"command", m.command},
+                     {"frame", m.frame},
                      {"params", p},
                      {"autoContinue", true},
                      {"doJumpId", id++}});
-  };
-  constexpr int kNavWaypoint = 16, kMountControl = 205, kImageStartCapture = 2000;
-  constexpr int kGlobalRelativeAlt = 3, kMission = 2;
-  for (size_t i = 1; i < points.size(); ++i) {
-    const Waypoint& w = points[i];
-    // Hold 1 s at a viewpoint (the hover check of (6-3)), yaw NaN = keep the heading.
-    item(kNavWaypoint, kGlobalRelativeAlt,
-         {w.photo ? 1.0 : 0.0, 0.0, 0.0, NAN, w.lat, w.lon, w.alt});
-    if (w.photo) {
-      // MAV_CMD_DO_MOUNT_CONTROL: pitch (negative = down), roll, yaw (deg), mode 2 (MAVLink
-      // targeting).
-      item(kMountControl, kMission, {-w.pitch_deg, 0.0, w.yaw_deg, 0.0, 0.0, 0.0, 2.0});
-      item(kImageStartCapture, kMission, {0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0});
-    }
   }
-  for (json& it : items) {  // QGC writes NaN params as null
-    for (json& p : it["params"]) {
-      if (p.is_number() && std::isnan(p.get<double>())) p = nullptr;
-    }
-  }
+  double lat = 0.0, lon = 0.0;
+  GroundHome(plan, home, &lat, &lon);
   const json doc = {
       {"fileType", "Plan"},
       {"version", 1},
@@ -264,7 +312,7 @@ std::string ExportQgcPlan(const Plan& plan, const GeoHome& home) {
         {"vehicleType", 2},    // quadrotor
         {"cruiseSpeed", 5},
         {"hoverSpeed", 3},
-        {"plannedHomePosition", {home.latitude_deg, home.longitude_deg, home.altitude_m}},
+        {"plannedHomePosition", {lat, lon, home.altitude_m}},
         {"items", items}}},
       {"geoFence", {{"version", 2}, {"circles", json::array()}, {"polygons", json::array()}}},
       {"rallyPoints", {{"version", 2}, {"points", json::array()}}}};
@@ -272,37 +320,31 @@ std::string ExportQgcPlan(const Plan& plan, const GeoHome& home) {
 }
 
 std::string ExportWpl(const Plan& plan, const GeoHome& home) {
-  const std::vector<Waypoint> points = Waypoints(plan, home);
+  const std::vector<MissionItem> items = MissionItems(Waypoints(plan, home));
   std::ostringstream out;
-  out << std::setprecision(10) << "QGC WPL 110\n";
+  out << std::setprecision(12) << "QGC WPL 110\n";
   int seq = 0;
-  // Line: index current frame command p1 p2 p3 p4 lat lon alt autocontinue (tab separated).
-  auto line = [&](int frame, int command, std::array<double, 4> p, double lat, double lon,
-                  double alt) {
-    out << seq << '\t' << (seq == 0 ? 1 : 0) << '\t' << frame << '\t' << command;
-    for (double v : p) out << '\t' << v;
-    out << '\t' << lat << '\t' << lon << '\t' << alt << "\t1\n";
+  // Line: index current frame command p1 p2 p3 p4 p5/lat p6/lon p7/alt autocontinue (tabs);
+  // NaN is written "nan", as QGC writes it.
+  auto line = [&](const MissionItem& m) {
+    out << seq << '\t' << (seq == 0 ? 1 : 0) << '\t' << m.frame << '\t' << m.command;
+    for (double v : m.params) out << '\t' << v;
+    out << "\t1\n";
     ++seq;
   };
-  line(0, 16, {0, 0, 0, 0}, home.latitude_deg, home.longitude_deg, home.altitude_m);  // home, AMSL
-  for (size_t i = 1; i < points.size(); ++i) {
-    const Waypoint& w = points[i];
-    line(3, 16, {w.photo ? 1.0 : 0.0, 0, 0, 0}, w.lat, w.lon, w.alt);
-    if (w.photo) {
-      line(2, 205, {-w.pitch_deg, 0.0, w.yaw_deg, 0}, 0, 0, 2);
-      line(2, 2000, {0, 0, 1, 0}, 0, 0, 0);
-    }
-  }
+  double lat = 0.0, lon = 0.0;
+  GroundHome(plan, home, &lat, &lon);
+  line({kNavWaypoint, kFrameGlobal, {0, 0, 0, 0, lat, lon, home.altitude_m}});  // home
+  for (const MissionItem& m : items) line(m);
   return out.str();
 }
 
 std::string ExportCsv(const Plan& plan, const GeoHome& home) {
   const std::vector<Waypoint> points = Waypoints(plan, home);
   std::ostringstream out;
-  out << std::setprecision(10)
-      << "index,kind,viewpoint,x_m,y_m,z_m,latitude_deg,longitude_deg,altitude_rel_m,gimbal_yaw_"
-         "deg,"
-         "gimbal_pitch_deg,photo,triangles\n";
+  out << std::setprecision(12)
+      << "index,kind,viewpoint,east_m,north_m,up_m,latitude_deg,longitude_deg,altitude_rel_m,"
+         "yaw_enu_deg,heading_ned_deg,pitch_down_deg,photo,triangles\n";
   for (size_t i = 0; i < points.size(); ++i) {
     const Waypoint& w = points[i];
     const bool home_point = i == 0 || i + 1 == points.size();
@@ -311,8 +353,12 @@ std::string ExportCsv(const Plan& plan, const GeoHome& home) {
             : home_point ? "home"
                          : "detour")
         << ',' << w.viewpoint << ',' << w.local.x() << ',' << w.local.y() << ',' << w.local.z()
-        << ',' << w.lat << ',' << w.lon << ',' << w.alt << ',' << (w.photo ? w.yaw_deg : 0.0) << ','
-        << (w.photo ? w.pitch_deg : 0.0) << ',' << (w.photo ? 1 : 0) << ','
+        << ',' << w.lat << ',' << w.lon << ',' << w.alt_rel << ',';
+    if (w.photo)  // angles only where there is a view (0 would be a heading: north)
+      out << w.yaw_enu_deg << ',' << w.view.heading_ned_deg << ',' << w.pitch_down_deg;
+    else
+      out << ",,";
+    out << ',' << (w.photo ? 1 : 0) << ','
         << (w.photo ? plan.viewpoints[static_cast<size_t>(w.viewpoint)].triangles.size() : 0)
         << '\n';
   }

@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string>
+#include <vector>
 
 namespace insp::planner {
 namespace {
@@ -70,61 +74,233 @@ TEST(PlanJson, BrokenInputIsNamed) {
                std::invalid_argument);
 }
 
-TEST(QgcPlan, HasTheQgcStructureAndGeodeticWaypoints) {
-  GeoHome home;
-  home.latitude_deg = 52.0;
-  home.longitude_deg = 4.0;
-  const nlohmann::json doc = nlohmann::json::parse(ExportQgcPlan(SmallPlan(), home));
-  EXPECT_EQ(doc["fileType"], "Plan");
-  EXPECT_EQ(doc["mission"]["version"], 2);
-  const auto& items = doc["mission"]["items"];
-  // home→a, a: gimbal + photo, detour corner, b: gimbal + photo, b→home.
-  ASSERT_EQ(items.size(), 1u + 2u + 1u + 1u + 2u + 1u);
-  EXPECT_EQ(items[0]["command"], 16);
-  EXPECT_EQ(items[1]["command"], 205);
-  EXPECT_EQ(items[2]["command"], 2000);
-  // Viewpoint a is 10 m east, 5 m up: longitude grows by 10 / (R cos φ), latitude unchanged.
-  const double lat = items[0]["params"][4], lon = items[0]["params"][5],
-               alt = items[0]["params"][6];
-  EXPECT_NEAR(lat, 52.0, 1e-6);
-  EXPECT_NEAR((lon - 4.0) * M_PI / 180 * 6378137.0 * std::cos(52.0 * M_PI / 180), 10.0, 0.05);
-  EXPECT_NEAR(alt, 5.0, 1e-3);
-  EXPECT_NEAR(static_cast<double>(items[1]["params"][0]), -30.0, 1e-9);  // pitch 30° down
-  EXPECT_NEAR(static_cast<double>(items[1]["params"][2]), 90.0, 1e-9);
+// A tour whose views face the compass points: home (0, 0, 1.5) → a (10 m east, 5 m up, facing
+// north, 30° down) → detour corner (5, 10, 9) → b (20 m north, 8 m up, facing east, level) →
+// c (8 m west, 6 m south, 4 m up, facing south-west, 45° down) → home.
+Plan CompassPlan() {
+  Plan p;
+  p.scene = "compass";
+  p.home = Vec3(0, 0, 1.5);
+  Viewpoint a, b, c;
+  a.position = Vec3(10, 0, 5);
+  a.yaw = M_PI / 2;
+  a.pitch = M_PI / 6;
+  a.triangles = {1, 2, 3};
+  b.position = Vec3(0, 20, 8);
+  b.triangles = {4};
+  c.position = Vec3(-8, -6, 4);
+  c.yaw = -3 * M_PI / 4;
+  c.pitch = M_PI / 4;
+  c.triangles = {5, 6};
+  p.viewpoints = {a, b, c};
+  p.edges = {{-1, 0, {p.home, a.position}, 0, false, true},
+             {0, 1, {a.position, Vec3(5, 10, 9), b.position}, 0, true, true},
+             {1, 2, {b.position, c.position}, 0, false, true},
+             {2, -1, {c.position, p.home}, 0, false, true}};
+  return p;
 }
 
-TEST(Wpl, OneLinePerItemWithTwelveFields) {
-  std::istringstream in(ExportWpl(SmallPlan(), GeoHome{}));
+GeoHome Delft() {
+  GeoHome h;
+  h.latitude_deg = 52.0;
+  h.longitude_deg = 4.0;
+  h.altitude_m = 0.0;
+  return h;
+}
+
+// analytic: WGS84 (a = 6378137 m, f = 1/298.257223563) radii of curvature at 52°: a small step
+// north of n metres is n / M degrees·π/180 of latitude, east e metres is e / (N cos φ) of
+// longitude (second-order terms below 0.1 mm for these 20 m offsets).
+struct Expected {
+  double north_m, east_m, up_m;
+};
+void ExpectGeodetic(double lat, double lon, double alt, const Expected& x,
+                    const std::string& what) {
+  const double a = 6378137.0, f = 1.0 / 298.257223563, e2 = f * (2 - f);
+  const double phi = 52.0 * M_PI / 180.0, w = std::sqrt(1 - e2 * std::sin(phi) * std::sin(phi));
+  const double n_radius = a / w, m_radius = a * (1 - e2) / (w * w * w);
+  EXPECT_NEAR((lat - 52.0) * M_PI / 180.0 * m_radius, x.north_m, 1e-3) << what;
+  EXPECT_NEAR((lon - 4.0) * M_PI / 180.0 * n_radius * std::cos(phi), x.east_m, 1e-3) << what;
+  EXPECT_NEAR(alt, x.up_m, 1e-3) << what;  // MAV_FRAME_GLOBAL_RELATIVE_ALT: above the ground
+}
+
+// hand-worked from MAVLink common.xml: heading = 90° − ENU yaw, clockwise from north.
+TEST(MavlinkView, NorthIsHeadingZeroEastNinety) {
+  struct Case {
+    double yaw_enu, heading_ned_deg, gimbal_yaw_deg;
+  };
+  const Case cases[] = {{M_PI / 2, 0, 0},         {0, 90, 90},
+                        {-M_PI / 2, 180, -180},   {M_PI, 270, -90},
+                        {3 * M_PI / 4, 315, -45}, {-3 * M_PI / 4, 225, -135},
+                        {M_PI / 4, 45, 45},       {2 * M_PI + M_PI / 2, 0, 0}};
+  int compared = 0;
+  for (const Case& c : cases) {
+    const MavlinkView v = ToMavlinkView(c.yaw_enu, M_PI / 6);
+    EXPECT_NEAR(v.heading_ned_deg, c.heading_ned_deg, 1e-9) << c.yaw_enu;
+    EXPECT_NEAR(v.gimbal_yaw_deg, c.gimbal_yaw_deg, 1e-9) << c.yaw_enu;
+    EXPECT_NEAR(v.gimbal_pitch_deg, -30.0, 1e-12);  // 30° down is pitch −30 (positive up)
+    ++compared;
+  }
+  EXPECT_EQ(compared, 8);
+  EXPECT_EQ(ToMavlinkView(M_PI / 2, 0).heading_ned_deg, 0.0);  // not 359.999…
+}
+
+// One expected mission item (NaN: the file holds null / "nan").
+struct Item {
+  int command, frame;
+  std::array<double, 7> params;  // for waypoints 4, 5, 6 are checked as north, east, up
+  Expected at;
+};
+
+// hand-worked from MAVLink common.xml (MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000: pitch up,
+// yaw, pitch rate, yaw rate, flags (PITCH_LOCK 8 | YAW_LOCK 16), -, gimbal device;
+// MAV_CMD_NAV_WAYPOINT = 16: hold s, acceptance, pass, yaw (deg from north, clockwise), lat, lon,
+// alt; MAV_CMD_IMAGE_START_CAPTURE = 2000: camera, interval, count, sequence number) and the
+// plan above.
+std::vector<Item> ExpectedMission() {
+  const double nan = NAN;
+  return {
+      {1000, 2, {-30, 0, nan, nan, 24, 0, 0}, {}},     // a: north, 30° down
+      {16, 3, {1, 0, 0, 0, 0, 0, 0}, {0, 10, 5}},      // a, heading 0 (north)
+      {2000, 2, {0, 0, 1, 1, 0, 0, 0}, {}},            // photo 1
+      {16, 3, {0, 0, 0, nan, 0, 0, 0}, {10, 5, 9}},    // detour corner
+      {1000, 2, {0, 90, nan, nan, 24, 0, 0}, {}},      // b: east, level
+      {16, 3, {1, 0, 0, 90, 0, 0, 0}, {20, 0, 8}},     // b, heading 90 (east)
+      {2000, 2, {0, 0, 1, 2, 0, 0, 0}, {}},            // photo 2
+      {1000, 2, {-45, -135, nan, nan, 24, 0, 0}, {}},  // c: south-west, 45° down
+      {16, 3, {1, 0, 0, 225, 0, 0, 0}, {-6, -8, 4}},   // c, heading 225
+      {2000, 2, {0, 0, 1, 3, 0, 0, 0}, {}},            // photo 3
+      {16, 3, {0, 0, 0, nan, 0, 0, 0}, {0, 0, 1.5}},   // home
+  };
+}
+
+// Compares one item's parameters; a waypoint's 5..7 as positions. Returns the params compared.
+int ExpectItem(const Item& x, int command, int frame, const std::array<double, 7>& got,
+               const std::string& what) {
+  EXPECT_EQ(command, x.command) << what;
+  EXPECT_EQ(frame, x.frame) << what;
+  const int plain = x.command == 16 ? 4 : 7;
+  for (int k = 0; k < plain; ++k) {
+    const double want = x.params[static_cast<size_t>(k)], v = got[static_cast<size_t>(k)];
+    if (std::isnan(want))
+      EXPECT_TRUE(std::isnan(v)) << what << " param " << k + 1 << " = " << v;
+    else
+      EXPECT_NEAR(v, want, 1e-9) << what << " param " << k + 1;
+  }
+  if (x.command == 16) ExpectGeodetic(got[4], got[5], got[6], x.at, what);
+  return 7;
+}
+
+TEST(QgcPlan, EveryItemIsTheHandWorkedMavlinkItem) {
+  const nlohmann::json doc = nlohmann::json::parse(ExportQgcPlan(CompassPlan(), Delft()));
+  EXPECT_EQ(doc["fileType"], "Plan");
+  EXPECT_EQ(doc["mission"]["version"], 2);
+  const auto& home = doc["mission"]["plannedHomePosition"];
+  ASSERT_EQ(home.size(), 3u);
+  ExpectGeodetic(home[0], home[1], home[2], {0, 0, 0}, "planned home");
+  const auto& items = doc["mission"]["items"];
+  const std::vector<Item> want = ExpectedMission();
+  ASSERT_EQ(items.size(), want.size());
+  int compared = 0;
+  for (size_t i = 0; i < want.size(); ++i) {
+    const auto& it = items[i];
+    EXPECT_EQ(it["type"], "SimpleItem");
+    EXPECT_EQ(it["doJumpId"], static_cast<int>(i) + 1);
+    EXPECT_EQ(it["autoContinue"], true);
+    ASSERT_EQ(it["params"].size(), 7u);
+    std::array<double, 7> got;
+    for (size_t k = 0; k < 7; ++k)  // QGC writes NaN as null
+      got[k] = it["params"][k].is_null() ? NAN : it["params"][k].get<double>();
+    compared += ExpectItem(want[i], it["command"], it["frame"], got, "item " + std::to_string(i));
+  }
+  EXPECT_EQ(compared, 7 * 11);
+}
+
+std::vector<std::string> Split(const std::string& line, char sep) {
+  std::vector<std::string> out;
+  std::istringstream fields(line);
+  std::string f;
+  while (std::getline(fields, f, sep)) out.push_back(f);
+  if (!line.empty() && line.back() == sep) out.push_back("");
+  return out;
+}
+
+TEST(Wpl, EveryLineIsTheHandWorkedMavlinkItem) {
+  std::istringstream in(ExportWpl(CompassPlan(), Delft()));
   std::string line;
   std::getline(in, line);
   EXPECT_EQ(line, "QGC WPL 110");
-  int rows = 0;
-  while (std::getline(in, line)) {
-    std::istringstream fields(line);
-    std::string f;
-    int count = 0;
-    while (std::getline(fields, f, '\t')) ++count;
-    EXPECT_EQ(count, 12) << line;
-    ++rows;
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) rows.push_back(Split(line, '\t'));
+  const std::vector<Item> want = ExpectedMission();
+  ASSERT_EQ(rows.size(), 1 + want.size());  // home + the mission items
+  int compared = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const std::vector<std::string>& f = rows[i];
+    ASSERT_EQ(f.size(), 12u) << i;  // index current frame command p1..p7 autocontinue
+    EXPECT_EQ(std::stoi(f[0]), static_cast<int>(i));
+    EXPECT_EQ(std::stoi(f[1]), i == 0 ? 1 : 0);
+    EXPECT_EQ(std::stoi(f[11]), 1);
+    std::array<double, 7> got;
+    for (size_t k = 0; k < 7; ++k) got[k] = std::stod(f[4 + k]);  // stod reads "nan"
+    // The home line: MAV_FRAME_GLOBAL (0) at the ground below the plan's home.
+    const Item x = i == 0 ? Item{16, 0, {0, 0, 0, 0, 0, 0, 0}, {0, 0, 0}} : want[i - 1];
+    compared += ExpectItem(x, std::stoi(f[3]), std::stoi(f[2]), got, "line " + std::to_string(i));
   }
-  EXPECT_EQ(rows, 1 + 8);  // home + the 8 mission items
+  EXPECT_EQ(compared, 7 * 12);
 }
 
-TEST(Csv, OneRowPerWaypoint) {
-  std::istringstream in(ExportCsv(SmallPlan(), GeoHome{}));
+TEST(Csv, EveryRowHasItsPositionAndBothAngles) {
+  std::istringstream in(ExportCsv(CompassPlan(), Delft()));
   std::string line;
   std::getline(in, line);
-  EXPECT_EQ(line.rfind("index,kind,viewpoint,", 0), 0u);
-  int rows = 0, photos = 0;
-  while (std::getline(in, line)) {
+  EXPECT_EQ(line,
+            "index,kind,viewpoint,east_m,north_m,up_m,latitude_deg,longitude_deg,altitude_rel_m,"
+            "yaw_enu_deg,heading_ned_deg,pitch_down_deg,photo,triangles");
+  // hand-worked from the plan: kind, viewpoint, east, north, up, yaw_enu, heading, pitch_down,
+  // photo, triangles ("" where there is no view).
+  struct Row {
+    std::string kind;
+    int viewpoint;
+    double east, north, up;
+    std::string yaw_enu, heading, pitch_down;
+    int photo, triangles;
+  };
+  const Row want[] = {{"home", -1, 0, 0, 1.5, "", "", "", 0, 0},
+                      {"viewpoint", 0, 10, 0, 5, "90", "0", "30", 1, 3},
+                      {"detour", -1, 5, 10, 9, "", "", "", 0, 0},
+                      {"viewpoint", 1, 0, 20, 8, "0", "90", "0", 1, 1},
+                      {"viewpoint", 2, -8, -6, 4, "-135", "225", "45", 1, 2},
+                      {"home", -1, 0, 0, 1.5, "", "", "", 0, 0}};
+  int rows = 0;
+  for (const Row& x : want) {
+    ASSERT_TRUE(std::getline(in, line));
+    const std::vector<std::string> f = Split(line, ',');
+    ASSERT_EQ(f.size(), 14u) << line;
+    EXPECT_EQ(std::stoi(f[0]), rows);
+    EXPECT_EQ(f[1], x.kind);
+    EXPECT_EQ(std::stoi(f[2]), x.viewpoint);
+    EXPECT_NEAR(std::stod(f[3]), x.east, 1e-9);
+    EXPECT_NEAR(std::stod(f[4]), x.north, 1e-9);
+    EXPECT_NEAR(std::stod(f[5]), x.up, 1e-9);
+    ExpectGeodetic(std::stod(f[6]), std::stod(f[7]), std::stod(f[8]), {x.north, x.east, x.up},
+                   line);
+    auto angle = [](const std::string& got, const std::string& expected) {
+      if (expected.empty()) return got.empty();
+      return !got.empty() && std::abs(std::stod(got) - std::stod(expected)) < 1e-9;
+    };
+    EXPECT_TRUE(angle(f[9], x.yaw_enu)) << line;
+    EXPECT_TRUE(angle(f[10], x.heading)) << line;
+    EXPECT_TRUE(angle(f[11], x.pitch_down)) << line;
+    EXPECT_EQ(std::stoi(f[12]), x.photo);
+    EXPECT_EQ(std::stoi(f[13]), x.triangles);
     ++rows;
-    if (line.find(",viewpoint,") != std::string::npos) ++photos;
   }
-  EXPECT_EQ(rows, 5);  // home, a, detour corner, b, home
-  EXPECT_EQ(photos, 2);
+  EXPECT_EQ(rows, 6);
+  EXPECT_FALSE(std::getline(in, line)) << "extra row: " << line;
   GeoHome bad;
   bad.latitude_deg = 91;
-  EXPECT_THROW(ExportCsv(SmallPlan(), bad), std::invalid_argument);
+  EXPECT_THROW(ExportCsv(CompassPlan(), bad), std::invalid_argument);
 }
 
 }  // namespace

@@ -15,12 +15,31 @@ struct GeoHome {
   bool IsValid(std::string* why) const;
 };
 
+/// The one conversion of a plan's view direction to the ground-station convention.
+/// In: yaw_enu (rad, counter-clockwise from east, the plan's Viewpoint::yaw) and pitch_down
+/// (rad, positive looks down, Viewpoint::pitch). Out: MAVLink/QGC degrees.
+struct MavlinkView {
+  double heading_ned_deg;   // clockwise from north in [0, 360): vehicle heading, NAV_WAYPOINT p4
+  double gimbal_pitch_deg;  // positive up, from the horizon (GIMBAL_MANAGER_FLAGS_PITCH_LOCK)
+  double gimbal_yaw_deg;    // clockwise from north in [-180, 180), earth-locked (…_YAW_LOCK)
+};
+/// A view facing north (yaw_enu = π/2) is heading 0, east (yaw_enu = 0) is 90, west 270.
+MavlinkView ToMavlinkView(double yaw_enu, double pitch_down);
+
 std::string PlanToJson(const Plan& plan);
 /// Throws std::invalid_argument naming the field when the JSON is not a plan.
 Plan PlanFromJson(const std::string& json);
 
+/// The tour as a mission (PX4, MAV_FRAME_GLOBAL_RELATIVE_ALT: altitude above the ground at the
+/// ENU origin): per viewpoint MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW (pitch horizon-locked, yaw
+/// earth-locked, set while flying there), MAV_CMD_NAV_WAYPOINT (hold 1 s, the view's heading)
+/// and MAV_CMD_IMAGE_START_CAPTURE (one image, sequence number 1, 2, …); detour corners and the
+/// way home are plain waypoints keeping the heading mode (NaN heading).
 std::string ExportQgcPlan(const Plan& plan, const GeoHome& home);
+/// The same items as `QGC WPL 110` text, after a home line (MAV_FRAME_GLOBAL).
 std::string ExportWpl(const Plan& plan, const GeoHome& home);
+/// One row per waypoint: local ENU position (east, north, up), geodetic position, the plan's
+/// yaw_enu_deg and pitch_down_deg and the heading_ned_deg they become (empty off viewpoints).
 std::string ExportCsv(const Plan& plan, const GeoHome& home);
 
 }  // namespace insp::planner
