@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <queue>
+#include <sstream>
 #include <stdexcept>
 
 #include "path_internal.h"
@@ -30,7 +32,27 @@ bool SegmentFree(const World& w, const Vec3& a, const Vec3& b, double r) {
   return std::min(a.z(), b.z()) - r >= w.ground_z;
 }
 
+double GridNodes(const Box& box, double cell) {
+  const Vec3 n = (box.Size() / cell).array().floor() + 1.0;
+  return n.x() * n.y() * n.z();
+}
+
+void CheckGrid(const Box& box, double cell) {
+  const double nodes = GridNodes(box, cell);
+  if (nodes <= kMaxGridNodes) return;
+  // The cell that makes about the limit: (volume / limit)^(1/3), rounded up to 2 digits.
+  const double smallest = std::cbrt(box.Size().prod() / kMaxGridNodes);
+  const double scale = std::pow(10.0, std::floor(std::log10(smallest)) - 1);
+  std::ostringstream s;
+  s << std::setprecision(3) << "cell (" << cell << " m) makes " << nodes
+    << " grid nodes over the workspace (" << box.Size().x() << " x " << box.Size().y() << " x "
+    << box.Size().z() << " m), above the limit of " << kMaxGridNodes << ": use a cell of at least "
+    << std::ceil(smallest / scale) * scale << " m here";
+  throw std::invalid_argument(s.str());
+}
+
 Grid MakeGrid(const Box& box, double cell) {
+  CheckGrid(box, cell);
   Grid g{box.min, cell, 0, 0, 0};
   g.nx = static_cast<int>(std::floor(box.Size().x() / cell)) + 1;
   g.ny = static_cast<int>(std::floor(box.Size().y() / cell)) + 1;

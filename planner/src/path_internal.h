@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "insp/geometry/world.h"
+#include "insp/planner/planner.h"
 
 namespace insp::planner::internal {
 
@@ -53,6 +54,11 @@ struct Grid {
   int size() const { return nx * ny * nz; }
 };
 
+// Nodes of the grid over `box` at `cell` (a double: a tiny cell overflows int).
+double GridNodes(const geometry::Box& box, double cell);
+// Throws std::invalid_argument naming `cell` when the grid would pass kMaxGridNodes.
+void CheckGrid(const geometry::Box& box, double cell);
+// The grid over `box`; CheckGrid first.
 Grid MakeGrid(const geometry::Box& box, double cell);
 
 // Per grid node: min(clearance, height above the ground).

@@ -4,10 +4,12 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <map>
 #include <mutex>
 #include <queue>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -94,6 +96,18 @@ bool PlannerOptions::IsValid(std::string* why) const {
 }
 
 namespace {
+
+// Gimbal orientations of the options' yaw/pitch grid, counted as Orientations() makes them
+// (arithmetic: a tiny step must be refused before the list is built).
+double OrientationCount(const PlannerOptions& o) {
+  const double n_yaw = std::max(1.0, std::floor((o.yaw_max - o.yaw_min) / o.yaw_step + 1e-9));
+  const bool full_circle = o.yaw_max - o.yaw_min >= 2.0 * M_PI - 1e-9;
+  const double yaws = full_circle ? n_yaw : n_yaw + 1;
+  const double pitches = std::floor((o.pitch_max - o.pitch_min) / o.pitch_step + 1e-9) + 1;
+  const double last = o.pitch_min + (pitches - 1) * o.pitch_step;
+  const bool down = std::abs(last - M_PI / 2) < 1e-9;  // straight down: one yaw
+  return down ? (pitches - 1) * yaws + 1 : pitches * yaws;
+}
 
 struct Orientation {
   double yaw, pitch;
@@ -271,10 +285,91 @@ std::vector<int> Selection(const geometry::TriangleMesh& mesh, const PlannerOpti
 
 }  // namespace
 
+WorkEstimate EstimateWork(const World& world, const PlannerOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
+  const std::vector<int> selection = Selection(*world.mesh, options);
+  WorkEstimate w;
+  const Box& box = world.workspace;
+  w.grid_nodes = internal::GridNodes(box, options.cell);
+  w.orientations = OrientationCount(options);
+  if (w.grid_nodes <= kMaxGridNodes) {
+    // Candidates: the grid nodes at d_min..d_max from the mesh with the drone's clearance,
+    // counted on every node of a small grid, else on a regular sample of the workspace.
+    const Grid grid = MakeGrid(box, options.cell);
+    const bool exact = grid.size() <= kWorkSamples;
+    const int side = static_cast<int>(std::cbrt(static_cast<double>(kWorkSamples)));
+    const int samples = exact ? grid.size() : side * side * side;
+    int in_shell = 0;
+    for (int i = 0; i < samples; ++i) {
+      const Vec3 at(i % side + 0.5, (i / side) % side + 0.5, i / (side * side) + 0.5);
+      const Vec3 p = exact ? grid.Point(i) : Vec3(box.min + box.Size().cwiseProduct(at / side));
+      const double d = world.index->SignedDistance(p);
+      if (d < options.d_min || d > options.d_max) continue;
+      if (std::min(Clearance(world, p), p.z() - world.ground_z) <= options.drone_radius) continue;
+      ++in_shell;  // the planner's test of a candidate position
+    }
+    w.candidates = w.grid_nodes * in_shell / samples;
+  } else {
+    w.candidates = w.grid_nodes;  // an upper bound; the grid is refused anyway
+  }
+  w.candidate_views = w.candidates * w.orientations;
+  // Memory at the peak (bytes): per grid node the clearance (float) and a detour search's cost,
+  // parent and goal mark; the orientation list and a support list per orientation per thread;
+  // per candidate its position and result and up to kMaxViewsPerPosition kept views, each a
+  // CandidateView and a support of about the selected triangles in the frustum's footprint at
+  // the middle distance (its area times their density), held twice (the views and the set
+  // cover's index).
+  double selected_area = 0.0;
+  for (int t : selection) selected_area += world.mesh->triangle(t).area;
+  const double d = 0.5 * (options.d_min + options.d_max);
+  const double height = 2.0 * d * std::tan(0.5 * options.camera.vertical_fov);
+  const double footprint = height * height * options.camera.aspect;
+  const double n_sel = static_cast<double>(selection.size());
+  const double support =
+      selected_area > 0.0 ? std::min(n_sel, n_sel * footprint / selected_area) : n_sel;
+  const double views = std::min(static_cast<double>(kMaxViewsPerPosition), w.orientations);
+  w.memory_bytes =
+      w.grid_nodes * (sizeof(float) + sizeof(double) + sizeof(int) + 1) +
+      w.orientations * (sizeof(Orientation) + ThreadCount(options) * sizeof(std::vector<int>)) +
+      w.candidates * (sizeof(Vec3) + sizeof(CandidateResult) +
+                      views * (sizeof(CandidateView) + sizeof(std::vector<int>) +
+                               2.0 * sizeof(int) * support));
+  return w;
+}
+
+namespace {
+
+// Refuses, before any of it is done, work that cannot finish (see planner.h).
+void CheckWork(const World& world, const PlannerOptions& options) {
+  internal::CheckGrid(world.workspace, options.cell);
+  const WorkEstimate w = EstimateWork(world, options);
+  std::ostringstream s;
+  s << std::setprecision(3);
+  if (w.candidate_views > kMaxCandidateViews) {
+    s << "cell (" << options.cell << " m) and the gimbal grid (yaw_step " << options.yaw_step
+      << " rad, pitch_step " << options.pitch_step << " rad: " << w.orientations
+      << " orientations) make about " << w.candidates << " candidates x " << w.orientations << " = "
+      << w.candidate_views << " candidate views, above the limit of " << kMaxCandidateViews
+      << ": use a larger cell or coarser gimbal steps";
+    throw std::invalid_argument(s.str());
+  }
+  if (w.memory_bytes > kMaxMemoryBytes) {
+    s << "cell (" << options.cell << " m) with " << w.orientations
+      << " gimbal orientations would need about " << w.memory_bytes / 1e9
+      << " GB for the candidates, above the limit of " << kMaxMemoryBytes / 1e9
+      << " GB: use a larger cell or coarser gimbal steps";
+    throw std::invalid_argument(s.str());
+  }
+}
+
+}  // namespace
+
 CandidateSet EvaluateCandidates(const World& world, const PlannerOptions& options,
                                 const Progress& progress) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
+  CheckWork(world, options);
   const int threads = ThreadCount(options);
   const Grid grid = MakeGrid(world.workspace, options.cell);
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
@@ -286,6 +381,7 @@ CandidateSet EvaluateCandidates(const World& world, const PlannerOptions& option
 Plan PlanInspection(const World& world, const PlannerOptions& options, const Progress& progress) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("planner options: " + why);
+  CheckWork(world, options);
   const auto start = Clock::now();
   const auto deadline = start + std::chrono::duration_cast<Clock::duration>(
                                     std::chrono::duration<double>(options.time_budget_s));

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include "insp/geometry/coverage.h"
 #include "insp/geometry/scenes.h"
+#include "insp/planner/path.h"
 
 namespace insp::planner {
 namespace {
@@ -39,6 +42,76 @@ TEST(PlannerOptions, DefaultsValidAndMistakesNamed) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "selection: no triangle is selected");
   }
+}
+
+// `insp plan cube --cell 0.0001` (a typo for 0.1): refused before any work, naming the option
+// and the limit, by the planner, the candidate evaluation and the path planner alike.
+TEST(PlannerWork, ATinyCellIsRefusedAtOnceNamingTheOptionAndTheLimit) {
+  PlannerOptions o;
+  o.cell = 1e-4;
+  // hand-worked: the cube's workspace is its 5 m box grown by 6 m, not below the ground,
+  // 17 x 17 x 11 m: (17 / 1e-4 + 1)² (11 / 1e-4 + 1) = 170001² · 110001 ≈ 3.18e15 nodes.
+  EXPECT_NEAR(EstimateWork(Cube(), o).grid_nodes / (170001.0 * 170001.0 * 110001.0), 1.0, 1e-4);
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    PlanInspection(Cube(), o);
+    FAIL() << "planned";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("cell (0.0001 m)"), std::string::npos) << what;
+    EXPECT_NE(what.find("above the limit of 1e+08"), std::string::npos) << what;
+  }
+  EXPECT_THROW(EvaluateCandidates(Cube(), o), std::invalid_argument);
+  EXPECT_THROW(PathPlanner(Cube(), 0.5, 1e-4, 1), std::invalid_argument);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 1.0);  // before this check the planner grew past 900 MB in 20 s
+  // A gimbal step of 1e-7 rad: 6.3e7 yaws per pitch, ~1e11 candidate views.
+  o = {};
+  o.yaw_step = 1e-7;
+  try {
+    PlanInspection(Cube(), o);
+    FAIL() << "planned";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("yaw_step 1e-07 rad"), std::string::npos) << what;
+    EXPECT_NE(what.find("above the limit of 1e+09"), std::string::npos) << what;
+  }
+}
+
+TEST(PlannerWork, TheEstimateCountsTheCandidatesAndTheDefaultIsWithinTheLimits) {
+  PlannerOptions o;
+  const WorkEstimate w = EstimateWork(Cube(), o);
+  // hand-worked: 12 yaws at pitch 0°, 30°, 60° and one straight down.
+  EXPECT_EQ(w.orientations, 37.0);
+  // hand-worked: 18 x 18 x 12 nodes at 1 m over 17 x 17 x 11 m; few enough to count them all,
+  // so the estimate is the planner's own count of candidates.
+  EXPECT_EQ(w.grid_nodes, 18.0 * 18 * 12);
+  EXPECT_EQ(w.candidates, CubePlan().candidates);
+  EXPECT_EQ(w.candidate_views, 37.0 * CubePlan().candidates);
+  EXPECT_LT(w.memory_bytes, kMaxMemoryBytes);
+  // At 0.7 m (25 x 25 x 16 = 10000 nodes) the estimate samples 8000 points.
+  o.cell = 0.7;
+  const WorkEstimate s = EstimateWork(Cube(), o);
+  EXPECT_EQ(s.grid_nodes, 10000.0);
+  // brute force: the analytic distance from every grid node to the box [-2.5, 2.5]² x [0, 5].
+  int in_shell = 0, nodes = 0;
+  for (int k = 0; k < 16; ++k) {
+    for (int j = 0; j < 25; ++j) {
+      for (int i = 0; i < 25; ++i) {
+        const Vec3 p(-8.5 + 0.7 * i, -8.5 + 0.7 * j, 0.7 * k);
+        const Vec3 c(0, 0, 2.5);
+        const Vec3 q = ((p - c).cwiseAbs() - Vec3(2.5, 2.5, 2.5)).cwiseMax(0.0);
+        const double d = q.norm();  // 0 inside: not a candidate either way
+        ++nodes;
+        if (d >= 1.0 && d <= 6.0 && p.z() > 0.375) ++in_shell;  // and r_drone above the ground
+      }
+    }
+  }
+  EXPECT_EQ(nodes, 10000);
+  EXPECT_GT(in_shell, 3000);
+  // A regular sample of 8000 points: within 10 % (6525 for 6134 when written).
+  EXPECT_NEAR(s.candidates / in_shell, 1.0, 0.1) << s.candidates << " vs " << in_shell;
 }
 
 TEST(Planner, CubeCoversFiveFacesExactlyAndExplainsTheBottom) {

@@ -68,12 +68,33 @@ struct CandidateSet {
 /// Why a triangle whose furthest passed test is `stage` (< 4) has no view.
 Unobservable ReasonForStage(uint8_t stage);
 
+/// What planning `world` with `options` takes, estimated before any of it is done.
+struct WorkEstimate {
+  double grid_nodes = 0.0;       // the candidate and clearance grid over the workspace at `cell`
+  double candidates = 0.0;       // grid nodes at d_min..d_max from the mesh (counted on a sample)
+  double orientations = 0.0;     // gimbal yaw/pitch orientations per candidate
+  double candidate_views = 0.0;  // candidates × orientations: the supports to evaluate
+  double memory_bytes = 0.0;     // at the peak: the grids, orientations and kept supports
+};
+
+/// The limits PlanInspection and EvaluateCandidates refuse beyond, up front, with
+/// std::invalid_argument naming the option (cell, yaw_step, pitch_step) and the limit: work that
+/// cannot finish (SPEC §6: a 1M-triangle plan in ≤ 8 GB) is not started.
+inline constexpr double kMaxGridNodes = 1e8;       // ≈ 1.7 GB of grids
+inline constexpr double kMaxCandidateViews = 1e9;  // supports to evaluate
+inline constexpr double kMaxMemoryBytes = 8e9;
+inline constexpr int kWorkSamples = 8000;  // points the estimate samples (all nodes when fewer)
+
+/// Throws std::invalid_argument for bad options or an empty selection (not for the limits).
+WorkEstimate EstimateWork(const geometry::World& world, const PlannerOptions& options);
+
 /// The first half of PlanInspection: candidates and their supports for the selection.
 CandidateSet EvaluateCandidates(const geometry::World& world, const PlannerOptions& options,
                                 const Progress& progress = {});
 
 /// Plans the inspection of `world` (its mesh and known obstacles). Throws
-/// std::invalid_argument for bad options (naming the field) or an empty selection.
+/// std::invalid_argument for bad options (naming the field), an empty selection or work beyond
+/// the limits above (naming the option and the limit).
 Plan PlanInspection(const geometry::World& world, const PlannerOptions& options,
                     const Progress& progress = {});
 
