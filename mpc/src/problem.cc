@@ -6,12 +6,21 @@
 
 namespace insp::mpc::internal {
 
-// The repulsive potential (4-25)/(4-27) φ(d) = ½ (1/d − 1/D)² for d < D, saturated for
-// d ≤ 0 by a smooth positive part so that it stays finite inside (SPEC §7).
+// The repulsive potential (4-25)/(4-27) φ(d) = ½ (1/d − 1/D)² for d < D, with d replaced by
+// a smooth distance that never falls below kFloor: s(d) = kFloor + ½ ((d − kFloor) +
+// √((d − kFloor)² + kEps²)), a soft-plus of d − kFloor. s is C∞ and increasing, ≈ d away
+// from kFloor (0 < s − d < kEps² / (4 (d − kFloor)), 1.9 mm from contact of the drone sphere,
+// d = r_drone, on) and → kFloor inside, so φ is C∞ for d < D, decreasing, and bounded by
+// ½ (1/kFloor − 1/D)² (186 for D = 1.375 m) everywhere, inside an obstacle or the mesh too
+// (SPEC §7): 125 at d = 0, 158 at 0.1 m and 181 at 1 m inside, where the thesis' form gave 771,
+// 1.4e4 and 1.3e6. (A floor of 0.1 m, bound 43, leaves the static optimiser's obstacle-on-the-
+// axis case in a local optimum 6 % worse than the feasible grid; 0.05 m does not.)
 Potential RepulsivePotential(double d, double D) {
-  constexpr double kEps = 0.05;
-  const double r = std::sqrt(d * d + kEps * kEps);
-  const double s = 0.5 * (d + r), s1 = 0.5 * (1 + d / r), s2 = 0.5 * kEps * kEps / (r * r * r);
+  constexpr double kEps = 0.05, kFloor = 0.05;  // m
+  const double x = d - kFloor;
+  const double r = std::sqrt(x * x + kEps * kEps);
+  const double s = kFloor + 0.5 * (x + r), s1 = 0.5 * (1 + x / r),
+               s2 = 0.5 * kEps * kEps / (r * r * r);
   if (s >= D) return {0, 0, 0};
   const double e = 1.0 / s - 1.0 / D;
   const double p1 = -e / (s * s);                                   // dφ/ds

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "insp/geometry/scenes.h"
@@ -28,9 +29,53 @@ struct FaceScene {
   }
 };
 
+// (4-25) saturated (SPEC §7): bounded and smooth inside, the thesis' form outside, exact
+// derivatives; D = activation + r_drone = 1.375 m as the MPC uses it.
+TEST(RepulsivePotential, IsBoundedSmoothAndExactInside) {
+  const double D = 1.375;
+  // hand-worked: s(0) = 0.05 + (−0.05 + √(0.0025 + 0.0025)) / 2 = 0.06035534, φ = ½ (1/s − 1/D)².
+  EXPECT_NEAR(RepulsivePotential(0.0, D).v, 0.5 * std::pow(1 / 0.06035534 - 1 / D, 2), 1e-4);
+  EXPECT_NEAR(RepulsivePotential(0.0, D).v, 125.47, 0.01);  // was 771
+  // analytic bound: s > 0.05 everywhere, so φ < ½ (1/0.05 − 1/D)² = 185.72.
+  const double bound = 0.5 * std::pow(20.0 - 1.0 / D, 2);
+  EXPECT_NEAR(bound, 185.719, 1e-3);
+  int compared = 0;
+  double previous = 0.0;
+  for (int i = 0; i < 10188; ++i) {  // d from D + 0.5 down to −99.995: φ never falls
+    const double d = D + 0.5 - 0.01 * i;
+    const double v = RepulsivePotential(d, D).v;
+    EXPECT_TRUE(std::isfinite(v)) << d;
+    EXPECT_LT(v, bound) << d;
+    EXPECT_GE(v, previous - 1e-12) << d;
+    previous = v;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 10188);
+  EXPECT_NEAR(RepulsivePotential(-1.0, D).v, 181.21, 0.01);  // saturated (thesis' form: 1.3e6)
+  EXPECT_EQ(RepulsivePotential(D, D).v, 0.0);                // not active from D on
+  // analytic: the thesis' ½ (1/d − 1/D)² outside, from contact of the drone sphere on.
+  for (double d : {0.375, 0.5, 0.75, 1.0}) {
+    const double thesis = 0.5 * std::pow(1 / d - 1 / D, 2);
+    EXPECT_NEAR(RepulsivePotential(d, D).v / thesis, 1.0, 0.02) << d;
+  }
+  // brute force: central differences of φ and φ' at points outside, on the surface, inside and
+  // deep inside (C²: φ'' is φ''s own derivative's limit, no jump across the floor).
+  int checked = 0;
+  for (double d : {1.2, 0.6, 0.375, 0.15, 0.05, 0.02, 0.0, -0.1, -0.5, -1.0, -5.0}) {
+    const double h = 1e-6;
+    const Potential f = RepulsivePotential(d, D);
+    const Potential fp = RepulsivePotential(d + h, D), fm = RepulsivePotential(d - h, D);
+    EXPECT_NEAR((fp.v - fm.v) / (2 * h), f.d1, 1e-5 * (1 + std::abs(f.d1))) << d;
+    EXPECT_NEAR((fp.d1 - fm.d1) / (2 * h), f.d2, 1e-5 * (1 + std::abs(f.d2))) << d;
+    EXPECT_LE(f.d1, 0.0) << d;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 11);
+}
+
 // Finite differences of f, g and of the Lagrangian's gradient against the exact sparse
 // derivatives, at random points near a hover trajectory in front of a cube face, with an
-// obstacle, the information cost of the face and a P2P target all active.
+// obstacle (one stage inside it), the information cost of the face and a P2P target all active.
 TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
   const FaceScene scene(Vector3d(4.6, 0.8, 2.6));
   const geometry::MeshIndex& index = scene.index;
@@ -55,6 +100,10 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
       z[p.X(k) + 2] = 2.5 + 1.0 * u(rng);
       for (int i = 3; i < 6; ++i) z[p.X(k) + i] = 0.5 * u(rng);
     }
+    // Stage 2 inside the obstacle (radii 0.3, 0.4, 0.9): the saturated potential (SPEC §7).
+    const Vector3d inside = ob.centre + Vector3d(0.1 * u(rng), 0.1 * u(rng), 0.3 * u(rng));
+    for (int i = 0; i < 3; ++i) z[p.X(2) + i] = inside[i];
+    ASSERT_LT(ob.SignedDistance(inside), 0.0);
     for (int k = 0; k < o.horizon; ++k) {
       z[p.U(k)] = 24.5 + 5 * u(rng);
       z[p.U(k) + 1] = 0.2 * u(rng);
@@ -109,9 +158,10 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
   }
 }
 
-// Ipopt's own second-order derivative checker on a full problem (obstacle, mesh, the face's
-// information cost on every stage, P2P target) at a point where the closest mesh features
-// are faces (the mesh distance's curvature at edges is not modelled, see problem.cc).
+// Ipopt's own second-order derivative checker on a full problem (obstacle with one stage
+// inside it, mesh, the face's information cost on every stage, P2P target) at a point where the
+// closest mesh features are faces (the mesh distance's curvature at edges is not modelled, see
+// problem.cc).
 TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
   const FaceScene scene(Vector3d(5.6, 0.8, 2.6));
   const geometry::MeshIndex& index = scene.index;
@@ -127,7 +177,8 @@ TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int k = 0; k <= o.horizon; ++k) {
-    const Vector3d pos(3.6 + 0.3 * std::abs(u(rng)), 0.8 * u(rng), 2.5 + 0.8 * u(rng));
+    Vector3d pos(3.6 + 0.3 * std::abs(u(rng)), 0.8 * u(rng), 2.5 + 0.8 * u(rng));
+    if (k == 3) pos = ob.centre + Vector3d(0.05, -0.1, 0.2);  // inside the obstacle
     for (int i = 0; i < 3; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : pos[i];
     for (int i = 3; i < 6; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : 0.4 * u(rng);
   }
