@@ -70,3 +70,6 @@ insp_add_process_test(NAME paths_test TIMEOUT 300
                       LIBS insp::mission nlohmann_json::nlohmann_json TOOLS inspectord insp-sim)
 # Files by path only inside data_dirs (realpath; no existence oracle).
 insp_add_process_test(NAME files_test TIMEOUT 120 TOOLS inspectord)
+# Worlds as resources: many at once, per-client ownership (CURVE keys), shared, max_worlds.
+insp_add_process_test(NAME worlds_test TIMEOUT 300 LIBS insp::planner insp::keys
+                      TOOLS inspectord insp)

@@ -498,7 +498,7 @@ TEST(Inspectord, AMeshUploadedInPartsLoadsLikeTheWholeFile) {
   rpc.Call("/insp.v1.World/LoadMesh", uploaded, &info, 60.0);
   EXPECT_EQ(info.triangles(), direct.triangles());
   EXPECT_DOUBLE_EQ(info.surface_area_m2(), direct.surface_area_m2());
-  EXPECT_NE(info.world_id(), direct.world_id());
+  EXPECT_EQ(info.world_id(), direct.world_id());  // the same content: the same world
   // Used up: loading it again finds nothing.
   EXPECT_EQ((CodeOf<v1::LoadMeshRequest, v1::WorldInfo>(rpc, "/insp.v1.World/LoadMesh", uploaded)),
             v1::NOT_FOUND);

@@ -320,7 +320,10 @@ Session::~Session() {
 ServiceState::ServiceState(const ServerConfig& config) : config_(config) {
   if (!config.mission_log.empty())
     log_ = std::make_unique<mission::MissionLog>(config.mission_log, true);
-  if (!config.scene.empty()) LoadScene(config.scene, false);
+  if (!config.scene.empty()) {
+    default_world_ = CreateFromScene(config.scene, false, "", true)->id;
+    current_.clear();
+  }
 }
 
 Clock::time_point ServiceState::TakeOffSlot() {
@@ -411,15 +414,96 @@ std::shared_ptr<Session> ServiceState::FromLog(const std::string& token) {
   return s;
 }
 
-std::shared_ptr<const LoadedWorld> ServiceState::CurrentWorld() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!world_)
-    throw RpcError(v1::FAILED_PRECONDITION, "no world loaded: call World/LoadScene or LoadMesh");
-  return world_;
+std::string UploadKey(const std::string& client, const std::string& id) {
+  return client + '\n' + id;  // a client's uploads are its own
 }
 
-void ServiceState::Install(std::shared_ptr<const geometry::World> world,
-                           std::shared_ptr<const geometry::World> truth) {
+bool ServiceState::Visible(const LoadedWorld& w, const std::string& client, bool viewing) const {
+  const bool browser = client.empty();  // the ws endpoint's peers (see ClientOf)
+  return w.shared || w.owner == client || (viewing && browser && config_.ws_viewers_see_all_worlds);
+}
+
+bool ServiceState::Flown(uint64_t world_id) const {
+  for (const auto& [token, s] : sessions_) {
+    if (!s->world || s->world->id != world_id) continue;
+    std::lock_guard<std::mutex> lock(s->view_mutex);
+    if (!s->view.done) return true;
+  }
+  return false;
+}
+
+std::shared_ptr<const LoadedWorld> ServiceState::WorldFor(const std::string& client,
+                                                          uint64_t world_id, bool viewing) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  uint64_t id = world_id;
+  if (id == 0) {
+    const auto current = current_.find(client);
+    id = current != current_.end() ? current->second : default_world_;
+    if (id == 0)
+      throw RpcError(v1::FAILED_PRECONDITION,
+                     "no world: create one (World/Create, LoadScene or LoadMesh) or name it by "
+                     "world_id");
+  }
+  const auto it = worlds_.find(id);
+  // Another client's private world is not found: its existence is not revealed.
+  if (it == worlds_.end() || !Visible(*it->second, client, viewing))
+    throw RpcError(v1::NOT_FOUND,
+                   "world " + std::to_string(id) + " not found (unknown, deleted or evicted)");
+  used_[id] = Clock::now();
+  return it->second;
+}
+
+std::vector<std::shared_ptr<const LoadedWorld>> ServiceState::VisibleWorlds(
+    const std::string& client) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::shared_ptr<const LoadedWorld>> out;
+  for (const auto& [id, w] : worlds_)
+    if (Visible(*w, client, true)) out.push_back(w);
+  return out;
+}
+
+void ServiceState::DeleteWorld(const std::string& client, uint64_t world_id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = worlds_.find(world_id);
+  if (it == worlds_.end() || !Visible(*it->second, client))
+    throw RpcError(v1::NOT_FOUND, "world " + std::to_string(world_id) +
+                                      " not found (unknown, deleted or evicted)");
+  if (it->second->owner != client)
+    throw RpcError(v1::PERMISSION_DENIED, "world " + std::to_string(world_id) +
+                                              " is shared by another client: only "
+                                              "its creator may delete it");
+  if (Flown(world_id))
+    throw RpcError(v1::FAILED_PRECONDITION, "world " + std::to_string(world_id) +
+                                                " is flown by a running mission: stop it first");
+  Forget(world_id);
+}
+
+void ServiceState::Forget(uint64_t world_id) {
+  worlds_.erase(world_id);
+  used_.erase(world_id);
+  for (auto it = plans_.begin(); it != plans_.end();)
+    it = it->second.first == world_id ? plans_.erase(it) : std::next(it);
+  for (auto it = current_.begin(); it != current_.end();)
+    it = it->second == world_id ? current_.erase(it) : std::next(it);
+  if (default_world_ == world_id) default_world_ = 0;
+}
+
+std::shared_ptr<const LoadedWorld> ServiceState::Known(const std::string& client, bool shared,
+                                                       const std::string& key) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& [id, w] : worlds_) {
+    if (w->key == key && w->owner == client && w->shared == shared) {
+      current_[client] = id;
+      used_[id] = Clock::now();
+      return w;
+    }
+  }
+  return nullptr;
+}
+
+std::shared_ptr<const LoadedWorld> ServiceState::Install(
+    std::shared_ptr<const geometry::World> world, std::shared_ptr<const geometry::World> truth,
+    const std::string& client, bool shared, const std::string& key) {
   const int n = world->mesh->num_triangles();
   if (n > config_.max_mesh_triangles)
     throw RpcError(v1::RESOURCE_EXHAUSTED,
@@ -428,16 +512,138 @@ void ServiceState::Install(std::shared_ptr<const geometry::World> world,
   auto loaded = std::make_shared<LoadedWorld>();
   loaded->world = std::move(world);
   loaded->truth = std::move(truth);
+  loaded->owner = client;
+  loaded->shared = shared;
+  loaded->key = key;
   std::lock_guard<std::mutex> lock(mutex_);
+  // Room within max_worlds and max_world_triangles: the least recently used worlds no running
+  // mission flies on go first.
+  auto total = [&] {
+    int64_t t = n;
+    for (const auto& [id, w] : worlds_) t += w->world->mesh->num_triangles();
+    return t;
+  };
+  while (static_cast<int>(worlds_.size()) >= config_.max_worlds ||
+         total() > config_.max_world_triangles) {
+    uint64_t oldest = 0;
+    for (const auto& [id, w] : worlds_) {
+      if (id == default_world_ || Flown(id)) continue;
+      if (oldest == 0 || used_[id] < used_[oldest]) oldest = id;
+    }
+    if (oldest == 0) {
+      const bool count = static_cast<int>(worlds_.size()) >= config_.max_worlds;
+      throw RpcError(v1::RESOURCE_EXHAUSTED,
+                     count
+                         ? "the server holds its maximum of " + std::to_string(config_.max_worlds) +
+                               " worlds (max_worlds) and running missions fly on all of them"
+                         : "this world's " + std::to_string(n) +
+                               " triangles do not fit in max_world_triangles (" +
+                               std::to_string(config_.max_world_triangles) +
+                               ") beside the worlds running missions fly on");
+    }
+    Forget(oldest);
+  }
   loaded->id = next_world_id_++;
-  world_ = std::move(loaded);
+  worlds_[loaded->id] = loaded;
+  used_[loaded->id] = Clock::now();
+  current_[client] = loaded->id;
+  return loaded;
 }
 
-void ServiceState::LoadScene(const std::string& scene, bool obstacles_known) {
-  auto truth = std::make_shared<const geometry::World>(geometry::LoadWorld(scene));
-  auto model = std::make_shared<geometry::World>(*truth);  // shares the mesh and its index
-  if (!obstacles_known) model->obstacles.clear();
-  Install(std::move(model), std::move(truth));
+std::shared_ptr<const LoadedWorld> ServiceState::CreateFromScene(const std::string& scene,
+                                                                 bool obstacles_known,
+                                                                 const std::string& client,
+                                                                 bool shared) {
+  if (!geometry::IsBuiltinScene(scene))
+    throw RpcError(v1::NOT_FOUND, "no built-in scene '" + ValidUtf8(scene) + "'");
+  const std::string key = "scene:" + scene + (obstacles_known ? ":known" : "");
+  if (auto known = Known(client, shared, key)) return known;
+  std::shared_ptr<const LoadedWorld> loaded;
+  Guard([&] {
+    auto truth = std::make_shared<const geometry::World>(geometry::LoadWorld(scene));
+    auto model = std::make_shared<geometry::World>(*truth);  // shares the mesh and its index
+    if (!obstacles_known) model->obstacles.clear();
+    loaded = Install(std::move(model), std::move(truth), client, shared, key);
+  });
+  return loaded;
+}
+
+std::shared_ptr<const LoadedWorld> ServiceState::CreateFromMesh(const v1::LoadMeshRequest& req,
+                                                                const std::string& client,
+                                                                bool shared) {
+  std::shared_ptr<const LoadedWorld> loaded;
+  geometry::WorldOptions o;
+  std::vector<geometry::Ellipsoid> obstacles;
+  for (int i = 0; i < req.obstacles_size(); ++i)
+    obstacles.push_back(FromProto(req.obstacles(i), i));
+  Guard([&] {
+    if (!req.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(req.units());
+    if (!req.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(req.up_axis());
+    std::string path = req.path();
+    // Sent bytes go to a temporary file with the format's extension (the loader picks
+    // the importer by it), removed however the load ends.
+    struct Remove {
+      std::string file;
+      ~Remove() {
+        if (!file.empty()) std::remove(file.c_str());
+      }
+    } temp;
+    std::string uploaded;
+    if (req.has_upload_id()) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const auto it = uploads_.find(UploadKey(client, req.upload_id()));
+      if (it == uploads_.end())
+        throw RpcError(v1::NOT_FOUND, "upload '" + req.upload_id() + "' not found");
+      uploaded = std::move(it->second.data);
+      uploads_.erase(it);
+    }
+    const std::string* data = req.has_data()        ? &req.data()
+                              : req.has_upload_id() ? &uploaded
+                                                    : nullptr;
+    if (data) {
+      const std::string ext = req.format().empty() ? "stl" : req.format();
+      if (ext.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
+        throw RpcError(v1::INVALID_ARGUMENT, "format '" + ext + "' is not a file extension");
+      // A world file names other files by path: sent bytes of one would open them.
+      if (ext == "yaml" || ext == "yml")
+        throw RpcError(v1::INVALID_ARGUMENT,
+                       "format '" + ext +
+                           "': a world file cannot be uploaded (it names files on the "
+                           "server); send its mesh, with its obstacles");
+      std::string name = "/tmp/inspectord-mesh-XXXXXX." + ext;
+      const int fd = mkstemps(name.data(), static_cast<int>(ext.size() + 1));
+      if (fd < 0) throw RpcError(v1::INTERNAL, "cannot create a temporary file");
+      temp.file = path = name;
+      const bool written =
+          write(fd, data->data(), data->size()) == static_cast<ssize_t>(data->size());
+      close(fd);
+      if (!written) throw RpcError(v1::INTERNAL, "cannot write the temporary mesh file");
+    }
+    if (path.empty()) throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data or path");
+    if (!data) path = DataPath(path);  // before anything opens it
+    struct stat st {};
+    if (!data && (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
+      throw RpcError(v1::INVALID_ARGUMENT,
+                     "path '" + req.path() + "' is not a regular file in data_dirs");
+    // The same content with the same options is the same world.
+    v1::LoadMeshRequest options = req;
+    options.clear_source();
+    const std::string key = "mesh:" +
+                            mission::ContentHash(data ? *data
+                                                      : path + ":" + std::to_string(st.st_size) +
+                                                            ":" + std::to_string(st.st_mtime)) +
+                            ":" + mission::ContentHash(options.SerializeAsString());
+    if (auto known = Known(client, shared, key)) {
+      loaded = known;
+      return;
+    }
+    if (req.has_workspace_margin_m()) o.workspace_margin = req.workspace_margin_m();
+    auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
+    world->obstacles = obstacles;
+    if (!req.name().empty()) world->name = ValidUtf8(req.name());
+    loaded = Install(world, world, client, shared, key);
+  });
+  return loaded;
 }
 
 std::string ServiceState::DataPath(const std::string& requested) const {
@@ -679,17 +885,36 @@ std::shared_ptr<const planner::Plan> ServiceState::PlanFor(
   std::lock_guard<std::mutex> plan_lock(plan_mutex_);
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (world_ && world_->id == w->id && world_->plan) return world_->plan;
+    const auto it = worlds_.find(w->id);
+    if (it != worlds_.end() && it->second->plan) return it->second->plan;
   }
   auto plan = std::make_shared<const planner::Plan>(
       planner::PlanInspection(*w->world, planner::PlannerOptions{}));
   std::lock_guard<std::mutex> lock(mutex_);
-  if (world_ && world_->id == w->id) {  // keep it with the world for the next sessions
-    auto updated = std::make_shared<LoadedWorld>(*world_);
+  const auto it = worlds_.find(w->id);
+  if (it != worlds_.end()) {  // keep it with the world for the next sessions
+    auto updated = std::make_shared<LoadedWorld>(*it->second);
     updated->plan = plan;
-    world_ = updated;
+    it->second = updated;
   }
   return plan;
+}
+
+uint64_t ServiceState::WorldOfPlan(const std::string& client, uint64_t plan_id) {
+  uint64_t world_id = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = plans_.find(plan_id);
+    if (it != plans_.end()) world_id = it->second.first;
+  }
+  const std::string missing = "plan " + std::to_string(plan_id) + " not found";
+  if (world_id == 0) throw RpcError(v1::NOT_FOUND, missing);
+  try {
+    WorldFor(client, world_id);  // another client's private plan is not found either
+  } catch (const RpcError&) {
+    throw RpcError(v1::NOT_FOUND, missing);
+  }
+  return world_id;
 }
 
 void ServiceState::Register(Dispatcher* d) {
@@ -701,78 +926,41 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_uptime_s(std::chrono::duration<double>(Clock::now() - started_).count());
       });
 
+  d->Register<v1::CreateWorldRequest, v1::WorldInfo>(
+      "/insp.v1.World/Create", [this](const auto& req, auto* reply, CallContext& c) {
+        std::shared_ptr<const LoadedWorld> w;
+        if (req.has_scene()) {
+          w = CreateFromScene(req.scene().scene(), req.scene().obstacles_known(), c.client,
+                              req.shared());
+        } else if (req.has_mesh()) {
+          w = CreateFromMesh(req.mesh(), c.client, req.shared());
+        } else {
+          throw RpcError(v1::INVALID_ARGUMENT, "Create needs a scene or a mesh");
+        }
+        Describe(*w, reply);
+      });
+  d->Register<v1::GetWorldRequest, v1::WorldInfo>(
+      "/insp.v1.World/Get", [this](const auto& req, auto* reply, CallContext& c) {
+        if (req.world_id() == 0) throw RpcError(v1::INVALID_ARGUMENT, "world_id is required");
+        Describe(*WorldFor(c.client, req.world_id(), true), reply);
+      });
+  d->Register<v1::ListWorldsRequest, v1::ListWorldsReply>(
+      "/insp.v1.World/List", [this](const auto&, auto* reply, CallContext& c) {
+        for (const auto& w : VisibleWorlds(c.client)) Describe(*w, reply->add_worlds());
+      });
+  d->Register<v1::DeleteWorldRequest, v1::DeleteWorldReply>(
+      "/insp.v1.World/Delete",
+      [this](const auto& req, auto*, CallContext& c) { DeleteWorld(c.client, req.world_id()); });
   d->Register<v1::LoadSceneRequest, v1::WorldInfo>(
-      "/insp.v1.World/LoadScene", [this](const auto& req, auto* reply, CallContext&) {
-        if (!geometry::IsBuiltinScene(req.scene()))
-          throw RpcError(v1::NOT_FOUND, "no built-in scene '" + req.scene() + "'");
-        Guard([&] { LoadScene(req.scene(), req.obstacles_known()); });
-        Describe(*CurrentWorld(), reply);
+      "/insp.v1.World/LoadScene", [this](const auto& req, auto* reply, CallContext& c) {
+        Describe(*CreateFromScene(req.scene(), req.obstacles_known(), c.client, false), reply);
       });
   d->Register<v1::LoadMeshRequest, v1::WorldInfo>(
-      "/insp.v1.World/LoadMesh", [this](const auto& req, auto* reply, CallContext&) {
-        geometry::WorldOptions o;
-        std::vector<geometry::Ellipsoid> obstacles;
-        for (int i = 0; i < req.obstacles_size(); ++i)
-          obstacles.push_back(FromProto(req.obstacles(i), i));
-        Guard([&] {
-          if (!req.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(req.units());
-          if (!req.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(req.up_axis());
-          std::string path = req.path();
-          // Sent bytes go to a temporary file with the format's extension (the loader picks
-          // the importer by it), removed however the load ends.
-          struct Remove {
-            std::string file;
-            ~Remove() {
-              if (!file.empty()) std::remove(file.c_str());
-            }
-          } temp;
-          std::string uploaded;
-          if (req.has_upload_id()) {
-            std::lock_guard<std::mutex> lock(mutex_);
-            const auto it = uploads_.find(req.upload_id());
-            if (it == uploads_.end())
-              throw RpcError(v1::NOT_FOUND, "upload '" + req.upload_id() + "' not found");
-            uploaded = std::move(it->second.data);
-            uploads_.erase(it);
-          }
-          const std::string* data = req.has_data()        ? &req.data()
-                                    : req.has_upload_id() ? &uploaded
-                                                          : nullptr;
-          if (data) {
-            const std::string ext = req.format().empty() ? "stl" : req.format();
-            if (ext.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
-              throw RpcError(v1::INVALID_ARGUMENT, "format '" + ext + "' is not a file extension");
-            // A world file names other files by path: sent bytes of one would open them.
-            if (ext == "yaml" || ext == "yml")
-              throw RpcError(v1::INVALID_ARGUMENT,
-                             "format '" + ext +
-                                 "': a world file cannot be uploaded (it names files on the "
-                                 "server); send its mesh, with its obstacles");
-            std::string name = "/tmp/inspectord-mesh-XXXXXX." + ext;
-            const int fd = mkstemps(name.data(), static_cast<int>(ext.size() + 1));
-            if (fd < 0) throw RpcError(v1::INTERNAL, "cannot create a temporary file");
-            temp.file = path = name;
-            const bool written =
-                write(fd, data->data(), data->size()) == static_cast<ssize_t>(data->size());
-            close(fd);
-            if (!written) throw RpcError(v1::INTERNAL, "cannot write the temporary mesh file");
-          }
-          if (path.empty()) throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data or path");
-          if (!data) path = DataPath(path);  // before anything opens it
-          struct stat st {};
-          if (!data && (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
-            throw RpcError(v1::INVALID_ARGUMENT,
-                           "path '" + req.path() + "' is not a regular file in data_dirs");
-          if (req.has_workspace_margin_m()) o.workspace_margin = req.workspace_margin_m();
-          auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
-          world->obstacles = obstacles;
-          if (!req.name().empty()) world->name = ValidUtf8(req.name());
-          Install(world, world);
-        });
-        Describe(*CurrentWorld(), reply);
+      "/insp.v1.World/LoadMesh", [this](const auto& req, auto* reply, CallContext& c) {
+        Describe(*CreateFromMesh(req, c.client, false), reply);
       });
   d->Register<v1::UploadPartRequest, v1::UploadPartReply>(
-      "/insp.v1.World/UploadPart", [this](const auto& req, auto* reply, CallContext&) {
+      "/insp.v1.World/UploadPart", [this](const auto& req, auto* reply, CallContext& c) {
         const std::string& id = req.upload_id();
         if (id.empty() || id.size() > 64 ||
             id.find_first_not_of(
@@ -780,7 +968,7 @@ void ServiceState::Register(Dispatcher* d) {
                 std::string::npos)
           throw RpcError(v1::INVALID_ARGUMENT, "upload_id must be 1 to 64 letters, digits, - or _");
         std::lock_guard<std::mutex> lock(mutex_);
-        auto it = uploads_.find(id);
+        auto it = uploads_.find(UploadKey(c.client, id));
         if (it == uploads_.end()) {
           if (req.offset() != 0)
             throw RpcError(v1::FAILED_PRECONDITION,
@@ -789,7 +977,7 @@ void ServiceState::Register(Dispatcher* d) {
             throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
                                                        std::to_string(kMaxUploads) +
                                                        " unfinished uploads");
-          it = uploads_.emplace(id, Upload{}).first;
+          it = uploads_.emplace(UploadKey(c.client, id), Upload{}).first;
         }
         Upload& u = it->second;
         u.last_used = Clock::now();
@@ -812,11 +1000,12 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_received(u.data.size());
       });
   d->Register<v1::InfoRequest, v1::WorldInfo>(
-      "/insp.v1.World/Info",
-      [this](const auto&, auto* reply, CallContext&) { Describe(*CurrentWorld(), reply); });
+      "/insp.v1.World/Info", [this](const auto& req, auto* reply, CallContext& c) {
+        Describe(*WorldFor(c.client, req.world_id(), true), reply);
+      });
   d->Register<v1::MeshRequest, v1::MeshReply>(
-      "/insp.v1.World/Mesh", [this](const auto&, auto* reply, CallContext&) {
-        const auto w = CurrentWorld();
+      "/insp.v1.World/Mesh", [this](const auto& req, auto* reply, CallContext& c) {
+        const auto w = WorldFor(c.client, req.world_id(), true);
         const geometry::TriangleMesh& mesh = *w->world->mesh;
         std::vector<float> vertices;
         vertices.reserve(3 * mesh.vertices().size());
@@ -835,8 +1024,8 @@ void ServiceState::Register(Dispatcher* d) {
       });
 
   d->Register<v1::PlanRequest, v1::PlanReply>(
-      "/insp.v1.Planner/Plan", [this](const auto& req, auto* reply, CallContext&) {
-        const auto w = CurrentWorld();
+      "/insp.v1.Planner/Plan", [this](const auto& req, auto* reply, CallContext& c) {
+        const auto w = WorldFor(c.client, req.world_id());
         planner::PlannerOptions o;
         Guard([&] {
           v1::PlannerOptions given = req.options();
@@ -870,7 +1059,8 @@ void ServiceState::Register(Dispatcher* d) {
         reply->set_plan_json(planner::PlanToJson(*plan));
       });
   d->Register<v1::ExportRequest, v1::ExportReply>(
-      "/insp.v1.Planner/Export", [this](const auto& req, auto* reply, CallContext&) {
+      "/insp.v1.Planner/Export", [this](const auto& req, auto* reply, CallContext& c) {
+        WorldOfPlan(c.client, req.plan_id());  // NOT_FOUND unless this client may see it
         std::shared_ptr<const planner::Plan> plan;
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -930,7 +1120,8 @@ void ServiceState::Register(Dispatcher* d) {
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
         if (!req.simulate() && req.speed() != 0.0)
           throw RpcError(v1::INVALID_ARGUMENT, "speed is for simulated missions (simulate: true)");
-        const auto w = CurrentWorld();
+        const auto w = WorldFor(
+            c.client, req.plan_id() != 0 ? WorldOfPlan(c.client, req.plan_id()) : req.world_id());
         const auto plan = PlanFor(w, req.plan_id());
         FlyAsPlanned(*plan, &o);
         auto session = std::make_shared<Session>();
@@ -1028,7 +1219,7 @@ void ServiceState::Register(Dispatcher* d) {
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " ended (" + m->end + "): nothing to resume");
         const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
-        const auto w = CurrentWorld();
+        const auto w = WorldFor(c.client, req.world_id());
         if (mission::WorldHash(*w->world->mesh, w->world->obstacles) != m->record.world_hash)
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " flew on another world (scene '" + m->record.scene +

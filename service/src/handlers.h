@@ -1,5 +1,6 @@
-// The handlers of World, Planner, Mission and Health, and the state they share: the loaded
-// world (replaced as a whole, shared read-only), plans, and the mission sessions.
+// The handlers of World, Planner, Mission and Health, and the state they share: the worlds
+// (many at once, each shared read-only by the sessions flying on it), plans, and the mission
+// sessions.
 #pragma once
 
 #include <atomic>
@@ -22,6 +23,7 @@
 #include "insp/mission/run.h"
 #include "insp/planner/plan.h"
 #include "insp/service/server.h"
+#include "insp/v1/world.pb.h"
 
 namespace insp::service {
 
@@ -32,6 +34,9 @@ struct LoadedWorld {
   std::shared_ptr<const geometry::World> world;  // what the planner and executives know
   std::shared_ptr<const geometry::World> truth;  // all obstacles (server-simulated missions)
   std::shared_ptr<const planner::Plan> plan;     // the default plan, computed on first use
+  std::string owner;                             // the client that created it
+  bool shared = false;                           // every client may see, plan and fly it
+  std::string key;                               // its content and options (the same: reused)
 };
 
 /// What viewers see of a mission (Watch, List, Status, Report): written after every step by
@@ -112,9 +117,6 @@ class ServiceState {
   };
   /// The session of a token in memory, null if none (HandleRequest looks it up once for
   /// Begin and Admit).
-  // A path a request names, resolved inside data_dirs (realpath); PERMISSION_DENIED outside
-  // them (whether or not it exists there), NOT_FOUND for a missing file inside.
-  std::string DataPath(const std::string& requested) const;
   std::shared_ptr<Session> SessionIfAny(const std::string& token);
   /// True with the earlier reply when `request_id` of `session` was answered before (a retry
   /// arriving while its first copy is served waits for that, up to 60 s and at most
@@ -131,10 +133,36 @@ class ServiceState {
   int sessions() const;
   int Flying() const;                               // missions in memory not done
   int SessionsOf(const std::string& client) const;  // running sessions a client started
-  void LoadScene(const std::string& scene, bool obstacles_known);
 
  private:
-  std::shared_ptr<const LoadedWorld> CurrentWorld() const;
+  /// A world a client may use: `world_id`, or with 0 its current world (the last it created,
+  /// else the start-up scene). NOT_FOUND naming it when unknown, deleted, evicted or another
+  /// client's private world; FAILED_PRECONDITION when 0 names none.
+  /// `viewing`: only to look at it (Info, Mesh, Get, List), which ws_viewers_see_all_worlds
+  /// opens to browsers.
+  std::shared_ptr<const LoadedWorld> WorldFor(const std::string& client, uint64_t world_id,
+                                              bool viewing = false);
+  /// The world a plan is of, if `client` may see it (else NOT_FOUND naming the plan).
+  uint64_t WorldOfPlan(const std::string& client, uint64_t plan_id);
+  std::vector<std::shared_ptr<const LoadedWorld>> VisibleWorlds(const std::string& client) const;
+  /// NOT_FOUND as WorldFor; PERMISSION_DENIED for a shared world of another client;
+  /// FAILED_PRECONDITION while a running mission flies on it.
+  void DeleteWorld(const std::string& client, uint64_t world_id);
+  /// A world from a built-in scene or a mesh (LoadMesh's fields), the client's current one from
+  /// then on; the same content and options again is the world already there.
+  std::shared_ptr<const LoadedWorld> CreateFromScene(const std::string& scene, bool obstacles_known,
+                                                     const std::string& client, bool shared);
+  std::shared_ptr<const LoadedWorld> CreateFromMesh(const v1::LoadMeshRequest& request,
+                                                    const std::string& client, bool shared);
+  /// The world of `client` with this key (made its current one), null if none. Locks.
+  std::shared_ptr<const LoadedWorld> Known(const std::string& client, bool shared,
+                                           const std::string& key);
+  bool Visible(const LoadedWorld& w, const std::string& client, bool viewing = false) const;
+  bool Flown(uint64_t world_id) const;  // a running mission flies on it (mutex_ held)
+  void Forget(uint64_t world_id);       // the world, its plans, who had it current (mutex_ held)
+  /// A path a request names, resolved inside data_dirs (realpath); PERMISSION_DENIED outside
+  /// them (whether or not it exists there), NOT_FOUND for a missing file inside.
+  std::string DataPath(const std::string& requested) const;
   std::shared_ptr<Session> FindSession(const std::string& token);  // NOT_FOUND if none
   /// A session or, for viewers, a stopped one kept read-only (NOT_FOUND if neither).
   std::shared_ptr<Session> FindViewable(const std::string& token);
@@ -156,9 +184,13 @@ class ServiceState {
   /// A mission only the log holds (an earlier run of the server), read-only: its view and
   /// plan, no world (nullptr if the log has none by that id).
   std::shared_ptr<Session> FromLog(const std::string& token);
-  /// Makes `world` the loaded world (a new world_id), shared read-only from then on.
-  void Install(std::shared_ptr<const geometry::World> world,
-               std::shared_ptr<const geometry::World> truth);
+  /// Adds `world` (a new world_id), shared read-only from then on, as `client`'s current world;
+  /// evicts the least recently used worlds no running mission flies on to stay within
+  /// max_worlds and max_world_triangles, RESOURCE_EXHAUSTED naming the setting when it cannot.
+  std::shared_ptr<const LoadedWorld> Install(std::shared_ptr<const geometry::World> world,
+                                             std::shared_ptr<const geometry::World> truth,
+                                             const std::string& client, bool shared,
+                                             const std::string& key);
   std::shared_ptr<const planner::Plan> PlanFor(const std::shared_ptr<const LoadedWorld>& w,
                                                uint64_t plan_id);
 
@@ -166,8 +198,11 @@ class ServiceState {
   // Declared before the sessions: their simulator threads write to it until they are joined.
   std::unique_ptr<mission::MissionLog> log_;
   Clock::time_point started_ = Clock::now();
-  mutable std::mutex mutex_;  // world_, plans_, sessions_
-  std::shared_ptr<const LoadedWorld> world_;
+  mutable std::mutex mutex_;  // worlds_, current_, used_, plans_, sessions_, uploads_
+  std::map<uint64_t, std::shared_ptr<const LoadedWorld>> worlds_;
+  std::map<std::string, uint64_t> current_;     // each client's current world
+  std::map<uint64_t, Clock::time_point> used_;  // when each world was last used (eviction)
+  uint64_t default_world_ = 0;                  // the start-up scene (shared; never evicted)
   uint64_t next_world_id_ = 1, next_plan_id_ = 1;
   std::map<uint64_t, std::pair<uint64_t, std::shared_ptr<const planner::Plan>>> plans_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;

@@ -108,6 +108,10 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "curve_key_file and curve_clients go together (CURVE needs both)";
     return false;
   }
+  if (max_worlds < 1 || max_world_triangles < 1) {
+    *why = "max_worlds and max_world_triangles must be >= 1";
+    return false;
+  }
   for (const std::string& d : data_dirs) {
     struct stat st {};
     if (d.empty() || d.front() != '/' || stat(d.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
@@ -169,6 +173,12 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.solver_hosts = kv.second.as<int>();
       } else if (key == "mission_log") {
         c.mission_log = kv.second.as<std::string>();
+      } else if (key == "ws_viewers_see_all_worlds") {
+        c.ws_viewers_see_all_worlds = kv.second.as<bool>();
+      } else if (key == "max_worlds") {
+        c.max_worlds = kv.second.as<int>();
+      } else if (key == "max_world_triangles") {
+        c.max_world_triangles = kv.second.as<int64_t>();
       } else if (key == "data_dirs") {
         c.data_dirs = kv.second.as<std::vector<std::string>>();
       } else {

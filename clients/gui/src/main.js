@@ -89,7 +89,7 @@ async function showWorld(info) {
   plan = null;
   describeWorld(info);
   $('plan-info').textContent = '';
-  const mesh = await rpc.call('/insp.v1.World/Mesh', {}, {timeoutMs: 60000});
+  const mesh = await rpc.call('/insp.v1.World/Mesh', {world_id: info.world_id}, {timeoutMs: 60000});
   view.setMesh(mesh);
   plot.reset();
 }
@@ -166,7 +166,7 @@ action('upload', async () => {
 
 action('plan', async () => {
   const reply = await withTicker($('plan-info'), 'planning',
-                                 rpc.call('/insp.v1.Planner/Plan', {}, {timeoutMs: 3600000}));
+                                 rpc.call('/insp.v1.Planner/Plan', {world_id: world.world_id}, {timeoutMs: 3600000}));
   showPlan(JSON.parse(reply.plan_json), reply.plan_id);
   $('plan-info').textContent =
       `plan ${reply.plan_id}: ${reply.viewpoints} viewpoints, tour ${reply.tour_length_m.toFixed(1)} m\n` +
@@ -179,6 +179,7 @@ action('start', async () => {
                                    rpc.call('/insp.v1.Mission/Start', {
                                      method: $('method').value,
                                      plan_id: plan ? plan.plan_id : 0,
+                                     world_id: world ? world.world_id : 0,
                                      simulate: true,
                                      speed: Number($('speed').value),
                                    }, {timeoutMs: 3600000}));
@@ -224,8 +225,8 @@ async function watch(session) {
   const w = {session, photos: 0, version: 0, timeline: 0, stop: false, done: false};
   const first = await rpc.call('/insp.v1.Mission/Watch', {with_plan: true}, {session});
   if (!world || first.world_id !== world.world_id) {
-    await showWorld(await rpc.call('/insp.v1.World/Info', {}));
-    if (world.world_id !== first.world_id)
+    await showWorld(await rpc.call('/insp.v1.World/Info', {world_id: first.world_id}));
+    if (String(world.world_id) !== String(first.world_id))
       throw new Error('that mission flies a world that is no longer loaded on the server');
   }
   showPlan(JSON.parse(first.plan_json), plan && plan.plan_id);

@@ -42,6 +42,14 @@ struct ServerConfig {
   int max_sessions_per_client = 16;    // a client: its CURVE key, else its address
   int max_in_flight_per_session = 2;   // Steps/ReportObstacles of one session served at once
   int max_mesh_triangles = 5'000'000;  // LoadMesh / LoadScene
+  // Worlds held at once, and their triangles together: past either the least recently used
+  // world no running mission flies on is evicted (NOT_FOUND from then on).
+  int max_worlds = 16;
+  int64_t max_world_triangles = 20'000'000;
+  // Browsers on the ws endpoint have no identity (ZWS2.0: no CURVE, no peer address): with this
+  // they may view every world (World/Info, Mesh, Get, List) — to watch any mission — but plan,
+  // fly or delete only their own and shared ones. false: only those.
+  bool ws_viewers_see_all_worlds = true;
   // Files a request may name by path (LoadMesh's path): only inside these directories,
   // resolved with realpath (no `..` or symlink leads out); a relative path is taken in the
   // first. Empty (the default) = none: clients upload their files. Anything else is refused
