@@ -144,7 +144,12 @@ TEST(Paths, AnEmptyPhotoResultThroughTheServerMovesTheMissionOn) {
   EXPECT_EQ(status.photos(), 1);
   // A photo result nobody asked for is refused, and changes nothing.
   step.set_time_s(steps++ * started.period_s());
-  EXPECT_THROW(rpc.Call("/insp.v1.Mission/Step", step, &reply), insp::client::RpcFailure);
+  try {
+    rpc.Call("/insp.v1.Mission/Step", step, &reply);
+    ADD_FAILURE() << "a photo result nobody asked for was accepted";
+  } catch (const insp::client::RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION) << e.what();
+  }
   rpc.Call("/insp.v1.Mission/Status", v1::StatusRequest{}, &status);
   EXPECT_EQ(status.photos(), 1);
 }

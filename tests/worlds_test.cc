@@ -44,17 +44,20 @@ const std::filesystem::path& Keys() {
 
 std::string Key(const std::string& file) { return (Keys() / file).string(); }
 
-Daemon& Server() {
-  static Daemon d(
-      "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
-      "pub_endpoint: tcp://127.0.0.1:*\nmax_worlds: 4\n"
-      "curve_key_file: " +
-      Key("server.key") + "\ncurve_clients: [" + Key("alice.pub") + ", " + Key("bob.pub") + "]\n");
+std::string Config(int max_worlds) {
+  return "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+         "pub_endpoint: tcp://127.0.0.1:*\nmax_worlds: " +
+         std::to_string(max_worlds) + "\ncurve_key_file: " + Key("server.key") +
+         "\ncurve_clients: [" + Key("alice.pub") + ", " + Key("bob.pub") + "]\n";
+}
+
+Daemon& Server() {  // for the tests that do not fill max_worlds
+  static Daemon d(Config(16));
   return d;
 }
 
-RpcClient Client(const std::string& who) {
-  return RpcClient(Server().endpoint(), 120.0, 1,
+RpcClient Client(const std::string& who, const Daemon& server = Server()) {
+  return RpcClient(server.endpoint(), 120.0, 1,
                    insp::client::LoadCurveKeys(Key("server.pub"), Key(who + ".key")));
 }
 
@@ -173,8 +176,16 @@ TEST(Worlds, AnotherClientsPrivateWorldIsNotFoundAndASharedOneIsUsable) {
   // Alice cannot delete it while Bob's mission flies on it; after its Stop she can.
   EXPECT_EQ(CodeOf([&] { alice.Call("/insp.v1.World/Delete", del, &deleted); }),
             v1::FAILED_PRECONDITION);
-  bob.set_session(started.session());
+  // Bob's mission is not Alice's: she can neither list, step nor stop it.
+  v1::ListReply missions;
+  alice.Call("/insp.v1.Mission/List", v1::ListRequest{}, &missions);
+  for (const auto& m : missions.missions()) EXPECT_NE(m.session(), started.session());
+  alice.set_session(started.session());
   v1::StopReply stopped;
+  EXPECT_EQ(CodeOf([&] { alice.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped); }),
+            v1::NOT_FOUND);
+  alice.set_session("");
+  bob.set_session(started.session());
   bob.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
   alice.Call("/insp.v1.World/Delete", del, &deleted);
   get.set_world_id(ours);
@@ -183,7 +194,8 @@ TEST(Worlds, AnotherClientsPrivateWorldIsNotFoundAndASharedOneIsUsable) {
 }
 
 TEST(Worlds, MaxWorldsEvictsTheLeastRecentlyUsedUnflownWorldAndRefusesWhenAllAreFlown) {
-  RpcClient alice = Client("alice");
+  Daemon server(Config(4));  // its own: four worlds fill it
+  RpcClient alice = Client("alice", server);
   // Four worlds fill max_worlds (4); each flown by a mission of its own.
   std::vector<std::string> sessions;
   std::vector<uint64_t> flown;

@@ -65,7 +65,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     const v1::MissionSummary listed = Listed(rpc, o.resume);
     if (o.scene.empty()) o.scene = listed.scene();
   }
-  LoadScene(rpc, o.scene, o.known_obstacles);
+  const uint64_t world_id = LoadScene(rpc, o.scene, o.known_obstacles).world_id();
   std::string session;
   geometry::Vec3 home;
   double t0 = 0.0, period_s = 0.05;
@@ -76,6 +76,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     start.set_method(method);
     start.set_time_budget_s(o.time_budget_s);
     start.set_mpc_time_budget_s(o.mpc_time_budget_s);
+    start.set_world_id(world_id);  // this one, whatever else this client loads meanwhile
     v1::StartReply reply;
     rpc.Call("/insp.v1.Mission/Start", start, &reply, 600.0);  // plans the world first
     session = reply.session();
@@ -89,6 +90,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   } else {
     v1::ResumeRequest request;
     request.set_mission(o.resume);
+    request.set_world_id(world_id);
     v1::ResumeReply reply;
     rpc.Call("/insp.v1.Mission/Resume", request, &reply, 600.0);
     session = reply.session();

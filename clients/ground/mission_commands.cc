@@ -251,7 +251,7 @@ void AddMissionCommands(CLI::App& app) {
     v1::StartRequest request;
     request.set_method(m);
     client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
-    client::LoadScene(rpc, scene);
+    request.set_world_id(client::LoadScene(rpc, scene).world_id());
     v1::StartReply started;
     rpc.Call("/insp.v1.Mission/Start", request, &started, 600.0);
     std::cout << started.session() << "\n";

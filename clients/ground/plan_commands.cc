@@ -77,7 +77,7 @@ void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
 }
 
 // Sends a local mesh file: in parts (UploadPart) when it is larger than one message should be.
-void LoadMeshOnServer(client::RpcClient& rpc, const PlanArgs& a, double workspace_margin) {
+uint64_t LoadMeshOnServer(client::RpcClient& rpc, const PlanArgs& a, double workspace_margin) {
   const std::string bytes = ReadFile(a.scene);
   v1::LoadMeshRequest load;
   constexpr size_t kPart = size_t{8} << 20;
@@ -105,6 +105,7 @@ void LoadMeshOnServer(client::RpcClient& rpc, const PlanArgs& a, double workspac
   load.set_workspace_margin_m(workspace_margin);
   v1::WorldInfo info;
   rpc.Call("/insp.v1.World/LoadMesh", load, &info, 600.0);
+  return info.world_id();
 }
 
 // `insp plan X --server EP`: the world on the server (a built-in scene by name, a mesh file
@@ -116,12 +117,11 @@ void PlanRemotely(const PlanArgs& a, const planner::PlannerOptions& o) {
         "': a world file cannot be planned with --server yet (the server takes meshes; plan it "
         "here, or plan its mesh)");
   client::RpcClient rpc(a.server, 10.0, 2, CommandLineCurve());
-  if (geometry::IsBuiltinScene(a.scene)) {
-    client::LoadScene(rpc, a.scene);
-  } else {
-    LoadMeshOnServer(rpc, a, o.d_max);
-  }
+  const uint64_t world_id = geometry::IsBuiltinScene(a.scene)
+                                ? client::LoadScene(rpc, a.scene).world_id()
+                                : LoadMeshOnServer(rpc, a, o.d_max);
   v1::PlanRequest request;
+  request.set_world_id(world_id);
   wire::ToProto(o, request.mutable_options());
   v1::PlanReply reply;
   {

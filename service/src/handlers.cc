@@ -37,6 +37,9 @@ constexpr size_t kMaxUploads = 8;
 constexpr size_t kMaxUploadBytes = size_t{1} << 30;
 std::string ValidUtf8(const std::string& text);  // below
 
+// The start-up scene's owner: no peer is ever called this (ClientOf gives a key or an address).
+constexpr const char* kServerOwner = "\x01inspectord";
+
 constexpr const char* kSimulated =
     "this mission is flown by the server's simulator: watch it (Mission/Watch), do not step it";
 
@@ -171,6 +174,7 @@ void Describe(const LoadedWorld& w, v1::WorldInfo* info) {
   ToProto(world.workspace.min, info->mutable_workspace_min());
   ToProto(world.workspace.max, info->mutable_workspace_max());
   info->set_known_obstacles(static_cast<int>(world.obstacles.size()));
+  info->set_shared(w.shared);
   for (const std::string& warning : world.mesh_report.warnings)
     info->add_warnings(ValidUtf8(warning));
 }
@@ -321,7 +325,7 @@ ServiceState::ServiceState(const ServerConfig& config) : config_(config) {
   if (!config.mission_log.empty())
     log_ = std::make_unique<mission::MissionLog>(config.mission_log, true);
   if (!config.scene.empty()) {
-    default_world_ = CreateFromScene(config.scene, false, "", true)->id;
+    default_world_ = CreateFromScene(config.scene, false, kServerOwner, true)->id;
     current_.clear();
   }
 }
@@ -468,7 +472,7 @@ void ServiceState::DeleteWorld(const std::string& client, uint64_t world_id) {
   if (it == worlds_.end() || !Visible(*it->second, client))
     throw RpcError(v1::NOT_FOUND, "world " + std::to_string(world_id) +
                                       " not found (unknown, deleted or evicted)");
-  if (it->second->owner != client)
+  if (it->second->owner != client || client.empty())  // browsers (no identity) delete nothing
     throw RpcError(v1::PERMISSION_DENIED, "world " + std::to_string(world_id) +
                                               " is shared by another client: only "
                                               "its creator may delete it");
@@ -483,8 +487,8 @@ void ServiceState::Forget(uint64_t world_id) {
   used_.erase(world_id);
   for (auto it = plans_.begin(); it != plans_.end();)
     it = it->second.first == world_id ? plans_.erase(it) : std::next(it);
-  for (auto it = current_.begin(); it != current_.end();)
-    it = it->second == world_id ? current_.erase(it) : std::next(it);
+  // current_ keeps naming it: a request for "my current world" then hears it is gone
+  // (NOT_FOUND) instead of flying another.
   if (default_world_ == world_id) default_world_ = 0;
 }
 
@@ -683,10 +687,12 @@ std::shared_ptr<Session> ServiceState::SessionIfAny(const std::string& token) {
   return it == sessions_.end() ? nullptr : it->second;
 }
 
-std::shared_ptr<Session> ServiceState::FindSession(const std::string& token) {
+std::shared_ptr<Session> ServiceState::FindSession(const std::string& token,
+                                                   const std::optional<std::string>& client) {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = sessions_.find(token);
-  if (token.empty() || it == sessions_.end())
+  // Another client's mission is not found either (to fly, report to or stop it).
+  if (token.empty() || it == sessions_.end() || (client && it->second->client != *client))
     throw RpcError(v1::NOT_FOUND, "session '" + token + "' not found (unknown or expired)");
   it->second->last_used = Clock::now();
   return it->second;
@@ -1214,7 +1220,8 @@ void ServiceState::Register(Dispatcher* d) {
         } catch (const mission::MissionLogError& e) {
           throw RpcError(v1::DATA_LOSS, e.what());
         }
-        if (!m) throw RpcError(v1::NOT_FOUND, "mission " + id + " is not in the mission log");
+        if (!m || m->record.client != ValidUtf8(c.client))  // another's is not there to it
+          throw RpcError(v1::NOT_FOUND, "mission " + id + " is not in the mission log");
         if (m->done)
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " ended (" + m->end + "): nothing to resume");
@@ -1309,7 +1316,7 @@ void ServiceState::Register(Dispatcher* d) {
   d->Register<v1::StepRequest, v1::StepReply>("/insp.v1.Mission/Step", [this](const auto& req,
                                                                               auto* reply,
                                                                               CallContext& c) {
-    const auto s = FindSession(c.session);
+    const auto s = FindSession(c.session, c.client);
     std::lock_guard<std::mutex> lock(s->mutex);
     if (!s->executive) throw RpcError(v1::FAILED_PRECONDITION, kSimulated);
     mission::Executive& e = *s->executive;
@@ -1322,7 +1329,10 @@ void ServiceState::Register(Dispatcher* d) {
     // that moves (or reports a photo) flies at once, and from then on always.
     if (s->take_off_at != Clock::time_point{}) {
       const double wait_s = SecondsUntil(s->take_off_at);
-      if (wait_s > 0.0 && !req.has_photo() && x.tail<3>().norm() <= kAtRestMps) {
+      // (A Step that reports a photo or obstacles is never held: the executive gets every
+      // input in the protocol's order, as in process.)
+      if (wait_s > 0.0 && !req.has_photo() && req.obstacles_size() == 0 &&
+          x.tail<3>().norm() <= kAtRestMps) {
         reply->set_thrust_n(s->hover_thrust_n);
         reply->set_take_off_in_s(wait_s);
         std::ostringstream why;
@@ -1375,7 +1385,7 @@ void ServiceState::Register(Dispatcher* d) {
   });
   d->Register<v1::ReportObstaclesRequest, v1::ReportObstaclesReply>(
       "/insp.v1.Mission/ReportObstacles", [this](const auto& req, auto* reply, CallContext& c) {
-        const auto s = FindSession(c.session);
+        const auto s = FindSession(c.session, c.client);
         std::vector<geometry::Ellipsoid> obstacles;
         for (int i = 0; i < req.obstacles_size(); ++i)
           obstacles.push_back(FromProto(req.obstacles(i), i));
@@ -1466,7 +1476,7 @@ void ServiceState::Register(Dispatcher* d) {
         });
       });
   d->Register<v1::ListRequest, v1::ListReply>(
-      "/insp.v1.Mission/List", [this](const auto&, auto* reply, CallContext&) {
+      "/insp.v1.Mission/List", [this](const auto&, auto* reply, CallContext& c) {
         std::vector<std::pair<std::string, std::shared_ptr<Session>>> sessions;
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -1489,8 +1499,13 @@ void ServiceState::Register(Dispatcher* d) {
           m->set_state(state);
           listed.insert(token);
         };
+        // A client's own missions; browsers (no identity) every one, to watch it, when
+        // ws_viewers_see_all_worlds.
+        const bool all = c.client.empty() && config_.ws_viewers_see_all_worlds;
+        const auto mine = [&](const std::string& owner) { return all || owner == c.client; };
         for (const auto& entry : sessions) {  // (clang 14 cannot capture a structured binding)
           const std::string& token = entry.first;
+          if (!mine(entry.second->client)) continue;
           WithView(*entry.second, [&](const MissionView& v) {
             add(token, v, !v.done ? "flying" : v.end == "stopped" ? "stopped" : "done");
           });
@@ -1503,7 +1518,7 @@ void ServiceState::Register(Dispatcher* d) {
           throw RpcError(v1::DATA_LOSS, e.what());
         }
         for (const mission::LoggedMission& m : logged) {
-          if (listed.count(m.record.id)) continue;  // in memory: its view is newer
+          if (listed.count(m.record.id) || !mine(m.record.client)) continue;  // in memory: newer
           MissionView v;
           ViewFromLog(m, nullptr, &v);
           add(m.record.id, v, m.State());
@@ -1514,7 +1529,7 @@ void ServiceState::Register(Dispatcher* d) {
         // Under the Resume lock: a Resume cannot take the mission over between its leaving
         // the sessions and its end being logged.
         std::lock_guard<std::mutex> resume_lock(resume_mutex_);
-        std::shared_ptr<Session> s = FindSession(c.session);
+        std::shared_ptr<Session> s = FindSession(c.session, c.client);
         {
           std::lock_guard<std::mutex> lock(mutex_);
           sessions_.erase(c.session);

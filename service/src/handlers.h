@@ -163,7 +163,9 @@ class ServiceState {
   /// A path a request names, resolved inside data_dirs (realpath); PERMISSION_DENIED outside
   /// them (whether or not it exists there), NOT_FOUND for a missing file inside.
   std::string DataPath(const std::string& requested) const;
-  std::shared_ptr<Session> FindSession(const std::string& token);  // NOT_FOUND if none
+  /// NOT_FOUND if none — or, with `client`, if another client started it.
+  std::shared_ptr<Session> FindSession(const std::string& token,
+                                       const std::optional<std::string>& client = std::nullopt);
   /// A session or, for viewers, a stopped one kept read-only (NOT_FOUND if neither).
   std::shared_ptr<Session> FindViewable(const std::string& token);
   /// Flies a session's mission in the simulator on its own thread (Start with simulate).
