@@ -2,6 +2,9 @@
 
 #include "text_internal.h"
 
+#include <assimp/commonMetaData.h>
+#include <assimp/config.h>
+#include <assimp/importerdesc.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <algorithm>
@@ -29,14 +32,39 @@ namespace {
 using internal::Extension;
 using internal::Lower;
 
-// Rotation taking the file's up axis to +Z (a proper rotation: handedness is kept).
-Vec3 ToZUp(const Vec3& p, UpAxis up) {
+// An axis of the scene the importer hands over, with its sign: the one that points up.
+struct SceneUp {
+  int axis = 2;  // 0 x, 1 y, 2 z
+  int sign = 1;  // +1 or -1
+};
+
+SceneUp FromUpAxis(UpAxis up) {
   switch (up) {
-    case UpAxis::kY:
-      return Vec3(p.x(), -p.z(), p.y());  // +90 deg about x: glTF/Blender Y-up to Z-up
     case UpAxis::kX:
-      return Vec3(-p.z(), p.y(), p.x());  // -90 deg about y
+      return {0, 1};
+    case UpAxis::kY:
+      return {1, 1};
     default:
+      return {2, 1};
+  }
+}
+
+// Rotation taking the scene's up axis to ENU +Z (a proper rotation: handedness is kept).
+// `p_scene` is in the importer's frame, the result in ours.
+Vec3 ToZUp(const Vec3& p_scene, SceneUp up) {
+  const Vec3& p = p_scene;
+  switch ((up.axis + 1) * up.sign) {
+    case 1:  // -90 deg about y: +x up
+      return Vec3(-p.z(), p.y(), p.x());
+    case -1:  // +90 deg about y: -x up
+      return Vec3(p.z(), p.y(), -p.x());
+    case 2:  // +90 deg about x: +y up (glTF, assimp's Collada)
+      return Vec3(p.x(), -p.z(), p.y());
+    case -2:  // -90 deg about x: -y up
+      return Vec3(p.x(), p.z(), -p.y());
+    case -3:  // 180 deg about x: -z up
+      return Vec3(p.x(), -p.y(), -p.z());
+    default:  // +z up
       return p;
   }
 }
@@ -159,11 +187,57 @@ struct RawSoup {
   MeshReadStats stats;
 };
 
+// The importer that read the file, as assimp names it ("Collada Importer", "glTF2 Importer").
+std::string ImporterName(const Assimp::Importer& importer, const aiScene& scene) {
+  aiString name;
+  if (scene.mMetaData != nullptr && scene.mMetaData->Get(AI_METADATA_SOURCE_FORMAT, name)) {
+    return name.C_Str();
+  }
+  const int index = importer.GetPropertyInteger("importerIndex", -1);
+  const aiImporterDesc* desc =
+      index >= 0 ? importer.GetImporterInfo(static_cast<size_t>(index)) : nullptr;
+  return desc != nullptr ? desc->mName : "";
+}
+
+// The up axis the file declares, in the frame of the scene assimp hands over (`--up-axis auto`),
+// decided by the importer that read it, not by the file's name:
+//  - Collada: assimp 5.2 turns the declared <up_axis> (X_UP, Y_UP, Z_UP) into +Y up through the
+//    root transform (AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION unset), so the scene is +Y up.
+//  - FBX: assimp keeps the file's axes and reports GlobalSettings' UpAxis (0 x, 1 y, 2 z) and
+//    UpAxisSign in the scene metadata; FBX's default is +Y.
+//  - glTF 1 and 2: +Y up by the specification; assimp keeps it.
+//  - the rest (STL, OBJ, PLY, OFF, ...) declares nothing: +Z up, the CAD and ENU convention.
+SceneUp DeclaredUp(const std::string& path, const Assimp::Importer& importer,
+                   const aiScene& scene) {
+  const std::string name = ImporterName(importer, scene);
+  if (name == "Collada Importer") return {1, 1};
+  if (name == "glTF2 Importer" || name == "glTF Importer") return {1, 1};
+  if (name == "Autodesk FBX Importer") {
+    int32_t axis = 1, sign = 1;
+    if (scene.mMetaData != nullptr) {
+      scene.mMetaData->Get("UpAxis", axis);
+      scene.mMetaData->Get("UpAxisSign", sign);
+    }
+    if (axis < 0 || axis > 2 || (sign != 1 && sign != -1)) {
+      throw MeshLoadError(path + ": the FBX file declares an invalid up axis (UpAxis " +
+                          std::to_string(axis) + ", UpAxisSign " + std::to_string(sign) +
+                          "); give --up-axis x, y or z");
+    }
+    return {axis, sign};
+  }
+  return {2, 1};
+}
+
 RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options) {
   Assimp::Importer importer;
   // Points and lines carry no surface; drop them during import.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
                               aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  // An explicit up axis is about the file's own coordinates: keep assimp from turning a Collada
+  // file's declared up axis into +Y first.
+  if (options.up_axis != UpAxis::kAuto) {
+    importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
+  }
   const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType;
   const aiScene* scene = importer.ReadFile(path, flags);
   if (scene == nullptr) {
@@ -181,11 +255,8 @@ RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options
   if (scene->mRootNode == nullptr || scene->mNumMeshes == 0) {
     throw MeshLoadError(path + ": the file contains no mesh");
   }
-  UpAxis up = options.up_axis;
-  if (up == UpAxis::kAuto) {
-    const std::string ext = Extension(path);
-    up = (ext == ".gltf" || ext == ".glb") ? UpAxis::kY : UpAxis::kZ;
-  }
+  const SceneUp up = options.up_axis == UpAxis::kAuto ? DeclaredUp(path, importer, *scene)
+                                                      : FromUpAxis(options.up_axis);
   std::vector<std::pair<unsigned, aiMatrix4x4>> instances;
   CollectNode(*scene, *scene->mRootNode, aiMatrix4x4(), &instances);
 

@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <vector>
 
 #include "insp/geometry/mesh_repair.h"
 #include "insp/geometry/scenes.h"
@@ -29,6 +32,171 @@ std::string LoadError(const std::string& path) {
     return e.what();
   }
   return "";
+}
+
+// A closed box from `lo` to `hi`: its eight corners (bit 0 x, bit 1 y, bit 2 z: hi) and twelve
+// triangles wound counter-clockwise seen from outside.
+struct BoxFile {
+  std::vector<Vec3> corners;
+  std::vector<std::array<int, 3>> triangles;
+};
+
+BoxFile MakeBox(const Vec3& lo, const Vec3& hi) {
+  BoxFile box;
+  for (int i = 0; i < 8; ++i) {
+    box.corners.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(),
+                             i & 4 ? hi.z() : lo.z());
+  }
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : quads) {
+    box.triangles.push_back({q[0], q[1], q[2]});
+    box.triangles.push_back({q[0], q[2], q[3]});
+  }
+  return box;
+}
+
+// A minimal COLLADA 1.4.1 document: one geometry (the box), one visual scene instancing it,
+// metres, and the given <up_axis> (X_UP, Y_UP or Z_UP).
+std::string ColladaBox(const std::string& up_axis, const BoxFile& box) {
+  std::ostringstream positions, indices;
+  for (const Vec3& c : box.corners) positions << c.x() << ' ' << c.y() << ' ' << c.z() << ' ';
+  for (const auto& t : box.triangles) indices << t[0] << ' ' << t[1] << ' ' << t[2] << ' ';
+  return R"(<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset>
+    <unit name="meter" meter="1"/>
+    <up_axis>)" +
+         up_axis + R"(</up_axis>
+  </asset>
+  <library_geometries>
+    <geometry id="box" name="box">
+      <mesh>
+        <source id="box-positions">
+          <float_array id="box-positions-array" count="24">)" +
+         positions.str() + R"(</float_array>
+          <technique_common>
+            <accessor source="#box-positions-array" count="8" stride="3">
+              <param name="X" type="float"/>
+              <param name="Y" type="float"/>
+              <param name="Z" type="float"/>
+            </accessor>
+          </technique_common>
+        </source>
+        <vertices id="box-vertices">
+          <input semantic="POSITION" source="#box-positions"/>
+        </vertices>
+        <triangles count="12">
+          <input semantic="VERTEX" source="#box-vertices" offset="0"/>
+          <p>)" +
+         indices.str() + R"(</p>
+        </triangles>
+      </mesh>
+    </geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="scene" name="scene">
+      <node id="box-node" name="box">
+        <instance_geometry url="#box"/>
+      </node>
+    </visual_scene>
+  </library_visual_scenes>
+  <scene>
+    <instance_visual_scene url="#scene"/>
+  </scene>
+</COLLADA>
+)";
+}
+
+// A minimal ASCII FBX 7.4 file: the box as one mesh model, GlobalSettings declaring the up axis
+// (0 x, 1 y, 2 z) and its sign.
+std::string FbxBox(int up_axis, int up_sign, const BoxFile& box) {
+  std::ostringstream vertices, indices;
+  for (size_t i = 0; i < box.corners.size(); ++i) {
+    const Vec3& c = box.corners[i];
+    vertices << (i ? "," : "") << c.x() << ',' << c.y() << ',' << c.z();
+  }
+  for (size_t i = 0; i < box.triangles.size(); ++i) {
+    const auto& t = box.triangles[i];
+    // FBX ends each polygon with the bitwise complement of its last index.
+    indices << (i ? "," : "") << t[0] << ',' << t[1] << ',' << ~t[2];
+  }
+  std::ostringstream f;
+  f << "; FBX 7.4.0 project file\n"
+    << "FBXHeaderExtension:  {\n\tFBXHeaderVersion: 1003\n\tFBXVersion: 7400\n}\n"
+    << "GlobalSettings:  {\n\tVersion: 1000\n\tProperties70:  {\n"
+    << "\t\tP: \"UpAxis\", \"int\", \"Integer\", \"\"," << up_axis << "\n"
+    << "\t\tP: \"UpAxisSign\", \"int\", \"Integer\", \"\"," << up_sign << "\n"
+    << "\t\tP: \"UnitScaleFactor\", \"double\", \"Number\", \"\",100\n\t}\n}\n"
+    << "Objects:  {\n\tGeometry: 1000, \"Geometry::box\", \"Mesh\" {\n"
+    << "\t\tVertices: *24 {\n\t\t\ta: " << vertices.str() << "\n\t\t}\n"
+    << "\t\tPolygonVertexIndex: *36 {\n\t\t\ta: " << indices.str() << "\n\t\t}\n"
+    << "\t\tGeometryVersion: 124\n\t}\n"
+    << "\tModel: 2000, \"Model::box\", \"Mesh\" {\n\t\tVersion: 232\n\t}\n}\n"
+    << "Connections:  {\n\tC: \"OO\",1000,2000\n\tC: \"OO\",2000,0\n}\n";
+  return f.str();
+}
+
+// A minimal glTF 2.0 file: the box as one mesh, its buffer embedded as a base64 data URI.
+std::string GltfBox(const BoxFile& box) {
+  std::string bytes;
+  for (const Vec3& c : box.corners) {
+    for (int k = 0; k < 3; ++k) {
+      const float v = static_cast<float>(c[k]);
+      bytes.append(reinterpret_cast<const char*>(&v), sizeof(v));
+    }
+  }
+  for (const auto& t : box.triangles) {
+    for (int i : t) {
+      const uint16_t v = static_cast<uint16_t>(i);
+      bytes.append(reinterpret_cast<const char*>(&v), sizeof(v));
+    }
+  }
+  const char* kDigits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string base64;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    uint32_t n = static_cast<uint8_t>(bytes[i]) << 16;
+    if (i + 1 < bytes.size()) n |= static_cast<uint8_t>(bytes[i + 1]) << 8;
+    if (i + 2 < bytes.size()) n |= static_cast<uint8_t>(bytes[i + 2]);
+    base64 += kDigits[(n >> 18) & 63];
+    base64 += kDigits[(n >> 12) & 63];
+    base64 += i + 1 < bytes.size() ? kDigits[(n >> 6) & 63] : '=';
+    base64 += i + 2 < bytes.size() ? kDigits[n & 63] : '=';
+  }
+  Box bounds;
+  for (const Vec3& c : box.corners) bounds.Extend(c);
+  std::ostringstream f;
+  f << R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],)"
+    << R"("nodes": [{"mesh": 0}],)"
+    << R"("meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],)"
+    << R"("buffers": [{"byteLength": )" << bytes.size()
+    << R"(, "uri": "data:application/octet-stream;base64,)" << base64 << R"("}],)"
+    << R"("bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 96},)"
+    << R"({"buffer": 0, "byteOffset": 96, "byteLength": 72}],)"
+    << R"("accessors": [{"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3", )"
+    << R"("min": [)" << bounds.min.x() << ',' << bounds.min.y() << ',' << bounds.min.z()
+    << R"(], "max": [)" << bounds.max.x() << ',' << bounds.max.y() << ',' << bounds.max.z()
+    << R"(]}, {"bufferView": 1, "componentType": 5123, "count": 36, "type": "SCALAR"}]})";
+  return f.str();
+}
+
+// Loads `path` with the given up axis (in the importer's child process or in this one).
+RepairedMesh LoadWithUp(const std::string& path, UpAxis up, bool isolate = true) {
+  MeshLoadOptions o;
+  o.up_axis = up;
+  o.isolate_importer = isolate;
+  return LoadMesh(path, o);
+}
+
+void ExpectBoxOfSize(const RepairedMesh& m, const Vec3& size, const std::string& what) {
+  const Box box = m.mesh.bounding_box();
+  EXPECT_NEAR((box.Size() - size).norm(), 0.0, 1e-6) << what << ": size " << box.Size().transpose();
+  EXPECT_NEAR(box.min.z(), 0.0, 1e-6) << what << ": base at z " << box.min.z();
+  EXPECT_EQ(m.mesh.num_triangles(), 12) << what;
+  EXPECT_TRUE(m.report.closed) << what;
+  EXPECT_TRUE(m.report.outward_oriented) << what;
+  EXPECT_EQ(m.report.faces_reoriented, 0) << what;  // a proper rotation: nothing mirrored
+  EXPECT_NEAR(SignedVolume(m.mesh), size.prod(), 1e-6) << what;
 }
 
 class RoundTrip : public ::testing::TestWithParam<std::string> {};
@@ -65,6 +233,100 @@ TEST(MeshIo, UnitsAndUpAxisAreApplied) {
   EXPECT_TRUE(m.report.closed);
   EXPECT_TRUE(m.report.outward_oriented);
   EXPECT_NEAR(SignedVolume(m.mesh), 1.0 / 6.0, 1e-12);
+}
+
+// A Gazebo-style Collada model declares <up_axis>Z_UP</up_axis>; assimp turns every declaration
+// into +Y up, and `auto` must take it back to +Z whatever the declaration, in the importer's
+// child process and in-process alike.
+TEST(MeshIo, AutoStandsEveryColladaUpAxisUpright) {
+  struct Case {
+    const char* up_axis;
+    Vec3 extent;  // the box in the file: 3 m along the declared up axis
+  };
+  int compared = 0;
+  for (const Case& c :
+       {Case{"Z_UP", Vec3(1, 1, 3)}, Case{"Y_UP", Vec3(1, 3, 1)}, Case{"X_UP", Vec3(3, 1, 1)}}) {
+    const std::string path = TempPath(std::string("box_") + c.up_axis + ".dae");
+    WriteText(path, ColladaBox(c.up_axis, MakeBox(Vec3::Zero(), c.extent)));
+    for (bool isolate : {true, false}) {
+      // analytic: the declared up axis, 3 m long, becomes world z; the others stay 1 m.
+      ExpectBoxOfSize(LoadWithUp(path, UpAxis::kAuto, isolate), Vec3(1, 1, 3),
+                      std::string(c.up_axis) + (isolate ? " (child)" : " (in-process)"));
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 6);
+}
+
+// The declaration is read from what the importer reports, not from the file name: the same
+// Z-up Collada document named .xml stands upright too.
+TEST(MeshIo, AutoFollowsTheImporterNotTheExtension) {
+  const std::string path = TempPath("box_Z_UP.xml");
+  WriteText(path, ColladaBox("Z_UP", MakeBox(Vec3::Zero(), Vec3(1, 1, 3))));
+  // analytic: Z_UP declared, the 3 m edge along file z stays along world z.
+  ExpectBoxOfSize(LoadWithUp(path, UpAxis::kAuto), Vec3(1, 1, 3), "Z_UP named .xml");
+}
+
+// An explicit --up-axis names an axis of the file's own coordinates and wins over the
+// declaration.
+TEST(MeshIo, AnExplicitUpAxisOverridesTheColladaDeclaration) {
+  const std::string z_up = TempPath("override_Z_UP.dae");
+  WriteText(z_up, ColladaBox("Z_UP", MakeBox(Vec3::Zero(), Vec3(1, 1, 3))));
+  const std::string y_up = TempPath("override_Y_UP.dae");
+  WriteText(y_up, ColladaBox("Y_UP", MakeBox(Vec3::Zero(), Vec3(1, 3, 1))));
+  // analytic: +y up is +90 deg about x, (x, y, z) -> (x, -z, y); +x up is -90 deg about y,
+  // (x, y, z) -> (-z, y, x); both applied to the file's extents.
+  ExpectBoxOfSize(LoadWithUp(z_up, UpAxis::kZ), Vec3(1, 1, 3), "Z_UP file, --up-axis z");
+  ExpectBoxOfSize(LoadWithUp(z_up, UpAxis::kY), Vec3(1, 3, 1), "Z_UP file, --up-axis y");
+  ExpectBoxOfSize(LoadWithUp(z_up, UpAxis::kX), Vec3(3, 1, 1), "Z_UP file, --up-axis x");
+  ExpectBoxOfSize(LoadWithUp(y_up, UpAxis::kZ), Vec3(1, 3, 1), "Y_UP file, --up-axis z");
+  ExpectBoxOfSize(LoadWithUp(y_up, UpAxis::kY, false), Vec3(1, 1, 3),
+                  "Y_UP file, --up-axis y (in-process)");
+}
+
+// FBX declares its axes in GlobalSettings (UpAxis, UpAxisSign); assimp keeps the file's
+// coordinates and reports them, and `auto` stands the model on the declared axis.
+TEST(MeshIo, AutoStandsEveryFbxUpAxisUpright) {
+  struct Case {
+    int axis, sign;
+    Vec3 lo, hi;  // the box in the file: 3 m along the declared up direction, from 0
+  };
+  int compared = 0;
+  for (const Case& c :
+       {Case{2, 1, Vec3(0, 0, 0), Vec3(1, 1, 3)}, Case{1, 1, Vec3(0, 0, 0), Vec3(1, 3, 1)},
+        Case{1, -1, Vec3(0, -3, 0), Vec3(1, 0, 1)}, Case{0, 1, Vec3(0, 0, 0), Vec3(3, 1, 1)},
+        Case{2, -1, Vec3(0, 0, -3), Vec3(1, 1, 0)}}) {
+    const std::string name =
+        "UpAxis " + std::to_string(c.axis) + ", UpAxisSign " + std::to_string(c.sign);
+    const std::string path = TempPath("box_fbx_" + std::to_string(compared) + ".fbx");
+    WriteText(path, FbxBox(c.axis, c.sign, MakeBox(c.lo, c.hi)));
+    // analytic: the declared up direction, 3 m long from 0, becomes world +z from 0.
+    ExpectBoxOfSize(LoadWithUp(path, UpAxis::kAuto), Vec3(1, 1, 3), name);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 5);
+  const std::string y_up = TempPath("override_y.fbx");
+  WriteText(y_up, FbxBox(1, 1, MakeBox(Vec3::Zero(), Vec3(1, 3, 1))));
+  // analytic: --up-axis z keeps the file's coordinates.
+  ExpectBoxOfSize(LoadWithUp(y_up, UpAxis::kZ), Vec3(1, 3, 1), "Y-up FBX, --up-axis z");
+  const std::string bad = TempPath("bad_up.fbx");
+  WriteText(bad, FbxBox(5, 1, MakeBox(Vec3::Zero(), Vec3(1, 1, 3))));
+  EXPECT_EQ(LoadError(bad), bad +
+                                ": the FBX file declares an invalid up axis (UpAxis 5, "
+                                "UpAxisSign 1); give --up-axis x, y or z");
+}
+
+// glTF has no declaration: +Y up by its specification, whatever the file is called.
+TEST(MeshIo, AutoStandsGltfOnItsYAxis) {
+  int compared = 0;
+  for (const char* name : {"box_y.gltf", "box_y.json"}) {
+    const std::string path = TempPath(name);
+    WriteText(path, GltfBox(MakeBox(Vec3::Zero(), Vec3(1, 3, 1))));
+    // analytic: glTF's +y, 3 m long, becomes world z.
+    ExpectBoxOfSize(LoadWithUp(path, UpAxis::kAuto), Vec3(1, 1, 3), name);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2);
 }
 
 TEST(MeshIo, ParsersNameBadText) {
@@ -151,14 +413,22 @@ TEST(AssimpTestModels, BrokenModelsGetClearErrors) {
   const fs::path root = INSP_ASSIMP_MODELS;
   if (!fs::exists(root))
     GTEST_FAIL() << root << " missing: install assimp-testmodels (deploy/install-deps.sh)";
+  int compared = 0;
+  std::string missing;
   for (const char* name :
        {"invalid/empty.off", "invalid/empty.ply", "invalid/empty.obj", "invalid/empty.3ds",
         "invalid/empty.x", "OFF/invalid.off", "glTF2/MissingBin/BoxTextured.gltf"}) {
     const std::string path = (root / name).string();
-    if (!fs::exists(path)) continue;  // not every package version carries every file
+    if (!fs::exists(path)) {
+      missing += std::string(" ") + name;
+      continue;
+    }
     const std::string error = LoadError(path);
     EXPECT_NE(error.find(path + ": "), std::string::npos) << name << " gave: '" << error << "'";
+    ++compared;
   }
+  // assimp-testmodels 5.2.5 carries all seven; fewer compared is a test that checked less.
+  EXPECT_EQ(compared, 7) << "missing from " << root << ":" << missing;
 }
 
 // Every STL, OBJ, PLY, OFF and glTF model in the package loads with a report or gets a

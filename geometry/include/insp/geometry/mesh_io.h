@@ -11,7 +11,10 @@
 
 namespace insp::geometry {
 
-/// Which input axis points up. kAuto: Y for glTF/GLB (the glTF convention), Z otherwise.
+/// Which axis of the file points up. kAuto: the up axis the file declares, as the importer
+/// that read it reports it (Collada's <up_axis>, FBX's UpAxis/UpAxisSign, glTF's +Y), +Z for
+/// formats that declare none (STL, OBJ, PLY, OFF). kX, kY, kZ override any declaration: the
+/// named axis of the file's own coordinates becomes +Z.
 enum class UpAxis { kAuto, kX, kY, kZ };
 
 struct MeshLoadOptions {
