@@ -39,11 +39,16 @@ TEST(InformationCost, DerivativesMatchFiniteDifferences) {
   const InformationCost cost(TopFace(), {ob}, MpcParameters{});
   std::mt19937 rng(12);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int trial = 0; trial < 40; ++trial) {
+  // Reference: central finite differences (ExpectDerivativesMatch) at 40 points drawn above
+  // the face and clear of the obstacle; a draw inside or near it is replaced, not skipped.
+  int compared = 0;
+  for (int draw = 0; draw < 1000 && compared < 40; ++draw) {
     const Vector3d p(4 * u(rng), 4 * u(rng), 5.0 + 0.4 + 4 * std::abs(u(rng)));
     if (ob.Level(p) < 1.2) continue;
     ExpectDerivativesMatch(cost, p);
+    ++compared;
   }
+  EXPECT_EQ(compared, 40);
 }
 
 TEST(InformationCost, FiniteAndSmoothWhereTheIncidenceSlopeIsSingular) {
