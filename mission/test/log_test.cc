@@ -1,9 +1,11 @@
 #include "insp/mission/log.h"
 
 #include <gtest/gtest.h>
+
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -314,7 +316,17 @@ TEST_F(MissionLogTest, AMissionResumedFromItsLogEndsWithTheUninterruptedCoverage
   for (int t : covered_at_stop) EXPECT_TRUE(covered_after.count(t)) << "lost triangle " << t;
   EXPECT_NEAR(rest.coverage_gp_pct, whole.coverage_gp_pct, 1e-9);
   EXPECT_NEAR(rest.coverage_feasible_pct, whole.coverage_feasible_pct, 1e-9);
-  EXPECT_GE(rest.photos, 3);                    // the restored photos count on
+  // Reference: the photo events each run reported (PhotoTaken: the drone took it and the
+  // executive acknowledged it), counted here, not the executive's counter: the resumed count
+  // goes on from the interrupted run's, it does not start again from zero.
+  const auto photos_in = [](const std::vector<Event>& events) {
+    return static_cast<int>(std::count_if(events.begin(), events.end(), PhotoTaken));
+  };
+  const int acknowledged = photos_in(first.events), taken_after = photos_in(rest.events);
+  EXPECT_EQ(acknowledged, 3);
+  EXPECT_EQ(m.progress.photos, acknowledged);
+  EXPECT_GT(taken_after, 0);
+  EXPECT_EQ(rest.photos, acknowledged + taken_after);
   EXPECT_GE(rest.duration_s, m.resume_time_s);  // its clock went on from the log's
 }
 
