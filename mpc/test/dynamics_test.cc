@@ -2,12 +2,27 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
+
+#include <Eigen/Core>
 
 namespace insp::mpc {
 namespace {
 
 constexpr double kMass = 2.5, kG = 9.81;
+
+// Hand-written (1-3), independent of dynamics.cc: the thrust F acts along the body z axis,
+// which the Z-Y-X attitude R = Rz(ψ) Ry(θ) Rx(φ) (SPEC §7; the thesis' printed ÿ has a sign
+// typo) turns into the world; gravity pulls along −z. Each rotation is written out as a matrix.
+Eigen::Vector3d ReferenceAcceleration(double thrust, double roll, double pitch, double yaw) {
+  Eigen::Matrix3d rx, ry, rz;
+  rx << 1, 0, 0, 0, std::cos(roll), -std::sin(roll), 0, std::sin(roll), std::cos(roll);
+  ry << std::cos(pitch), 0, std::sin(pitch), 0, 1, 0, -std::sin(pitch), 0, std::cos(pitch);
+  rz << std::cos(yaw), -std::sin(yaw), 0, std::sin(yaw), std::cos(yaw), 0, 0, 0, 1;
+  const Eigen::Vector3d body_z(0, 0, 1);
+  return thrust / kMass * (rz * ry * rx * body_z) - Eigen::Vector3d(0, 0, kG);
+}
 
 TEST(Dynamics, HoverThrustHoldsStill) {
   const Acceleration a = ComputeAcceleration(Input(HoverThrust(kMass, kG), 0, 0), 0.7, kMass, kG);
@@ -23,6 +38,28 @@ TEST(Dynamics, ZyxConventionOfSpecSection7) {
   const Acceleration roll = ComputeAcceleration(Input(F, 0.2, 0), 0.0, kMass, kG);
   EXPECT_NEAR(roll.value.y(), -F / kMass * std::sin(0.2), 1e-12);
   EXPECT_NEAR(roll.value.z(), F / kMass * std::cos(0.2) - kG, 1e-12);
+}
+
+TEST(Dynamics, AccelerationMatchesThrustAlongTheRotatedBodyAxis) {
+  // A case to see: yaw 90° (nose north) with pitch 0.3 tilts the thrust north (+y in ENU).
+  const double F = 30.0;
+  const Acceleration north = ComputeAcceleration(Input(F, 0, 0.3), M_PI / 2, kMass, kG);
+  EXPECT_NEAR(north.value.x(), 0.0, 1e-12);
+  EXPECT_NEAR(north.value.y(), F / kMass * std::sin(0.3), 1e-12);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double thrust = 25 + 15 * u(rng), roll = 0.6 * u(rng), pitch = 0.6 * u(rng);
+    const double yaw = M_PI * u(rng);  // all headings, ψ ≠ 0
+    // hand-worked from (1-3): ReferenceAcceleration above.
+    const Eigen::Vector3d reference = ReferenceAcceleration(thrust, roll, pitch, yaw);
+    const Eigen::Vector3d a = ComputeAcceleration(Input(thrust, roll, pitch), yaw, kMass, kG).value;
+    EXPECT_LT((a - reference).norm(), 1e-12)
+        << "F " << thrust << " roll " << roll << " pitch " << pitch << " yaw " << yaw;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 200);
 }
 
 TEST(Dynamics, DerivativesMatchFiniteDifferences) {
@@ -51,12 +88,13 @@ TEST(Dynamics, DerivativesMatchFiniteDifferences) {
 }
 
 TEST(Dynamics, ZeroOrderHoldStepIsExact) {
-  // Reference: RK4 of the continuous model ṗ = v, v̇ = a(u) with 1000 substeps.
+  // Reference: RK4 with 1000 substeps of the continuous model ṗ = v, v̇ = a(u), with a(u)
+  // hand-worked from (1-3) (ReferenceAcceleration), not from ComputeAcceleration.
   State x;
   x << 1, -2, 3, 0.5, -0.2, 1.0;
   const Input in(28.0, 0.1, -0.15);
   const double h = 0.05, yaw = 0.4;
-  const Eigen::Vector3d a = ComputeAcceleration(in, yaw, kMass, kG).value;
+  const Eigen::Vector3d a = ReferenceAcceleration(in[0], in[1], in[2], yaw);
   State r = x;
   const int n = 1000;
   const double dt = h / n;
