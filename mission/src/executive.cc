@@ -476,6 +476,7 @@ class Executive::Impl {
     for (int t : triangles) {
       if (covered[static_cast<size_t>(t)]) continue;
       covered[static_cast<size_t>(t)] = 1;
+      coverage_gp.reset();
       score += Score(t, pose.position);
       fresh.push_back(t);
     }
@@ -528,6 +529,8 @@ class Executive::Impl {
   CameraPose photo_pose;
   std::optional<CameraPose> given_up;  // a photo not reported in time (a late result covers)
   int empty_streak = 0;                // photos in a row that added nothing
+  // coverage_gp_pct() as last computed (ServeStep asks every period; it changes with a photo).
+  mutable std::optional<double> coverage_gp;
   std::vector<Event> events;
   bool done = false;
   int segment = 0;
@@ -718,6 +721,7 @@ void Executive::Restore(const Progress& p) {
   for (const geometry::Ellipsoid& e : p.obstacles) learned = s.Learn(e) || learned;
   if (learned) s.controller->SetObstacles(s.model().obstacles);
   for (int t : p.covered) s.covered[static_cast<size_t>(t)] = 1;
+  s.coverage_gp.reset();
   for (const InfeasibleTriangle& f : p.infeasible) {
     if (s.infeasible_flag[static_cast<size_t>(f.triangle)]) continue;
     s.infeasible_flag[static_cast<size_t>(f.triangle)] = 1;
@@ -744,11 +748,13 @@ const std::vector<mpc::State>& Executive::predicted_states() const {
 
 double Executive::coverage_gp_pct() const {
   const Impl& s = *impl_;
+  if (s.coverage_gp) return *s.coverage_gp;
   double a = 0.0;
   for (int t : s.plan.m_gp) {
     if (s.covered[static_cast<size_t>(t)]) a += s.mesh().triangle(t).area;
   }
-  return s.area_gp > 0.0 ? 100.0 * a / s.area_gp : 100.0;
+  s.coverage_gp = s.area_gp > 0.0 ? 100.0 * a / s.area_gp : 100.0;
+  return *s.coverage_gp;
 }
 
 double Executive::coverage_feasible_pct() const {

@@ -1126,8 +1126,13 @@ void ServiceState::Register(Dispatcher* d) {
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
         if (!req.simulate() && req.speed() != 0.0)
           throw RpcError(v1::INVALID_ARGUMENT, "speed is for simulated missions (simulate: true)");
-        const auto w = WorldFor(
-            c.client, req.plan_id() != 0 ? WorldOfPlan(c.client, req.plan_id()) : req.world_id());
+        const uint64_t world_id =
+            req.plan_id() != 0 ? WorldOfPlan(c.client, req.plan_id()) : req.world_id();
+        if (req.world_id() != 0 && req.world_id() != world_id)  // never silently another
+          throw RpcError(v1::INVALID_ARGUMENT, "plan " + std::to_string(req.plan_id()) +
+                                                   " is of world " + std::to_string(world_id) +
+                                                   ", not world " + std::to_string(req.world_id()));
+        const auto w = WorldFor(c.client, world_id);
         const auto plan = PlanFor(w, req.plan_id());
         FlyAsPlanned(*plan, &o);
         auto session = std::make_shared<Session>();
@@ -1320,13 +1325,9 @@ void ServiceState::Register(Dispatcher* d) {
     std::lock_guard<std::mutex> lock(s->mutex);
     if (!s->executive) throw RpcError(v1::FAILED_PRECONDITION, kSimulated);
     mission::Executive& e = *s->executive;
-    mpc::State x;
-    x << req.state().position().x(), req.state().position().y(), req.state().position().z(),
-        req.state().velocity().x(), req.state().velocity().y(), req.state().velocity().z();
-    if (!std::isfinite(req.time_s()) || !x.allFinite())
-      throw RpcError(v1::INVALID_ARGUMENT, "state or time is not finite (NaN or inf)");
-    // Before its take-off slot a drone at rest hovers where it is, without a solve; one
-    // that moves (or reports a photo) flies at once, and from then on always.
+    mission::DroneReport report;  // read and checked once (INVALID_ARGUMENT naming the field)
+    Guard([&] { report = wire::FromProto(req); });
+    const mpc::State& x = report.state;
     if (s->take_off_at != Clock::time_point{}) {
       const double wait_s = SecondsUntil(s->take_off_at);
       // (A Step that reports a photo or obstacles is never held: the executive gets every
@@ -1348,7 +1349,7 @@ void ServiceState::Register(Dispatcher* d) {
     // The protocol's order, the one the in-process runner uses (mission::ServeStep).
     mission::Command cmd;
     mission::DroneCommand answer;
-    Guard([&] { answer = mission::ServeStep(e, wire::FromProto(req), &cmd); });
+    Guard([&] { answer = mission::ServeStep(e, report, &cmd); });
     double coverage;  // the view's, computed only when a photo changed it
     {
       std::lock_guard<std::mutex> view_lock(s->view_mutex);
