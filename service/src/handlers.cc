@@ -1328,6 +1328,8 @@ void ServiceState::Register(Dispatcher* d) {
     mission::DroneReport report;  // read and checked once (INVALID_ARGUMENT naming the field)
     Guard([&] { report = wire::FromProto(req); });
     const mpc::State& x = report.state;
+    // Before its take-off slot a drone at rest hovers where it is, without a solve; one that
+    // moves flies at once, and from then on always.
     if (s->take_off_at != Clock::time_point{}) {
       const double wait_s = SecondsUntil(s->take_off_at);
       // (A Step that reports a photo or obstacles is never held: the executive gets every
