@@ -8,6 +8,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <algorithm>
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <cctype>
 #include <chrono>
@@ -185,7 +186,69 @@ struct RawSoup {
   std::vector<Vec3> points;
   std::vector<Face> faces;
   MeshReadStats stats;
+  std::vector<std::string> referenced_files;
 };
+
+// `path` made absolute with symlinks and `..` resolved (as far as it exists).
+std::filesystem::path Resolved(const std::string& path) {
+  std::error_code ec;
+  std::filesystem::path p = std::filesystem::weakly_canonical(std::filesystem::absolute(path), ec);
+  return ec ? std::filesystem::absolute(path).lexically_normal() : p;
+}
+
+bool InsideOneOf(const std::filesystem::path& file, const std::vector<std::string>& roots) {
+  for (const std::string& root : roots) {
+    const std::filesystem::path r = Resolved(root);
+    const auto [in_root, in_file] = std::mismatch(r.begin(), r.end(), file.begin(), file.end());
+    if (in_root == r.end() || (std::next(in_root) == r.end() && in_root->empty())) return true;
+  }
+  return false;
+}
+
+// The files assimp reads through this: it records what it opened and, with allowed roots,
+// opens nothing outside them (nor answers whether such a file exists: no existence oracle).
+class ConfinedIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  ConfinedIOSystem(std::string mesh, std::vector<std::string> roots)
+      : mesh_(Resolved(mesh)), roots_(std::move(roots)) {}
+
+  bool Exists(const char* file) const override {
+    return Allowed(file) && Assimp::DefaultIOSystem::Exists(file);
+  }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    if (mode == nullptr || std::strchr(mode, 'w') || std::strchr(mode, 'a') ||
+        std::strchr(mode, '+') || !Allowed(file))
+      return nullptr;
+    Assimp::IOStream* stream = Assimp::DefaultIOSystem::Open(file, mode);
+    const std::string resolved = Resolved(file).string();
+    if (stream && resolved != mesh_.string() &&
+        std::find(opened_.begin(), opened_.end(), resolved) == opened_.end())
+      opened_.push_back(resolved);
+    return stream;
+  }
+  const std::vector<std::string>& opened() const { return opened_; }
+  const std::vector<std::string>& refused() const { return refused_; }
+
+ private:
+  bool Allowed(const char* file) const {
+    if (file == nullptr) return false;
+    if (roots_.empty() || InsideOneOf(Resolved(file), roots_)) return true;
+    if (std::find(refused_.begin(), refused_.end(), file) == refused_.end())
+      refused_.emplace_back(file);
+    return false;
+  }
+
+  std::filesystem::path mesh_;
+  std::vector<std::string> roots_;
+  std::vector<std::string> opened_;
+  mutable std::vector<std::string> refused_;
+};
+
+std::string FolderList(const std::vector<std::string>& roots) {
+  std::string list;
+  for (const std::string& r : roots) list += (list.empty() ? "" : ", ") + r;
+  return list;
+}
 
 // The importer that read the file, as assimp names it ("Collada Importer", "glTF2 Importer").
 std::string ImporterName(const Assimp::Importer& importer, const aiScene& scene) {
@@ -238,8 +301,15 @@ RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options
   if (options.up_axis != UpAxis::kAuto) {
     importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
   }
+  auto* io = new ConfinedIOSystem(path, options.allowed_roots);
+  importer.SetIOHandler(io);  // the importer owns it from here
   const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType;
   const aiScene* scene = importer.ReadFile(path, flags);
+  if (!io->refused().empty()) {
+    throw MeshLoadError(path + ": refers to '" + io->refused().front() +
+                        "', outside the folders it may read from (" +
+                        FolderList(options.allowed_roots) + ")");
+  }
   if (scene == nullptr) {
     const std::string error = importer.GetErrorString();
     if (error.find("bad_alloc") != std::string::npos) {
@@ -301,6 +371,7 @@ RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options
   }
   if (soup.faces.empty()) throw MeshLoadError(path + ": the file contains no triangles (no faces)");
   soup.stats.input_faces = static_cast<int>(soup.faces.size());
+  soup.referenced_files = io->opened();
   return soup;
 }
 
@@ -365,6 +436,11 @@ void WriteValue(int fd, const T& value) {
     WriteValue(fd, static_cast<uint64_t>(soup.faces.size()));
     WriteAll(fd, soup.faces.data(), soup.faces.size() * sizeof(Face));
     WriteValue(fd, soup.stats);
+    WriteValue(fd, static_cast<uint64_t>(soup.referenced_files.size()));
+    for (const std::string& file : soup.referenced_files) {
+      WriteValue(fd, static_cast<uint64_t>(file.size()));
+      WriteAll(fd, file.data(), file.size());
+    }
   }
   ::close(fd);
   ::_exit(0);
@@ -481,6 +557,11 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
     soup.faces.resize(in.Count(sizeof(Face)));
     in.Copy(soup.faces.data(), soup.faces.size() * sizeof(Face));
     soup.stats = in.Value<MeshReadStats>();
+    soup.referenced_files.resize(in.Count(sizeof(uint64_t)));
+    for (std::string& file : soup.referenced_files) {
+      file.resize(in.Count(1));
+      in.Copy(file.data(), file.size());
+    }
     return soup;
   } catch (const std::runtime_error& e) {
     if (dynamic_cast<const MeshLoadError*>(&e)) throw;
@@ -494,6 +575,10 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
 MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("mesh load options: " + why);
+  if (!options.allowed_roots.empty() && !InsideOneOf(Resolved(path), options.allowed_roots)) {
+    throw MeshLoadError(path + ": outside the folders meshes may be read from (" +
+                        FolderList(options.allowed_roots) + ")");
+  }
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     throw MeshLoadError(path + ": no such file");
@@ -504,6 +589,7 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
       options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options);
   MeshReadResult result;
   result.stats = raw.stats;
+  result.referenced_files = std::move(raw.referenced_files);
   Box box;
   for (const Face& f : raw.faces) {
     for (int v : f) box.Extend(raw.points[static_cast<size_t>(v)]);

@@ -24,6 +24,16 @@ bool IsWorldFile(const std::string& path) {
   throw std::invalid_argument(path + ": " + what);
 }
 
+YAML::Node ReadWorldYaml(const std::string& path) {
+  try {
+    return YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    Fail(path, "cannot read the world file");
+  } catch (const YAML::Exception& e) {
+    Fail(path, std::string("not valid YAML: ") + e.what());
+  }
+}
+
 void CheckKeys(const std::string& path, const YAML::Node& node, const std::string& where,
                const std::set<std::string>& allowed) {
   if (!node.IsMap()) Fail(path, where + " must be a mapping");
@@ -71,6 +81,13 @@ T ReadScalar(const std::string& path, const YAML::Node& node, const std::string&
   }
 }
 
+// The mesh a world file names, relative to the world file's folder.
+std::string MeshPathOf(const std::string& path, const YAML::Node& root) {
+  std::filesystem::path mesh = ReadScalar<std::string>(path, root["mesh"], "mesh");
+  if (mesh.is_relative()) mesh = std::filesystem::path(path).parent_path() / mesh;
+  return mesh.string();
+}
+
 }  // namespace
 
 bool WorldOptions::IsValid(std::string* why) const {
@@ -110,14 +127,7 @@ World MakeWorld(std::string name, TriangleMesh mesh, MeshReport report,
 }
 
 World LoadWorldFile(const std::string& path, const WorldOptions& options) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    Fail(path, "cannot read the world file");
-  } catch (const YAML::Exception& e) {
-    Fail(path, std::string("not valid YAML: ") + e.what());
-  }
+  YAML::Node root = ReadWorldYaml(path);
   CheckKeys(path, root, "the world file",
             {"mesh", "units", "up_axis", "ground_z", "workspace", "workspace_margin", "obstacles",
              "repair", "name"});
@@ -158,9 +168,7 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
   std::string why;
   if (!o.IsValid(&why)) Fail(path, why);
 
-  std::filesystem::path mesh_path = ReadScalar<std::string>(path, root["mesh"], "mesh");
-  if (mesh_path.is_relative()) mesh_path = std::filesystem::path(path).parent_path() / mesh_path;
-  RepairedMesh repaired = LoadMesh(mesh_path.string(), o.load, o.repair);
+  RepairedMesh repaired = LoadMesh(MeshPathOf(path, root), o.load, o.repair);
 
   std::vector<Ellipsoid> obstacles;
   if (const YAML::Node list = root["obstacles"]) {
@@ -206,6 +214,43 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
       root["name"] ? ReadScalar<std::string>(path, root["name"], "name") : path;
   return MakeWorld(name, std::move(repaired.mesh), std::move(repaired.report), std::move(obstacles),
                    ground_z, workspace, o.workspace_margin);
+}
+
+std::vector<BundledFile> MeshReferencedFiles(const std::string& mesh_path,
+                                             const MeshLoadOptions& options) {
+  const std::string ext = internal::Extension(mesh_path);
+  if (ext == ".stl" || ext == ".ply" || ext == ".off") return {};
+  const std::filesystem::path folder =
+      std::filesystem::weakly_canonical(std::filesystem::absolute(mesh_path)).parent_path();
+  std::vector<BundledFile> files;
+  for (const std::string& file : ReadMeshFile(mesh_path, options).referenced_files) {
+    const std::filesystem::path name = std::filesystem::path(file).lexically_relative(folder);
+    if (name.empty() || *name.begin() == "..") {
+      throw MeshLoadError(mesh_path + ": refers to '" + file +
+                          "', outside the mesh's folder: a mesh sent elsewhere may refer only "
+                          "to files in its folder or below");
+    }
+    files.push_back({name.string(), file});
+  }
+  return files;
+}
+
+WorldFileBundle BundleWorldFile(const std::string& path) {
+  YAML::Node root = ReadWorldYaml(path);
+  if (!root.IsMap() || !root["mesh"]) Fail(path, "missing key 'mesh' (the mesh file to inspect)");
+  const std::string mesh = MeshPathOf(path, root);
+  const std::string name = std::filesystem::path(mesh).filename().string();
+  WorldFileBundle bundle;
+  bundle.files.push_back({name, mesh});
+  for (BundledFile& f : MeshReferencedFiles(mesh)) {
+    if (f.name == name) Fail(path, "the mesh refers to a file with its own name '" + name + "'");
+    bundle.files.push_back(std::move(f));
+  }
+  root["mesh"] = name;
+  YAML::Emitter out;
+  out << root;
+  bundle.world_yaml = out.c_str();
+  return bundle;
 }
 
 World LoadWorld(const std::string& scene_or_file, const WorldOptions& options) {

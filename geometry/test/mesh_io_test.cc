@@ -9,6 +9,8 @@
 #include <sstream>
 #include <vector>
 
+#include <unistd.h>
+
 #include "insp/geometry/mesh_repair.h"
 #include "insp/geometry/scenes.h"
 
@@ -138,7 +140,8 @@ std::string FbxBox(int up_axis, int up_sign, const BoxFile& box) {
 }
 
 // A minimal glTF 2.0 file: the box as one mesh, its buffer embedded as a base64 data URI.
-std::string GltfBox(const BoxFile& box) {
+// The box's buffer of a glTF file: eight float corners, then 36 uint16 indices.
+std::string GltfBuffer(const BoxFile& box) {
   std::string bytes;
   for (const Vec3& c : box.corners) {
     for (int k = 0; k < 3; ++k) {
@@ -152,6 +155,13 @@ std::string GltfBox(const BoxFile& box) {
       bytes.append(reinterpret_cast<const char*>(&v), sizeof(v));
     }
   }
+  return bytes;
+}
+
+// A glTF 2.0 file of the box; its buffer embedded (a data URI) or, with `buffer_uri`, in the
+// file that names (written by the caller).
+std::string GltfBox(const BoxFile& box, const std::string& buffer_uri = "") {
+  const std::string bytes = GltfBuffer(box);
   const char* kDigits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string base64;
   for (size_t i = 0; i < bytes.size(); i += 3) {
@@ -170,7 +180,9 @@ std::string GltfBox(const BoxFile& box) {
     << R"("nodes": [{"mesh": 0}],)"
     << R"("meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],)"
     << R"("buffers": [{"byteLength": )" << bytes.size()
-    << R"(, "uri": "data:application/octet-stream;base64,)" << base64 << R"("}],)"
+    << R"(, "uri": ")"
+    << (buffer_uri.empty() ? "data:application/octet-stream;base64," + base64 : buffer_uri)
+    << R"("}],)"
     << R"("bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 96},)"
     << R"({"buffer": 0, "byteOffset": 96, "byteLength": 72}],)"
     << R"("accessors": [{"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3", )"
@@ -327,6 +339,76 @@ TEST(MeshIo, AutoStandsGltfOnItsYAxis) {
     ++compared;
   }
   EXPECT_EQ(compared, 2);
+}
+
+// A mesh may name other files (a glTF's buffers, an OBJ's materials); with allowed roots the
+// importer opens none outside them. The files outside here are valid (the box's own buffer), so
+// a load that succeeded would mean the importer read them.
+TEST(MeshIo, AMeshReadsOnlyInsideItsAllowedFolders) {
+  const fs::path top = fs::path(::testing::TempDir()) / ("confined_" + std::to_string(::getpid()));
+  const fs::path site = top / "site";
+  fs::remove_all(top);
+  fs::create_directories(site);
+  const BoxFile box = MakeBox(Vec3::Zero(), Vec3(1, 3, 1));
+  WriteText((top / "secret.bin").string(), GltfBuffer(box));
+  WriteText((site / "box.bin").string(), GltfBuffer(box));
+  WriteText((top / "secret.mtl").string(), "newmtl steel\nKd 1 1 1\n");
+  fs::create_symlink(top / "secret.bin", site / "link.bin");
+  const auto gltf = [&](const std::string& name, const std::string& uri) {
+    const std::string path = (site / name).string();
+    WriteText(path, GltfBox(box, uri));
+    return path;
+  };
+  const std::string up = gltf("up.gltf", "../secret.bin");
+  const std::string linked = gltf("linked.gltf", "link.bin");
+  const std::string inside = gltf("inside.gltf", "box.bin");
+  const std::string obj = (site / "box.obj").string();
+  WriteText(obj, "mtllib ../secret.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl steel\nf 1 2 3\n");
+
+  MeshLoadOptions open;
+  MeshLoadOptions confined;
+  confined.allowed_roots = {site.string()};
+  // Unconfined, the buffer outside is read, and named among the files the mesh needed.
+  const MeshReadResult read = ReadMeshFile(up, open);
+  EXPECT_EQ(read.stats.input_faces, 12);
+  ASSERT_EQ(read.referenced_files.size(), 1u);
+  EXPECT_EQ(read.referenced_files[0], fs::canonical(top / "secret.bin").string());
+
+  for (const bool isolate : {true, false}) {
+    confined.isolate_importer = isolate;
+    for (const auto& [path, named] : std::vector<std::pair<std::string, std::string>>{
+             {up, "secret.bin"}, {linked, "link.bin"}, {obj, "secret.mtl"}}) {
+      try {
+        ReadMeshFile(path, confined);
+        ADD_FAILURE() << path << " was read confined (isolate " << isolate << ")";
+      } catch (const MeshLoadError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("refers to '"), std::string::npos) << what;
+        EXPECT_NE(what.find(named), std::string::npos) << what;
+        EXPECT_NE(what.find("outside the folders it may read from (" + site.string() + ")"),
+                  std::string::npos)
+            << what;
+      }
+    }
+    // A buffer inside is read, and named.
+    const MeshReadResult in = ReadMeshFile(inside, confined);
+    EXPECT_EQ(in.stats.input_faces, 12);
+    ASSERT_EQ(in.referenced_files.size(), 1u);
+    EXPECT_EQ(in.referenced_files[0], fs::canonical(site / "box.bin").string());
+  }
+  // The mesh itself outside the roots: refused before it is opened, existing or not.
+  MeshLoadOptions elsewhere;
+  elsewhere.allowed_roots = {(top / "other").string()};
+  for (const std::string& path : {inside, (site / "missing.stl").string()}) {
+    try {
+      ReadMeshFile(path, elsewhere);
+      ADD_FAILURE() << path;
+    } catch (const MeshLoadError& e) {
+      EXPECT_EQ(std::string(e.what()), path + ": outside the folders meshes may be read from (" +
+                                           (top / "other").string() + ")");
+    }
+  }
+  fs::remove_all(top);
 }
 
 TEST(MeshIo, ParsersNameBadText) {

@@ -65,6 +65,60 @@ obstacles:
   EXPECT_TRUE(w.workspace.max.isApprox(Vec3(6.5, 6.5, 9.0)));
 }
 
+// A world file bundled for sending, unpacked elsewhere, is the same world: the bundle holds the
+// mesh (from a sub-folder, renamed in the YAML) and the file the mesh refers to.
+TEST_F(WorldFile, ABundleUnpackedElsewhereIsTheSameWorld) {
+  fs::create_directories(dir_ / "cad");
+  // A unit square of two triangles in OBJ, in centimetres, with its material library.
+  Write("cad/panel.obj", "mtllib panel.mtl\nv 0 0 0\nv 100 0 0\nv 100 100 0\nv 0 100 0\n"
+                         "usemtl grey\nf 1 2 3\nf 1 3 4\n");
+  Write("cad/panel.mtl", "newmtl grey\nKd 0.5 0.5 0.5\n");
+  const std::string yaml = Write("panel.yaml", R"(
+mesh: cad/panel.obj
+units: cm
+workspace: {min: [-3, -3, 0], max: [4, 4, 3]}
+ground_z: 0
+obstacles:
+  - {name: cone, centre: [2, 2, 1], radii: [0.2, 0.2, 0.5]}
+)");
+  const WorldFileBundle bundle = BundleWorldFile(yaml);
+  ASSERT_EQ(bundle.files.size(), 2u);
+  EXPECT_EQ(bundle.files[0].name, "panel.obj");
+  EXPECT_EQ(bundle.files[0].path, (dir_ / "cad/panel.obj").string());
+  EXPECT_EQ(bundle.files[1].name, "panel.mtl");
+  EXPECT_EQ(bundle.files[1].path, fs::canonical(dir_ / "cad/panel.mtl").string());
+
+  const fs::path there = dir_ / "unpacked";
+  fs::create_directories(there);
+  std::ofstream(there / "world.yaml") << bundle.world_yaml;
+  for (const BundledFile& f : bundle.files) fs::copy_file(f.path, there / f.name);
+  WorldOptions confined;
+  confined.load.allowed_roots = {there.string()};
+  const World a = LoadWorld(yaml);
+  const World b = LoadWorld((there / "world.yaml").string(), confined);
+  // by hand: two triangles of a 1 m square (100 cm).
+  EXPECT_EQ(b.mesh->num_triangles(), 2);
+  EXPECT_NEAR(b.mesh->surface_area(), 1.0, 1e-12);
+  EXPECT_EQ(b.mesh->vertices(), a.mesh->vertices());
+  EXPECT_TRUE(b.workspace.min.isApprox(Vec3(-3, -3, 0)));
+  EXPECT_TRUE(b.workspace.max.isApprox(Vec3(4, 4, 3)));
+  ASSERT_EQ(b.obstacles.size(), 1u);
+  EXPECT_EQ(b.obstacles[0].name, "cone");
+  EXPECT_TRUE(b.obstacles[0].centre.isApprox(Vec3(2, 2, 1)));
+
+  // A mesh that refers to a file above its folder cannot be bundled by a relative name.
+  Write("cad/up.obj", "mtllib ../shared.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  Write("shared.mtl", "newmtl grey\n");
+  Write("up.yaml", "mesh: cad/up.obj\n");
+  try {
+    BundleWorldFile((dir_ / "up.yaml").string());
+    ADD_FAILURE() << "bundled a mesh referring to ../shared.mtl";
+  } catch (const MeshLoadError& e) {
+    EXPECT_NE(std::string(e.what()).find("outside the mesh's folder"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(WorldFile, ExplicitWorkspaceAndGround) {
   const World w = LoadWorld(Write("ws.yaml", R"(
 mesh: cube_mm.stl

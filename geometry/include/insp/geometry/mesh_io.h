@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "insp/geometry/mesh.h"
 
@@ -31,6 +32,11 @@ struct MeshLoadOptions {
   /// Address-space limit of the importer process (MB): a header claiming billions of
   /// vertices fails fast instead of exhausting memory.
   int64_t import_memory_limit_mb = 4096;
+  /// When not empty, the only folders the importer may read from: the mesh file and every
+  /// file it refers to (a glTF's buffers, an OBJ's materials, ...) must resolve, symlinks and
+  /// `..` followed, inside one of them. A mesh that refers to a file outside is refused naming
+  /// it, before that file is opened (a server reading uploaded meshes sets this).
+  std::vector<std::string> allowed_roots;
 
   bool IsValid(std::string* why) const;
 };
@@ -60,6 +66,9 @@ struct MeshReadStats {
 struct MeshReadResult {
   TriangleMesh soup;
   MeshReadStats stats;
+  /// The other files the importer read (resolved paths, in the order it opened them): what a
+  /// mesh needs besides itself, e.g. to send it to a server.
+  std::vector<std::string> referenced_files;
 };
 
 /// Reads `path`; throws MeshLoadError for unusable input, std::invalid_argument for bad options.

@@ -10,6 +10,7 @@
 #include "insp/geometry/ellipsoid.h"
 #include "insp/geometry/mesh.h"
 #include "insp/geometry/mesh_index.h"
+#include "insp/geometry/mesh_io.h"
 #include "insp/geometry/mesh_repair.h"
 
 namespace insp::geometry {
@@ -55,5 +56,26 @@ World LoadWorld(const std::string& scene_or_file, const WorldOptions& options = 
 ///   repair: {fill_holes: true, max_hole_edges: 200, stitch_borders: true}
 /// Unknown keys are errors (a typo should not silently change a mission).
 World LoadWorldFile(const std::string& path, const WorldOptions& options = {});
+
+/// A file sent along with a mesh or a world file: the relative name it is referred to by, and
+/// where it is on this machine.
+struct BundledFile {
+  std::string name;
+  std::string path;
+};
+
+/// The files a mesh refers to (a glTF's buffers, an OBJ's materials), named relative to the
+/// mesh's folder; none for formats that cannot refer to any (STL, PLY, OFF). MeshLoadError for
+/// a file outside the mesh's folder (it has no relative name to be sent by).
+std::vector<BundledFile> MeshReferencedFiles(const std::string& mesh_path,
+                                             const MeshLoadOptions& options = {});
+
+/// A world file made self-contained, to be sent to a server: its YAML with `mesh:` renamed to
+/// the mesh's file name, and the files — the mesh and those it refers to — by those names.
+struct WorldFileBundle {
+  std::string world_yaml;
+  std::vector<BundledFile> files;
+};
+WorldFileBundle BundleWorldFile(const std::string& path);
 
 }  // namespace insp::geometry
