@@ -1,0 +1,130 @@
+// Planner/*: plans as resources (each of a world, seen by whoever may see its world) and the
+// default plan of a world.
+#include <algorithm>
+#include <thread>
+
+#include "handlers_internal.h"
+#include "insp/planner/export.h"
+#include "insp/planner/planner.h"
+#include "insp/v1/planner.pb.h"
+#include "insp/wire/planner_convert.h"
+#include "service_state.h"
+
+namespace insp::service {
+
+std::shared_ptr<const planner::Plan> ServiceState::PlanFor(
+    const std::shared_ptr<const LoadedWorld>& w, uint64_t plan_id) {
+  if (plan_id != 0) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = plans_.find(plan_id);
+    if (it == plans_.end())
+      throw RpcError(v1::NOT_FOUND, "plan " + std::to_string(plan_id) + " not found");
+    if (it->second.first != w->id)
+      throw RpcError(v1::FAILED_PRECONDITION,
+                     "plan " + std::to_string(plan_id) + " is for another world");
+    return it->second.second;
+  }
+  std::lock_guard<std::mutex> plan_lock(plan_mutex_);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = worlds_.find(w->id);
+    if (it != worlds_.end() && it->second->plan) return it->second->plan;
+  }
+  auto plan = std::make_shared<const planner::Plan>(
+      planner::PlanInspection(*w->world, planner::PlannerOptions{}));
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = worlds_.find(w->id);
+  if (it != worlds_.end()) {  // keep it with the world for the next sessions
+    auto updated = std::make_shared<LoadedWorld>(*it->second);
+    updated->plan = plan;
+    it->second = updated;
+  }
+  return plan;
+}
+
+uint64_t ServiceState::WorldOfPlan(const std::string& client, uint64_t plan_id) {
+  uint64_t world_id = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = plans_.find(plan_id);
+    if (it != plans_.end()) world_id = it->second.first;
+  }
+  const std::string missing = "plan " + std::to_string(plan_id) + " not found";
+  if (world_id == 0) throw RpcError(v1::NOT_FOUND, missing);
+  try {
+    WorldFor(client, world_id);  // another client's private plan is not found either
+  } catch (const RpcError&) {
+    throw RpcError(v1::NOT_FOUND, missing);
+  }
+  return world_id;
+}
+
+void ServiceState::RegisterPlannerService(Dispatcher* d) {
+  d->Register<v1::PlanRequest, v1::PlanReply>(
+      "/insp.v1.Planner/Plan", [this](const auto& req, auto* reply, CallContext& c) {
+        const auto w = WorldFor(c.client, req.world_id());
+        planner::PlannerOptions o;
+        Guard([&] {
+          v1::PlannerOptions given = req.options();
+          if (req.cell_m() != 0.0 && !given.has_cell_m()) given.set_cell_m(req.cell_m());
+          if (req.time_budget_s() != 0.0 && !given.has_time_budget_s())
+            given.set_time_budget_s(req.time_budget_s());
+          o = wire::FromProto(given);
+        });
+        const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+        if (o.threads > cores)
+          throw RpcError(v1::INVALID_ARGUMENT, "threads (" + std::to_string(o.threads) +
+                                                   ") must be at most the server's " +
+                                                   std::to_string(cores) + " cores (0: all)");
+        std::shared_ptr<const planner::Plan> plan;
+        Guard([&] {
+          plan = std::make_shared<const planner::Plan>(planner::PlanInspection(*w->world, o));
+        });
+        uint64_t id;
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          id = next_plan_id_++;
+          plans_[id] = {w->id, plan};
+        }
+        reply->set_plan_id(id);
+        reply->set_viewpoints(static_cast<int>(plan->viewpoints.size()));
+        reply->set_tour_length_m(plan->tour_length_m);
+        reply->set_coverage_mesh_pct(plan->coverage_mesh_pct);
+        reply->set_observable_triangles(static_cast<int>(plan->m_gp.size()));
+        reply->set_unobservable_triangles(static_cast<int>(plan->unobservable.size()));
+        reply->set_planning_time_s(plan->planning_time_s);
+        reply->set_plan_json(planner::PlanToJson(*plan));
+      });
+  d->Register<v1::ExportRequest, v1::ExportReply>(
+      "/insp.v1.Planner/Export", [this](const auto& req, auto* reply, CallContext& c) {
+        WorldOfPlan(c.client, req.plan_id());  // NOT_FOUND unless this client may see it
+        std::shared_ptr<const planner::Plan> plan;
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          const auto it = plans_.find(req.plan_id());
+          if (it == plans_.end())
+            throw RpcError(v1::NOT_FOUND, "plan " + std::to_string(req.plan_id()) + " not found");
+          plan = it->second.second;
+        }
+        planner::GeoHome home;
+        if (req.home_latitude_deg() != 0.0 || req.home_longitude_deg() != 0.0) {
+          home.latitude_deg = req.home_latitude_deg();
+          home.longitude_deg = req.home_longitude_deg();
+          home.altitude_m = req.home_altitude_m();
+        }
+        Guard([&] {
+          if (req.format() == "qgc") {
+            reply->set_text(planner::ExportQgcPlan(*plan, home));
+          } else if (req.format() == "wpl") {
+            reply->set_text(planner::ExportWpl(*plan, home));
+          } else if (req.format() == "csv") {
+            reply->set_text(planner::ExportCsv(*plan, home));
+          } else {
+            throw RpcError(v1::INVALID_ARGUMENT,
+                           "format '" + req.format() + "': use qgc, wpl or csv");
+          }
+        });
+      });
+}
+
+}  // namespace insp::service
