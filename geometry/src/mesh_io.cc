@@ -306,7 +306,7 @@ RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options
   const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType;
   const aiScene* scene = importer.ReadFile(path, flags);
   if (!io->refused().empty()) {
-    throw MeshLoadError(path + ": refers to '" + io->refused().front() +
+    throw MeshAccessError(path + ": refers to '" + io->refused().front() +
                         "', outside the folders it may read from (" +
                         FolderList(options.allowed_roots) + ")");
   }
@@ -422,6 +422,9 @@ void WriteValue(int fd, const T& value) {
     message = path + ": reading needs more than the importer's memory limit (" +
               std::to_string(options.import_memory_limit_mb) +
               " MB): the file is malformed or too large";
+  } catch (const MeshAccessError& e) {
+    status = 2;
+    message = e.what();
   } catch (const std::exception& e) {
     status = 1;
     message = e.what();
@@ -546,9 +549,10 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
   }
   try {
     Reader in(bytes);
-    if (in.Value<uint8_t>() != 0) {
+    if (const uint8_t status = in.Value<uint8_t>(); status != 0) {
       std::string message(in.Count(1), '\0');
       in.Copy(message.data(), message.size());
+      if (status == 2) throw MeshAccessError(message);
       throw MeshLoadError(message);
     }
     RawSoup soup;
@@ -576,7 +580,7 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("mesh load options: " + why);
   if (!options.allowed_roots.empty() && !InsideOneOf(Resolved(path), options.allowed_roots)) {
-    throw MeshLoadError(path + ": outside the folders meshes may be read from (" +
+    throw MeshAccessError(path + ": outside the folders meshes may be read from (" +
                         FolderList(options.allowed_roots) + ")");
   }
   std::error_code ec;

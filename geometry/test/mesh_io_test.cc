@@ -381,7 +381,7 @@ TEST(MeshIo, AMeshReadsOnlyInsideItsAllowedFolders) {
       try {
         ReadMeshFile(path, confined);
         ADD_FAILURE() << path << " was read confined (isolate " << isolate << ")";
-      } catch (const MeshLoadError& e) {
+      } catch (const MeshAccessError& e) {
         const std::string what = e.what();
         EXPECT_NE(what.find("refers to '"), std::string::npos) << what;
         EXPECT_NE(what.find(named), std::string::npos) << what;
@@ -403,7 +403,7 @@ TEST(MeshIo, AMeshReadsOnlyInsideItsAllowedFolders) {
     try {
       ReadMeshFile(path, elsewhere);
       ADD_FAILURE() << path;
-    } catch (const MeshLoadError& e) {
+    } catch (const MeshAccessError& e) {
       EXPECT_EQ(std::string(e.what()), path + ": outside the folders meshes may be read from (" +
                                            (top / "other").string() + ")");
     }

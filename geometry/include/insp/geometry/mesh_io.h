@@ -54,6 +54,12 @@ class MeshLoadError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A mesh outside MeshLoadOptions::allowed_roots, or one that refers to a file outside them.
+class MeshAccessError : public MeshLoadError {
+ public:
+  using MeshLoadError::MeshLoadError;
+};
+
 /// Counts of what reading did before any repair.
 struct MeshReadStats {
   int sub_meshes = 0;
