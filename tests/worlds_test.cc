@@ -4,9 +4,11 @@
 // another client cannot see, plan or delete it — NOT_FOUND, its existence not revealed —
 // unless it was created shared; deleted or evicted worlds are NOT_FOUND naming them;
 // max_worlds evicts the least recently used world no running mission flies on, and refuses
-// with RESOURCE_EXHAUSTED naming the setting when every world is flown.
+// with RESOURCE_EXHAUSTED naming the setting when every world is flown. Plans are read again
+// (Planner/Get, Planner/List) by whoever may see their world, and go with it.
 #include <gtest/gtest.h>
 
+#include <google/protobuf/util/message_differencer.h>
 #include <cmath>
 #include <filesystem>
 #include <future>
@@ -191,6 +193,131 @@ TEST(Worlds, AnotherClientsPrivateWorldIsNotFoundAndASharedOneIsUsable) {
   get.set_world_id(ours);
   EXPECT_EQ(CodeOf([&] { alice.Call("/insp.v1.World/Get", get, &info); }, &message), v1::NOT_FOUND);
   EXPECT_NE(message.find("world " + std::to_string(ours)), std::string::npos) << message;
+}
+
+v1::PlanReply Plan(RpcClient& rpc, uint64_t world) {
+  v1::PlanRequest r;
+  r.set_world_id(world);
+  v1::PlanReply reply;
+  rpc.Call("/insp.v1.Planner/Plan", r, &reply, 120.0);
+  return reply;
+}
+
+v1::PlanReply Get(RpcClient& rpc, uint64_t plan_id) {
+  v1::GetPlanRequest r;
+  r.set_plan_id(plan_id);
+  v1::PlanReply reply;
+  rpc.Call("/insp.v1.Planner/Get", r, &reply);
+  return reply;
+}
+
+v1::ListPlansReply List(RpcClient& rpc, uint64_t world_id = 0) {
+  v1::ListPlansRequest r;
+  r.set_world_id(world_id);
+  v1::ListPlansReply reply;
+  rpc.Call("/insp.v1.Planner/List", r, &reply);
+  return reply;
+}
+
+// Where `plan_id` is in a list of plans, -1 if absent.
+int IndexOf(const v1::ListPlansReply& list, uint64_t plan_id) {
+  for (int i = 0; i < list.plans_size(); ++i)
+    if (list.plans(i).plan_id() == plan_id) return i;
+  return -1;
+}
+
+// Equal field by field, else the fields that differ.
+::testing::AssertionResult SameReply(const v1::PlanReply& a, const v1::PlanReply& b) {
+  google::protobuf::util::MessageDifferencer differ;
+  std::string differences;
+  differ.ReportDifferencesToString(&differences);
+  if (differ.Compare(a, b)) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << differences;
+}
+
+TEST(Worlds, APlanIsGotAndListedAgainByWhoeverMaySeeItsWorldOnly) {
+  RpcClient alice = Client("alice"), bob = Client("bob");
+  const uint64_t hers = Create(alice, "cube"), his = Create(bob, "cube");
+  const uint64_t ours = Create(alice, "cube", /*shared=*/true);
+  const v1::PlanReply planned = Plan(alice, hers);
+  const v1::PlanReply second = Plan(alice, hers);
+  const v1::PlanReply shared = Plan(alice, ours);
+  const v1::PlanReply bobs = Plan(bob, his);
+  EXPECT_EQ(planned.world_id(), hers);
+  EXPECT_EQ(bobs.world_id(), his);
+  ASSERT_FALSE(planned.plan_json().empty());
+  // Get gives the reply Plan gave, every field (plan_json and world_id included).
+  EXPECT_TRUE(SameReply(Get(alice, planned.plan_id()), planned));
+  EXPECT_TRUE(SameReply(Get(bob, shared.plan_id()), shared));  // a shared world's: any client's
+  // Alice's list: her plans, oldest first, as Plan gave them but for plan_json; not Bob's.
+  const v1::ListPlansReply list = List(alice);
+  for (int i = 1; i < list.plans_size(); ++i)
+    EXPECT_LT(list.plans(i - 1).plan_id(), list.plans(i).plan_id());
+  int compared = 0;
+  for (const v1::PlanReply& reply : {planned, second, shared}) {
+    const int at = IndexOf(list, reply.plan_id());
+    ASSERT_GE(at, 0) << "plan " << reply.plan_id();
+    EXPECT_TRUE(list.plans(at).plan_json().empty());
+    v1::PlanReply without_json = reply;
+    without_json.clear_plan_json();
+    EXPECT_TRUE(SameReply(list.plans(at), without_json));
+    ++compared;
+  }
+  EXPECT_EQ(compared, 3);
+  EXPECT_LT(IndexOf(list, planned.plan_id()), IndexOf(list, second.plan_id()));
+  EXPECT_EQ(IndexOf(list, bobs.plan_id()), -1);
+  // One world's: only its plans.
+  const v1::ListPlansReply of_hers = List(alice, hers);
+  for (const v1::PlanReply& p : of_hers.plans()) EXPECT_EQ(p.world_id(), hers);
+  EXPECT_GE(IndexOf(of_hers, planned.plan_id()), 0);
+  EXPECT_GE(IndexOf(of_hers, second.plan_id()), 0);
+  EXPECT_EQ(IndexOf(of_hers, shared.plan_id()), -1);
+  // Bob: Alice's private plan is not found, in the words of a plan that does not exist (its
+  // existence is not revealed), and neither it nor her world is in his lists.
+  std::string message, unknown;
+  EXPECT_EQ(CodeOf([&] { Get(bob, planned.plan_id()); }, &message), v1::NOT_FOUND);
+  EXPECT_NE(message.find("plan " + std::to_string(planned.plan_id())), std::string::npos)
+      << message;
+  EXPECT_EQ(CodeOf([&] { Get(bob, 999999); }, &unknown), v1::NOT_FOUND);
+  EXPECT_EQ(message.substr(message.find("not found")), unknown.substr(unknown.find("not found")));
+  const v1::ListPlansReply bobs_list = List(bob);
+  EXPECT_EQ(IndexOf(bobs_list, planned.plan_id()), -1);
+  EXPECT_GE(IndexOf(bobs_list, bobs.plan_id()), 0);
+  EXPECT_GE(IndexOf(bobs_list, shared.plan_id()), 0);
+  EXPECT_EQ(CodeOf([&] { List(bob, hers); }, &message), v1::NOT_FOUND);
+  EXPECT_NE(message.find("world " + std::to_string(hers)), std::string::npos) << message;
+}
+
+TEST(Worlds, ADeletedWorldsPlansAreNotFoundAndNotListed) {
+  RpcClient alice = Client("alice");
+  v1::CreateWorldRequest create;  // a world of its own (no other test has its key)
+  create.mutable_scene()->set_scene("cube");
+  create.mutable_scene()->set_obstacles_known(true);
+  v1::WorldInfo info;
+  alice.Call("/insp.v1.World/Create", create, &info, 120.0);
+  const uint64_t world = info.world_id();
+  const uint64_t kept = Plan(alice, Create(alice, "cube")).plan_id();  // of another world
+  const std::vector<uint64_t> gone = {Plan(alice, world).plan_id(), Plan(alice, world).plan_id()};
+  for (uint64_t id : gone) EXPECT_GE(IndexOf(List(alice), id), 0);
+  v1::DeleteWorldRequest del;
+  del.set_world_id(world);
+  v1::DeleteWorldReply deleted;
+  alice.Call("/insp.v1.World/Delete", del, &deleted);
+  const v1::ListPlansReply list = List(alice);
+  int compared = 0;
+  for (uint64_t id : gone) {
+    std::string message;
+    EXPECT_EQ(CodeOf([&] { Get(alice, id); }, &message), v1::NOT_FOUND);
+    EXPECT_NE(message.find("plan " + std::to_string(id)), std::string::npos) << message;
+    EXPECT_EQ(IndexOf(list, id), -1);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2);
+  EXPECT_GE(IndexOf(list, kept), 0);  // the other world's plan stays
+  for (const v1::PlanReply& p : list.plans()) EXPECT_NE(p.world_id(), world);
+  std::string message;
+  EXPECT_EQ(CodeOf([&] { List(alice, world); }, &message), v1::NOT_FOUND);
+  EXPECT_NE(message.find("world " + std::to_string(world)), std::string::npos) << message;
 }
 
 TEST(Worlds, MaxWorldsEvictsTheLeastRecentlyUsedUnflownWorldAndRefusesWhenAllAreFlown) {

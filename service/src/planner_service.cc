@@ -2,6 +2,7 @@
 // default plan of a world.
 #include <algorithm>
 #include <thread>
+#include <utility>
 
 #include "handlers_internal.h"
 #include "insp/planner/export.h"
@@ -11,6 +12,24 @@
 #include "service_state.h"
 
 namespace insp::service {
+namespace {
+
+// What Plan, Get and List answer of a plan: its numbers, its world and, `with_json`, the whole
+// plan.
+void Describe(uint64_t plan_id, uint64_t world_id, const planner::Plan& plan, bool with_json,
+              v1::PlanReply* reply) {
+  reply->set_plan_id(plan_id);
+  reply->set_world_id(world_id);
+  reply->set_viewpoints(static_cast<int>(plan.viewpoints.size()));
+  reply->set_tour_length_m(plan.tour_length_m);
+  reply->set_coverage_mesh_pct(plan.coverage_mesh_pct);
+  reply->set_observable_triangles(static_cast<int>(plan.m_gp.size()));
+  reply->set_unobservable_triangles(static_cast<int>(plan.unobservable.size()));
+  reply->set_planning_time_s(plan.planning_time_s);
+  if (with_json) reply->set_plan_json(planner::PlanToJson(plan));
+}
+
+}  // namespace
 
 std::shared_ptr<const planner::Plan> ServiceState::PlanFor(
     const std::shared_ptr<const LoadedWorld>& w, uint64_t plan_id) {
@@ -59,6 +78,16 @@ uint64_t ServiceState::WorldOfPlan(const std::string& client, uint64_t plan_id) 
   return world_id;
 }
 
+std::pair<uint64_t, std::shared_ptr<const planner::Plan>> ServiceState::VisiblePlan(
+    const std::string& client, uint64_t plan_id) {
+  WorldOfPlan(client, plan_id);  // NOT_FOUND unless this client may see it
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = plans_.find(plan_id);
+  if (it == plans_.end())  // forgotten since (its world deleted or evicted)
+    throw RpcError(v1::NOT_FOUND, "plan " + std::to_string(plan_id) + " not found");
+  return it->second;
+}
+
 void ServiceState::RegisterPlannerService(Dispatcher* d) {
   d->Register<v1::PlanRequest, v1::PlanReply>(
       "/insp.v1.Planner/Plan", [this](const auto& req, auto* reply, CallContext& c) {
@@ -86,26 +115,30 @@ void ServiceState::RegisterPlannerService(Dispatcher* d) {
           id = next_plan_id_++;
           plans_[id] = {w->id, plan};
         }
-        reply->set_plan_id(id);
-        reply->set_viewpoints(static_cast<int>(plan->viewpoints.size()));
-        reply->set_tour_length_m(plan->tour_length_m);
-        reply->set_coverage_mesh_pct(plan->coverage_mesh_pct);
-        reply->set_observable_triangles(static_cast<int>(plan->m_gp.size()));
-        reply->set_unobservable_triangles(static_cast<int>(plan->unobservable.size()));
-        reply->set_planning_time_s(plan->planning_time_s);
-        reply->set_plan_json(planner::PlanToJson(*plan));
+        Describe(id, w->id, *plan, true, reply);
+      });
+  d->Register<v1::GetPlanRequest, v1::PlanReply>(
+      "/insp.v1.Planner/Get", [this](const auto& req, auto* reply, CallContext& c) {
+        const auto [world_id, plan] = VisiblePlan(c.client, req.plan_id());
+        Describe(req.plan_id(), world_id, *plan, true, reply);
+      });
+  d->Register<v1::ListPlansRequest, v1::ListPlansReply>(
+      "/insp.v1.Planner/List", [this](const auto& req, auto* reply, CallContext& c) {
+        if (req.world_id() != 0) WorldFor(c.client, req.world_id());  // NOT_FOUND unless seen
+        std::lock_guard<std::mutex> lock(mutex_);
+        for (const auto& [id, entry] : plans_) {  // by plan_id: oldest first
+          const auto& [world_id, plan] = entry;
+          if (req.world_id() != 0 && world_id != req.world_id()) continue;
+          // Visible as in WorldOfPlan: iff its world is to this client.
+          const auto w = worlds_.find(world_id);
+          if (w == worlds_.end() || !Visible(*w->second, c.client)) continue;
+          Describe(id, world_id, *plan, false, reply->add_plans());
+        }
       });
   d->Register<v1::ExportRequest, v1::ExportReply>(
       "/insp.v1.Planner/Export", [this](const auto& req, auto* reply, CallContext& c) {
-        WorldOfPlan(c.client, req.plan_id());  // NOT_FOUND unless this client may see it
-        std::shared_ptr<const planner::Plan> plan;
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          const auto it = plans_.find(req.plan_id());
-          if (it == plans_.end())
-            throw RpcError(v1::NOT_FOUND, "plan " + std::to_string(req.plan_id()) + " not found");
-          plan = it->second.second;
-        }
+        const std::shared_ptr<const planner::Plan> plan =
+            VisiblePlan(c.client, req.plan_id()).second;
         planner::GeoHome home;
         if (req.home_latitude_deg() != 0.0 || req.home_longitude_deg() != 0.0) {
           home.latitude_deg = req.home_latitude_deg();

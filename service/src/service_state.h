@@ -159,6 +159,9 @@ class ServiceState {
   // Plans (planner_service.cc).
   /// The world a plan is of, if `client` may see it (else NOT_FOUND naming the plan).
   uint64_t WorldOfPlan(const std::string& client, uint64_t plan_id);
+  /// A plan `client` may see and its world's id (else NOT_FOUND naming the plan, as WorldOfPlan).
+  std::pair<uint64_t, std::shared_ptr<const planner::Plan>> VisiblePlan(const std::string& client,
+                                                                        uint64_t plan_id);
   std::shared_ptr<const planner::Plan> PlanFor(const std::shared_ptr<const LoadedWorld>& w,
                                                uint64_t plan_id);
 
