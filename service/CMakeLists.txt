@@ -11,6 +11,7 @@ add_library(insp_service STATIC
   src/mission_service.cc
   src/mission_view.cc
   src/planner_service.cc
+  src/sent_files.cc
   src/server.cc
   src/sessions.cc
   src/world_service.cc)

@@ -65,7 +65,8 @@ add_test(NAME gui_browser
                  --bin $<TARGET_FILE_DIR:inspectord> --out ${CMAKE_CURRENT_BINARY_DIR}/gui)
 set_tests_properties(gui_browser PROPERTIES TIMEOUT 600)
 
-# One mission in process and through inspectord + insp-sim: the same events (issue 19).
+# One mission in process and through inspectord + insp-sim: the same events (issue 19), for a
+# built-in scene and for a world file insp-sim sends (issue 14).
 insp_add_process_test(NAME paths_test TIMEOUT 300
                       LIBS insp::mission nlohmann_json::nlohmann_json TOOLS inspectord insp-sim)
 # Files by path only inside data_dirs (realpath; no existence oracle).

@@ -23,8 +23,9 @@ grep -q "viewpoints" <<<"$out" || fail "plan --server printed no summary"
   "$work/plan.json" || fail "plan.json has no viewpoints"
 
 # The same plan here and on the server, for every option sent (a camera, distances, a gimbal
-# grid, a selection box, home) — on a built-in scene and on a mesh file sent to it: the same
-# JSON summary and the same plan (viewpoints, tour, the options it records) but for the time.
+# grid, a selection box, home) — on a built-in scene, a mesh file and a world file sent to it:
+# the same JSON summary and the same plan (viewpoints, tour, the options it records) but for
+# the time.
 same_plan() {  # same_plan NAME SCENE OPTIONS...
   local name=$1; shift
   "$insp" plan "$@" --json --quiet --out "$work/$name-here.json" >"$work/$name-here.txt"
@@ -53,13 +54,23 @@ if "$insp" plan cube --server "$ep" --d-min 3 --d-max 2 2>"$work/err-range.txt";
 fi
 grep -q "INVALID_ARGUMENT: planner options: d_min (3.000000) must be below d_max" \
   "$work/err-range.txt" || fail "range: $(cat "$work/err-range.txt")"
-# A world file cannot be sent yet: said, not dropped.
-printf 'mesh: site.stl\n' >"$work/site.yaml"
-if "$insp" plan "$work/site.yaml" --server "$ep" 2>"$work/err-world.txt"; then
-  fail "a world file was planned on the server"
+# A world file (its mesh in a sub-folder, an obstacle, its own units) sent as a bundle: the same
+# plan as here, obstacles included.
+mkdir -p "$work/cad" && cp "$work/site.stl" "$work/cad/site.stl"
+cat >"$work/site.yaml" <<'YAML'
+mesh: cad/site.stl
+units: 2
+obstacles:
+  - {name: mast, centre: [3, -1.5, 3], radii: [0.3, 0.3, 3]}
+YAML
+same_plan world "$work/site.yaml" --cell 0.75
+# A mesh referring to a file above its folder cannot be sent by a relative name: said.
+printf 'mtllib ../shared.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n' >"$work/cad/up.obj"
+printf 'newmtl grey\n' >"$work/shared.mtl"
+if "$insp" plan "$work/cad/up.obj" --server "$ep" 2>"$work/err-up.txt"; then
+  fail "a mesh referring to ../shared.mtl was sent"
 fi
-grep -q "world file cannot be planned with --server" "$work/err-world.txt" ||
-  fail "world file: $(cat "$work/err-world.txt")"
+grep -q "outside the mesh's folder" "$work/err-up.txt" || fail "up: $(cat "$work/err-up.txt")"
 
 session=$("$insp" mission start cube --server "$ep" --method p2p 2>/dev/null)
 [[ "$session" =~ ^[0-9a-f]{32}$ ]] || fail "mission start printed '$session', not a session token"

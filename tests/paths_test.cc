@@ -12,7 +12,9 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "insp/geometry/mesh_io.h"
 #include "insp/geometry/scenes.h"
+#include "insp/geometry/world.h"
 #include "insp/mission/run.h"
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/planner.pb.h"
@@ -58,10 +60,13 @@ std::ostream& operator<<(std::ostream& os, const Key& k) {
             << " triangles)";
 }
 
-TEST(Paths, CubeClutterFlownInProcessAndThroughInspectordHasTheSameEvents) {
-  // In process: the scene's model without its obstacles, planned with the default options (as
-  // the server plans a world it is given).
-  auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld("cube-clutter"));
+// Flies `world` (a scene name or a file insp-sim reads) in process — its model without the
+// obstacles, planned with the default options, as the server plans a world it is given — and
+// through inspectord with insp-sim, which holds the truth and gives the server the world
+// without its obstacles; expects the same events, one by one.
+void ExpectTheSameFlightBothWays(const std::string& world, const std::string& name) {
+  auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld(world));
+  ASSERT_FALSE(truth->obstacles.empty());
   insp::geometry::World model = *truth;
   model.obstacles.clear();
   insp::mission::RunOptions run;
@@ -75,10 +80,10 @@ TEST(Paths, CubeClutterFlownInProcessAndThroughInspectordHasTheSameEvents) {
 
   // Through inspectord: insp-sim with the same latency and budget.
   Daemon server(kConfig);
-  const std::string dir = Dir("server");
-  ASSERT_EQ(Wait(Spawn({INSP_SIM, "--server", server.endpoint(), "--scene", "cube-clutter",
-                        "--method", "online", "--latency", kLatency, "--mpc-budget", kMpcBudget,
-                        "--timeout", "60", "--report", dir, "--quiet"})),
+  const std::string dir = Dir(name);
+  ASSERT_EQ(Wait(Spawn({INSP_SIM, "--server", server.endpoint(), "--world", world, "--method",
+                        "online", "--latency", kLatency, "--mpc-budget", kMpcBudget, "--timeout",
+                        "60", "--report", dir, "--quiet"})),
             0);
   std::ifstream in(dir + "/report.json");
   const nlohmann::json remote = nlohmann::json::parse(in);
@@ -101,6 +106,31 @@ TEST(Paths, CubeClutterFlownInProcessAndThroughInspectordHasTheSameEvents) {
   EXPECT_EQ(remote["score"].get<double>(), local.score);
   EXPECT_EQ(remote["collisions"].get<int>(), 0);
   EXPECT_GT(local.obstacles_learned, 0);  // the obstacle reports travelled too
+}
+
+TEST(Paths, CubeClutterFlownInProcessAndThroughInspectordHasTheSameEvents) {
+  ExpectTheSameFlightBothWays("cube-clutter", "scene");
+}
+
+// A site of a user's own (issue 14): a world file — a mesh in millimetres in a sub-folder, two
+// obstacles, one turned — flown by insp-sim --world, which sends the server the world file and
+// its mesh without telling it the obstacles. The same flight as in process.
+TEST(Paths, AWorldFileFlownThroughInspectordHasTheSameEventsAsInProcess) {
+  const std::string dir = Dir("site");
+  std::filesystem::create_directories(dir + "/cad");
+  const insp::geometry::World cube = insp::geometry::LoadWorld("cube");
+  std::vector<insp::geometry::Vec3> mm;
+  for (const insp::geometry::Vec3& v : cube.mesh->vertices()) mm.push_back(v * 1000.0);
+  insp::geometry::WriteMeshFile(insp::geometry::TriangleMesh(mm, cube.mesh->faces()),
+                                dir + "/cad/hull.stl");
+  std::ofstream(dir + "/site.yaml") << R"(name: hangar 3
+mesh: cad/hull.stl
+units: mm
+obstacles:
+  - {name: person, centre: [4, 0.6, 0.9], radii: [0.3, 0.3, 0.9]}
+  - {name: crate, centre: [-0.8, -4.2, 1.0], radii: [0.6, 0.3, 1.0], rpy_deg: [0, 0, 30]}
+)";
+  ExpectTheSameFlightBothWays(dir + "/site.yaml", "site-flight");
 }
 
 // The defect of issue 19: a photo that sees nothing was sent as no photo at all, and the server

@@ -1,5 +1,7 @@
 #include "server_flight.h"
 
+#include "world_upload.h"
+
 #include <algorithm>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -65,7 +67,16 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     const v1::MissionSummary listed = Listed(rpc, o.resume);
     if (o.scene.empty()) o.scene = listed.scene();
   }
-  const uint64_t world_id = LoadScene(rpc, o.scene, o.known_obstacles).world_id();
+  WorldSource source;
+  source.scene_or_file = o.scene;
+  source.units = o.units;
+  source.up_axis = o.up_axis;
+  source.obstacles_known = o.known_obstacles;
+  geometry::WorldOptions truth_options;  // the world loaded here as the server loads it
+  truth_options.load.unit_scale = geometry::ParseUnitScale(o.units);
+  truth_options.load.up_axis = geometry::ParseUpAxis(o.up_axis);
+  auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(o.scene, truth_options));
+  const uint64_t world_id = CreateWorld(rpc, source).world_id();
   std::string session;
   geometry::Vec3 home;
   double t0 = 0.0, period_s = 0.05;
@@ -108,7 +119,6 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   }
   rpc.set_session(session);
 
-  auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(o.scene));
   mission::SimulatorOptions so;
   so.wind_force_sigma_n = o.wind_force_sigma_n;
   so.seed = o.seed;

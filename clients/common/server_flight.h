@@ -14,7 +14,10 @@
 namespace insp::client {
 
 struct ServerFlightOptions {
-  std::string scene;              // built-in scene (the server loads it, this holds the truth)
+  // A built-in scene, a mesh file or a world file: this holds the truth (all its obstacles),
+  // the server gets the world without them unless known_obstacles.
+  std::string scene;
+  std::string units = "m", up_axis = "auto";  // of a mesh file (or a world file giving none)
   std::string method = "online";  // p2p, offline, online (a resumed mission keeps its own)
   std::string resume;             // go on with this interrupted mission of the server's log
   bool known_obstacles = false;   // the server knows the scene's obstacles from the start
@@ -26,7 +29,7 @@ struct ServerFlightOptions {
   bool quiet = true;               // no notes on stderr (take-off hold, resume, server events)
 };
 
-/// Loads the scene on the server, starts (or resumes) a mission, flies it to its end and
+/// Creates the world on the server (world_upload.h), starts (or resumes) a mission, flies it to its end and
 /// fetches the server's report; the mission is stopped on the server when it ends. The report
 /// is what `insp mission run` writes for the same mission flown in process. Throws
 /// std::invalid_argument for bad options, RpcFailure for what the server refused.

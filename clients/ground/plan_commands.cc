@@ -2,8 +2,6 @@
 
 #include "cli_util.h"
 
-#include <unistd.h>
-
 #include <cctype>
 #include <cmath>
 #include <filesystem>
@@ -24,17 +22,12 @@
 #include "insp/v1/world.pb.h"
 #include "insp/wire/planner_convert.h"
 #include "rpc_client.h"
+#include "world_upload.h"
 
 namespace insp::ground {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
-
-bool IsWorldFileName(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".yaml" || ext == ".yml";
-}
 
 struct PlanArgs {
   std::string scene, out, units = "m", up_axis = "auto";
@@ -76,50 +69,18 @@ void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
             << (out.empty() ? "" : ", written to " + out) << "\n";
 }
 
-// Sends a local mesh file: in parts (UploadPart) when it is larger than one message should be.
-uint64_t LoadMeshOnServer(client::RpcClient& rpc, const PlanArgs& a, double workspace_margin) {
-  const std::string bytes = ReadFile(a.scene);
-  v1::LoadMeshRequest load;
-  constexpr size_t kPart = size_t{8} << 20;
-  if (bytes.size() <= kPart) {
-    load.set_data(bytes);
-  } else {
-    const std::string id = "insp-plan-" + std::to_string(::getpid());
-    for (size_t offset = 0; offset < bytes.size(); offset += kPart) {
-      v1::UploadPartRequest part;
-      part.set_upload_id(id);
-      part.set_offset(offset);
-      part.set_data(bytes.substr(offset, kPart));
-      v1::UploadPartReply r;
-      rpc.Call("/insp.v1.World/UploadPart", part, &r, 120.0);
-    }
-    load.set_upload_id(id);
-  }
-  std::string ext = std::filesystem::path(a.scene).extension().string();
-  if (!ext.empty()) ext.erase(0, 1);
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  load.set_format(ext);
-  load.set_units(a.units);
-  load.set_up_axis(a.up_axis);
-  load.set_name(a.scene);  // the name the plan carries, as when loaded here
-  load.set_workspace_margin_m(workspace_margin);
-  v1::WorldInfo info;
-  rpc.Call("/insp.v1.World/LoadMesh", load, &info, 600.0);
-  return info.world_id();
-}
-
-// `insp plan X --server EP`: the world on the server (a built-in scene by name, a mesh file
-// sent), then Planner/Plan with every option; prints what planning here prints.
+// `insp plan X --server EP`: the world on the server (a built-in scene by name, a mesh file or
+// a world file sent with the files it names, its obstacles known as they are here), then
+// Planner/Plan with every option; prints what planning here prints.
 void PlanRemotely(const PlanArgs& a, const planner::PlannerOptions& o) {
-  if (IsWorldFileName(a.scene))
-    throw std::invalid_argument(
-        "'" + a.scene +
-        "': a world file cannot be planned with --server yet (the server takes meshes; plan it "
-        "here, or plan its mesh)");
   client::RpcClient rpc(a.server, 10.0, 2, CommandLineCurve());
-  const uint64_t world_id = geometry::IsBuiltinScene(a.scene)
-                                ? client::LoadScene(rpc, a.scene).world_id()
-                                : LoadMeshOnServer(rpc, a, o.d_max);
+  client::WorldSource source;
+  source.scene_or_file = a.scene;
+  source.units = a.units;
+  source.up_axis = a.up_axis;
+  source.workspace_margin_m = o.d_max;  // as LoadWorld is given it here
+  source.obstacles_known = true;
+  const uint64_t world_id = client::CreateWorld(rpc, source).world_id();
   v1::PlanRequest request;
   request.set_world_id(world_id);
   wire::ToProto(o, request.mutable_options());
@@ -177,8 +138,9 @@ void AddPlanCommands(CLI::App& app) {
                    "seconds before the planner returns its best")
       ->capture_default_str();
   plan->add_option("--server", a->server,
-                   "plan on inspectord at this endpoint (a built-in scene, or a mesh file it is "
-                   "sent) with every option above, instead of here");
+                   "plan on inspectord at this endpoint (a built-in scene, or a mesh or world "
+                   "file it is sent with the files it names) with every option above, instead "
+                   "of here");
   plan->callback([a] {
     if (geometry::IsBuiltinScene(a->scene) && (a->units != "m" || a->up_axis != "auto"))
       throw std::invalid_argument("--units and --up-axis are for mesh files, not the built-in '" +

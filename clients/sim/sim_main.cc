@@ -1,10 +1,12 @@
 // insp-sim: the simulator loop of SPEC §2 over sockets. It holds the true world (all of the
-// scene's obstacles), integrates the true dynamics, reports obstacles within sensor range,
-// asks inspectord for each command at 20 Hz of simulated time and applies it after the
-// measured solve time, takes the photos the server asks for on the true world, and writes
-// the mission report. The drone's loop is the in-process runner's (mission::Fly): only the
-// link to the executive differs, a Mission/Step per period (server_flight.h).
-//   insp-sim --server tcp://127.0.0.1:5555 --scene cube-clutter --method online [--report DIR]
+// scene's or world file's obstacles; the server is given the world without them), integrates
+// the true dynamics, reports obstacles within sensor range, asks inspectord for each command
+// at 20 Hz of simulated time and applies it after the measured solve time, takes the photos
+// the server asks for on the true world, and writes the mission report. The drone's loop is
+// the in-process runner's (mission::Fly): only the link to the executive differs, a
+// Mission/Step per period (server_flight.h).
+//   insp-sim --server tcp://127.0.0.1:5555 --world cube-clutter|MESH|WORLD.yaml --method online
+//            [--report DIR]
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -23,9 +25,14 @@ int main(int argc, char** argv) {
   int retries = 3;
   bool quiet = false;
   app.add_option("--server", server, "inspectord endpoint")->capture_default_str();
-  app.add_option("--scene", o.scene,
-                 "built-in scene (the server loads it; this holds the truth); with --resume, "
-                 "default: the mission's");
+  app.add_option("--world,--scene", o.scene,
+                 "built-in scene, mesh file or world file (.yaml): this holds it whole as the "
+                 "truth, the server gets it without its obstacles (unless --known-obstacles); "
+                 "with --resume, default: the mission's");
+  app.add_option("--units", o.units, "units of a mesh file: m, cm, mm, in, ft or metres per unit")
+      ->capture_default_str();
+  app.add_option("--up-axis", o.up_axis, "up axis of a mesh file: auto, x, y, z")
+      ->capture_default_str();
   app.add_option("--resume", o.resume,
                  "go on with an interrupted mission of the server's mission log (insp mission "
                  "list), from its last photo, with what it covered");
@@ -54,7 +61,7 @@ int main(int argc, char** argv) {
   app.add_option("--key", key_file, "this client's .key file (insp keys new) for CURVE");
   CLI11_PARSE(app, argc, argv);
   if (o.scene.empty() && o.resume.empty()) {
-    std::cerr << "insp-sim: error: --scene is required (or --resume MISSION)\n";
+    std::cerr << "insp-sim: error: --world is required (or --resume MISSION)\n";
     return 2;
   }
   insp::v1::Method m;

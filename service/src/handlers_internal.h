@@ -70,6 +70,8 @@ void Guard(F&& f) {
     f();
   } catch (const RpcError&) {
     throw;
+  } catch (const geometry::MeshAccessError& e) {
+    throw RpcError(v1::PERMISSION_DENIED, e.what());
   } catch (const geometry::MeshLoadError& e) {
     throw RpcError(v1::INVALID_ARGUMENT, e.what());
   } catch (const std::invalid_argument& e) {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dispatcher.h"
+#include "sent_files.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/executive.h"
 #include "insp/mission/log.h"
@@ -139,6 +140,16 @@ class ServiceState {
                                                      const std::string& client, bool shared);
   std::shared_ptr<const LoadedWorld> CreateFromMesh(const v1::LoadMeshRequest& request,
                                                     const std::string& client, bool shared);
+  /// A world file and the files it names (WorldBundle), read from a private folder and
+  /// nothing else; its obstacles in the truth, and known unless the bundle says otherwise.
+  std::shared_ptr<const LoadedWorld> CreateFromBundle(const v1::WorldBundle& bundle,
+                                                      const std::string& client, bool shared);
+  /// The bytes `client` sent with UploadPart as `upload_id` (taken: NOT_FOUND after that).
+  std::string TakeUpload(const std::string& client, const std::string& upload_id);
+  /// Writes a request's files into `sent`; returns what makes them the same content.
+  std::string AddSentFiles(const std::string& client,
+                           const google::protobuf::RepeatedPtrField<v1::BundleFile>& files,
+                           SentFiles* sent);
   /// The world of `client` with this key (made its current one), null if none. Locks.
   std::shared_ptr<const LoadedWorld> Known(const std::string& client, bool shared,
                                            const std::string& key);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <utility>
 
 #include "handlers_internal.h"
@@ -195,6 +196,69 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromScene(const std::stri
   return loaded;
 }
 
+std::string ServiceState::TakeUpload(const std::string& client, const std::string& upload_id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = uploads_.find(UploadKey(client, upload_id));
+  if (it == uploads_.end())
+    throw RpcError(v1::NOT_FOUND, "upload '" + ValidUtf8(upload_id) + "' not found");
+  std::string bytes = std::move(it->second.data);
+  uploads_.erase(it);
+  return bytes;
+}
+
+namespace {
+
+// A world from files the client sent, its errors naming the files as the client did; a file
+// outside the sent ones (or data_dirs) is PERMISSION_DENIED.
+geometry::World LoadConfined(const std::string& path, const geometry::WorldOptions& o,
+                             const SentFiles* sent) {
+  const auto unfold = [&](const char* what) { return sent ? sent->Unfolder(what) : what; };
+  try {
+    return geometry::LoadWorld(path, o);
+  } catch (const geometry::MeshAccessError& e) {
+    throw RpcError(v1::PERMISSION_DENIED, unfold(e.what()));
+  } catch (const geometry::MeshLoadError& e) {
+    throw RpcError(v1::INVALID_ARGUMENT, unfold(e.what()));
+  } catch (const std::invalid_argument& e) {
+    throw RpcError(v1::INVALID_ARGUMENT, unfold(e.what()));
+  }
+}
+
+// What makes a sent file the same content: its name and its bytes.
+std::string FileKey(const std::string& name, const std::string& bytes) {
+  return std::to_string(name.size()) + ":" + name + ":" + mission::ContentHash(bytes) + ";";
+}
+
+// A sent file's extension names its importer: lower-case letters and digits only.
+std::string CheckedFormat(const std::string& format) {
+  const std::string ext = format.empty() ? "stl" : format;
+  if (ext.size() > 16 ||
+      ext.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
+    throw RpcError(v1::INVALID_ARGUMENT, "format '" + ValidUtf8(ext) + "' is not a file extension");
+  // A world file names other files: it is sent as a bundle, with them.
+  if (ext == "yaml" || ext == "yml")
+    throw RpcError(v1::INVALID_ARGUMENT,
+                   "format '" + ext +
+                       "': a world file is sent as a bundle (CreateWorldRequest.bundle), with "
+                       "the files it names");
+  return ext;
+}
+
+}  // namespace
+
+// Writes the files a request sent into `sent`, returning what makes them the same content.
+std::string ServiceState::AddSentFiles(
+    const std::string& client, const google::protobuf::RepeatedPtrField<v1::BundleFile>& files,
+    SentFiles* sent) {
+  std::string key;
+  for (const v1::BundleFile& f : files) {
+    std::string bytes = f.has_upload_id() ? TakeUpload(client, f.upload_id()) : f.data();
+    sent->Add(f.name(), bytes);
+    key += FileKey(f.name(), bytes);
+  }
+  return key;
+}
+
 std::shared_ptr<const LoadedWorld> ServiceState::CreateFromMesh(const v1::LoadMeshRequest& req,
                                                                 const std::string& client,
                                                                 bool shared) {
@@ -206,70 +270,77 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromMesh(const v1::LoadMe
   Guard([&] {
     if (!req.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(req.units());
     if (!req.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(req.up_axis());
-    std::string path = req.path();
-    // Sent bytes go to a temporary file with the format's extension (the loader picks
-    // the importer by it), removed however the load ends.
-    struct Remove {
-      std::string file;
-      ~Remove() {
-        if (!file.empty()) std::remove(file.c_str());
-      }
-    } temp;
-    std::string uploaded;
-    if (req.has_upload_id()) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      const auto it = uploads_.find(UploadKey(client, req.upload_id()));
-      if (it == uploads_.end())
-        throw RpcError(v1::NOT_FOUND, "upload '" + req.upload_id() + "' not found");
-      uploaded = std::move(it->second.data);
-      uploads_.erase(it);
-    }
-    const std::string* data = req.has_data()        ? &req.data()
-                              : req.has_upload_id() ? &uploaded
-                                                    : nullptr;
-    if (data) {
-      const std::string ext = req.format().empty() ? "stl" : req.format();
-      if (ext.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
-        throw RpcError(v1::INVALID_ARGUMENT, "format '" + ext + "' is not a file extension");
-      // A world file names other files by path: sent bytes of one would open them.
-      if (ext == "yaml" || ext == "yml")
-        throw RpcError(v1::INVALID_ARGUMENT,
-                       "format '" + ext +
-                           "': a world file cannot be uploaded (it names files on the "
-                           "server); send its mesh, with its obstacles");
-      std::string name = "/tmp/inspectord-mesh-XXXXXX." + ext;
-      const int fd = mkstemps(name.data(), static_cast<int>(ext.size() + 1));
-      if (fd < 0) throw RpcError(v1::INTERNAL, "cannot create a temporary file");
-      temp.file = path = name;
-      const bool written =
-          write(fd, data->data(), data->size()) == static_cast<ssize_t>(data->size());
-      close(fd);
-      if (!written) throw RpcError(v1::INTERNAL, "cannot write the temporary mesh file");
-    }
-    if (path.empty()) throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data or path");
-    if (!data) path = DataPath(path);  // before anything opens it
-    struct stat st {};
-    if (!data && (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
-      throw RpcError(v1::INVALID_ARGUMENT,
-                     "path '" + req.path() + "' is not a regular file in data_dirs");
-    // The same content with the same options is the same world.
-    v1::LoadMeshRequest options = req;
-    options.clear_source();
-    const std::string key = "mesh:" +
-                            mission::ContentHash(data ? *data
-                                                      : path + ":" + std::to_string(st.st_size) +
-                                                            ":" + std::to_string(st.st_mtime)) +
-                            ":" + mission::ContentHash(options.SerializeAsString());
-    if (auto known = Known(client, shared, key)) {
-      loaded = known;
-      return;
-    }
     if (req.has_workspace_margin_m()) o.workspace_margin = req.workspace_margin_m();
-    auto world = std::make_shared<geometry::World>(geometry::LoadWorld(path, o));
-    world->obstacles = obstacles;
-    if (!req.name().empty()) world->name = ValidUtf8(req.name());
-    loaded = Install(world, world, client, shared, key);
   });
+  // Sent bytes go to a private folder with the files the mesh refers to, under a name with the
+  // format's extension (the loader picks the importer by it); the importer reads nothing else.
+  std::optional<SentFiles> sent;
+  std::string path, content;
+  if (req.has_data() || req.has_upload_id()) {
+    const std::string ext = CheckedFormat(req.format());
+    sent.emplace();
+    content = AddSentFiles(client, req.files(), &*sent);
+    const std::string bytes = req.has_data() ? req.data() : TakeUpload(client, req.upload_id());
+    path = sent->Add("mesh." + ext, bytes);
+    content = FileKey("mesh." + ext, bytes) + content;
+    o.load.allowed_roots = {sent->folder()};
+  } else if (req.has_path()) {
+    if (req.files_size() != 0)
+      throw RpcError(v1::INVALID_ARGUMENT,
+                     "files go with a mesh's bytes (data or upload_id), not with a path");
+    path = DataPath(req.path());  // before anything opens it
+    struct stat st {};
+    if (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
+      throw RpcError(v1::INVALID_ARGUMENT,
+                     "path '" + ValidUtf8(req.path()) + "' is not a regular file in data_dirs");
+    content = path + ":" + std::to_string(st.st_size) + ":" + std::to_string(st.st_mtime);
+    o.load.allowed_roots = config_.data_dirs;  // nor may the mesh name a file outside them
+  } else {
+    throw RpcError(v1::INVALID_ARGUMENT, "LoadMesh needs data, upload_id or path");
+  }
+  // The same content with the same options is the same world.
+  v1::LoadMeshRequest options = req;
+  options.clear_source();
+  options.clear_files();
+  const std::string key = "mesh:" + mission::ContentHash(content) + ":" +
+                          mission::ContentHash(options.SerializeAsString());
+  if (auto known = Known(client, shared, key)) return known;
+  auto world = std::make_shared<geometry::World>(LoadConfined(path, o, sent ? &*sent : nullptr));
+  // A world file by path keeps its own obstacles; the request's are added.
+  world->obstacles.insert(world->obstacles.end(), obstacles.begin(), obstacles.end());
+  if (!req.name().empty()) world->name = ValidUtf8(req.name());
+  Guard([&] { loaded = Install(world, world, client, shared, key); });
+  return loaded;
+}
+
+std::shared_ptr<const LoadedWorld> ServiceState::CreateFromBundle(const v1::WorldBundle& b,
+                                                                  const std::string& client,
+                                                                  bool shared) {
+  geometry::WorldOptions o;  // the defaults the world file can override
+  Guard([&] {
+    if (!b.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(b.units());
+    if (!b.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(b.up_axis());
+    if (b.has_workspace_margin_m()) o.workspace_margin = b.workspace_margin_m();
+  });
+  if (b.world_yaml().empty()) throw RpcError(v1::INVALID_ARGUMENT, "the bundle has no world_yaml");
+  SentFiles sent;
+  const std::string content = FileKey("world.yaml", b.world_yaml()) +
+                              AddSentFiles(client, b.files(), &sent);
+  const std::string path = sent.Add("world.yaml", b.world_yaml());
+  o.load.allowed_roots = {sent.folder()};
+  v1::WorldBundle options = b;
+  options.clear_world_yaml();
+  options.clear_files();
+  const std::string key = "bundle:" + mission::ContentHash(content) + ":" +
+                          mission::ContentHash(options.SerializeAsString());
+  if (auto known = Known(client, shared, key)) return known;
+  auto truth = std::make_shared<geometry::World>(LoadConfined(path, o, &sent));
+  if (truth->name == path)  // the world file gives no name
+    truth->name = b.name().empty() ? "world bundle" : ValidUtf8(b.name());
+  auto model = std::make_shared<geometry::World>(*truth);  // shares the mesh and its index
+  if (!b.obstacles_known()) model->obstacles.clear();
+  std::shared_ptr<const LoadedWorld> loaded;
+  Guard([&] { loaded = Install(std::move(model), std::move(truth), client, shared, key); });
   return loaded;
 }
 
@@ -313,8 +384,10 @@ void ServiceState::RegisterWorldService(Dispatcher* d) {
                               req.shared());
         } else if (req.has_mesh()) {
           w = CreateFromMesh(req.mesh(), c.client, req.shared());
+        } else if (req.has_bundle()) {
+          w = CreateFromBundle(req.bundle(), c.client, req.shared());
         } else {
-          throw RpcError(v1::INVALID_ARGUMENT, "Create needs a scene or a mesh");
+          throw RpcError(v1::INVALID_ARGUMENT, "Create needs a scene, a mesh or a bundle");
         }
         Describe(*w, reply);
       });
