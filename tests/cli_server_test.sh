@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# insp against inspectord over real sockets: plan --server, mission start, mission report.
+# insp against inspectord over real sockets: plan --server, world create/list/delete, export
+# --server, mission start, mission report.
 # Usage: cli_server_test.sh INSP INSPECTORD WORKDIR
 set -euo pipefail
 insp=$1 daemon=$2 work=$3
@@ -71,6 +72,41 @@ if "$insp" plan "$work/cad/up.obj" --server "$ep" 2>"$work/err-up.txt"; then
   fail "a mesh referring to ../shared.mtl was sent"
 fi
 grep -q "outside the mesh's folder" "$work/err-up.txt" || fail "up: $(cat "$work/err-up.txt")"
+
+# The server's worlds and plans from the command line: create a world from the world file, plan
+# it, export the plan there — the same bytes as exporting its JSON here — fly that plan in the
+# server's simulator; the world cannot be deleted under a running mission.
+world=$("$insp" world create "$work/site.yaml" --server "$ep" --json |
+  /usr/bin/python3 -c "import json,sys; w=json.load(sys.stdin); assert w['known_obstacles']==0; print(w['world_id'])")
+"$insp" world list --server "$ep" --json | /usr/bin/python3 -c "
+import json, sys
+ids = [w['world_id'] for w in json.load(sys.stdin)]
+assert $world in ids, ids" || fail "world $world not listed"
+line=$("$insp" plan "$work/site.yaml" --server "$ep" --cell 0.75 --quiet --out "$work/served.json")
+plan_id=$(sed -n 's/.*, plan \([0-9]*\)).*/\1/p' <<<"$line")
+[ -n "$plan_id" ] || fail "no plan id in: $line"
+"$insp" export "$plan_id" --server "$ep" --format qgc --out "$work/there.plan" >/dev/null
+"$insp" export "$work/served.json" --format qgc --out "$work/here.plan" >/dev/null
+cmp -s "$work/there.plan" "$work/here.plan" || fail "the server's export differs from the local one"
+if "$insp" export 999 --server "$ep" --format qgc --out "$work/none.plan" 2>"$work/err-plan.txt"; then
+  fail "plan 999 was exported"
+fi
+grep -q "NOT_FOUND" "$work/err-plan.txt" || fail "plan 999: $(cat "$work/err-plan.txt")"
+flown=$("$insp" mission start --plan-id "$plan_id" --server "$ep" --method p2p --simulate \
+  --speed 1 2>/dev/null)  # in real time: it flies while the delete is tried
+[[ "$flown" =~ ^[0-9a-f]{32}$ ]] || fail "mission start --plan-id printed '$flown'"
+planned_world=$("$insp" world list --server "$ep" --json | /usr/bin/python3 -c "
+import json, sys
+print([w for w in json.load(sys.stdin) if w['known_obstacles'] == 1][-1]['world_id'])")
+if "$insp" world delete "$planned_world" --server "$ep" 2>"$work/err-delete.txt"; then
+  fail "a world was deleted under a running mission"
+fi
+grep -q "FAILED_PRECONDITION" "$work/err-delete.txt" || fail "delete: $(cat "$work/err-delete.txt")"
+"$insp" world delete "$world" --server "$ep" >/dev/null
+if "$insp" mission start --world-id "$world" --server "$ep" 2>"$work/err-gone.txt"; then
+  fail "a mission started on a deleted world"
+fi
+grep -q "NOT_FOUND" "$work/err-gone.txt" || fail "deleted world: $(cat "$work/err-gone.txt")"
 
 session=$("$insp" mission start cube --server "$ep" --method p2p 2>/dev/null)
 [[ "$session" =~ ^[0-9a-f]{32}$ ]] || fail "mission start printed '$session', not a session token"

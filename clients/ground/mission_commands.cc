@@ -18,6 +18,7 @@
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
 #include "server_flight.h"
+#include "world_upload.h"
 
 extern char** environ;
 
@@ -236,28 +237,77 @@ void AddMissionCommands(CLI::App& app) {
   });
 
   // Against a server: start a session, watch it, fetch its report.
-  auto st = std::make_shared<std::tuple<std::string, std::string, std::string, std::string>>(
-      "tcp://127.0.0.1:5555", "", "online", "");  // server, scene / session, method, json flag
+  struct StartArgs {
+    std::string server = "tcp://127.0.0.1:5555", scene, method = "online";
+    std::string units = "m", up_axis = "auto";
+    uint64_t plan_id = 0, world_id = 0;
+    bool simulate = false, known_obstacles = false;
+    double speed = 0.0, time_budget_s = 0.0, mpc_budget_s = 0.0;
+  };
+  auto st = std::make_shared<StartArgs>();
   CLI::App* start = mission->add_subcommand(
-      "start", "load a scene on inspectord and start a mission; prints the session token");
-  start->add_option("--server", std::get<0>(*st), "inspectord endpoint")->capture_default_str();
-  start->add_option("scene", std::get<1>(*st), "built-in scene")->required();
-  start->add_option("--method", std::get<2>(*st), "p2p, offline or online")->capture_default_str();
+      "start",
+      "start a mission on inspectord — on a world it is sent (a scene, mesh or world file), an "
+      "existing world or a plan of it; prints the session token");
+  start->add_option("--server", st->server, "inspectord endpoint")->capture_default_str();
+  start->add_option("scene", st->scene, "built-in scene, mesh file or world file (.yaml)");
+  start->add_option("--units", st->units, "units of a mesh file")->capture_default_str();
+  start->add_option("--up-axis", st->up_axis, "up axis of a mesh file: auto, x, y, z")
+      ->capture_default_str();
+  start->add_flag("--known-obstacles", st->known_obstacles,
+                  "the planner and the executive know the world's obstacles from the start");
+  start->add_option("--world-id", st->world_id, "fly on this world of the server (insp world list)");
+  start->add_option("--plan-id", st->plan_id, "fly this plan of the server (insp plan --server)");
+  start->add_option("--method", st->method, "p2p, offline or online")->capture_default_str();
+  start->add_option("--time-budget", st->time_budget_s, "simulated seconds (0: the server's)")
+      ->check(CLI::NonNegativeNumber);
+  start->add_option("--mpc-budget", st->mpc_budget_s,
+                    "wall-clock budget of each MPC solve in seconds, up to 10 (0: the server's)")
+      ->check(CLI::Range(0.0, 10.0));
+  start->add_flag("--simulate", st->simulate,
+                  "the server flies it in its simulator against the world's truth (watch it with "
+                  "insp mission watch)");
+  start->add_option("--speed", st->speed,
+                    "with --simulate: simulated seconds per wall second (0: as fast as it goes)")
+      ->check(CLI::NonNegativeNumber);
   start->callback([st] {
-    const auto& [server, scene, method, unused] = *st;
+    const StartArgs& s = *st;
     v1::Method m;
-    if (!client::ParseMethod(method, &m))
-      throw std::invalid_argument("method '" + method + "': use p2p, offline or online");
+    if (!client::ParseMethod(s.method, &m))
+      throw std::invalid_argument("method '" + s.method + "': use p2p, offline or online");
+    if ((!s.scene.empty()) + (s.world_id != 0) + (s.plan_id != 0) != 1)
+      throw std::invalid_argument("give one of: a scene or file, --world-id, --plan-id");
+    if (s.speed != 0.0 && !s.simulate) throw std::invalid_argument("--speed is for --simulate");
+    if (s.scene.empty() && (s.units != "m" || s.up_axis != "auto" || s.known_obstacles))
+      throw std::invalid_argument(
+          "--units, --up-axis and --known-obstacles are for a world this sends");
     v1::StartRequest request;
     request.set_method(m);
-    client::RpcClient rpc(server, 10.0, 2, CommandLineCurve());
-    request.set_world_id(client::LoadScene(rpc, scene).world_id());
+    request.set_plan_id(s.plan_id);
+    request.set_time_budget_s(s.time_budget_s);
+    request.set_mpc_time_budget_s(s.mpc_budget_s);
+    request.set_simulate(s.simulate);
+    request.set_speed(s.speed);
+    client::RpcClient rpc(s.server, 10.0, 2, CommandLineCurve());
+    if (!s.scene.empty()) {
+      client::WorldSource source;
+      source.scene_or_file = s.scene;
+      source.units = s.units;
+      source.up_axis = s.up_axis;
+      source.obstacles_known = s.known_obstacles;
+      request.set_world_id(client::CreateWorld(rpc, source).world_id());
+    } else {
+      request.set_world_id(s.world_id);
+    }
     v1::StartReply started;
     rpc.Call("/insp.v1.Mission/Start", request, &started, 600.0);
     std::cout << started.session() << "\n";
-    std::cerr << "mission started on " << server << ": " << started.segments()
-              << " segments; fly it from home (" << started.home().x() << ", " << started.home().y()
-              << ", " << started.home().z() << ")\n";
+    std::cerr << "mission started on " << s.server << ": " << started.segments() << " segments"
+              << (s.simulate ? ", flown by the server"
+                             : "; fly it from home (" + std::to_string(started.home().x()) + ", " +
+                                   std::to_string(started.home().y()) + ", " +
+                                   std::to_string(started.home().z()) + ")")
+              << "\n";
   });
   auto w = std::make_shared<std::tuple<std::string, std::string, double, bool>>(
       "tcp://127.0.0.1:5555", "", 0.5, false);

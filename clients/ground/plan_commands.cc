@@ -176,8 +176,13 @@ void AddPlanCommands(CLI::App& app) {
   });
 
   auto e = std::make_shared<std::tuple<std::string, std::string, std::string, planner::GeoHome>>();
+  auto export_server = std::make_shared<std::string>();
   CLI::App* exp = app.add_subcommand("export", "export a plan for a ground station");
-  exp->add_option("plan", std::get<0>(*e), "plan JSON written by `insp plan --out`")->required();
+  exp->add_option("plan", std::get<0>(*e),
+                  "plan JSON written by `insp plan --out`; with --server, a plan id")
+      ->required();
+  exp->add_option("--server", *export_server,
+                  "export plan PLAN of inspectord at this endpoint (Planner/Export)");
   exp->add_option("--format", std::get<1>(*e), "qgc (.plan), wpl (QGC WPL 110) or csv")
       ->required()
       ->check(CLI::IsMember({"qgc", "wpl", "csv"}));
@@ -190,8 +195,28 @@ void AddPlanCommands(CLI::App& app) {
   exp->add_option("--home-alt", std::get<3>(*e).altitude_m,
                   "ellipsoidal height of the local origin (m)")
       ->capture_default_str();
-  exp->callback([e] {
+  exp->callback([e, export_server] {
     const auto& [in, format, out, home] = *e;
+    if (!export_server->empty()) {
+      v1::ExportRequest request;
+      try {
+        size_t used = 0;
+        request.set_plan_id(std::stoull(in, &used));
+        if (used != in.size()) throw std::invalid_argument(in);
+      } catch (const std::logic_error&) {
+        throw std::invalid_argument("plan '" + in + "': with --server, give the plan's id");
+      }
+      request.set_format(format);
+      request.set_home_latitude_deg(home.latitude_deg);
+      request.set_home_longitude_deg(home.longitude_deg);
+      request.set_home_altitude_m(home.altitude_m);
+      client::RpcClient rpc(*export_server, 10.0, 2, CommandLineCurve());
+      v1::ExportReply reply;
+      rpc.Call("/insp.v1.Planner/Export", request, &reply);
+      WriteFile(out, reply.text());
+      std::cout << "wrote plan " << in << " of " << *export_server << " to " << out << "\n";
+      return;
+    }
     const planner::Plan p = planner::PlanFromJson(ReadFile(in));
     const std::string text = format == "qgc"   ? planner::ExportQgcPlan(p, home)
                              : format == "wpl" ? planner::ExportWpl(p, home)

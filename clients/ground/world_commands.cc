@@ -6,9 +6,13 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "cli_util.h"
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/scenes.h"
 #include "insp/geometry/world.h"
+#include "insp/v1/world.pb.h"
+#include "rpc_client.h"
+#include "world_upload.h"
 
 namespace insp::ground {
 namespace {
@@ -103,7 +107,33 @@ struct WorldArgs {
   std::string up_axis = "auto";
   bool json = false;
   std::string out;
+  std::string server = "tcp://127.0.0.1:5555";
+  bool shared = false, known_obstacles = false;
+  uint64_t world_id = 0;
 };
+
+// A world on the server, with the field names `insp world info --json` uses where they match.
+json ServerWorldJson(const v1::WorldInfo& w) {
+  const auto vec = [](const v1::Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  return {{"world_id", w.world_id()},
+          {"name", w.name()},
+          {"triangles", w.triangles()},
+          {"area_m2", w.surface_area_m2()},
+          {"closed", w.closed()},
+          {"workspace_min", vec(w.workspace_min())},
+          {"workspace_max", vec(w.workspace_max())},
+          {"known_obstacles", w.known_obstacles()},
+          {"warnings", json(std::vector<std::string>(w.warnings().begin(), w.warnings().end()))},
+          {"shared", w.shared()}};
+}
+
+void PrintServerWorld(const v1::WorldInfo& w) {
+  std::cout << std::fixed << std::setprecision(2) << "world " << w.world_id() << " '" << w.name()
+            << "': " << w.triangles() << " triangles, " << w.surface_area_m2() << " m^2, "
+            << (w.closed() ? "closed" : "open") << ", " << w.known_obstacles()
+            << " known obstacles" << (w.shared() ? ", shared" : "") << "\n";
+  for (const std::string& warning : w.warnings()) std::cout << "  warning: " << warning << "\n";
+}
 
 geometry::WorldOptions Options(const WorldArgs& args) {
   geometry::WorldOptions o;
@@ -146,6 +176,59 @@ void AddWorldCommands(CLI::App& app) {
     } else {
       PrintWorld(w, seconds);
     }
+  });
+
+  // On a server: the worlds it holds (World/Create, List, Delete).
+  CLI::App* create = world->add_subcommand(
+      "create", "create a world on inspectord (a mesh or world file is sent with its files)");
+  AddSceneArgs(create, args.get());
+  create->add_option("--server", args->server, "inspectord endpoint")->capture_default_str();
+  create->add_flag("--shared", args->shared, "every client of the server may see, plan and fly it");
+  create->add_flag("--known-obstacles", args->known_obstacles,
+                   "the planner and the executive know its obstacles from the start");
+  create->add_flag("--json", args->json, "print one JSON object");
+  create->callback([args] {
+    client::RpcClient rpc(args->server, 10.0, 2, CommandLineCurve());
+    client::WorldSource source;
+    source.scene_or_file = args->scene;
+    source.units = args->units;
+    source.up_axis = args->up_axis;
+    source.shared = args->shared;
+    source.obstacles_known = args->known_obstacles;
+    const v1::WorldInfo w = client::CreateWorld(rpc, source);
+    if (args->json) {
+      std::cout << ServerWorldJson(w).dump(2) << "\n";
+    } else {
+      PrintServerWorld(w);
+    }
+  });
+  CLI::App* list = world->add_subcommand("list", "the worlds of inspectord this client may see");
+  list->add_option("--server", args->server, "inspectord endpoint")->capture_default_str();
+  list->add_flag("--json", args->json, "print one JSON array");
+  list->callback([args] {
+    client::RpcClient rpc(args->server, 10.0, 2, CommandLineCurve());
+    v1::ListWorldsReply worlds;
+    rpc.Call("/insp.v1.World/List", v1::ListWorldsRequest{}, &worlds);
+    json all = json::array();
+    for (const v1::WorldInfo& w : worlds.worlds()) {
+      if (args->json) {
+        all.push_back(ServerWorldJson(w));
+      } else {
+        PrintServerWorld(w);
+      }
+    }
+    if (args->json) std::cout << all.dump(2) << "\n";
+  });
+  CLI::App* remove = world->add_subcommand("delete", "delete a world of inspectord (and its plans)");
+  remove->add_option("world_id", args->world_id, "the world's id (insp world list)")->required();
+  remove->add_option("--server", args->server, "inspectord endpoint")->capture_default_str();
+  remove->callback([args] {
+    client::RpcClient rpc(args->server, 10.0, 2, CommandLineCurve());
+    v1::DeleteWorldRequest request;
+    request.set_world_id(args->world_id);
+    v1::DeleteWorldReply reply;
+    rpc.Call("/insp.v1.World/Delete", request, &reply);
+    std::cout << "deleted world " << args->world_id << "\n";
   });
 
   CLI::App* save = world->add_subcommand("save", "write a scene's (repaired) mesh to a file");
