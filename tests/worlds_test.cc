@@ -367,4 +367,39 @@ TEST(Worlds, MaxWorldsEvictsTheLeastRecentlyUsedUnflownWorldAndRefusesWhenAllAre
   }
 }
 
+// A world that cannot fit even after every evictable world went evicts none of them; a plan
+// asked for longer than max_plan_time_s is refused naming the setting.
+TEST(Worlds, AWorldThatCannotFitEvictsNothingAndPlanTimeIsBounded) {
+  // Two cubes (192 triangles each, by `insp world info cube`) fit; the tail (7,410) does not,
+  // beside the flown cube, even with the idle one gone: 192 + 7,410 > 1,000.
+  Daemon server(Config(4) + "max_world_triangles: 1000\nmax_plan_time_s: 30\n");
+  RpcClient alice = Client("alice", server);
+  const uint64_t flown = Create(alice, "cube");
+  const uint64_t idle = Create(alice, "cube", /*shared=*/true);
+  v1::StartRequest start;
+  start.set_world_id(flown);
+  start.set_method(v1::P2P);
+  v1::StartReply started;
+  alice.Call("/insp.v1.Mission/Start", start, &started, 600.0);
+  std::string message;
+  EXPECT_EQ(CodeOf([&] { Create(alice, "aircraft-tail"); }, &message), v1::RESOURCE_EXHAUSTED);
+  EXPECT_NE(message.find("max_world_triangles (1000)"), std::string::npos) << message;
+  v1::GetWorldRequest get;
+  get.set_world_id(idle);
+  v1::WorldInfo info;
+  EXPECT_EQ(CodeOf([&] { alice.Call("/insp.v1.World/Get", get, &info); }), v1::OK)
+      << "the idle world was evicted for a world that did not fit";
+
+  v1::PlanRequest slow;
+  slow.set_world_id(idle);
+  slow.mutable_options()->set_time_budget_s(31.0);
+  v1::PlanReply plan;
+  EXPECT_EQ(CodeOf([&] { alice.Call("/insp.v1.Planner/Plan", slow, &plan, 60.0); }, &message),
+            v1::INVALID_ARGUMENT);
+  EXPECT_NE(message.find("max_plan_time_s (30"), std::string::npos) << message;
+  alice.set_session(started.session());
+  v1::StopReply stopped;
+  alice.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+}
+
 }  // namespace

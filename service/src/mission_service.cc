@@ -99,7 +99,8 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           throw RpcError(v1::INVALID_ARGUMENT, "plan " + std::to_string(req.plan_id()) +
                                                    " is of world " + std::to_string(world_id) +
                                                    ", not world " + std::to_string(req.world_id()));
-        const auto w = WorldFor(c.client, world_id);
+        std::shared_ptr<void> pin;  // not evicted before the session holds it
+        const auto w = WorldFor(c.client, world_id, false, &pin);
         const auto plan = PlanFor(w, req.plan_id());
         FlyAsPlanned(*plan, &o);
         auto session = std::make_shared<Session>();
@@ -198,7 +199,8 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " ended (" + m->end + "): nothing to resume");
         const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
-        const auto w = WorldFor(c.client, req.world_id());
+        std::shared_ptr<void> pin;  // not evicted before the session holds it
+        const auto w = WorldFor(c.client, req.world_id(), false, &pin);
         if (mission::WorldHash(*w->world->mesh, w->world->obstacles) != m->record.world_hash)
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " flew on another world (scene '" + m->record.scene +

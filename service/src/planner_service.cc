@@ -14,6 +14,8 @@
 namespace insp::service {
 namespace {
 
+constexpr size_t kPlansPerWorld = 64;  // the newest plans of a world that are kept
+
 // What Plan, Get and List answer of a plan: its numbers, its world and, `with_json`, the whole
 // plan.
 void Describe(uint64_t plan_id, uint64_t world_id, const planner::Plan& plan, bool with_json,
@@ -100,6 +102,11 @@ void ServiceState::RegisterPlannerService(Dispatcher* d) {
             given.set_time_budget_s(req.time_budget_s());
           o = wire::FromProto(given);
         });
+        if (o.time_budget_s > config_.max_plan_time_s)
+          throw RpcError(v1::INVALID_ARGUMENT,
+                         "time_budget_s (" + std::to_string(o.time_budget_s) +
+                             " s) is above this server's max_plan_time_s (" +
+                             std::to_string(config_.max_plan_time_s) + " s)");
         const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
         if (o.threads > cores)
           throw RpcError(v1::INVALID_ARGUMENT, "threads (" + std::to_string(o.threads) +
@@ -112,8 +119,16 @@ void ServiceState::RegisterPlannerService(Dispatcher* d) {
         uint64_t id;
         {
           std::lock_guard<std::mutex> lock(mutex_);
+          if (worlds_.count(w->id) == 0)  // deleted or evicted while it was planned
+            throw RpcError(v1::NOT_FOUND, "world " + std::to_string(w->id) +
+                                              " was deleted or evicted while it was planned");
           id = next_plan_id_++;
           plans_[id] = {w->id, plan};
+          // Each world keeps its newest kPlansPerWorld plans (missions keep flying theirs).
+          std::vector<uint64_t> of_world;
+          for (const auto& [plan_id, entry] : plans_)
+            if (entry.first == w->id) of_world.push_back(plan_id);
+          for (size_t i = 0; i + kPlansPerWorld < of_world.size(); ++i) plans_.erase(of_world[i]);
         }
         Describe(id, w->id, *plan, true, reply);
       });

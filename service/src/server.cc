@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <iostream>
@@ -112,6 +113,10 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "max_worlds and max_world_triangles must be >= 1";
     return false;
   }
+  if (!(max_plan_time_s > 0.0) || !std::isfinite(max_plan_time_s)) {
+    *why = "max_plan_time_s must be a finite number of seconds > 0";
+    return false;
+  }
   for (const std::string& d : data_dirs) {
     struct stat st {};
     if (d.empty() || d.front() != '/' || stat(d.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
@@ -179,6 +184,8 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.max_worlds = kv.second.as<int>();
       } else if (key == "max_world_triangles") {
         c.max_world_triangles = kv.second.as<int64_t>();
+      } else if (key == "max_plan_time_s") {
+        c.max_plan_time_s = kv.second.as<double>();
       } else if (key == "data_dirs") {
         c.data_dirs = kv.second.as<std::vector<std::string>>();
       } else {

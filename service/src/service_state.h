@@ -127,9 +127,11 @@ class ServiceState {
   /// else the start-up scene). NOT_FOUND naming it when unknown, deleted, evicted or another
   /// client's private world; FAILED_PRECONDITION when 0 names none.
   /// `viewing`: only to look at it (Info, Mesh, Get, List), which ws_viewers_see_all_worlds
-  /// opens to browsers.
+  /// opens to browsers. `pin`: the world is not evicted or deleted while it is held (a Start
+  /// holds it until its mission is registered, which then keeps it).
   std::shared_ptr<const LoadedWorld> WorldFor(const std::string& client, uint64_t world_id,
-                                              bool viewing = false);
+                                              bool viewing = false,
+                                              std::shared_ptr<void>* pin = nullptr);
   std::vector<std::shared_ptr<const LoadedWorld>> VisibleWorlds(const std::string& client) const;
   /// NOT_FOUND as WorldFor; PERMISSION_DENIED for a shared world of another client;
   /// FAILED_PRECONDITION while a running mission flies on it.
@@ -205,10 +207,11 @@ class ServiceState {
   // Declared before the sessions: their simulator threads write to it until they are joined.
   std::unique_ptr<mission::MissionLog> log_;
   Clock::time_point started_ = Clock::now();
-  mutable std::mutex mutex_;  // worlds_, current_, used_, plans_, sessions_, uploads_
+  mutable std::mutex mutex_;  // worlds_, current_, used_, pinned_, plans_, sessions_, uploads_
   std::map<uint64_t, std::shared_ptr<const LoadedWorld>> worlds_;
   std::map<std::string, uint64_t> current_;     // each client's current world
   std::map<uint64_t, Clock::time_point> used_;  // when each world was last used (eviction)
+  std::map<uint64_t, int> pinned_;              // worlds held by WorldFor's pins (never evicted)
   uint64_t default_world_ = 0;                  // the start-up scene (shared; never evicted)
   uint64_t next_world_id_ = 1, next_plan_id_ = 1;
   std::map<uint64_t, std::pair<uint64_t, std::shared_ptr<const planner::Plan>>> plans_;

@@ -52,6 +52,7 @@ bool ServiceState::Visible(const LoadedWorld& w, const std::string& client, bool
 }
 
 bool ServiceState::Flown(uint64_t world_id) const {
+  if (const auto pin = pinned_.find(world_id); pin != pinned_.end() && pin->second > 0) return true;
   for (const auto& [token, s] : sessions_) {
     if (!s->world || s->world->id != world_id) continue;
     std::lock_guard<std::mutex> lock(s->view_mutex);
@@ -61,7 +62,8 @@ bool ServiceState::Flown(uint64_t world_id) const {
 }
 
 std::shared_ptr<const LoadedWorld> ServiceState::WorldFor(const std::string& client,
-                                                          uint64_t world_id, bool viewing) {
+                                                          uint64_t world_id, bool viewing,
+                                                          std::shared_ptr<void>* pin) {
   std::lock_guard<std::mutex> lock(mutex_);
   uint64_t id = world_id;
   if (id == 0) {
@@ -78,6 +80,13 @@ std::shared_ptr<const LoadedWorld> ServiceState::WorldFor(const std::string& cli
     throw RpcError(v1::NOT_FOUND,
                    "world " + std::to_string(id) + " not found (unknown, deleted or evicted)");
   used_[id] = Clock::now();
+  if (pin) {
+    ++pinned_[id];
+    *pin = std::shared_ptr<void>(nullptr, [this, id](void*) {
+      std::lock_guard<std::mutex> unpin(mutex_);
+      if (--pinned_[id] == 0) pinned_.erase(id);
+    });
+  }
   return it->second;
 }
 
@@ -145,32 +154,32 @@ std::shared_ptr<const LoadedWorld> ServiceState::Install(
   loaded->key = key;
   std::lock_guard<std::mutex> lock(mutex_);
   // Room within max_worlds and max_world_triangles: the least recently used worlds no running
-  // mission flies on go first.
-  auto total = [&] {
-    int64_t t = n;
-    for (const auto& [id, w] : worlds_) t += w->world->mesh->num_triangles();
-    return t;
-  };
-  while (static_cast<int>(worlds_.size()) >= config_.max_worlds ||
-         total() > config_.max_world_triangles) {
-    uint64_t oldest = 0;
-    for (const auto& [id, w] : worlds_) {
-      if (id == default_world_ || Flown(id)) continue;
-      if (oldest == 0 || used_[id] < used_[oldest]) oldest = id;
-    }
-    if (oldest == 0) {
-      const bool count = static_cast<int>(worlds_.size()) >= config_.max_worlds;
-      throw RpcError(v1::RESOURCE_EXHAUSTED,
-                     count
-                         ? "the server holds its maximum of " + std::to_string(config_.max_worlds) +
-                               " worlds (max_worlds) and running missions fly on all of them"
-                         : "this world's " + std::to_string(n) +
-                               " triangles do not fit in max_world_triangles (" +
-                               std::to_string(config_.max_world_triangles) +
-                               ") beside the worlds running missions fly on");
-    }
-    Forget(oldest);
+  // mission flies on go first — and none goes unless the new one then fits.
+  std::vector<uint64_t> evictable;
+  int64_t total = n;
+  for (const auto& [id, w] : worlds_) {
+    total += w->world->mesh->num_triangles();
+    if (id != default_world_ && !Flown(id)) evictable.push_back(id);
   }
+  std::sort(evictable.begin(), evictable.end(),
+            [&](uint64_t a, uint64_t b) { return used_[a] < used_[b]; });
+  size_t count = worlds_.size(), evict = 0;
+  while (evict < evictable.size() &&
+         (static_cast<int>(count) >= config_.max_worlds || total > config_.max_world_triangles)) {
+    total -= worlds_[evictable[evict++]]->world->mesh->num_triangles();
+    --count;
+  }
+  if (static_cast<int>(count) >= config_.max_worlds)
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "the server holds its maximum of " + std::to_string(config_.max_worlds) +
+                       " worlds (max_worlds) and running missions fly on all of them");
+  if (total > config_.max_world_triangles)
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "this world's " + std::to_string(n) +
+                       " triangles do not fit in max_world_triangles (" +
+                       std::to_string(config_.max_world_triangles) +
+                       ") beside the worlds running missions fly on");
+  for (size_t i = 0; i < evict; ++i) Forget(evictable[i]);
   loaded->id = next_world_id_++;
   worlds_[loaded->id] = loaded;
   used_[loaded->id] = Clock::now();

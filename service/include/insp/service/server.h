@@ -46,6 +46,9 @@ struct ServerConfig {
   // world no running mission flies on is evicted (NOT_FOUND from then on).
   int max_worlds = 16;
   int64_t max_world_triangles = 20'000'000;
+  // The longest a Planner/Plan may be given (PlannerOptions.time_budget_s): a request for more
+  // is INVALID_ARGUMENT naming this setting. Each world keeps its newest 64 plans.
+  double max_plan_time_s = 600.0;
   // Browsers on the ws endpoint have no identity (ZWS2.0: no CURVE, no peer address): with this
   // they may view every world (World/Info, Mesh, Get, List) — to watch any mission — but plan,
   // fly or delete only their own and shared ones. false: only those.
