@@ -402,4 +402,21 @@ TEST(Worlds, AWorldThatCannotFitEvictsNothingAndPlanTimeIsBounded) {
   alice.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
 }
 
+// Unfinished uploads are bounded per client: one client's cannot stop another's.
+TEST(Worlds, OneClientsUnfinishedUploadsDoNotStopAnothersUpload) {
+  Daemon server(Config(4));
+  RpcClient alice = Client("alice", server), bob = Client("bob", server);
+  const auto part = [](RpcClient& rpc, const std::string& id) {
+    v1::UploadPartRequest r;
+    r.set_upload_id(id);
+    r.set_data("solid x\n");
+    v1::UploadPartReply reply;
+    return CodeOf([&] { rpc.Call("/insp.v1.World/UploadPart", r, &reply); });
+  };
+  int accepted = 0;
+  while (accepted < 100 && part(alice, "a" + std::to_string(accepted)) == v1::OK) ++accepted;
+  EXPECT_EQ(accepted, 16);  // kMaxUploadsPerClient
+  EXPECT_EQ(part(bob, "b0"), v1::OK);
+}
+
 }  // namespace

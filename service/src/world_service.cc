@@ -20,8 +20,11 @@
 namespace insp::service {
 namespace {
 
-constexpr size_t kMaxUploads = 8;
+// Unfinished uploads: a client's at once (a bundle's large files each take one), the bytes of
+// one, and of all clients' together (what the server holds in memory for them).
+constexpr size_t kMaxUploadsPerClient = 16;
 constexpr size_t kMaxUploadBytes = size_t{1} << 30;
+constexpr size_t kMaxUploadedBytes = size_t{4} << 30;
 
 using wire::ToProto;
 
@@ -434,9 +437,13 @@ void ServiceState::RegisterWorldService(Dispatcher* d) {
           if (req.offset() != 0)
             throw RpcError(v1::FAILED_PRECONDITION,
                            "upload '" + id + "' has not started: its first part is at offset 0");
-          if (uploads_.size() >= kMaxUploads)
-            throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
-                                                       std::to_string(kMaxUploads) +
+          const std::string mine = UploadKey(c.client, "");
+          size_t of_client = 0;
+          for (const auto& [key, upload] : uploads_)
+            of_client += key.compare(0, mine.size(), mine) == 0;
+          if (of_client >= kMaxUploadsPerClient)
+            throw RpcError(v1::RESOURCE_EXHAUSTED, "this client has its maximum of " +
+                                                       std::to_string(kMaxUploadsPerClient) +
                                                        " unfinished uploads");
           it = uploads_.emplace(UploadKey(c.client, id), Upload{}).first;
         }
@@ -457,6 +464,12 @@ void ServiceState::RegisterWorldService(Dispatcher* d) {
           throw RpcError(
               v1::RESOURCE_EXHAUSTED,
               "upload '" + id + "' would pass " + std::to_string(kMaxUploadBytes >> 20) + " MiB");
+        size_t held = 0;
+        for (const auto& [key, upload] : uploads_) held += upload.data.size();
+        if (held + req.data().size() > kMaxUploadedBytes)
+          throw RpcError(v1::RESOURCE_EXHAUSTED,
+                         "the server holds " + std::to_string(kMaxUploadedBytes >> 30) +
+                             " GiB of unfinished uploads: finish or let them expire first");
         u.data += req.data();
         reply->set_received(u.data.size());
       });
