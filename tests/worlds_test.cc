@@ -419,4 +419,30 @@ TEST(Worlds, OneClientsUnfinishedUploadsDoNotStopAnothersUpload) {
   EXPECT_EQ(part(bob, "b0"), v1::OK);
 }
 
+// Watching a mission shows its world and its plan: a client that may not see the world does
+// not see the mission either, even holding its token.
+TEST(Worlds, AMissionOnAPrivateWorldIsNotWatchedByAnotherClient) {
+  RpcClient alice = Client("alice"), bob = Client("bob");
+  const uint64_t mine = Create(alice, "cube");
+  v1::StartRequest start;
+  start.set_world_id(mine);
+  start.set_method(v1::P2P);
+  v1::StartReply started;
+  alice.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  v1::WatchRequest watch;
+  watch.set_with_plan(true);
+  v1::WatchReply seen;
+  bob.set_session(started.session());
+  std::string message;
+  EXPECT_EQ(CodeOf([&] { bob.Call("/insp.v1.Mission/Watch", watch, &seen); }, &message),
+            v1::NOT_FOUND);
+  EXPECT_TRUE(seen.plan_json().empty());
+  alice.set_session(started.session());
+  alice.Call("/insp.v1.Mission/Watch", watch, &seen);
+  EXPECT_EQ(seen.world_id(), mine);
+  EXPECT_FALSE(seen.plan_json().empty());
+  v1::StopReply stopped;
+  alice.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
+}
+
 }  // namespace

@@ -408,6 +408,10 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
                          "mission " + c.session +
                              " is only in the mission log (an earlier run of the server): "
                              "Report and List read it, Resume flies it on");
+        // Watching a mission shows its world and plan: only to who may view that world.
+        if (!Visible(*s->world, c.client, true))
+          throw RpcError(v1::NOT_FOUND,
+                         "session '" + c.session + "' not found (unknown or expired)");
         reply->set_world_id(s->world->id);
         if (req.with_plan()) reply->set_plan_json(planner::PlanToJson(*s->plan));
         WithView(*s, [&](const MissionView& v) {
