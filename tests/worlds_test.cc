@@ -8,6 +8,10 @@
 // (Planner/Get, Planner/List) by whoever may see their world, and go with it.
 #include <gtest/gtest.h>
 
+#include <chrono>
+
+#include <thread>
+
 #include <google/protobuf/util/message_differencer.h>
 #include <cmath>
 #include <filesystem>
@@ -132,6 +136,29 @@ TEST(Worlds, TwoWorldsPlannedAtOnceWithTheirOwnCamerasEqualTheInProcessPlans) {
   std::set<uint64_t> ids;
   for (const auto& w : list.worlds()) ids.insert(w.world_id());
   EXPECT_TRUE(ids.count(clutter) && !ids.count(tail));
+  // A mission on each plan, at once, flown by the server's simulator: each completes.
+  std::vector<std::pair<RpcClient*, std::string>> missions;
+  for (const auto& [rpc, reply] : {std::pair{&alice, pa}, std::pair{&bob, pb}}) {
+    v1::StartRequest start;
+    start.set_plan_id(reply.plan_id());
+    start.set_method(v1::P2P);
+    start.set_simulate(true);
+    v1::StartReply started;
+    rpc->Call("/insp.v1.Mission/Start", start, &started, 120.0);
+    missions.emplace_back(rpc, started.session());
+  }
+  for (auto& [rpc, session] : missions) {
+    rpc->set_session(session);
+    v1::ReportReply report;
+    for (int polls = 0; polls < 1200 && !report.done(); ++polls) {  // up to 10 min
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      rpc->Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &report);
+    }
+    EXPECT_EQ(report.end(), "complete") << session;
+    EXPECT_GT(report.photos(), 0);
+    EXPECT_DOUBLE_EQ(report.coverage_feasible_pct(), 100.0);
+    rpc->set_session("");
+  }
 }
 
 TEST(Worlds, AnotherClientsPrivateWorldIsNotFoundAndASharedOneIsUsable) {
