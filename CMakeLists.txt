@@ -37,6 +37,12 @@ if(INSP_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
+# Python for the example client and its test: Debian's, with python3-protobuf and python3-zmq
+# (a python3 earlier on PATH, pyenv's say, has neither). The insp.v1 modules are generated into
+# INSP_PYTHON_PROTO_DIR (target insp_proto_python).
+set(INSP_PYTHON /usr/bin/python3 CACHE FILEPATH "Python 3 with python3-protobuf and python3-zmq")
+set(INSP_PYTHON_PROTO_DIR ${PROJECT_BINARY_DIR}/python)
+
 add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(geometry)

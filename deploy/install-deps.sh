@@ -15,8 +15,9 @@ packages=(
   libprotobuf-dev protobuf-compiler libsqlite3-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev assimp-testmodels libglpk-dev
-  # reports and plots (run with /usr/bin/python3)
-  python3-matplotlib python3-numpy python3-zmq
+  # reports and plots, the Python example client and its test (run with /usr/bin/python3;
+  # python3-protobuf matches protobuf-compiler, which generates its insp.v1 modules)
+  python3-matplotlib python3-numpy python3-zmq python3-protobuf
   # the browser GUI's test (Playwright drives Debian's Chromium)
   chromium
   # the libFuzzer targets (fuzz/: clang with its sanitizer and fuzzer runtimes)

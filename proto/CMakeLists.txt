@@ -26,3 +26,10 @@ add_library(insp_wire_planner STATIC wire/src/planner_convert.cc)
 add_library(insp::wire_planner ALIAS insp_wire_planner)
 target_link_libraries(insp_wire_planner PUBLIC insp::wire insp::planner)
 insp_project_target(insp_wire_planner)
+
+# The same messages for Python clients (examples/python): insp/v1/*_pb2.py under
+# INSP_PYTHON_PROTO_DIR (build/python), generated at build time, never committed; for Debian's
+# python3-protobuf, which matches this protoc.
+protobuf_generate(LANGUAGE python OUT_VAR insp_proto_python_files PROTOS ${INSP_PROTOS}
+                  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} PROTOC_OUT_DIR ${INSP_PYTHON_PROTO_DIR})
+add_custom_target(insp_proto_python ALL DEPENDS ${insp_proto_python_files})
