@@ -33,3 +33,10 @@ insp_project_target(insp_wire_planner)
 protobuf_generate(LANGUAGE python OUT_VAR insp_proto_python_files PROTOS ${INSP_PROTOS}
                   IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} PROTOC_OUT_DIR ${INSP_PYTHON_PROTO_DIR})
 add_custom_target(insp_proto_python ALL DEPENDS ${insp_proto_python_files})
+if(INSP_BUILD_TESTS)
+  # A reference for client authors: every service, method, message, field and value commented.
+  add_test(NAME proto_comments
+           COMMAND ${INSP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test/comments_test.py
+                   --protoc $<TARGET_FILE:protobuf::protoc> --proto-dir ${CMAKE_CURRENT_SOURCE_DIR}
+                   ${INSP_PROTOS})
+endif()
