@@ -320,7 +320,12 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromMesh(const v1::LoadMe
   auto world = std::make_shared<geometry::World>(LoadConfined(path, o, sent ? &*sent : nullptr));
   // A world file by path keeps its own obstacles; the request's are added.
   world->obstacles.insert(world->obstacles.end(), obstacles.begin(), obstacles.end());
-  if (!req.name().empty()) world->name = ValidUtf8(req.name());
+  if (!req.name().empty()) {
+    world->name = ValidUtf8(req.name());
+  } else if (sent) {  // not the private folder's path
+    world->name = "uploaded " + std::filesystem::path(path).extension().string().substr(1) +
+                  " mesh";
+  }
   Guard([&] { loaded = Install(world, world, client, shared, key); });
   return loaded;
 }
