@@ -69,6 +69,8 @@ set_tests_properties(gui_browser PROPERTIES TIMEOUT 600)
 # built-in scene and for a world file insp-sim sends (issue 14).
 insp_add_process_test(NAME paths_test TIMEOUT 300
                       LIBS insp::mission nlohmann_json::nlohmann_json TOOLS inspectord insp-sim)
+# What the server's settings promise: typos, allow_remote_ws, max_sessions, session_idle_s.
+insp_add_process_test(NAME config_test TIMEOUT 120 TOOLS inspectord)
 # Files by path only inside data_dirs (realpath; no existence oracle).
 insp_add_process_test(NAME files_test TIMEOUT 120 TOOLS inspectord)
 # Worlds as resources: many at once, per-client ownership (CURVE keys), shared, max_worlds.

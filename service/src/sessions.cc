@@ -46,8 +46,9 @@ std::shared_ptr<void> ServiceState::Reserve(const std::string& client) {
                        " missions (max_missions): one more would slow every mission below its "
                        "control rate; start it when one has ended");
   if (sessions() + starting_ >= config_.max_sessions)
-    throw RpcError(v1::RESOURCE_EXHAUSTED, "the server holds its maximum of " +
-                                               std::to_string(config_.max_sessions) + " sessions");
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "the server holds its maximum of " + std::to_string(config_.max_sessions) +
+                       " sessions (max_sessions): stop one, or wait for an idle one to expire");
   if (SessionsOf(client) + starting_of_[client] >= config_.max_sessions_per_client)
     throw RpcError(v1::RESOURCE_EXHAUSTED,
                    "this client already has " + std::to_string(config_.max_sessions_per_client) +
