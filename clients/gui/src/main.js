@@ -1,6 +1,7 @@
 // The page: connects to inspectord's ws:// endpoint (?server=ws://HOST:PORT, default
-// ws://127.0.0.1:5556; ?aa=0 turns antialiasing off for software GL), loads a scene or an uploaded mesh, plans, starts a mission the server
-// simulates (or attaches to one a client flies, e.g. insp-sim) and shows it live.
+// ws://127.0.0.1:5556; ?aa=0 turns antialiasing off for software GL), opens a world of the
+// server's (World/List) or creates one from a scene or an uploaded mesh, plans, starts a mission
+// the server simulates (or attaches to one a client flies, e.g. insp-sim) and shows it live.
 import {CoveragePlot} from './plot.js';
 import {loadApi, Rpc, ZwsSocket} from './rpc.js';
 import {MissionScene, STATE} from './scene.js';
@@ -18,6 +19,7 @@ const view = new MissionScene($('view'), {antialias: params.get('aa') !== '0'});
 const plot = new CoveragePlot($('plot'));
 let rpc = null;
 let world = null;     // WorldInfo of what is drawn
+let worlds = [];      // WorldInfo of the worlds listed (World/List)
 let plan = null;      // {plan_id, json}
 let watching = null;  // {session, photos, version, timeline, stop}
 const watchTimes = [];  // round trips of the last Watch calls (ms)
@@ -27,6 +29,7 @@ const watchTimes = [];  // round trips of the last Watch calls (ms)
 window.inspGui = {
   view,
   get world() { return world; },
+  get worlds() { return worlds; },
   get plan() { return plan; },
   get session() { return watching && watching.session; },
   triangleStates: () => view.triangleStatesFromColours(),
@@ -78,8 +81,9 @@ async function withTicker(element, label, promise) {
 
 function describeWorld(info) {
   $('world-info').textContent =
-      `${info.name}: ${info.triangles} triangles, ${info.surface_area_m2.toFixed(1)} m²` +
-      `${info.closed ? ', closed' : ''}, ${info.known_obstacles} obstacles known` +
+      `${info.name} #${info.world_id}: ${info.triangles} triangles, ` +
+      `${info.surface_area_m2.toFixed(1)} m²${info.closed ? ', closed' : ''}, ` +
+      `${info.known_obstacles} obstacles known${info.shared ? ', shared' : ''}` +
       (info.warnings.length ? `\n${info.warnings.join('\n')}` : '');
 }
 
@@ -88,6 +92,7 @@ async function showWorld(info) {
   world = info;
   plan = null;
   describeWorld(info);
+  $('worlds').value = String(info.world_id);  // '' (none picked) when it is not listed
   $('plan-info').textContent = '';
   const mesh = await rpc.call('/insp.v1.World/Mesh', {world_id: info.world_id}, {timeoutMs: 60000});
   view.setMesh(mesh);
@@ -116,6 +121,7 @@ async function connect() {
     const health = await rpc.call('/insp.v1.Health/Check', {});
     $('status').textContent = `connected to ${serverUrl} (API v${health.api_version})`;
     $('status').className = 'status ok';
+    await refreshWorlds();
     try {
       await showWorld(await rpc.call('/insp.v1.World/Info', {}));
     } catch (err) {
@@ -129,12 +135,46 @@ async function connect() {
   updateButtons();
 }
 
-action('load', async () => {
-  const info = await withTicker($('world-info'), 'loading', rpc.call('/insp.v1.World/LoadScene', {
-    scene: $('scene').value,
-    obstacles_known: $('obstacles-known').checked,
-  }, {timeoutMs: 120000}));
+// The worlds this page may see (its own, the shared ones and, as a viewer, other clients'),
+// oldest first.
+async function refreshWorlds() {
+  worlds = (await rpc.call('/insp.v1.World/List', {})).worlds;
+  const select = $('worlds');
+  const chosen = select.value;  // kept when still listed
+  select.length = 1;
+  for (const w of worlds) {
+    const option = document.createElement('option');
+    option.value = String(w.world_id);
+    option.textContent = `${w.name} #${w.world_id}: ${w.triangles} triangles` +
+        `${w.shared ? ', shared' : ''}`;
+    select.appendChild(option);
+  }
+  const listed = (id) => worlds.some((w) => String(w.world_id) === id);
+  const drawn = world ? String(world.world_id) : '';
+  select.value = listed(chosen) ? chosen : listed(drawn) ? drawn : '';
+}
+
+// World/Create from `source` (CreateWorldRequest's scene or mesh), listed and drawn.
+async function createWorld(source, label, timeoutMs) {
+  const info = await withTicker($('world-info'), label, rpc.call('/insp.v1.World/Create', {
+    ...source,
+    shared: $('shared').checked,
+  }, {timeoutMs}));
+  await refreshWorlds();
   await showWorld(info);
+}
+
+action('refresh-worlds', refreshWorlds);
+
+action('open-world', async () => {
+  const id = $('worlds').value;
+  if (!id) throw new Error('pick a world to open');
+  await showWorld(await rpc.call('/insp.v1.World/Info', {world_id: id}));
+});
+
+action('load', async () => {
+  const scene = {scene: $('scene').value, obstacles_known: $('obstacles-known').checked};
+  await createWorld({scene}, 'loading', 120000);
 });
 
 action('upload', async () => {
@@ -143,7 +183,7 @@ action('upload', async () => {
   const dot = file.name.lastIndexOf('.');
   const format = dot >= 0 ? file.name.slice(dot + 1).toLowerCase() : '';
   const data = new Uint8Array(await file.arrayBuffer());
-  const request = {format, units: $('units').value, up_axis: 'auto'};
+  const request = {format, units: $('units').value, up_axis: 'auto', name: file.name};
   if (data.length <= UPLOAD_PART) {
     request.data = data;
   } else {  // in parts: larger WebSocket messages do not reach libzmq's ws transport whole
@@ -158,10 +198,7 @@ action('upload', async () => {
       });
     }
   }
-  const info = await withTicker($('world-info'), `loading ${file.name}`,
-                                rpc.call('/insp.v1.World/LoadMesh', request,
-                                         {timeoutMs: 300000}));
-  await showWorld(info);
+  await createWorld({mesh: request}, `loading ${file.name}`, 300000);
 });
 
 action('plan', async () => {
@@ -197,6 +234,7 @@ action('attach', async () => {
   const session = $('missions').value;
   if (!session) throw new Error('pick a mission to attach to');
   await watch(session);
+  await refreshWorlds();  // the mission's world may be new to the list
 });
 
 async function refreshMissions() {
