@@ -2,6 +2,7 @@
 // ws://127.0.0.1:5556; ?aa=0 turns antialiasing off for software GL), opens a world of the
 // server's (World/List) or creates one from a scene or an uploaded mesh, plans, starts a mission
 // the server simulates (or attaches to one a client flies, e.g. insp-sim) and shows it live.
+import {readGeoHome, readPlannerOptions} from './plan_form.js';
 import {CoveragePlot} from './plot.js';
 import {loadApi, Rpc, ZwsSocket} from './rpc.js';
 import {MissionScene, STATE} from './scene.js';
@@ -14,13 +15,16 @@ const POLL_MS = Number(params.get('poll_ms') || 100);
 // Bytes per message for mesh uploads. Larger browser messages stall in libzmq 4.3.4's ws
 // transport: one of 186 KB never arrived, and 64 KiB parts stalled once in a few tries.
 const UPLOAD_PART = 32 * 1024;
+// Planner/Export's formats, as files.
+const EXPORT_EXTENSION = {qgc: 'plan', wpl: 'waypoints', csv: 'csv'};
 
 const view = new MissionScene($('view'), {antialias: params.get('aa') !== '0'});
 const plot = new CoveragePlot($('plot'));
 let rpc = null;
 let world = null;     // WorldInfo of what is drawn
 let worlds = [];      // WorldInfo of the worlds listed (World/List)
-let plan = null;      // {plan_id, json}
+let plan = null;      // {plan_id, json, reply}: reply (PlanReply) and plan_id null for a
+                      // mission's plan the page did not make
 let watching = null;  // {session, photos, version, timeline, stop}
 const watchTimes = [];  // round trips of the last Watch calls (ms)
 
@@ -63,20 +67,40 @@ function action(button, run) {
 function updateButtons() {
   $('plan').disabled = !rpc || !world;
   $('start').disabled = !rpc || !world;
+  $('export').disabled = !rpc || !plan || !plan.plan_id;
   $('stop').disabled = !watching || !watching.simulated || watching.done;
 }
 
-// Elapsed seconds shown while a long call runs.
+// Elapsed seconds shown while a long call runs; what the element said before if it fails.
 async function withTicker(element, label, promise) {
+  const before = element.textContent;
   const t0 = performance.now();
   const timer = setInterval(() => {
     element.textContent = `${label}… ${((performance.now() - t0) / 1000).toFixed(0)} s`;
   }, 500);
   try {
     return await promise;
+  } catch (err) {
+    element.textContent = before;
+    throw err;
   } finally {
     clearInterval(timer);
   }
+}
+
+// A viewer may look at every world the server lists (ws_viewers_see_all_worlds), but plan and
+// fly only its own and the shared ones: another client's private world answers NOT_FOUND, in
+// the words of an unknown one. Rethrows `err`, explained when the world is still listed.
+async function rethrowExplained(err) {
+  if (err.code === 'NOT_FOUND' && world) {
+    await refreshWorlds();
+    if (worlds.some((w) => w.world_id === world.world_id)) {
+      err.message += `\nworld #${world.world_id} is another client's private world: this ` +
+          'page may view it but not plan or fly it (create it here, or have its owner create ' +
+          'it shared)';
+    }
+  }
+  throw err;
 }
 
 function describeWorld(info) {
@@ -99,8 +123,18 @@ async function showWorld(info) {
   plot.reset();
 }
 
-function showPlan(json, planId) {
-  plan = {plan_id: planId, json};
+// What Planner/Plan answered (`reply`), or the plan of a mission the page attached to.
+function showPlan(json, reply = null) {
+  plan = {plan_id: reply ? reply.plan_id : null, json, reply};
+  $('plan-info').textContent = reply
+      ? `plan ${reply.plan_id}: ${reply.viewpoints} viewpoints, ` +
+        `tour ${reply.tour_length_m.toFixed(1)} m\n` +
+        `M_gp ${reply.observable_triangles} triangles ` +
+        `(${reply.coverage_mesh_pct.toFixed(1)} % of the area), ` +
+        `${reply.unobservable_triangles} unobservable; ${reply.planning_time_s.toFixed(1)} s`
+      : `the mission's plan: ${json.viewpoints.length} viewpoints, ` +
+        `tour ${json.tour_length_m.toFixed(1)} m\n` +
+        `M_gp ${json.m_gp.length} triangles (${json.coverage_mesh_pct.toFixed(1)} % of the area)`;
   view.setPlan(json);
   const states = new Uint8Array(world.triangles).fill(STATE.UNOBSERVABLE);
   for (const t of json.m_gp) states[t] = STATE.TO_DO;
@@ -202,25 +236,40 @@ action('upload', async () => {
 });
 
 action('plan', async () => {
+  const options = readPlannerOptions($('plan-panel'));  // before anything is sent
+  const request = {world_id: world.world_id, options};
   const reply = await withTicker($('plan-info'), 'planning',
-                                 rpc.call('/insp.v1.Planner/Plan', {world_id: world.world_id}, {timeoutMs: 3600000}));
-  showPlan(JSON.parse(reply.plan_json), reply.plan_id);
-  $('plan-info').textContent =
-      `plan ${reply.plan_id}: ${reply.viewpoints} viewpoints, tour ${reply.tour_length_m.toFixed(1)} m\n` +
-      `M_gp ${reply.observable_triangles} triangles (${reply.coverage_mesh_pct.toFixed(1)} % of the area), ` +
-      `${reply.unobservable_triangles} unobservable; ${reply.planning_time_s.toFixed(1)} s`;
+                                 rpc.call('/insp.v1.Planner/Plan', request, {timeoutMs: 3600000})
+                                     .catch(rethrowExplained));
+  showPlan(JSON.parse(reply.plan_json), reply);
 });
 
+// The export as a file the browser saves.
+action('export', async () => {
+  const format = $('export-format').value;
+  const home = readGeoHome($('home-lat'), $('home-lon'), $('home-alt'));
+  const reply = await rpc.call('/insp.v1.Planner/Export', {plan_id: plan.plan_id, format, ...home});
+  const link = document.createElement('a');
+  link.href = URL.createObjectURL(new Blob([reply.text], {type: 'text/plain'}));
+  link.download = `insp-plan-${plan.plan_id}.${EXPORT_EXTENSION[format]}`;
+  document.body.appendChild(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(link.href), 60000);  // once the browser has read it
+});
+
+// On the page's plan, if it has one (else the server plans the world with default options).
 action('start', async () => {
+  const flown = plan && plan.plan_id ? plan : null;
   const started = await withTicker($('mission-state'), 'starting',
                                    rpc.call('/insp.v1.Mission/Start', {
                                      method: $('method').value,
-                                     plan_id: plan ? plan.plan_id : 0,
+                                     plan_id: flown ? flown.plan_id : 0,
                                      world_id: world ? world.world_id : 0,
                                      simulate: true,
                                      speed: Number($('speed').value),
-                                   }, {timeoutMs: 3600000}));
-  await watch(started.session);
+                                   }, {timeoutMs: 3600000}).catch(rethrowExplained));
+  await watch(started.session, flown);
   await refreshMissions();
 });
 
@@ -258,7 +307,8 @@ function stopWatching() {
   updateButtons();
 }
 
-async function watch(session) {
+// `planned`: the page's plan the mission was started on (null: attached to one).
+async function watch(session, planned = null) {
   stopWatching();
   const w = {session, photos: 0, version: 0, timeline: 0, stop: false, done: false};
   const first = await rpc.call('/insp.v1.Mission/Watch', {with_plan: true}, {session});
@@ -267,7 +317,7 @@ async function watch(session) {
     if (String(world.world_id) !== String(first.world_id))
       throw new Error('that mission flies a world that is no longer loaded on the server');
   }
-  showPlan(JSON.parse(first.plan_json), plan && plan.plan_id);
+  showPlan(JSON.parse(first.plan_json), planned && planned.reply);
   view.resetMission();
   plot.reset();
   window.inspGui.last = null;  // what the page shows is this mission's from now on
