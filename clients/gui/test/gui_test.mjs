@@ -1,14 +1,18 @@
 // The browser GUI end to end, in Debian's Chromium driven by Playwright: inspectord (ws
-// endpoint), the page from a static server, pick `cube`, plan, start a simulated mission,
-// wait for 100 % coverage in the page, then check the scene's triangle colours against the
-// server's coverage report as the C++ client `insp mission report --json` prints it, that
-// the rendered frame shows the covered colour, and save a screenshot. Then the aircraft
-// (20k+ triangles) is loaded and drawn whole; its frame times are printed. On the way: the page
-// attaches to an insp-sim mission (same checks) and uploads a mesh file.
+// endpoint), the page from a static server, create `cube` (World/Create) and see it in the world
+// list, plan it with a custom camera and distance (the plan equal to the one `insp plan --server`
+// gets with the same options), export it as a QGC plan file (its items those of the plan), see
+// a bad field named, start a simulated mission on the plan, wait for 100 % coverage in the page,
+// then check the scene's triangle colours against the server's coverage report as the C++
+// client `insp mission report --json` prints it, that the rendered frame shows the covered
+// colour, and save a screenshot. Then the aircraft (20k+ triangles) is loaded and drawn whole;
+// its frame times are printed. On the way: the page attaches to an insp-sim mission (same
+// checks; its world is another client's, to be viewed, not planned), uploads a mesh file, and
+// opens the cube again from the world list.
 //
 // Usage: node test/gui_test.mjs --bin BUILD/bin [--out DIR]   (exit code 0 = passed)
 import {execFileSync, spawn} from 'node:child_process';
-import {mkdirSync} from 'node:fs';
+import {mkdirSync, readFileSync} from 'node:fs';
 import {join, resolve} from 'node:path';
 
 import {arg, gui, launch, loadScene, orbit} from './harness.mjs';
@@ -47,6 +51,75 @@ async function checkColoursAgainstReport(page, endpoint, triangles) {
         `no triangle is left "to do" (server: ${report.coverage_feasible_pct} % of the feasible set)`);
 }
 
+// Clicks `button` expecting the page to refuse: returns the error it shows, and takes the
+// console's report of that error off `errors` (it is no page error).
+async function refusal(page, button, errors) {
+  await page.click(button);
+  await page.waitForFunction((b) => document.getElementById('error').textContent !== '' &&
+                                        !document.querySelector(b).disabled, button);
+  const shown = await page.textContent('#error');
+  const first = shown.split('\n')[0];
+  for (let i = errors.length - 1; i >= 0; --i) if (errors[i].includes(first)) errors.splice(i, 1);
+  return shown;
+}
+
+// The page's plan of `world` with a vertical FOV of 45° and d_max 4 m (10 viewpoints on the cube,
+// the defaults give 5) against the plan `insp plan --server` makes with the same options, its
+// QGC export, and fields the page or the server refuse. Returns the page's plan.
+async function checkPlanPanel(page, endpoint, errors) {
+  await page.fill('#opt-fov', '45');
+  await page.fill('#opt-d-max', '4');
+  await page.click('#plan');
+  await page.waitForFunction(() => window.inspGui.plan && window.inspGui.plan.reply, null,
+                             {timeout: 120000});
+  const plan = await page.evaluate(() => window.inspGui.plan);
+  const shown = Number((/(\d+) viewpoints/.exec(await page.textContent('#plan-info')) || [])[1]);
+  // Reference: the C++ ground station's plan through the same server, same options in its units.
+  const server = JSON.parse(execFileSync(join(bin, 'insp'), [
+    'plan', 'cube', '--server', endpoint, '--fov', '45', '--d-max', '4', '--json', '--quiet']));
+  check(shown === server.viewpoints && plan.json.viewpoints.length === server.viewpoints &&
+            Math.abs(plan.reply.tour_length_m - server.tour_length_m) <= 1e-9,
+        `the page shows ${shown} viewpoints, tour ${plan.reply.tour_length_m} m (insp plan ` +
+            `--server, same options: ${server.viewpoints}, ${server.tour_length_m} m)`);
+  const options = plan.json.options;
+  check(Math.abs(options.camera.vertical_fov_deg - 45) < 1e-9 && options.d_max_m === 4 &&
+            options.d_min_m === 1,
+        `the plan was made with the page's FOV ${options.camera.vertical_fov_deg}° and d_max ` +
+            `${options.d_max_m} m (d_min left at its default ${options.d_min_m} m)`);
+  check(await page.evaluate(() => window.inspGui.view.groups.tour.children.at(-1).count) ===
+            server.viewpoints,
+        'the scene draws a cone per viewpoint');
+
+  await page.selectOption('#export-format', 'qgc');
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('#export')]);
+  const qgc = JSON.parse(readFileSync(await download.path(), 'utf8'));
+  const items = qgc.mission.items;
+  // Hand-derived from planner/src/export.cc (MissionItems): per viewpoint a gimbal command
+  // (1000), a waypoint (16) and an image capture (2000); a waypoint per detour corner (an edge
+  // path's inner points) and the last one back home.
+  const corners = plan.json.edges.reduce((n, e) => n + e.path.length - 2, 0);
+  const count = (command) => items.filter((i) => i.command === command).length;
+  check(qgc.fileType === 'Plan' && items.length === 3 * server.viewpoints + corners + 1 &&
+            count(2000) === server.viewpoints && count(1000) === server.viewpoints &&
+            count(16) === server.viewpoints + corners + 1,
+        `the downloaded ${download.suggestedFilename()} is a QGC plan of ${items.length} items: ` +
+            `${count(2000)} photos, ${count(16)} waypoints (${server.viewpoints} viewpoints, ` +
+            `${corners} detour corners)`);
+
+  await page.fill('#opt-d-max', 'four');
+  const local = await refusal(page, '#plan', errors);
+  check(local.includes('d_max (m)') && local.includes('not a number'),
+        `a field that is not a number is refused naming it: "${local}"`);
+  await page.fill('#opt-d-max', '0.5');
+  const remote = await refusal(page, '#plan', errors);
+  check(remote.includes('INVALID_ARGUMENT') && remote.includes('d_max (0.500000)'),
+        `the server's refusal is shown: "${remote}"`);
+  check(await page.evaluate(() => window.inspGui.plan.plan_id) === plan.plan_id,
+        'a refused plan leaves the page\'s plan');
+  await page.fill('#opt-d-max', '4');
+  return plan;
+}
+
 let env;
 let page;
 async function main() {
@@ -60,17 +133,23 @@ async function main() {
   await page.waitForSelector('#status.ok', {timeout: 20000});
   console.log(`page connected to inspectord over ZWS2.0 (${await page.textContent('#status')})`);
 
-  // cube: load, plan, fly flat out.
+  // cube: create, plan with the page's options, export, fly the plan flat out.
   const cube = await loadScene(page, 'cube');
   check(await page.evaluate(() => window.inspGui.view.triangleCount) === cube.triangles,
         `the page draws all ${cube.triangles} triangles of the cube`);
-  await page.click('#plan');
-  await page.waitForFunction(() => window.inspGui.plan !== null, null, {timeout: 120000});
+  const listed = await page.$eval('#worlds', (s) => [s.value, s.selectedOptions[0].textContent]);
+  check(listed[0] === String(cube.world_id) && listed[1].startsWith(`cube #${cube.world_id}:`),
+        `the world list shows the created world, picked: "${listed[1]}"`);
+  const plan = await checkPlanPanel(page, endpoint, errors);
   await page.selectOption('#method', 'ONLINE');
   await page.selectOption('#speed', '0');
   await page.click('#start');
   await page.waitForFunction(() => window.inspGui.last && window.inspGui.last.done, null,
                              {timeout: 300000});
+  const flown = await page.evaluate(() => window.inspGui.plan);
+  check(flown.plan_id === plan.plan_id && flown.json.viewpoints.length === plan.reply.viewpoints,
+        `the mission flew the page's plan ${flown.plan_id} (${flown.json.viewpoints.length} ` +
+            'viewpoints in its Watch plan)');
   const coverageText = await page.textContent('#coverage');
   const stateText = await page.textContent('#mission-state');
   check(coverageText === '100.0 %', `the page shows coverage ${coverageText} (100.0 %)`);
@@ -114,6 +193,12 @@ async function main() {
   await checkColoursAgainstReport(page, endpoint,
                                   await page.evaluate(() => window.inspGui.world.triangles));
   await page.screenshot({path: join(out, 'cube-clutter-attached.png')});
+  const simWorld = await page.evaluate(() => window.inspGui.world);
+  check(await page.inputValue('#worlds') === String(simWorld.world_id),
+        `insp-sim's world is listed for viewing (${simWorld.name} #${simWorld.world_id})`);
+  const foreign = await refusal(page, '#plan', errors);
+  check(foreign.includes('NOT_FOUND') && foreign.includes('another client\'s private world'),
+        `planning another client's private world is refused and explained: "${foreign}"`);
 
   // Upload a mesh file from the page: what the server loaded is what `insp world info` reads.
   const file = process.env.UPLOAD || '/usr/share/assimp/models/PLY/Wuson.ply';
@@ -141,6 +226,16 @@ async function main() {
   console.log(`aircraft frame interval (software GL): median ${frames.median_ms.toFixed(1)} ms, ` +
               `p95 ${frames.p95_ms.toFixed(1)} ms over ${frames.frames} frames`);
   await page.screenshot({path: join(out, 'aircraft.png')});
+
+  // Back to the cube from the world list.
+  await page.selectOption('#worlds', String(cube.world_id));
+  await page.click('#open-world');
+  await page.waitForFunction(([id, n]) => window.inspGui.world.world_id === id &&
+                                              window.inspGui.view.triangleCount === n,
+                             [cube.world_id, cube.triangles], {timeout: 60000});
+  const names = await page.evaluate(() => window.inspGui.worlds.map((w) => w.name));
+  check((await page.textContent('#world-info')).startsWith(`cube #${cube.world_id}:`),
+        `the cube is opened again from the world list (${names.join(', ')})`);
   check(errors.length === 0, `no page errors (${errors.join('; ')})`);
 }
 
