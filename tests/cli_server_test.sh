@@ -88,6 +88,12 @@ plan_id=$(sed -n 's/.*, plan \([0-9]*\)).*/\1/p' <<<"$line")
 "$insp" export "$plan_id" --server "$ep" --format qgc --out "$work/there.plan" >/dev/null
 "$insp" export "$work/served.json" --format qgc --out "$work/here.plan" >/dev/null
 cmp -s "$work/there.plan" "$work/here.plan" || fail "the server's export differs from the local one"
+# 0° N 0° E is a home like any other (it once meant "the default").
+"$insp" export "$plan_id" --server "$ep" --format wpl --home-lat 0 --home-lon 0 \
+  --out "$work/there.wpl" >/dev/null
+"$insp" export "$work/served.json" --format wpl --home-lat 0 --home-lon 0 \
+  --out "$work/here.wpl" >/dev/null
+cmp -s "$work/there.wpl" "$work/here.wpl" || fail "the server's export at 0, 0 differs"
 if "$insp" export 999 --server "$ep" --format qgc --out "$work/none.plan" 2>"$work/err-plan.txt"; then
   fail "plan 999 was exported"
 fi

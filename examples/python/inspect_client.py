@@ -206,9 +206,9 @@ def main(argv=None):
     camera.add_argument("--cell", type=float, help="candidate grid spacing, m [1]")
     camera.add_argument("--min-views", type=int, help="distinct views per triangle [1]")
     camera.add_argument("--time-budget", type=float, help="planning time budget, s [600]")
-    p.add_argument("--home-lat", type=float, default=0.0,
-                   help="latitude of the mesh's origin, deg [both 0: the server's, 52.0]")
-    p.add_argument("--home-lon", type=float, default=0.0,
+    p.add_argument("--home-lat", type=float,
+                   help="latitude of the mesh's origin, deg, with --home-lon [the server's, 52.0]")
+    p.add_argument("--home-lon", type=float,
                    help="longitude of the mesh's origin, deg [4.37]")
     p.add_argument("--home-alt", type=float, default=0.0,
                    help="altitude of the mesh's origin above the WGS-84 ellipsoid, m [0]")
@@ -222,6 +222,8 @@ def main(argv=None):
     args = p.parse_args(argv)
     if args.part_bytes < 1:
         p.error("--part-bytes must be >= 1")
+    if (args.home_lat is None) != (args.home_lon is None):
+        p.error("--home-lat and --home-lon go together")
     try:
         curve = curve_keys(args.server_key, args.key)
     except (OSError, ValueError) as e:
@@ -248,13 +250,12 @@ def main(argv=None):
         if args.plan_json:
             with open(args.plan_json, "w") as f:
                 f.write(plan.plan_json)
-        exported = client.call(
-            "/insp.v1.Planner/Export",
-            planner_pb2.ExportRequest(plan_id=plan.plan_id, format="qgc",
-                                      home_latitude_deg=args.home_lat,
-                                      home_longitude_deg=args.home_lon,
-                                      home_altitude_m=args.home_alt),
-            planner_pb2.ExportReply)
+        export = planner_pb2.ExportRequest(plan_id=plan.plan_id, format="qgc")
+        if args.home_lat is not None:  # else the server's default origin
+            export.home_latitude_deg = args.home_lat
+            export.home_longitude_deg = args.home_lon
+            export.home_altitude_m = args.home_alt
+        exported = client.call("/insp.v1.Planner/Export", export, planner_pb2.ExportReply)
         with open(args.out, "w") as f:
             f.write(exported.text)
         items = json.loads(exported.text)["mission"]["items"]

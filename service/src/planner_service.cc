@@ -155,10 +155,17 @@ void ServiceState::RegisterPlannerService(Dispatcher* d) {
         const std::shared_ptr<const planner::Plan> plan =
             VisiblePlan(c.client, req.plan_id()).second;
         planner::GeoHome home;
-        if (req.home_latitude_deg() != 0.0 || req.home_longitude_deg() != 0.0) {
+        if (req.has_home_latitude_deg() != req.has_home_longitude_deg())
+          throw RpcError(v1::INVALID_ARGUMENT,
+                         "home_latitude_deg and home_longitude_deg go together: give both or "
+                         "neither (the default home)");
+        if (req.has_home_latitude_deg()) {
           home.latitude_deg = req.home_latitude_deg();
           home.longitude_deg = req.home_longitude_deg();
           home.altitude_m = req.home_altitude_m();
+        } else if (req.has_home_altitude_m()) {
+          throw RpcError(v1::INVALID_ARGUMENT,
+                         "home_altitude_m needs home_latitude_deg and home_longitude_deg too");
         }
         Guard([&] {
           if (req.format() == "qgc") {
