@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# `insp world info/save` end to end: JSON fields, saving and reloading, error exits.
+# `insp world info/save`, `plan`, `export` and `mission run` end to end: JSON fields, saving and
+# reloading, error exits (mission run: 1 for a mission that did not complete).
 set -euo pipefail
 insp=$1
 dir=$2
@@ -75,4 +76,14 @@ head -1 "$dir/cube.txt" | grep -q "^QGC WPL 110$" || fail "WPL header"
 [ "$(grep -c ',viewpoint,[0-9]' "$dir/cube.csv")" -ge 5 ] || fail "CSV viewpoints"
 if "$insp" plan cube --quiet --d-min 6 --d-max 2 2> "$dir/err"; then fail "d_min >= d_max accepted"; fi
 grep -q "d_min (6.000000) must be below d_max (2.000000)" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+# insp mission run exits 0 on a complete mission without collision, 1 otherwise (saying so).
+"$insp" mission run cube --method p2p --no-plots --quiet --out "$dir/run-ok" >"$dir/run-ok.txt" ||
+  fail "a complete cube mission exited $?: $(cat "$dir/run-ok.txt")"
+grep -q "cube p2p: complete" "$dir/run-ok.txt" || fail "complete run: $(cat "$dir/run-ok.txt")"
+if "$insp" mission run cube --method p2p --no-plots --quiet --time-budget 3 \
+    --out "$dir/run-short" >"$dir/run-short.txt" 2>"$dir/run-short.err"; then
+  fail "a mission out of time exited 0"
+fi
+grep -q "time budget spent" "$dir/run-short.txt" || fail "short run: $(cat "$dir/run-short.txt")"
+grep -q "mission failed" "$dir/run-short.err" || fail "short run: $(cat "$dir/run-short.err")"
 echo "cli plan tests passed"
