@@ -39,4 +39,5 @@ echo "" >> "$out"
 echo "]" >> "$out"
 echo "files: $n, loaded: $loaded, rejected with an error: $rejected, crashed or hung: $failed"
 echo "wrote $out"
+[ "$n" -gt 0 ] || { echo "no file swept under $root: nothing was checked" >&2; exit 1; }
 [ $failed -eq 0 ]

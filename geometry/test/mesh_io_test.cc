@@ -411,6 +411,26 @@ TEST(MeshIo, AMeshReadsOnlyInsideItsAllowedFolders) {
   fs::remove_all(top);
 }
 
+// A header that claims 9·10⁸ vertices and faces (a few KB of file) fails at the importer's
+// memory limit, fast, naming the limit — in its child process, the caller untouched.
+TEST(MeshIo, AHeaderClaimingBillionsFailsAtTheImportersMemoryLimit) {
+  const std::string path = TempPath("claims_billions.ply");
+  WriteText(path, "ply\nformat binary_little_endian 1.0\nelement vertex 900000000\n"
+                  "property float x\nproperty float y\nproperty float z\n"
+                  "element face 900000000\nproperty list uchar int vertex_indices\n"
+                  "end_header\n" + std::string(4000, '\x01'));
+  MeshLoadOptions o;
+  o.import_memory_limit_mb = 256;
+  try {
+    ReadMeshFile(path, o);
+    ADD_FAILURE() << "read a file claiming 9e8 vertices";
+  } catch (const MeshLoadError& e) {
+    EXPECT_EQ(std::string(e.what()), path +
+                                         ": reading needs more than the importer's memory limit "
+                                         "(256 MB): the file is malformed or too large");
+  }
+}
+
 TEST(MeshIo, ParsersNameBadText) {
   EXPECT_DOUBLE_EQ(ParseUnitScale("ft"), 0.3048);
   EXPECT_DOUBLE_EQ(ParseUnitScale("0.5"), 0.5);
