@@ -86,6 +86,16 @@ uint64_t Create(RpcClient& rpc, const std::string& scene, bool shared = false) {
   return info.world_id();
 }
 
+// A p2p mission on `world`, started by `rpc`'s client; its session token.
+std::string StartP2p(RpcClient& rpc, uint64_t world) {
+  v1::StartRequest start;
+  start.set_world_id(world);
+  start.set_method(v1::P2P);
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", start, &started, 600.0);
+  return started.session();
+}
+
 // The plan of `scene` planned here (the model: no obstacles, as the server's world).
 insp::planner::Plan PlanHere(const std::string& scene, const insp::planner::PlannerOptions& o) {
   insp::geometry::World w = insp::geometry::MakeBuiltinScene(scene);
@@ -356,14 +366,7 @@ TEST(Worlds, MaxWorldsEvictsTheLeastRecentlyUsedUnflownWorldAndRefusesWhenAllAre
   for (const char* scene : {"cube", "cube-clutter", "aircraft-tail"})
     flown.push_back(Create(alice, scene));
   const uint64_t idle = Create(alice, "cube", /*shared=*/true);
-  for (uint64_t w : flown) {
-    v1::StartRequest start;
-    start.set_world_id(w);
-    start.set_method(v1::P2P);
-    v1::StartReply started;
-    alice.Call("/insp.v1.Mission/Start", start, &started, 600.0);
-    sessions.push_back(started.session());
-  }
+  for (uint64_t w : flown) sessions.push_back(StartP2p(alice, w));
   // A fifth evicts the only one no mission flies on.
   const uint64_t fifth = Create(alice, "aircraft-tail", /*shared=*/true);
   v1::GetWorldRequest get;
@@ -403,11 +406,7 @@ TEST(Worlds, AWorldThatCannotFitEvictsNothingAndPlanTimeIsBounded) {
   RpcClient alice = Client("alice", server);
   const uint64_t flown = Create(alice, "cube");
   const uint64_t idle = Create(alice, "cube", /*shared=*/true);
-  v1::StartRequest start;
-  start.set_world_id(flown);
-  start.set_method(v1::P2P);
-  v1::StartReply started;
-  alice.Call("/insp.v1.Mission/Start", start, &started, 600.0);
+  const std::string session = StartP2p(alice, flown);
   std::string message;
   EXPECT_EQ(CodeOf([&] { Create(alice, "aircraft-tail"); }, &message), v1::RESOURCE_EXHAUSTED);
   EXPECT_NE(message.find("max_world_triangles (1000)"), std::string::npos) << message;
@@ -424,7 +423,7 @@ TEST(Worlds, AWorldThatCannotFitEvictsNothingAndPlanTimeIsBounded) {
   EXPECT_EQ(CodeOf([&] { alice.Call("/insp.v1.Planner/Plan", slow, &plan, 60.0); }, &message),
             v1::INVALID_ARGUMENT);
   EXPECT_NE(message.find("max_plan_time_s (30"), std::string::npos) << message;
-  alice.set_session(started.session());
+  alice.set_session(session);
   v1::StopReply stopped;
   alice.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
 }
@@ -451,20 +450,16 @@ TEST(Worlds, OneClientsUnfinishedUploadsDoNotStopAnothersUpload) {
 TEST(Worlds, AMissionOnAPrivateWorldIsNotWatchedByAnotherClient) {
   RpcClient alice = Client("alice"), bob = Client("bob");
   const uint64_t mine = Create(alice, "cube");
-  v1::StartRequest start;
-  start.set_world_id(mine);
-  start.set_method(v1::P2P);
-  v1::StartReply started;
-  alice.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  const std::string session = StartP2p(alice, mine);
   v1::WatchRequest watch;
   watch.set_with_plan(true);
   v1::WatchReply seen;
-  bob.set_session(started.session());
+  bob.set_session(session);
   std::string message;
   EXPECT_EQ(CodeOf([&] { bob.Call("/insp.v1.Mission/Watch", watch, &seen); }, &message),
             v1::NOT_FOUND);
   EXPECT_TRUE(seen.plan_json().empty());
-  alice.set_session(started.session());
+  alice.set_session(session);
   alice.Call("/insp.v1.Mission/Watch", watch, &seen);
   EXPECT_EQ(seen.world_id(), mine);
   EXPECT_FALSE(seen.plan_json().empty());
