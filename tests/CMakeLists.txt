@@ -76,3 +76,5 @@ insp_add_process_test(NAME files_test TIMEOUT 120 TOOLS inspectord)
 # Worlds as resources: many at once, per-client ownership (CURVE keys), shared, max_worlds.
 insp_add_process_test(NAME worlds_test TIMEOUT 300 LIBS insp::planner insp::keys
                       TOOLS inspectord insp)
+# Worlds are freed: 50 created from uploaded meshes and deleted, resident memory back within 10 %.
+insp_add_process_test(NAME worlds_memory_test TIMEOUT 120 TOOLS inspectord)

@@ -2,7 +2,9 @@
 //   inspectord [--config FILE] [--endpoint tcp://127.0.0.1:5555] [--ws-endpoint ws://…]
 //              [--pub-endpoint tcp://…] [--workers N] [--scene NAME]
 // Prints "inspectord listening on ENDPOINT" once bound; SIGTERM or SIGINT stop it cleanly.
+#include <malloc.h>
 #include <CLI/CLI.hpp>
+
 #include <csignal>
 #include <iostream>
 
@@ -16,6 +18,15 @@ void OnSignal(int) { g_stop = true; }
 
 int main(int argc, char** argv) {
   if (insp::mpc::RunSolverHostIfAsked(argc, argv)) return 0;  // a solver host of the server
+  // Fixed thresholds: glibc otherwise raises its mmap threshold after a large block is freed
+  // (up to 32 MB, the trim threshold to twice that), and a deleted world's pages then stay in
+  // the tops of the worker threads' arenas, which free() trims only past that threshold and
+  // malloc_trim never. 50 worlds created and deleted took the server from 88 to 140 MB resident
+  // with under 1.5 MB in use (heaptrack: nothing leaked); with malloc_trim alone from 41 to 64 MB,
+  // with these alone from 64 to 80 MB, with both from 26.5 to 27.5 MB. Planning's page faults
+  // are unchanged (tests/worlds_memory_test.cc).
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 20);
   CLI::App app{"inspectord: the inspection planning server"};
   std::string config_file, endpoint, ws_endpoint, pub_endpoint, scene, mission_log;
   int workers = 0;

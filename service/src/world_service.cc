@@ -1,5 +1,6 @@
 // World/*: the worlds as resources (created from a scene, a mesh or an upload; found, listed,
 // deleted, evicted), the files a request may name (data_dirs) and uploads.
+#include <malloc.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -418,8 +419,12 @@ void ServiceState::RegisterWorldService(Dispatcher* d) {
         for (const auto& w : VisibleWorlds(c.client)) Describe(*w, reply->add_worlds());
       });
   d->Register<v1::DeleteWorldRequest, v1::DeleteWorldReply>(
-      "/insp.v1.World/Delete",
-      [this](const auto& req, auto*, CallContext& c) { DeleteWorld(c.client, req.world_id()); });
+      "/insp.v1.World/Delete", [this](const auto& req, auto*, CallContext& c) {
+        DeleteWorld(c.client, req.world_id());
+        // The world is freed; give its pages back (glibc keeps the free pages inside its
+        // arenas for reuse: tens of MB a world), outside the lock. See inspectord_main.cc.
+        malloc_trim(0);
+      });
   d->Register<v1::LoadSceneRequest, v1::WorldInfo>(
       "/insp.v1.World/LoadScene", [this](const auto& req, auto* reply, CallContext& c) {
         Describe(*CreateFromScene(req.scene(), req.obstacles_known(), c.client, false), reply);
