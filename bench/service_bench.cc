@@ -17,17 +17,12 @@
 // the Steps of a mission held for its slot are not counted as flight Steps (latency, rate of
 // flight), take_off_wait_max_s says how long the last one waited. --stagger starts the missions
 // themselves that far apart, as a fleet launched one drone after another.
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
-#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <mutex>
@@ -41,9 +36,8 @@
 #include "insp/v1/health.pb.h"
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/world.pb.h"
+#include "inspectord_process.h"
 #include "rpc_client.h"
-
-extern char** environ;
 
 namespace {
 
@@ -179,95 +173,6 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
 
 }  // namespace
 
-// inspectord as its own process (as deployed), on a free port; its memory from /proc.
-class Inspectord {
- public:
-  Inspectord(const std::string& binary, int solver_hosts, int max_missions, int workers,
-             double take_off_spacing_s) {
-    config_ = "/tmp/insp-bench-service-" + std::to_string(::getpid()) + ".yaml";
-    std::ofstream(config_) << "endpoint: tcp://127.0.0.1:*\nworkers: " << workers
-                           << "\nheartbeat_ms: 0\n"
-                           << "max_sessions_per_client: 64\nsolver_hosts: " << solver_hosts
-                           << "\nmax_missions: " << max_missions
-                           << "\ntake_off_spacing_s: " << take_off_spacing_s << "\n";
-    int fds[2];
-    if (::pipe(fds) != 0) throw std::runtime_error("pipe");
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
-    std::string flag = "--config";
-    std::vector<char*> argv = {const_cast<char*>(binary.c_str()), flag.data(), config_.data(),
-                               nullptr};
-    if (posix_spawn(&pid_, binary.c_str(), &actions, nullptr, argv.data(), environ) != 0)
-      throw std::runtime_error("cannot start " + binary);
-    posix_spawn_file_actions_destroy(&actions);
-    ::close(fds[1]);
-    out_ = ::fdopen(fds[0], "r");
-    char line[256] = {0};
-    if (!std::fgets(line, sizeof line, out_)) throw std::runtime_error(binary + " did not start");
-    const std::string text(line), prefix = "inspectord listening on ";
-    if (text.rfind(prefix, 0) != 0) throw std::runtime_error("inspectord: " + text);
-    endpoint_ = text.substr(prefix.size());
-    endpoint_.erase(endpoint_.find_last_not_of("\n\r") + 1);
-  }
-  ~Inspectord() {
-    ::kill(pid_, SIGTERM);
-    ::waitpid(pid_, nullptr, 0);
-    std::fclose(out_);
-    std::remove(config_.c_str());
-  }
-  const std::string& endpoint() const { return endpoint_; }
-  // kB of VmRSS (or VmHWM: the peak) of the server and of its children (solver hosts).
-  double Memory(const std::string& field, double* children) const {
-    *children = 0.0;
-    std::ifstream kids("/proc/" + std::to_string(pid_) + "/task/" + std::to_string(pid_) +
-                       "/children");
-    int child;
-    while (kids >> child) *children += Status(child, field);
-    return Status(pid_, field);
-  }
-
-  // CPU seconds (user + system) the server and (in *children) its children used so far.
-  double CpuSeconds(double* children) const {
-    *children = 0.0;
-    std::ifstream kids("/proc/" + std::to_string(pid_) + "/task/" + std::to_string(pid_) +
-                       "/children");
-    int child;
-    while (kids >> child) *children += Cpu(child);
-    return Cpu(pid_);
-  }
-
- private:
-  static double Cpu(int pid) {
-    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-    std::string stat;
-    std::getline(in, stat);
-    const size_t end = stat.rfind(')');  // after the command name: state, then 11 fields
-    if (end == std::string::npos) return 0.0;
-    std::istringstream fields(stat.substr(end + 2));
-    std::string skip;
-    for (int i = 0; i < 11; ++i) fields >> skip;
-    double utime = 0.0, stime = 0.0;
-    fields >> utime >> stime;
-    return (utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
-  }
-  static double Status(int pid, const std::string& field) {
-    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-    std::string key;
-    double kb = 0.0;
-    while (in >> key) {
-      if (key == field + ":") {
-        in >> kb;
-        return kb;
-      }
-    }
-    return 0.0;
-  }
-  std::string config_, endpoint_;
-  pid_t pid_ = -1;
-  FILE* out_ = nullptr;
-};
-
 int main(int argc, char** argv) {
   std::string out;
   std::vector<int> missions = {1, 4, 16, 32};
@@ -312,9 +217,8 @@ int main(int argc, char** argv) {
                  "latency_ms, solve_ms, photo; not those held for take-off) to this CSV file");
   app.add_option("--inspectord", inspectord_binary, "the server (default: next to this program)");
   CLI11_PARSE(app, argc, argv);
-  std::string binary = inspectord_binary;
-  if (binary.empty())  // next to this program
-    binary = std::filesystem::read_symlink("/proc/self/exe").parent_path() / "inspectord";
+  const std::string binary =
+      inspectord_binary.empty() ? insp::bench::InspectordNextToThisProgram() : inspectord_binary;
   nlohmann::json rows = nlohmann::json::array();
   const auto truth = std::make_shared<insp::geometry::World>(insp::geometry::LoadWorld("cube"));
   std::ofstream trace;
@@ -324,7 +228,12 @@ int main(int argc, char** argv) {
     trace << "solver_hosts,missions,mission,wall_s,latency_ms,solve_ms,photo\n";
   }
   for (int hosts : solver_hosts) {
-    Inspectord server(binary, hosts, max_missions, workers, take_off_spacing_s);
+    std::ostringstream config;
+    config << "endpoint: tcp://127.0.0.1:*\nworkers: " << workers << "\nheartbeat_ms: 0\n"
+           << "max_sessions_per_client: 64\nsolver_hosts: " << hosts
+           << "\nmax_missions: " << max_missions << "\ntake_off_spacing_s: " << take_off_spacing_s
+           << "\n";
+    insp::bench::Inspectord server(binary, config.str());
     const std::string endpoint = server.endpoint();
     {
       insp::client::RpcClient rpc(endpoint, 10.0, 0);
