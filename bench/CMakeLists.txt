@@ -26,3 +26,9 @@ target_link_libraries(insp-bench-service PRIVATE insp::client insp::mission_core
                                                  nlohmann_json::nlohmann_json CLI11::CLI11)
 add_dependencies(insp-bench-service inspectord)  # it runs the server next to it
 insp_project_target(insp-bench-service)
+
+add_executable(insp-bench-plan-server plan_server_bench.cc)
+target_link_libraries(insp-bench-plan-server PRIVATE insp::client insp::wire_planner
+                                                     nlohmann_json::nlohmann_json CLI11::CLI11)
+add_dependencies(insp-bench-plan-server inspectord)  # it runs the server next to it
+insp_project_target(insp-bench-plan-server)
