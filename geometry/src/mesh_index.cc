@@ -10,6 +10,7 @@
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/distance.h>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <stdexcept>
@@ -99,9 +100,13 @@ class MeshIndex::Impl {
     mesh_object_->computeAABB();
   }
 
-  // Pseudo-normal of the feature of triangle f that the point c (on f) lies on.
-  Vec3 PseudoNormal(const TriangleMesh& mesh, int f, const Vec3& c) const {
-    const Triangle& t = mesh.triangle(f);
+  // Where on triangle f the point c (on f) lies: k is the vertex, or the edge from vertex k to
+  // vertex k + 1.
+  struct Location {
+    ClosestFeature feature;
+    int k;
+  };
+  static Location Locate(const Triangle& t, const Vec3& c) {
     // Barycentric coordinates of c.
     const Vec3 v0 = t.b - t.a, v1 = t.c - t.a, v2 = c - t.a;
     const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1);
@@ -111,20 +116,32 @@ class MeshIndex::Impl {
     const double w = (d00 * d21 - d01 * d20) / denom;
     const double u = 1.0 - v - w;
     constexpr double kEps = 1e-7;
-    const Face& face = mesh.faces()[static_cast<size_t>(f)];
     const std::array<double, 3> bary = {u, v, w};
     int zeros = 0;
     for (double b : bary) zeros += b < kEps ? 1 : 0;
     if (zeros >= 2) {  // at a vertex: the one whose coordinate is large
-      const int k = static_cast<int>(std::max_element(bary.begin(), bary.end()) - bary.begin());
-      return vertex_normals_[static_cast<size_t>(face[static_cast<size_t>(k)])];
+      return {ClosestFeature::kVertex,
+              static_cast<int>(std::max_element(bary.begin(), bary.end()) - bary.begin())};
     }
     if (zeros == 1) {  // on the edge opposite the vertex whose coordinate vanished
       const int k = static_cast<int>(std::min_element(bary.begin(), bary.end()) - bary.begin());
-      // Edge j runs from vertex j to j+1; the edge opposite vertex k is (k+1, k+2).
-      return edge_normals_[static_cast<size_t>(f)][static_cast<size_t>((k + 1) % 3)];
+      return {ClosestFeature::kEdge, (k + 1) % 3};
     }
-    return t.normal;
+    return {ClosestFeature::kFace, 0};
+  }
+
+  // Pseudo-normal of the feature of triangle f at `where`.
+  Vec3 PseudoNormal(const TriangleMesh& mesh, int f, const Location& where) const {
+    const Face& face = mesh.faces()[static_cast<size_t>(f)];
+    switch (where.feature) {
+      case ClosestFeature::kVertex:
+        return vertex_normals_[static_cast<size_t>(face[static_cast<size_t>(where.k)])];
+      case ClosestFeature::kEdge:
+        return edge_normals_[static_cast<size_t>(f)][static_cast<size_t>(where.k)];
+      case ClosestFeature::kFace:
+        break;
+    }
+    return mesh.triangle(f).normal;
   }
 
   std::vector<CgalTriangle> triangles_;
@@ -192,7 +209,17 @@ ClosestPoint MeshIndex::Closest(const Vec3& p) const {
   RequireFinite(p, "mesh distance");
   const auto [point, id] = impl_->tree_.closest_point_and_primitive(ToPoint(p));
   const Vec3 c = ToVec(point);
-  return ClosestPoint{c, impl_->Id(id), (c - p).norm()};
+  ClosestPoint out{c, impl_->Id(id), (c - p).norm()};
+  const Triangle& t = mesh_->triangle(out.triangle);
+  const Impl::Location where = Impl::Locate(t, c);
+  out.feature = where.feature;
+  if (where.feature == ClosestFeature::kEdge) {
+    const std::array<const Vec3*, 3> corner = {&t.a, &t.b, &t.c};
+    out.edge_direction = (*corner[static_cast<size_t>((where.k + 1) % 3)] -
+                          *corner[static_cast<size_t>(where.k)])
+                             .normalized();
+  }
+  return out;
 }
 
 double MeshIndex::SignedDistance(const Vec3& p) const {
@@ -203,7 +230,8 @@ double MeshIndex::SignedDistance(const Vec3& p) const {
 double MeshIndex::SignedDistance(const Vec3& p, ClosestPoint* closest) const {
   const ClosestPoint& c = *closest = Closest(p);
   if (c.distance == 0.0) return 0.0;
-  const Vec3 n = impl_->PseudoNormal(*mesh_, c.triangle, c.point);
+  const Vec3 n =
+      impl_->PseudoNormal(*mesh_, c.triangle, Impl::Locate(mesh_->triangle(c.triangle), c.point));
   return (p - c.point).dot(n) < 0.0 ? -c.distance : c.distance;
 }
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 #include <random>
 #include <set>
@@ -100,6 +101,34 @@ TEST_F(CubeIndex, SweptSphereMatchesAnalyticCapsuleDistance) {
   }
   EXPECT_GT(clear, 200);
   EXPECT_GT(hit, 200);
+}
+
+// analytic: beyond a face, the +x+y edge's outward quadrant and the +x+y+z corner's octant of
+// the box, the nearest feature is that face, edge (along z) or corner. Grid vertices on the edge
+// (z = 0, 1.25, …) and the edge and face lines of the 4 × 4 grid are kept 0.1 m away.
+TEST_F(CubeIndex, ClosestReportsTheNearestFeature) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(0.05, 2.0), cell(0.1, 1.15);
+  int faces = 0, edges = 0, vertices = 0;
+  for (int i = 0; i < 100; ++i) {
+    const double a = u(rng), b = u(rng), c = u(rng), z = 1.25 * (i % 4) + cell(rng);
+    const ClosestPoint face = index_.Closest(Vec3(2.5 + a, 1.25 * (i % 4) - 2.5 + cell(rng), z));
+    EXPECT_EQ(face.feature, ClosestFeature::kFace) << i;
+    EXPECT_EQ(face.edge_direction, Vec3::Zero()) << i;
+    faces += face.feature == ClosestFeature::kFace;
+    const ClosestPoint edge = index_.Closest(Vec3(2.5 + a, 2.5 + b, z));
+    EXPECT_EQ(edge.feature, ClosestFeature::kEdge) << i;
+    EXPECT_NEAR(std::abs(edge.edge_direction.z()), 1.0, 1e-12) << i;
+    EXPECT_NEAR(edge.distance, std::hypot(a, b), 1e-12) << i;
+    edges += edge.feature == ClosestFeature::kEdge;
+    const ClosestPoint corner = index_.Closest(Vec3(2.5 + a, 2.5 + b, 5.0 + c));
+    EXPECT_EQ(corner.feature, ClosestFeature::kVertex) << i;
+    EXPECT_LT((corner.point - Vec3(2.5, 2.5, 5.0)).norm(), 1e-12) << i;
+    vertices += corner.feature == ClosestFeature::kVertex;
+  }
+  EXPECT_EQ(faces, 100);
+  EXPECT_EQ(edges, 100);
+  EXPECT_EQ(vertices, 100);
 }
 
 TEST_F(CubeIndex, SweptSphereInsideTheCubeIsNotClear) {

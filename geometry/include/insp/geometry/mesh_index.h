@@ -16,10 +16,18 @@ struct RayHit {
   Vec3 point = Vec3::Zero();
 };
 
+/// The feature of the closest triangle that the closest point lies on. It decides the
+/// curvature of the distance d: ∇²d = 0 where a face's interior is nearest,
+/// (I − n nᵀ − u uᵀ)/d where an edge (unit direction u) is, (I − n nᵀ)/d where a vertex is
+/// (n = ∇d).
+enum class ClosestFeature { kFace, kEdge, kVertex };
+
 struct ClosestPoint {
   Vec3 point = Vec3::Zero();
   int triangle = -1;
   double distance = 0.0;  // unsigned
+  ClosestFeature feature = ClosestFeature::kFace;
+  Vec3 edge_direction = Vec3::Zero();  // unit, along the edge when feature == kEdge
 };
 
 class MeshIndex {
