@@ -37,8 +37,8 @@ constexpr double kInf = 2e19;  // Ipopt's infinity
 }  // namespace
 
 void AddPotentials(const Vector3d& pos, const std::vector<geometry::Ellipsoid>& obstacles,
-                   const double* mesh_distance, const Vector3d& mesh_grad, const MpcParameters& p,
-                   bool derivatives, Evaluation* out) {
+                   const MeshClearance* mesh, const MpcParameters& p, bool derivatives,
+                   Evaluation* out) {
   const double D = p.activation + p.drone_radius;
   // Obstacle potential (4-25) with d = r_min (‖M(P − O_c)‖ − 1): smooth, exact for a sphere.
   for (const geometry::Ellipsoid& e : obstacles) {
@@ -54,12 +54,13 @@ void AddPotentials(const Vector3d& pos, const std::vector<geometry::Ellipsoid>& 
     out->gradient += p.w_obstacle * f.d1 * rmin * g;
     out->hessian += p.w_obstacle * (f.d2 * rmin * rmin * g * g.transpose() + f.d1 * rmin * H);
   }
-  if (mesh_distance) {  // mesh potential (4-27)
-    const Potential f = RepulsivePotential(*mesh_distance, D);
+  if (mesh) {  // mesh potential (4-27): ∇²φ(d) = φ'' ∇d ∇dᵀ + φ' ∇²d
+    const Potential f = RepulsivePotential(mesh->distance, D);
     out->value += p.w_mesh * f.v;
     if (!derivatives) return;
-    out->gradient += p.w_mesh * f.d1 * mesh_grad;
-    out->hessian += p.w_mesh * f.d2 * mesh_grad * mesh_grad.transpose();  // curvature dropped
+    out->gradient += p.w_mesh * f.d1 * mesh->gradient;
+    out->hessian += p.w_mesh * (f.d2 * mesh->gradient * mesh->gradient.transpose() +
+                                f.d1 * mesh->hessian);
   }
 }
 
@@ -70,13 +71,22 @@ Eigen::Matrix3d InflatedMetric(const geometry::Ellipsoid& e, double drone_radius
 }
 
 MeshClearance MeasureMeshClearance(const geometry::MeshIndex& mesh, const Vector3d& pos) {
-  // One exact AABB query (instead of a term per triangle); ∇d is the unit vector from the
-  // closest point (signed for a closed mesh).
+  // One exact AABB query (instead of a term per triangle); ∇d = n is the unit vector from the
+  // closest point q (signed for a closed mesh). ∇²d from the feature q lies on: the distance to
+  // a face's plane is linear, to an edge's line r = |(I − u uᵀ)(p − q)| has ∇²r =
+  // (I − u uᵀ − n nᵀ)/r, to a vertex (I − n nᵀ)/r; the sign of a signed d carries over (/d).
   geometry::ClosestPoint c;
-  const double d = mesh.closed() ? mesh.SignedDistance(pos, &c) : (c = mesh.Closest(pos)).distance;
-  const double sign = d < 0 ? -1.0 : 1.0;
-  return {d,
-          c.distance > 1e-12 ? Vector3d(sign * (pos - c.point) / c.distance) : Vector3d::UnitZ()};
+  MeshClearance out;
+  out.distance = mesh.closed() ? mesh.SignedDistance(pos, &c) : (c = mesh.Closest(pos)).distance;
+  if (c.distance <= 1e-12) return out;  // on the surface: ∇d is not defined
+  const Vector3d n = (out.distance < 0 ? -1.0 : 1.0) * (pos - c.point) / c.distance;
+  out.gradient = n;
+  if (c.feature == geometry::ClosestFeature::kFace) return out;
+  out.hessian = Matrix3d::Identity() - n * n.transpose();
+  if (c.feature == geometry::ClosestFeature::kEdge)
+    out.hessian -= c.edge_direction * c.edge_direction.transpose();
+  out.hessian /= out.distance;
+  return out;
 }
 
 MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mesh,
@@ -206,9 +216,7 @@ void MpcProblem::UpdateConstraints(const double* z) {
       s.obstacle_grad.push_back(2.0 * inflated_metric_[q] * w);
     }
     if (mesh_) {
-      const MeshClearance c = MeasureMeshClearance(*mesh_, pos);
-      s.mesh_distance = c.distance;
-      s.mesh_grad = c.gradient;
+      s.mesh = MeasureMeshClearance(*mesh_, pos);
     }
   }
 }
@@ -226,8 +234,7 @@ void MpcProblem::UpdateObjective(const double* z, bool derivatives) {
         s.objective.value += information_->Value(pos);
       }
     }
-    AddPotentials(pos, obstacles_, mesh_ ? &s.mesh_distance : nullptr, s.mesh_grad, p, derivatives,
-                  &s.objective);
+    AddPotentials(pos, obstacles_, mesh_ ? &s.mesh : nullptr, p, derivatives, &s.objective);
   }
 }
 
@@ -290,7 +297,7 @@ void MpcProblem::G(const double* z, double* g) {
     const int r = 6 * N_ + (k - 1) * per_stage_;
     int c = 0;
     for (double level : s.obstacle_level) g[r + c++] = level;
-    if (mesh_) g[r + c++] = s.mesh_distance;
+    if (mesh_) g[r + c++] = s.mesh.distance;
     double v2 = 0.0;
     for (int i = 3; i < 6; ++i) v2 += z[X(k) + i] * z[X(k) + i];
     g[r + c] = v2;
@@ -322,7 +329,7 @@ void MpcProblem::JacobianValues(const double* z, double* v) {
       for (int j = 0; j < 3; ++j) v[idx++] = g[j];
     }
     if (mesh_) {
-      for (int j = 0; j < 3; ++j) v[idx++] = s.mesh_grad[j];
+      for (int j = 0; j < 3; ++j) v[idx++] = s.mesh.gradient[j];
     }
     for (int j = 0; j < 3; ++j) v[idx++] = 2.0 * z[X(k) + 3 + j];
   }
@@ -355,7 +362,12 @@ void MpcProblem::HessianValues(const double* z, double sigma, const double* lamb
           v[HessState(k, i, j)] += lambda[r + c] * 2.0 * inflated_metric_[q](i, j);
       }
     }
-    if (mesh_) ++c;  // ∇²d = 0 on faces (curvature at edges and vertices is not modelled)
+    if (mesh_) {  // ∇²d of the clearance (0 where a face is nearest)
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j <= i; ++j) v[HessState(k, i, j)] += lambda[r + c] * s.mesh.hessian(i, j);
+      }
+      ++c;
+    }
     for (int i = 3; i < 6; ++i) v[HessState(k, i, i)] += lambda[r + c] * 2.0;
   }
   for (int k = 0; k < N_; ++k) {

@@ -38,22 +38,25 @@ struct Potential {
 };
 Potential RepulsivePotential(double d, double D);
 
-/// Adds the obstacle potentials (4-25) and, when mesh_distance is given, the mesh potential
-/// (4-27) at `pos` (mesh_grad: ∇ of the mesh distance) to *out; value only unless
-/// `derivatives`.
+/// Distance to the mesh (signed when closed), its gradient n and its Hessian: 0 where a face's
+/// interior is nearest, (I − n nᵀ − u uᵀ)/d where an edge (direction u) is, (I − n nᵀ)/d where
+/// a vertex is.
+struct MeshClearance {
+  double distance = 0.0;
+  Eigen::Vector3d gradient = Eigen::Vector3d::UnitZ();
+  Eigen::Matrix3d hessian = Eigen::Matrix3d::Zero();
+};
+
+/// Adds the obstacle potentials (4-25) and, when `mesh` is given, the mesh potential (4-27) at
+/// `pos` to *out; value only unless `derivatives`.
 void AddPotentials(const Eigen::Vector3d& pos, const std::vector<geometry::Ellipsoid>& obstacles,
-                   const double* mesh_distance, const Eigen::Vector3d& mesh_grad,
-                   const MpcParameters& p, bool derivatives, Evaluation* out);
+                   const MeshClearance* mesh, const MpcParameters& p, bool derivatives,
+                   Evaluation* out);
 
 /// M'ᵀM' of the conservatively inflated ellipsoid: (P − O)ᵀ M'ᵀM' (P − O) ≥ 1 keeps the
 /// drone sphere outside.
 Eigen::Matrix3d InflatedMetric(const geometry::Ellipsoid& e, double drone_radius);
 
-/// Distance to the mesh (signed when closed) and its gradient.
-struct MeshClearance {
-  double distance;
-  Eigen::Vector3d gradient;
-};
 MeshClearance MeasureMeshClearance(const geometry::MeshIndex& mesh, const Eigen::Vector3d& pos);
 
 class MpcProblem {
@@ -89,8 +92,7 @@ class MpcProblem {
     Evaluation objective;  // position part of the objective at p_k
     std::vector<double> obstacle_level;
     std::vector<Eigen::Vector3d> obstacle_grad;
-    double mesh_distance = 0.0;
-    Eigen::Vector3d mesh_grad = Eigen::Vector3d::Zero();
+    MeshClearance mesh;
   };
   // What is cached for z_cache_: constraints (dynamics, clearances), + objective value,
   // + objective gradient and Hessian. Line-search trial points need only the first two.

@@ -109,9 +109,10 @@ class ViewpointNlp : public Ipopt::TNLP {
       }
       return true;
     }
+    const Vector3d p(x[0], x[1], x[2]);
     Matrix3d H = sigma * Objective(x, true).hessian;
     for (size_t q = 0; q < obstacles_.size(); ++q) H += lambda[q] * 2.0 * metrics_[q];
-    // The mesh distance: ∇²d = 0 on faces (curvature at edges and vertices not modelled).
+    if (mesh_) H += lambda[constraints() - 1] * internal::MeasureMeshClearance(*mesh_, p).hessian;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j <= i; ++j) values[idx++] = H(i, j);
     }
@@ -141,14 +142,9 @@ class ViewpointNlp : public Ipopt::TNLP {
     } else {
       e.value = information_.Value(p);
     }
-    if (mesh_) {
-      const internal::MeshClearance c = internal::MeasureMeshClearance(*mesh_, p);
-      internal::AddPotentials(p, obstacles_, &c.distance, c.gradient, options_.params, derivatives,
-                              &e);
-    } else {
-      internal::AddPotentials(p, obstacles_, nullptr, Vector3d::Zero(), options_.params,
-                              derivatives, &e);
-    }
+    const internal::MeshClearance c =
+        mesh_ ? internal::MeasureMeshClearance(*mesh_, p) : internal::MeshClearance{};
+    internal::AddPotentials(p, obstacles_, mesh_ ? &c : nullptr, options_.params, derivatives, &e);
     return e;
   }
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <random>
+#include <tuple>
 
 #include "insp/geometry/scenes.h"
 #include "problem_internal.h"
@@ -73,6 +74,61 @@ TEST(RepulsivePotential, IsBoundedSmoothAndExactInside) {
   EXPECT_EQ(checked, 11);
 }
 
+// Finite differences (central, step 1e-6) of f, of g and of the Lagrangian's gradient
+// ∇L = σ ∇f + Jᵀ λ against GradF, the sparse Jacobian and the sparse Hessian at z, with λ drawn
+// from rng. Returns the number of variables whose column was compared.
+int CompareWithFiniteDifferences(MpcProblem& p, const std::vector<double>& z, std::mt19937& rng) {
+  const int n = p.n(), m = p.m();
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> lambda(static_cast<size_t>(m));
+  for (double& l : lambda) l = u(rng);
+  const double sigma = 0.7;
+  std::vector<double> grad(n), jac(p.JacobianNonZeros()), hess(p.HessianNonZeros());
+  p.GradF(z.data(), grad.data());
+  p.JacobianValues(z.data(), jac.data());
+  p.HessianValues(z.data(), sigma, lambda.data(), hess.data());
+  std::vector<int> jr(jac.size()), jc(jac.size()), hr(hess.size()), hc(hess.size());
+  p.JacobianStructure(jr.data(), jc.data());
+  p.HessianStructure(hr.data(), hc.data());
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, n), H = Eigen::MatrixXd::Zero(n, n);
+  for (size_t i = 0; i < jac.size(); ++i) J(jr[i], jc[i]) += jac[i];
+  for (size_t i = 0; i < hess.size(); ++i) {
+    H(hr[i], hc[i]) += hess[i];
+    if (hr[i] != hc[i]) H(hc[i], hr[i]) += hess[i];
+  }
+  auto lagrangian_gradient = [&](std::vector<double> zz) {
+    std::vector<double> gf(n), jv(jac.size());
+    p.GradF(zz.data(), gf.data());
+    p.JacobianValues(zz.data(), jv.data());
+    Eigen::VectorXd out = sigma * Eigen::Map<Eigen::VectorXd>(gf.data(), n);
+    for (size_t i = 0; i < jv.size(); ++i)
+      out[jc[i]] += lambda[static_cast<size_t>(jr[i])] * jv[i];
+    return out;
+  };
+  const double step = 1e-6;
+  int compared = 0;
+  for (int j = 0; j < n; ++j) {
+    std::vector<double> zp = z, zm = z;
+    zp[j] += step;
+    zm[j] -= step;
+    const double dfd = (p.F(zp.data()) - p.F(zm.data())) / (2 * step);
+    EXPECT_NEAR(dfd, grad[j], 1e-4 * (1 + std::abs(dfd))) << "variable " << j;
+    std::vector<double> gp(m), gm(m);
+    p.G(zp.data(), gp.data());
+    p.G(zm.data(), gm.data());
+    for (int i = 0; i < m; ++i) {
+      const double d = (gp[i] - gm[i]) / (2 * step);
+      EXPECT_NEAR(d, J(i, j), 1e-4 * (1 + std::abs(d))) << "constraint " << i << " variable " << j;
+    }
+    const Eigen::VectorXd dl = (lagrangian_gradient(zp) - lagrangian_gradient(zm)) / (2 * step);
+    for (int i = 0; i < n; ++i) {
+      EXPECT_NEAR(dl[i], H(i, j), 1e-3 * (1 + std::abs(dl[i]))) << "hessian " << i << "," << j;
+    }
+    ++compared;
+  }
+  return compared;
+}
+
 // Finite differences of f, g and of the Lagrangian's gradient against the exact sparse
 // derivatives, at random points near a hover trajectory in front of a cube face, with an
 // obstacle (one stage inside it), the information cost of the face and a P2P target all active.
@@ -88,7 +144,7 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
   State x0;
   x0 << 3.4, 0.1, 2.4, 0.2, -0.1, 0.05;
   MpcProblem p(o, &index, {ob}, &info, Vector3d(4.0, -0.5, 2.0), x0);
-  const int n = p.n(), m = p.m();
+  const int n = p.n();
   std::mt19937 rng(31);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 5; ++trial) {
@@ -109,59 +165,96 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
       z[p.U(k) + 1] = 0.2 * u(rng);
       z[p.U(k) + 2] = 0.2 * u(rng);
     }
-    std::vector<double> lambda(static_cast<size_t>(m));
-    for (double& l : lambda) l = u(rng);
-    const double sigma = 0.7;
-    std::vector<double> grad(n), g(m), jac(p.JacobianNonZeros()), hess(p.HessianNonZeros());
-    p.GradF(z.data(), grad.data());
-    p.JacobianValues(z.data(), jac.data());
-    p.HessianValues(z.data(), sigma, lambda.data(), hess.data());
-    std::vector<int> jr(jac.size()), jc(jac.size()), hr(hess.size()), hc(hess.size());
-    p.JacobianStructure(jr.data(), jc.data());
-    p.HessianStructure(hr.data(), hc.data());
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, n), H = Eigen::MatrixXd::Zero(n, n);
-    for (size_t i = 0; i < jac.size(); ++i) J(jr[i], jc[i]) += jac[i];
-    for (size_t i = 0; i < hess.size(); ++i) {
-      H(hr[i], hc[i]) += hess[i];
-      if (hr[i] != hc[i]) H(hc[i], hr[i]) += hess[i];
-    }
-    // ∇L = σ ∇f + Jᵀ λ, differentiated numerically.
-    auto lagrangian_gradient = [&](std::vector<double> zz) {
-      std::vector<double> gf(n), jv(jac.size());
-      p.GradF(zz.data(), gf.data());
-      p.JacobianValues(zz.data(), jv.data());
-      Eigen::VectorXd out = sigma * Eigen::Map<Eigen::VectorXd>(gf.data(), n);
-      for (size_t i = 0; i < jv.size(); ++i)
-        out[jc[i]] += lambda[static_cast<size_t>(jr[i])] * jv[i];
-      return out;
-    };
-    const double step = 1e-6;
-    for (int j = 0; j < n; ++j) {
-      std::vector<double> zp = z, zm = z;
-      zp[j] += step;
-      zm[j] -= step;
-      const double dfd = (p.F(zp.data()) - p.F(zm.data())) / (2 * step);
-      EXPECT_NEAR(dfd, grad[j], 1e-4 * (1 + std::abs(dfd))) << "variable " << j;
-      std::vector<double> gp(m), gm(m);
-      p.G(zp.data(), gp.data());
-      p.G(zm.data(), gm.data());
-      for (int i = 0; i < m; ++i) {
-        const double d = (gp[i] - gm[i]) / (2 * step);
-        EXPECT_NEAR(d, J(i, j), 1e-4 * (1 + std::abs(d)))
-            << "constraint " << i << " variable " << j;
+    EXPECT_EQ(CompareWithFiniteDifferences(p, z, rng), n);
+  }
+}
+
+// analytic: the distance to a line and to a point. Beyond the +x+y edge of the cube (outward
+// quadrant) d = |(a, b)| with ∇²d = (I₂ − n nᵀ)/d in x, y and 0 along the edge; beyond the
+// +x+y+z corner (octant) d = |w|, ∇²d = (I − n nᵀ)/d; in front of a face, 0. Finite
+// differences of the gradient agree too.
+TEST(MeasureMeshClearance, HessianIsTheCurvatureOfTheNearestFeature) {
+  const FaceScene scene(Vector3d(9, 9, 9));
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<double> u(0.1, 1.5), cell(0.1, 1.15);
+  int edges = 0, vertices = 0, faces = 0;
+  for (int i = 0; i < 60; ++i) {
+    const double a = u(rng), b = u(rng), c = u(rng), z = 1.25 * (i % 4) + cell(rng);
+    const Vector3d at_edge(2.5 + a, 2.5 + b, z), at_corner(2.5 + a, 2.5 + b, 5.0 + c),
+        at_face(2.5 + a, 1.25 * (i % 4) - 2.5 + cell(rng), z);
+    Eigen::Matrix3d edge_h = Eigen::Matrix3d::Zero();
+    const Eigen::Vector2d n2 = Eigen::Vector2d(a, b).normalized();
+    edge_h.topLeftCorner<2, 2>() = (Eigen::Matrix2d::Identity() - n2 * n2.transpose()) / std::hypot(a, b);
+    const Vector3d w(a, b, c);
+    const Eigen::Matrix3d corner_h =
+        (Eigen::Matrix3d::Identity() - w * w.transpose() / w.squaredNorm()) / w.norm();
+    for (const auto& [pos, expected, count] :
+         {std::tuple{at_edge, edge_h, &edges}, std::tuple{at_corner, corner_h, &vertices},
+          std::tuple{at_face, Eigen::Matrix3d::Zero().eval(), &faces}}) {
+      const MeshClearance m = MeasureMeshClearance(scene.index, pos);
+      EXPECT_LT((m.hessian - expected).norm(), 1e-9) << pos.transpose() << "\n" << m.hessian;
+      const double step = 1e-6;
+      for (int j = 0; j < 3; ++j) {
+        Vector3d e = Vector3d::Zero();
+        e[j] = step;
+        const Vector3d fd = (MeasureMeshClearance(scene.index, pos + e).gradient -
+                             MeasureMeshClearance(scene.index, pos - e).gradient) /
+                            (2 * step);
+        EXPECT_LT((fd - m.hessian.col(j)).norm(), 1e-6) << pos.transpose() << " column " << j;
       }
-      const Eigen::VectorXd dl = (lagrangian_gradient(zp) - lagrangian_gradient(zm)) / (2 * step);
-      for (int i = 0; i < n; ++i) {
-        EXPECT_NEAR(dl[i], H(i, j), 1e-3 * (1 + std::abs(dl[i]))) << "hessian " << i << "," << j;
-      }
+      ++*count;
     }
   }
+  EXPECT_EQ(edges, 60);
+  EXPECT_EQ(vertices, 60);
+  EXPECT_EQ(faces, 60);
+}
+
+// Finite differences of the assembled problem where an edge or a vertex of the mesh is the
+// nearest feature (the cube's +x+y edge and +x+y+z corner, within the potential's reach D):
+// the mesh potential's Hessian φ'' n nᵀ + φ' ∇²d and the clearance constraint's λ ∇²d.
+TEST(MpcProblem, ExactDerivativesWhereAnEdgeOrAVertexIsNearest) {
+  const FaceScene scene(Vector3d(9, 9, 9));
+  MpcOptions o;
+  o.horizon = 6;
+  State x0;
+  x0 << 3.0, 3.0, 2.4, 0.2, -0.1, 0.05;
+  MpcProblem p(o, &scene.index, {}, nullptr, Vector3d(3.2, 3.0, 3.0), x0);
+  std::mt19937 rng(43);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), out(0.15, 0.75), cell(0.1, 1.15);
+  int edges = 0, vertices = 0, compared = 0;
+  const double D = o.params.activation + o.params.drone_radius;
+  for (int trial = 0; trial < 4; ++trial) {
+    std::vector<double> z(static_cast<size_t>(p.n()));
+    for (int k = 0; k <= o.horizon; ++k) {
+      // Odd stages beyond the edge (away from its grid vertices), even ones beyond the corner.
+      const Vector3d pos = k % 2 == 1 ? Vector3d(2.5 + out(rng), 2.5 + out(rng),
+                                                 1.25 * (k % 4) + cell(rng))
+                                      : Vector3d(2.5 + out(rng), 2.5 + out(rng), 5.0 + out(rng));
+      const geometry::ClosestPoint c = scene.index.Closest(pos);
+      ASSERT_LT(c.distance, D) << pos.transpose();
+      if (k > 0) {
+        edges += c.feature == geometry::ClosestFeature::kEdge;
+        vertices += c.feature == geometry::ClosestFeature::kVertex;
+      }
+      for (int i = 0; i < 3; ++i) z[p.X(k) + i] = pos[i];
+      for (int i = 3; i < 6; ++i) z[p.X(k) + i] = 0.5 * u(rng);
+    }
+    for (int k = 0; k < o.horizon; ++k) {
+      z[p.U(k)] = 24.5 + 5 * u(rng);
+      z[p.U(k) + 1] = 0.2 * u(rng);
+      z[p.U(k) + 2] = 0.2 * u(rng);
+    }
+    compared += CompareWithFiniteDifferences(p, z, rng);
+  }
+  EXPECT_EQ(edges, 4 * 3);
+  EXPECT_EQ(vertices, 4 * 3);
+  EXPECT_EQ(compared, 4 * p.n());
 }
 
 // Ipopt's own second-order derivative checker on a full problem (obstacle with one stage
 // inside it, mesh, the face's information cost on every stage, P2P target) at a point where the
-// closest mesh features are faces (the mesh distance's curvature at edges is not modelled, see
-// problem.cc).
+// closest mesh features are faces (edges and vertices: the finite-difference tests above).
 TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
   const FaceScene scene(Vector3d(5.6, 0.8, 2.6));
   const geometry::MeshIndex& index = scene.index;
