@@ -130,33 +130,45 @@ int CompareWithFiniteDifferences(MpcProblem& p, const std::vector<double>& z, st
 }
 
 // Finite differences of f, g and of the Lagrangian's gradient against the exact sparse
-// derivatives, at random points near a hover trajectory in front of a cube face, with an
-// obstacle (one stage inside it), the information cost of the face and a P2P target all active.
+// derivatives, at random points 3.1–3.9 m in front of a cube face with two obstacles between
+// the drone and the face (their occlusion penalty (5-36) is a large share of J, so an error in
+// it would show), one stage near the face (mesh potential active) and one inside an obstacle
+// (saturated potential), the information cost of the face and a P2P target all active.
 TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
-  const FaceScene scene(Vector3d(4.6, 0.8, 2.6));
+  const FaceScene scene(Vector3d(4.0, -0.3, 2.0));
   const geometry::MeshIndex& index = scene.index;
-  const geometry::Ellipsoid& ob = scene.obstacle;
+  geometry::Ellipsoid upper;
+  upper.centre = Vector3d(4.0, 0.5, 3.3);
+  upper.radii = Vector3d(0.4, 0.6, 0.6);
+  const std::vector<geometry::Ellipsoid> obstacles = {scene.obstacle, upper};
   MpcOptions o;
-  o.horizon = 5;
+  o.horizon = 10;  // 8 stages behind the obstacles
   o.information_all_stages = true;
   o.velocity_weight = 0.7;
-  const InformationCost info(scene.face, {ob}, o.params);
+  o.params.q = 1.0;  // P2P active, not dominant
+  const InformationCost info(scene.face, obstacles, o.params);
   State x0;
-  x0 << 3.4, 0.1, 2.4, 0.2, -0.1, 0.05;
-  MpcProblem p(o, &index, {ob}, &info, Vector3d(4.0, -0.5, 2.0), x0);
+  x0 << 5.4, 0.1, 2.4, 0.2, -0.1, 0.05;
+  MpcProblem p(o, &index, obstacles, &info, Vector3d(6.0, 0.0, 2.5), x0);
   const int n = p.n();
   std::mt19937 rng(31);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int compared = 0;
   for (int trial = 0; trial < 5; ++trial) {
     std::vector<double> z(static_cast<size_t>(n));
     for (int k = 0; k <= o.horizon; ++k) {
-      // 0.9–1.9 m in front of the +x face (its potential and the face region are active).
-      z[p.X(k)] = 3.4 + 0.5 * std::abs(u(rng));
-      z[p.X(k) + 1] = 1.0 * u(rng);
-      z[p.X(k) + 2] = 2.5 + 1.0 * u(rng);
+      // Behind the obstacles, as seen from the face (x = 2.5).
+      z[p.X(k)] = 5.6 + 0.8 * std::abs(u(rng));
+      z[p.X(k) + 1] = 0.6 * u(rng);
+      z[p.X(k) + 2] = 2.6 + 0.6 * u(rng);
       for (int i = 3; i < 6; ++i) z[p.X(k) + i] = 0.5 * u(rng);
     }
-    // Stage 2 inside the obstacle (radii 0.3, 0.4, 0.9): the saturated potential (SPEC §7).
+    // Stage 1 0.9–1.3 m in front of the face, clear of the obstacles: the mesh potential.
+    const Vector3d near_face(3.4 + 0.4 * std::abs(u(rng)), -1.7 + 0.2 * u(rng), 4.2 + 0.2 * u(rng));
+    for (int i = 0; i < 3; ++i) z[p.X(1) + i] = near_face[i];
+    ASSERT_LT(index.SignedDistance(near_face), o.params.activation + o.params.drone_radius);
+    // Stage 2 inside the lower obstacle (radii 0.3, 0.4, 0.9): the saturated potential (SPEC §7).
+    const geometry::Ellipsoid& ob = scene.obstacle;
     const Vector3d inside = ob.centre + Vector3d(0.1 * u(rng), 0.1 * u(rng), 0.3 * u(rng));
     for (int i = 0; i < 3; ++i) z[p.X(2) + i] = inside[i];
     ASSERT_LT(ob.SignedDistance(inside), 0.0);
@@ -165,8 +177,17 @@ TEST(MpcProblem, ExactDerivativesMatchFiniteDifferences) {
       z[p.U(k) + 1] = 0.2 * u(rng);
       z[p.U(k) + 2] = 0.2 * u(rng);
     }
-    EXPECT_EQ(CompareWithFiniteDifferences(p, z, rng), n);
+    // The occlusion part of J, w_I w_occl Σ_k Σ_i A_i Σ_q s_occl (5-36), (5-37).
+    double occlusion = 0.0;
+    for (int k = 1; k <= o.horizon; ++k) {
+      const Vector3d pos(z[p.X(k)], z[p.X(k) + 1], z[p.X(k) + 2]);
+      occlusion += o.params.w_information * o.params.w_occlusion * info.Occlusion(pos).value;
+    }
+    const double J = p.F(z.data());
+    EXPECT_GT(occlusion / J, 0.2) << "occlusion " << occlusion << " of J = " << J;
+    compared += CompareWithFiniteDifferences(p, z, rng);
   }
+  EXPECT_EQ(compared, 5 * n);
 }
 
 // analytic: the distance to a line and to a point. Beyond the +x+y edge of the cube (outward
