@@ -2,9 +2,14 @@
 // the aircraft's faces, terminal stage), for triangle counts × obstacle counts. Writes JSON:
 //   build/bin/insp-bench-mpc --json FILE [--plot FILE.png] [--triangles 1,16,32,186,1000,5000]
 //                            [--obstacles 0,1,8] [--horizon 20] [--steps 60]
+//                            [--scene aircraft|cube-edge]
 // --plot draws the box plot (like the thesis' Fig. 7-4) with clients/report/plot_mpc_bench.py
 // under /usr/bin/python3 (python3-matplotlib).
-// Each configuration: the drone starts 5 m out from the patch at rest; the first solve is
+// --scene cube-edge: the patch is on the thesis cube's +y face next to its +x+y edge and the
+// drone starts 1 m in front of the +x face, so it rounds the edge within the mesh potential's
+// reach (where an edge or a vertex is the nearest feature); the triangle counts are capped at
+// the face's 32.
+// Each configuration (aircraft): the drone starts 5 m out from the patch at rest; the first solve is
 // cold (from hover, its own budget) and reported apart; every later solve is warm-started
 // from the previous one while the drone moves (exact dynamics), the budget at 45 ms; the
 // statistics are over those warm solves.
@@ -58,6 +63,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--horizon", horizon, "MPC horizon (stages)")->capture_default_str();
   app.add_option("--steps", steps, "closed-loop steps per configuration")->capture_default_str();
+  std::string scene = "aircraft";
+  app.add_option("--scene", scene, "aircraft or cube-edge (see the file's header)")
+      ->check(CLI::IsMember({"aircraft", "cube-edge"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (!plot.empty() && out.empty()) {
     std::cerr << "--plot needs --json (the plot is drawn from that file)\n";
@@ -68,13 +77,21 @@ int main(int argc, char** argv) {
     return 2;
   }
   using insp::geometry::Vec3;
-  const insp::geometry::World world = insp::geometry::MakeBuiltinScene("aircraft");
+  const bool cube_edge = scene == "cube-edge";
+  const insp::geometry::World world =
+      insp::geometry::MakeBuiltinScene(cube_edge ? "cube" : "aircraft");
   const auto& mesh = *world.mesh;
-  // The patch: the triangles nearest a seed on the upper fuselage side, by centroid distance.
+  // The patch: the triangles nearest a seed by centroid distance; the seed on the upper
+  // fuselage side, or the +y face's triangle nearest the middle of the cube's +x+y edge.
   int seed = 0;
+  double seed_gap = insp::geometry::kInfinity;
   for (int t = 0; t < mesh.num_triangles(); ++t) {
     const auto& tri = mesh.triangle(t);
-    if (tri.normal.y() > 0.7 && std::abs(tri.centroid.x()) < 3.0 && tri.centroid.z() > 4.0) {
+    if (cube_edge) {
+      const double gap = (tri.centroid - Vec3(2.5, 2.5, 2.5)).norm();
+      if (tri.normal.y() > 0.99 && gap < seed_gap) seed = t, seed_gap = gap;
+    } else if (tri.normal.y() > 0.7 && std::abs(tri.centroid.x()) < 3.0 &&
+               tri.centroid.z() > 4.0) {
       seed = t;
       break;
     }
@@ -89,8 +106,10 @@ int main(int argc, char** argv) {
   nlohmann::json rows = nlohmann::json::array();
   for (int n_tri : triangles) {
     std::vector<insp::geometry::Triangle> patch;
-    for (int i = 0; i < std::min<int>(n_tri, static_cast<int>(order.size())); ++i) {
-      patch.push_back(mesh.triangle(order[static_cast<size_t>(i)]));
+    for (int i = 0; i < static_cast<int>(order.size()) && static_cast<int>(patch.size()) < n_tri;
+         ++i) {
+      const auto& tri = mesh.triangle(order[static_cast<size_t>(i)]);
+      if (!cube_edge || tri.normal.y() > 0.99) patch.push_back(tri);
     }
     for (int n_obs : obstacles) {
       // Obstacles in the free space in front of the patch, seeded, clear of the mesh.
@@ -112,7 +131,7 @@ int main(int argc, char** argv) {
       const auto information = std::make_shared<insp::mpc::InformationCost>(patch, obs, o.params);
       c.SetInformation(information);
       insp::mpc::State x = insp::mpc::State::Zero();
-      x.head<3>() = centre + 5.0 * normal;
+      x.head<3>() = cube_edge ? Vec3(3.2, 3.2, 2.5) : Vec3(centre + 5.0 * normal);
       for (const auto& e : obs) {
         if (e.Inflated(o.params.drone_radius).Level(x.head<3>()) < 1.2)
           x.head<3>() += Vec3(0, 0, 2.5);
@@ -137,6 +156,10 @@ int main(int argc, char** argv) {
       int fallbacks = 0;
       double first_ms = 0.0;
       int first_iterations = 0;
+      // How close the flown path comes to the mesh, and on how many steps an edge or a vertex
+      // is the nearest feature within the potential's reach (where ∇²d ≠ 0 enters the Hessian).
+      double min_mesh_m = insp::geometry::kInfinity;
+      int edge_or_vertex_steps = 0;
       for (int k = 0; k < steps; ++k) {
         insp::mpc::MpcSummary s;
         const insp::mpc::Input in = c.Solve(x, &s);
@@ -150,8 +173,13 @@ int main(int argc, char** argv) {
           iterations += s.iterations;
         }
         x = insp::mpc::Step(x, in, o.yaw, o.params.h, o.params.mass, o.params.gravity);
+        const insp::geometry::ClosestPoint near = world.index->Closest(x.head<3>());
+        min_mesh_m = std::min(min_mesh_m, near.distance);
+        edge_or_vertex_steps += near.distance < o.params.activation + o.params.drone_radius &&
+                                near.feature != insp::geometry::ClosestFeature::kFace;
       }
-      const nlohmann::json row = {{"triangles", static_cast<int>(patch.size())},
+      const nlohmann::json row = {{"scene", scene},
+                                  {"triangles", static_cast<int>(patch.size())},
                                   {"obstacles", n_obs},
                                   {"horizon", horizon},
                                   {"steps", steps},
@@ -161,6 +189,8 @@ int main(int argc, char** argv) {
                                   {"max_ms", *std::max_element(ms.begin(), ms.end())},
                                   {"mean_iterations", iterations / (steps - 1)},
                                   {"fallbacks", fallbacks},
+                                  {"min_mesh_distance_m", min_mesh_m},
+                                  {"edge_or_vertex_nearest_steps", edge_or_vertex_steps},
                                   {"first_solve_ms", first_ms},
                                   {"first_solve_iterations", first_iterations},
                                   {"information_eval_us", Percentile(eval_us, 0.5)},
