@@ -6,13 +6,13 @@
 // --plot draws the box plot (like the thesis' Fig. 7-4) with clients/report/plot_mpc_bench.py
 // under /usr/bin/python3 (python3-matplotlib).
 // --scene cube-edge: the patch is on the thesis cube's +y face next to its +x+y edge and the
-// drone starts 1 m in front of the +x face, so it rounds the edge within the mesh potential's
-// reach (where an edge or a vertex is the nearest feature); the triangle counts are capped at
-// the face's 32.
-// Each configuration (aircraft): the drone starts 5 m out from the patch at rest; the first solve is
-// cold (from hover, its own budget) and reported apart; every later solve is warm-started
-// from the previous one while the drone moves (exact dynamics), the budget at 45 ms; the
-// statistics are over those warm solves.
+// drone starts beyond that edge, 0.99 m from it, so it rounds the edge within the mesh
+// potential's reach (where an edge or a vertex is the nearest feature); the triangle counts are
+// capped at the face's 32.
+// Each configuration (aircraft): the drone starts 5 m out from the patch at rest; the first solve
+// is cold (from hover, its own budget) and reported apart; every later solve is warm-started from
+// the previous one while the drone moves (exact dynamics), the budget at 45 ms; the statistics are
+// over those warm solves.
 #include <spawn.h>
 #include <sys/wait.h>
 #include <CLI/CLI.hpp>
@@ -90,8 +90,7 @@ int main(int argc, char** argv) {
     if (cube_edge) {
       const double gap = (tri.centroid - Vec3(2.5, 2.5, 2.5)).norm();
       if (tri.normal.y() > 0.99 && gap < seed_gap) seed = t, seed_gap = gap;
-    } else if (tri.normal.y() > 0.7 && std::abs(tri.centroid.x()) < 3.0 &&
-               tri.centroid.z() > 4.0) {
+    } else if (tri.normal.y() > 0.7 && std::abs(tri.centroid.x()) < 3.0 && tri.centroid.z() > 4.0) {
       seed = t;
       break;
     }

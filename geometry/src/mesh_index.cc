@@ -215,9 +215,9 @@ ClosestPoint MeshIndex::Closest(const Vec3& p) const {
   out.feature = where.feature;
   if (where.feature == ClosestFeature::kEdge) {
     const std::array<const Vec3*, 3> corner = {&t.a, &t.b, &t.c};
-    out.edge_direction = (*corner[static_cast<size_t>((where.k + 1) % 3)] -
-                          *corner[static_cast<size_t>(where.k)])
-                             .normalized();
+    out.edge_direction =
+        (*corner[static_cast<size_t>((where.k + 1) % 3)] - *corner[static_cast<size_t>(where.k)])
+            .normalized();
   }
   return out;
 }

@@ -59,8 +59,8 @@ void AddPotentials(const Vector3d& pos, const std::vector<geometry::Ellipsoid>& 
     out->value += p.w_mesh * f.v;
     if (!derivatives) return;
     out->gradient += p.w_mesh * f.d1 * mesh->gradient;
-    out->hessian += p.w_mesh * (f.d2 * mesh->gradient * mesh->gradient.transpose() +
-                                f.d1 * mesh->hessian);
+    out->hessian +=
+        p.w_mesh * (f.d2 * mesh->gradient * mesh->gradient.transpose() + f.d1 * mesh->hessian);
   }
 }
 

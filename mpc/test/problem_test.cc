@@ -101,8 +101,7 @@ int CompareWithFiniteDifferences(MpcProblem& p, const std::vector<double>& z, st
     p.GradF(zz.data(), gf.data());
     p.JacobianValues(zz.data(), jv.data());
     Eigen::VectorXd out = sigma * Eigen::Map<Eigen::VectorXd>(gf.data(), n);
-    for (size_t i = 0; i < jv.size(); ++i)
-      out[jc[i]] += lambda[static_cast<size_t>(jr[i])] * jv[i];
+    for (size_t i = 0; i < jv.size(); ++i) out[jc[i]] += lambda[static_cast<size_t>(jr[i])] * jv[i];
     return out;
   };
   const double step = 1e-6;
@@ -205,7 +204,8 @@ TEST(MeasureMeshClearance, HessianIsTheCurvatureOfTheNearestFeature) {
         at_face(2.5 + a, 1.25 * (i % 4) - 2.5 + cell(rng), z);
     Eigen::Matrix3d edge_h = Eigen::Matrix3d::Zero();
     const Eigen::Vector2d n2 = Eigen::Vector2d(a, b).normalized();
-    edge_h.topLeftCorner<2, 2>() = (Eigen::Matrix2d::Identity() - n2 * n2.transpose()) / std::hypot(a, b);
+    edge_h.topLeftCorner<2, 2>() =
+        (Eigen::Matrix2d::Identity() - n2 * n2.transpose()) / std::hypot(a, b);
     const Vector3d w(a, b, c);
     const Eigen::Matrix3d corner_h =
         (Eigen::Matrix3d::Identity() - w * w.transpose() / w.squaredNorm()) / w.norm();
@@ -249,9 +249,9 @@ TEST(MpcProblem, ExactDerivativesWhereAnEdgeOrAVertexIsNearest) {
     std::vector<double> z(static_cast<size_t>(p.n()));
     for (int k = 0; k <= o.horizon; ++k) {
       // Odd stages beyond the edge (away from its grid vertices), even ones beyond the corner.
-      const Vector3d pos = k % 2 == 1 ? Vector3d(2.5 + out(rng), 2.5 + out(rng),
-                                                 1.25 * (k % 4) + cell(rng))
-                                      : Vector3d(2.5 + out(rng), 2.5 + out(rng), 5.0 + out(rng));
+      const Vector3d pos =
+          k % 2 == 1 ? Vector3d(2.5 + out(rng), 2.5 + out(rng), 1.25 * (k % 4) + cell(rng))
+                     : Vector3d(2.5 + out(rng), 2.5 + out(rng), 5.0 + out(rng));
       const geometry::ClosestPoint c = scene.index.Closest(pos);
       ASSERT_LT(c.distance, D) << pos.transpose();
       if (k > 0) {
