@@ -13,6 +13,7 @@
 
 #include "insp/geometry/mesh_repair.h"
 #include "insp/geometry/scenes.h"
+#include "insp/geometry/world.h"
 
 namespace insp::geometry {
 namespace {
@@ -429,6 +430,17 @@ TEST(MeshIo, AHeaderClaimingBillionsFailsAtTheImportersMemoryLimit) {
                                          ": reading needs more than the importer's memory limit "
                                          "(256 MB): the file is malformed or too large");
   }
+}
+
+// The product reads every mesh in a child process with a time and a memory limit; only a caller
+// that asks (isolate_importer = false) reads in its own.
+TEST(MeshIo, TheDefaultImporterIsIsolated) {
+  std::string why;
+  EXPECT_TRUE(MeshLoadOptions{}.IsValid(&why)) << why;
+  EXPECT_TRUE(MeshLoadOptions{}.isolate_importer);
+  EXPECT_TRUE(WorldOptions{}.load.isolate_importer);
+  EXPECT_DOUBLE_EQ(MeshLoadOptions{}.import_timeout_s, 120.0);
+  EXPECT_EQ(MeshLoadOptions{}.import_memory_limit_mb, 4096);
 }
 
 TEST(MeshIo, ParsersNameBadText) {
