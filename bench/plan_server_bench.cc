@@ -3,7 +3,9 @@
 // first, against one inspectord run as its own process on a free loopback port. Writes JSON:
 //   build/bin/insp-bench-plan-server [--json FILE] [--scene aircraft] [--repeats 5]
 //       [--threads N] [--cell 1.0] [--inspectord PATH]
-// One row per run ({"what": "run"}: both wall times and both planning_time_s), then
+// One row per run ({"what": "run"}: both wall times, both planning_time_s and the CPU seconds
+// the planning process used — this one, or the server's, from /proc — which a machine shared
+// with other work disturbs less than wall times), then
 // {"what": "summary"}: the medians; the overhead = the median over the runs of (server wall −
 // in-process wall), and as % of the in-process wall time; split into planning (the reply's
 // planning_time_s − the in-process one: the same planner in another process) and transport
@@ -17,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -41,6 +44,13 @@ using insp::bench::Percentile;
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
 double Median(const std::vector<double>& v) { return Percentile(v, 0.5); }
+
+// CPU seconds (user + system) of this process so far, all its threads.
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 }  // namespace
 
@@ -84,22 +94,28 @@ int main(int argc, char** argv) {
 
   struct Run {
     double wall_s = 0.0, planning_s = 0.0;
+    double cpu_s = 0.0;        // CPU seconds the planning process used (all its threads)
     insp::planner::Plan plan;  // in process
     v1::PlanReply reply;       // through the server
   };
   auto in_process = [&] {
     Run r;
+    const double cpu = ProcessCpuSeconds();
     const auto a = Clock::now();
     r.plan = insp::planner::PlanInspection(world, options);
     r.wall_s = Seconds(Clock::now() - a);
+    r.cpu_s = ProcessCpuSeconds() - cpu;
     r.planning_s = r.plan.planning_time_s;
     return r;
   };
   auto through_server = [&] {
     Run r;
+    double hosts = 0.0;
+    const double cpu = server.CpuSeconds(&hosts);
     const auto a = Clock::now();
     rpc.Call("/insp.v1.Planner/Plan", request, &r.reply, 3600.0);
     r.wall_s = Seconds(Clock::now() - a);
+    r.cpu_s = server.CpuSeconds(&hosts) - cpu;
     r.planning_s = r.reply.planning_time_s();
     return r;
   };
@@ -109,7 +125,7 @@ int main(int argc, char** argv) {
 
   nlohmann::json rows = nlohmann::json::array();
   std::vector<double> here_wall, here_planning, there_wall, there_planning, overhead, transport,
-      planning_diff, here_outside, there_outside, to_json, from_json;
+      planning_diff, here_outside, there_outside, here_cpu, there_cpu, to_json, from_json;
   size_t json_bytes = 0;
   bool same_plans = true;
   for (int i = 0; i < repeats; ++i) {
@@ -138,6 +154,8 @@ int main(int argc, char** argv) {
     there_wall.push_back(there.wall_s);
     there_planning.push_back(there.planning_s);
     overhead.push_back(there.wall_s - here.wall_s);
+    here_cpu.push_back(here.cpu_s);
+    there_cpu.push_back(there.cpu_s);
     here_outside.push_back(here.wall_s - here.planning_s);
     there_outside.push_back(there.wall_s - there.planning_s);
     transport.push_back(there_outside.back() - here_outside.back());
@@ -149,6 +167,8 @@ int main(int argc, char** argv) {
                     {"in_process_planning_s", here.planning_s},
                     {"server_wall_s", there.wall_s},
                     {"server_planning_s", there.planning_s},
+                    {"in_process_cpu_s", here.cpu_s},
+                    {"server_cpu_s", there.cpu_s},
                     {"overhead_s", overhead.back()},
                     {"planning_diff_s", planning_diff.back()},
                     {"transport_s", transport.back()},
@@ -171,6 +191,8 @@ int main(int argc, char** argv) {
                   {"in_process_planning_median_s", Median(here_planning)},
                   {"server_wall_median_s", Median(there_wall)},
                   {"server_planning_median_s", Median(there_planning)},
+                  {"in_process_cpu_median_s", Median(here_cpu)},
+                  {"server_cpu_median_s", Median(there_cpu)},
                   {"overhead_median_s", Median(overhead)},
                   {"overhead_pct", 100.0 * Median(overhead) / planning_wall},
                   {"transport_median_s", Median(transport)},
