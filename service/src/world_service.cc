@@ -257,6 +257,28 @@ std::string CheckedFormat(const std::string& format) {
   return ext;
 }
 
+// The options a mesh request or a bundle gives for loading (LoadMeshRequest's and WorldBundle's
+// units, up_axis and workspace_margin_m).
+template <typename Request>
+geometry::WorldOptions LoadOptions(const Request& r) {
+  geometry::WorldOptions o;
+  Guard([&] {
+    if (!r.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(r.units());
+    if (!r.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(r.up_axis());
+    if (r.has_workspace_margin_m()) o.workspace_margin = r.workspace_margin_m();
+  });
+  return o;
+}
+
+// A sent world's identity: its kind, its files' content, and the request's options without
+// the files (`options` has them cleared here).
+template <typename Request>
+std::string WorldKey(const std::string& kind, const std::string& content, Request* options) {
+  options->clear_files();
+  return kind + ":" + mission::ContentHash(content) + ":" +
+         mission::ContentHash(options->SerializeAsString());
+}
+
 }  // namespace
 
 // Writes the files a request sent into `sent`, returning what makes them the same content.
@@ -276,15 +298,10 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromMesh(const v1::LoadMe
                                                                 const std::string& client,
                                                                 bool shared) {
   std::shared_ptr<const LoadedWorld> loaded;
-  geometry::WorldOptions o;
+  geometry::WorldOptions o = LoadOptions(req);
   std::vector<geometry::Ellipsoid> obstacles;
   for (int i = 0; i < req.obstacles_size(); ++i)
     obstacles.push_back(FromProto(req.obstacles(i), i));
-  Guard([&] {
-    if (!req.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(req.units());
-    if (!req.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(req.up_axis());
-    if (req.has_workspace_margin_m()) o.workspace_margin = req.workspace_margin_m();
-  });
   // Sent bytes go to a private folder with the files the mesh refers to, under a name with the
   // format's extension (the loader picks the importer by it); the importer reads nothing else.
   std::optional<SentFiles> sent;
@@ -314,9 +331,7 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromMesh(const v1::LoadMe
   // The same content with the same options is the same world.
   v1::LoadMeshRequest options = req;
   options.clear_source();
-  options.clear_files();
-  const std::string key = "mesh:" + mission::ContentHash(content) + ":" +
-                          mission::ContentHash(options.SerializeAsString());
+  const std::string key = WorldKey("mesh", content, &options);
   if (auto known = Known(client, shared, key)) return known;
   auto world = std::make_shared<geometry::World>(LoadConfined(path, o, sent ? &*sent : nullptr));
   // A world file by path keeps its own obstacles; the request's are added.
@@ -334,12 +349,7 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromMesh(const v1::LoadMe
 std::shared_ptr<const LoadedWorld> ServiceState::CreateFromBundle(const v1::WorldBundle& b,
                                                                   const std::string& client,
                                                                   bool shared) {
-  geometry::WorldOptions o;  // the defaults the world file can override
-  Guard([&] {
-    if (!b.units().empty()) o.load.unit_scale = geometry::ParseUnitScale(b.units());
-    if (!b.up_axis().empty()) o.load.up_axis = geometry::ParseUpAxis(b.up_axis());
-    if (b.has_workspace_margin_m()) o.workspace_margin = b.workspace_margin_m();
-  });
+  geometry::WorldOptions o = LoadOptions(b);  // the defaults the world file can override
   if (b.world_yaml().empty()) throw RpcError(v1::INVALID_ARGUMENT, "the bundle has no world_yaml");
   SentFiles sent;
   const std::string content = FileKey("world.yaml", b.world_yaml()) +
@@ -348,9 +358,7 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromBundle(const v1::Worl
   o.load.allowed_roots = {sent.folder()};
   v1::WorldBundle options = b;
   options.clear_world_yaml();
-  options.clear_files();
-  const std::string key = "bundle:" + mission::ContentHash(content) + ":" +
-                          mission::ContentHash(options.SerializeAsString());
+  const std::string key = WorldKey("bundle", content, &options);
   if (auto known = Known(client, shared, key)) return known;
   auto truth = std::make_shared<geometry::World>(LoadConfined(path, o, &sent));
   if (truth->name == path)  // the world file gives no name
