@@ -62,10 +62,13 @@ double RssKb(pid_t pid) {
 }
 
 TEST(WorldsMemory, FiftyWorldsCreatedAndDeletedLeaveResidentMemoryWithinTenPercent) {
-  // No solver hosts: only the server's own process holds worlds and plans.
+  // No solver hosts: only the server's own process holds worlds and plans. One worker: each
+  // worker thread has its own allocator arena, and which workers a loaded machine hands the
+  // requests to would otherwise decide how many arenas the warm-up grew (a fresh worker's arena
+  // mid-loop read as +11 % once under a parallel ctest); a leaked world is a leak on any.
   Daemon server(
       "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
-      "pub_endpoint: tcp://127.0.0.1:*\nsolver_hosts: 0\nmax_worlds: 16\n");
+      "pub_endpoint: tcp://127.0.0.1:*\nsolver_hosts: 0\nmax_worlds: 16\nworkers: 1\n");
   RpcClient rpc(server.endpoint(), 120.0, 0);
   constexpr int kHeld = 5;            // worlds held at once in a round
   constexpr int kRounds = 10;         // 50 worlds
