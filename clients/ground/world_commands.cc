@@ -40,6 +40,7 @@ json ReportJson(const geometry::MeshReport& r) {
           {"holes_left", r.holes_left},
           {"boundary_edges_left", r.boundary_edges_left},
           {"components", r.components},
+          {"components_closed", r.components_closed},
           {"closed", r.closed},
           {"manifold", r.manifold},
           {"outward_oriented", r.outward_oriented},

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 namespace insp::geometry {
@@ -33,19 +34,56 @@ Vec3 ToVec(const Point& p) { return Vec3(p.x(), p.y(), p.z()); }
 
 class MeshIndex::Impl {
  public:
-  explicit Impl(const TriangleMesh& mesh) {
-    triangles_.reserve(static_cast<size_t>(mesh.num_triangles()));
-    for (const Triangle& t : mesh.triangles()) {
-      triangles_.emplace_back(ToPoint(t.a), ToPoint(t.b), ToPoint(t.c));
+  // `in_closed[t]`: triangle t belongs to a closed component.
+  Impl(const TriangleMesh& mesh, const std::vector<bool>& in_closed) {
+    // The triangles of closed components first, so that they also get a tree of their own
+    // (the inside test of a point whose nearest triangle is in an open component).
+    for (int t = 0; t < mesh.num_triangles(); ++t) {
+      if (in_closed[static_cast<size_t>(t)]) order_.push_back(t);
+    }
+    const size_t num_closed = order_.size();
+    for (int t = 0; t < mesh.num_triangles(); ++t) {
+      if (!in_closed[static_cast<size_t>(t)]) order_.push_back(t);
+    }
+    triangles_.reserve(order_.size());
+    for (int t : order_) {
+      const Triangle& tri = mesh.triangle(t);
+      triangles_.emplace_back(ToPoint(tri.a), ToPoint(tri.b), ToPoint(tri.c));
     }
     tree_.insert(triangles_.cbegin(), triangles_.cend());
     tree_.build();
     tree_.accelerate_distance_queries();  // build the search tree now: queries stay const
+    if (num_closed > 0 && num_closed < triangles_.size()) {
+      closed_tree_.emplace();
+      closed_tree_->insert(triangles_.cbegin(),
+                           triangles_.cbegin() + static_cast<long>(num_closed));
+      closed_tree_->build();
+      closed_tree_->accelerate_distance_queries();
+    }
     BuildPseudoNormals(mesh);
     BuildBvh(mesh);
   }
 
-  int Id(TriangleIterator it) const { return static_cast<int>(it - triangles_.cbegin()); }
+  int Id(TriangleIterator it) const {
+    return order_[static_cast<size_t>(it - triangles_.cbegin())];
+  }
+
+  // The point of `tree` nearest to p, with the feature of its triangle it lies on.
+  ClosestPoint Nearest(const TriangleMesh& mesh, const Tree& tree, const Vec3& p) const {
+    const auto [point, id] = tree.closest_point_and_primitive(ToPoint(p));
+    const Vec3 c = ToVec(point);
+    ClosestPoint out{c, Id(id), (c - p).norm()};
+    const Triangle& t = mesh.triangle(out.triangle);
+    const Location where = Locate(t, c);
+    out.feature = where.feature;
+    if (where.feature == ClosestFeature::kEdge) {
+      const std::array<const Vec3*, 3> corner = {&t.a, &t.b, &t.c};
+      out.edge_direction =
+          (*corner[static_cast<size_t>((where.k + 1) % 3)] - *corner[static_cast<size_t>(where.k)])
+              .normalized();
+    }
+    return out;
+  }
 
   void BuildPseudoNormals(const TriangleMesh& mesh) {
     // Angle-weighted vertex normals and edge normals (sum of the adjacent face normals):
@@ -144,16 +182,29 @@ class MeshIndex::Impl {
     return mesh.triangle(f).normal;
   }
 
-  std::vector<CgalTriangle> triangles_;
-  Tree tree_;
+  std::vector<int> order_;               // triangles_[i] is mesh triangle order_[i]
+  std::vector<CgalTriangle> triangles_;  // closed components' triangles first
+  Tree tree_;                            // every triangle
+  std::optional<Tree> closed_tree_;      // those of closed components, when some are open
   std::vector<Vec3> vertex_normals_;
   std::vector<std::array<Vec3, 3>> edge_normals_;
   std::shared_ptr<Bvh> bvh_;
   std::unique_ptr<fcl::CollisionObjectd> mesh_object_;
 };
 
-MeshIndex::MeshIndex(std::shared_ptr<const TriangleMesh> mesh, bool closed)
-    : mesh_(std::move(mesh)), closed_(closed) {
+namespace {
+
+int FindRoot(std::vector<int>& parent, int v) {
+  while (parent[static_cast<size_t>(v)] != v) {
+    parent[static_cast<size_t>(v)] = parent[static_cast<size_t>(parent[static_cast<size_t>(v)])];
+    v = parent[static_cast<size_t>(v)];
+  }
+  return v;
+}
+
+}  // namespace
+
+MeshIndex::MeshIndex(std::shared_ptr<const TriangleMesh> mesh) : mesh_(std::move(mesh)) {
   if (!mesh_ || mesh_->empty()) throw std::invalid_argument("MeshIndex: the mesh has no triangles");
   for (int f = 0; f < mesh_->num_triangles(); ++f) {
     if (mesh_->triangle(f).area <= 0.0) {
@@ -161,7 +212,39 @@ MeshIndex::MeshIndex(std::shared_ptr<const TriangleMesh> mesh, bool closed)
                                   " is degenerate (zero area); repair the mesh first");
     }
   }
-  impl_ = std::make_unique<Impl>(*mesh_);
+  // Components: union of the vertices of each triangle.
+  std::vector<int> parent(static_cast<size_t>(mesh_->num_vertices()));
+  for (size_t v = 0; v < parent.size(); ++v) parent[v] = static_cast<int>(v);
+  std::map<std::pair<int, int>, int> edge_faces;
+  for (const Face& f : mesh_->faces()) {
+    for (size_t k = 0; k < 3; ++k) {
+      int a = f[k], b = f[(k + 1) % 3];
+      parent[static_cast<size_t>(FindRoot(parent, a))] = FindRoot(parent, b);
+      if (a > b) std::swap(a, b);
+      ++edge_faces[{a, b}];
+    }
+  }
+  std::vector<int> root_component(parent.size(), -1);
+  component_.reserve(mesh_->faces().size());
+  for (const Face& f : mesh_->faces()) {
+    int& c = root_component[static_cast<size_t>(FindRoot(parent, f[0]))];
+    if (c < 0) c = components_++;
+    component_.push_back(c);
+  }
+  // A component is closed when each of its edges has exactly two triangles.
+  component_closed_.assign(static_cast<size_t>(components_), true);
+  for (const auto& [edge, faces] : edge_faces) {
+    if (faces != 2) {
+      const int c = root_component[static_cast<size_t>(FindRoot(parent, edge.first))];
+      component_closed_[static_cast<size_t>(c)] = false;
+    }
+  }
+  for (bool closed : component_closed_) closed_components_ += closed ? 1 : 0;
+  std::vector<bool> in_closed(component_.size());
+  for (size_t t = 0; t < component_.size(); ++t) {
+    in_closed[t] = component_closed_[static_cast<size_t>(component_[t])];
+  }
+  impl_ = std::make_unique<Impl>(*mesh_, in_closed);
 }
 
 MeshIndex::~MeshIndex() = default;
@@ -207,19 +290,7 @@ bool MeshIndex::SegmentClear(const Vec3& a, const Vec3& b) const {
 
 ClosestPoint MeshIndex::Closest(const Vec3& p) const {
   RequireFinite(p, "mesh distance");
-  const auto [point, id] = impl_->tree_.closest_point_and_primitive(ToPoint(p));
-  const Vec3 c = ToVec(point);
-  ClosestPoint out{c, impl_->Id(id), (c - p).norm()};
-  const Triangle& t = mesh_->triangle(out.triangle);
-  const Impl::Location where = Impl::Locate(t, c);
-  out.feature = where.feature;
-  if (where.feature == ClosestFeature::kEdge) {
-    const std::array<const Vec3*, 3> corner = {&t.a, &t.b, &t.c};
-    out.edge_direction =
-        (*corner[static_cast<size_t>((where.k + 1) % 3)] - *corner[static_cast<size_t>(where.k)])
-            .normalized();
-  }
-  return out;
+  return impl_->Nearest(*mesh_, impl_->tree_, p);
 }
 
 double MeshIndex::SignedDistance(const Vec3& p) const {
@@ -235,10 +306,31 @@ double MeshIndex::SignedDistance(const Vec3& p, ClosestPoint* closest) const {
   return (p - c.point).dot(n) < 0.0 ? -c.distance : c.distance;
 }
 
+double MeshIndex::ObstacleDistance(const Vec3& p, ClosestPoint* closest) const {
+  ClosestPoint nearest;
+  const double signed_nearest = SignedDistance(p, &nearest);
+  if (closest != nullptr) *closest = nearest;
+  if (ComponentClosed(Component(nearest.triangle))) {
+    // The nearest triangle is a closed component's: no open one is nearer, so the smaller
+    // of the two terms is the signed distance to it.
+    return signed_nearest;
+  }
+  if (!impl_->closed_tree_) return nearest.distance;  // no closed component at all
+  // An open component is nearest; p may still lie inside a closed one (an open sheet inside
+  // or through a closed body).
+  const ClosestPoint solid = impl_->Nearest(*mesh_, *impl_->closed_tree_, p);
+  if (solid.distance == 0.0) return nearest.distance;
+  const Vec3 n = impl_->PseudoNormal(
+      *mesh_, solid.triangle, Impl::Locate(mesh_->triangle(solid.triangle), solid.point));
+  if ((p - solid.point).dot(n) >= 0.0) return nearest.distance;  // outside: +d ≥ the open term
+  if (closest != nullptr) *closest = solid;
+  return -solid.distance;
+}
+
 double MeshIndex::SphereClearance(const Vec3& c, double r) const {
   if (!std::isfinite(r) || r < 0.0)
     throw std::invalid_argument("sphere radius " + std::to_string(r) + " must be finite and >= 0");
-  return (closed_ ? SignedDistance(c) : UnsignedDistance(c)) - r;
+  return ObstacleDistance(c) - r;
 }
 
 namespace {

@@ -174,8 +174,8 @@ std::string MeshReport::Summary() const {
       << borders_stitched << " border edges stitched, " << holes_filled << " holes filled (+"
       << faces_added << " faces), " << faces_reoriented << " faces reoriented\n";
   out << "result: " << vertices << " vertices, " << faces << " faces, " << components
-      << " components, " << (closed ? "closed" : "open") << ", "
-      << (manifold ? "manifold" : "non-manifold") << ", "
+      << " components (" << components_closed << " closed), " << (closed ? "closed" : "open")
+      << ", " << (manifold ? "manifold" : "non-manifold") << ", "
       << (closed ? (outward_oriented ? "outward oriented" : "NOT outward oriented")
                  : "orientation: normals' side is outside")
       << ", self-intersections: "
@@ -300,6 +300,11 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   {
     auto component = mesh.add_property_map<FaceIndex, std::size_t>("f:cc", 0).first;
     report.components = static_cast<int>(PMP::connected_components(mesh, component));
+    std::vector<bool> closed(static_cast<size_t>(report.components), true);
+    for (HalfedgeIndex h : mesh.halfedges()) {
+      if (mesh.is_border(h)) closed[component[mesh.face(mesh.opposite(h))]] = false;
+    }
+    report.components_closed = static_cast<int>(std::count(closed.begin(), closed.end(), true));
     mesh.remove_property_map(component);
   }
   if (report.closed) report.outward_oriented = PMP::is_outward_oriented(mesh);
@@ -335,11 +340,14 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   }
 
   if (!report.closed) {
+    const int open = report.components - report.components_closed;
     report.warnings.push_back(
         "the mesh is not closed (" + std::to_string(report.holes_left) + " holes, " +
-        std::to_string(report.boundary_edges_left) +
-        " boundary edges left): it is used as an open surface, distances are unsigned in "
-        "effect and the side the normals point to counts as outside");
+        std::to_string(report.boundary_edges_left) + " boundary edges left in " +
+        std::to_string(open) + " of " + std::to_string(report.components) +
+        " components): an open component is used as an open surface, its distances are "
+        "unsigned in effect and the side its normals point to counts as outside; closed "
+        "components keep their inside");
   } else if (!report.outward_oriented) {
     report.warnings.push_back("the closed mesh could not be oriented outward");
   }

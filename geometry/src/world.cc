@@ -109,7 +109,7 @@ World MakeWorld(std::string name, TriangleMesh mesh, MeshReport report,
   World world;
   world.name = std::move(name);
   auto shared = std::make_shared<const TriangleMesh>(std::move(mesh));
-  world.index = std::make_shared<const MeshIndex>(shared, report.closed);
+  world.index = std::make_shared<const MeshIndex>(shared);
   world.mesh = std::move(shared);
   world.mesh_report = std::move(report);
   world.ground_z = ground_z;

@@ -26,7 +26,7 @@ class CubeCoverage : public ::testing::Test {
  protected:
   std::shared_ptr<const TriangleMesh> mesh_ =
       std::make_shared<const TriangleMesh>(MakeCubeMesh(Vec3(-2.5, -2.5, 0), 5.0, 4));
-  MeshIndex index_{mesh_, true};
+  MeshIndex index_{mesh_};
   std::vector<int> FaceTriangles(const Vec3& normal) const {
     std::vector<int> ids;
     for (int i = 0; i < mesh_->num_triangles(); ++i) {
@@ -81,7 +81,7 @@ TEST(Coverage, TheMeshOccludesItself) {
   const Box small{Vec3(3.5, -0.5, 2.0), Vec3(4.5, 0.5, 3.0)};
   auto mesh = std::make_shared<const TriangleMesh>(
       Concatenate(MakeCubeMesh(Vec3(-2.5, -2.5, 0), 5.0, 4), MakeCubeMesh(small.min, 1.0, 2)));
-  const MeshIndex index(mesh, true);
+  const MeshIndex index(mesh);
   CoverageOptions options;
   CameraPose pose;
   pose.position = Vec3(8.0, 0.0, 2.5);  // 5.5 m from the big face, 3.5 m from the small one

@@ -22,7 +22,7 @@ class CubeIndex : public ::testing::Test {
   const Box box_{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 5.0)};
   std::shared_ptr<const TriangleMesh> mesh_ =
       std::make_shared<const TriangleMesh>(MakeCubeMesh(box_.min, 5.0, 4));
-  MeshIndex index_{mesh_, /*closed=*/true};
+  MeshIndex index_{mesh_};
 };
 
 TEST_F(CubeIndex, RayHitsAreAnalytic) {
@@ -163,7 +163,7 @@ TEST(MeshIndexOpen, OpenSurfaceUsesTheNormalsSideAndUnsignedCollision) {
   auto plate = std::make_shared<const TriangleMesh>(
       std::vector<Vec3>{Vec3(-1, -1, 0), Vec3(1, -1, 0), Vec3(1, 1, 0), Vec3(-1, 1, 0)},
       std::vector<Face>{Face{0, 1, 2}, Face{0, 2, 3}});
-  const MeshIndex index(plate, /*closed=*/false);
+  const MeshIndex index(plate);
   EXPECT_NEAR(index.SignedDistance(Vec3(0.2, 0.3, 0.5)), 0.5, 1e-12);
   EXPECT_NEAR(index.SignedDistance(Vec3(0.2, 0.3, -0.5)), -0.5, 1e-12);
   // Behind an open plate is not "inside" anything: the sphere is clear.
@@ -173,12 +173,12 @@ TEST(MeshIndexOpen, OpenSurfaceUsesTheNormalsSideAndUnsignedCollision) {
 }
 
 TEST(MeshIndexErrors, EmptyAndDegenerateMeshesAreRejected) {
-  EXPECT_THROW(MeshIndex(std::make_shared<const TriangleMesh>(), true), std::invalid_argument);
+  EXPECT_THROW(MeshIndex(std::make_shared<const TriangleMesh>()), std::invalid_argument);
   auto flat = std::make_shared<const TriangleMesh>(
       std::vector<Vec3>{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(2, 0, 0)},
       std::vector<Face>{Face{0, 1, 2}});
   try {
-    MeshIndex index(flat, false);
+    MeshIndex index(flat);
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("triangle 0 is degenerate"), std::string::npos);
@@ -241,7 +241,7 @@ TEST(MeshIndexConcave, SignedDistanceOfAnLShapeMatchesTheBoxUnion) {
   // x = 1, y = 1.
   const std::vector<std::array<int, 3>> voxels = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   auto mesh = std::make_shared<const TriangleMesh>(Polycube(voxels));
-  const MeshIndex index(mesh, true);
+  const MeshIndex index(mesh);
   const std::vector<Box> boxes = {{Vec3(0, 0, 0), Vec3(2, 1, 1)}, {Vec3(0, 1, 0), Vec3(1, 2, 1)}};
   std::mt19937 rng(23);
   std::uniform_real_distribution<double> u(-0.5, 2.5);
@@ -275,7 +275,7 @@ namespace {
 
 TEST(MeshIndexErrors, NonFiniteQueriesAreErrorsNotClearAnswers) {
   auto mesh = std::make_shared<const TriangleMesh>(MakeCubeMesh(Vec3(0, 0, 0), 1.0, 1));
-  const MeshIndex index(mesh, true);
+  const MeshIndex index(mesh);
   const Vec3 nan(std::nan(""), 0, 0);
   EXPECT_THROW(index.SignedDistance(nan), std::invalid_argument);
   EXPECT_THROW(index.SphereCollides(nan, 0.3), std::invalid_argument);
@@ -301,7 +301,7 @@ TEST(MeshIndexSharp, SignNearAnAcuteEdgeComesFromThePseudoNormals) {
                                {1, 2, 5}, {1, 5, 4},   // slanted side
                                {2, 0, 3}, {2, 3, 5}};  // x = 0 side
   auto mesh = std::make_shared<const TriangleMesh>(v, f);
-  const MeshIndex index(mesh, true);
+  const MeshIndex index(mesh);
   // Reference: inside the convex prism iff on the inner side of all five planes.
   auto inside = [](const Vec3& p) {
     return p.z() > 0 && p.z() < 1 && p.y() > 0 && p.x() > 0 && 0.2 * p.x() + p.y() < 0.2;
@@ -317,6 +317,125 @@ TEST(MeshIndexSharp, SignNearAnAcuteEdgeComesFromThePseudoNormals) {
     outside_near_edge += !inside(p) && p.x() > 1.0 ? 1 : 0;
   }
   EXPECT_GT(outside_near_edge, 1000);
+}
+
+}  // namespace
+}  // namespace insp::geometry
+
+namespace insp::geometry {
+namespace {
+
+// Distance from p to the axis-aligned square {x = x0, |y − yc| ≤ h, |z − zc| ≤ h} (analytic:
+// the in-plane excess over the square, then Pythagoras with the off-plane offset).
+double SquareDistance(const Vec3& p, double x0, double yc, double zc, double h) {
+  const double dy = std::max(0.0, std::abs(p.y() - yc) - h);
+  const double dz = std::max(0.0, std::abs(p.z() - zc) - h);
+  return std::sqrt((p.x() - x0) * (p.x() - x0) + dy * dy + dz * dz);
+}
+
+// The thesis' cube [−2.5, 2.5]² × [0, 5] and, apart from it, an open 2 × 2 sheet in the plane
+// x = 6 (centre (6, 0, 2), normals +x), appended with vertices of its own.
+class CubeAndSheet : public ::testing::Test {
+ protected:
+  static std::shared_ptr<const TriangleMesh> Make(const std::vector<Vec3>& sheet) {
+    const TriangleMesh cube = MakeCubeMesh(Vec3(-2.5, -2.5, 0.0), 5.0, 4);
+    std::vector<Vec3> vertices = cube.vertices();
+    std::vector<Face> faces = cube.faces();
+    const int base = static_cast<int>(vertices.size());
+    vertices.insert(vertices.end(), sheet.begin(), sheet.end());
+    faces.push_back({base, base + 1, base + 2});
+    faces.push_back({base, base + 2, base + 3});
+    return std::make_shared<const TriangleMesh>(std::move(vertices), std::move(faces));
+  }
+  const Box box_{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 5.0)};
+  std::shared_ptr<const TriangleMesh> mesh_ =
+      Make({Vec3(6, -1, 1), Vec3(6, 1, 1), Vec3(6, 1, 3), Vec3(6, -1, 3)});
+  MeshIndex index_{mesh_};
+};
+
+TEST_F(CubeAndSheet, EachComponentIsClosedOrOpenOnItsOwn) {
+  EXPECT_EQ(index_.components(), 2);
+  EXPECT_EQ(index_.closed_components(), 1);
+  EXPECT_FALSE(index_.closed());  // not every component
+  const int sheet = mesh_->num_triangles() - 1;
+  EXPECT_TRUE(index_.ComponentClosed(index_.Component(0)));
+  EXPECT_FALSE(index_.ComponentClosed(index_.Component(sheet)));
+  EXPECT_EQ(index_.Component(sheet), index_.Component(sheet - 1));
+  EXPECT_NE(index_.Component(0), index_.Component(sheet));
+}
+
+TEST_F(CubeAndSheet, InsideTheCubeIsInsideDespiteTheOpenSheet) {
+  // Hand-worked: (1, 0.5, 2) is 1.5 from the face x = 2.5 (2 from y = 2.5 and from z = 0,
+  // 3 from z = 5) and 5 from the sheet.
+  const Vec3 p(1.0, 0.5, 2.0);
+  ClosestPoint c;
+  EXPECT_NEAR(index_.ObstacleDistance(p, &c), -1.5, 1e-12);
+  EXPECT_NEAR((c.point - Vec3(2.5, 0.5, 2.0)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(c.distance, 1.5, 1e-12);
+  EXPECT_TRUE(index_.Inside(p));
+  EXPECT_NEAR(index_.SphereClearance(p, 0.375), -1.875, 1e-12);
+  EXPECT_TRUE(index_.SphereCollides(p, 0.375));
+  EXPECT_FALSE(index_.SweptSphereClear(p, Vec3(10, 0.5, 2.0), 0.375));
+}
+
+TEST_F(CubeAndSheet, NearTheSheetTheDistanceIsTheUnsignedDistanceToTheSquare) {
+  // Hand-worked: (6.3, 1.4, 3.2) is 0.3 in front of the plane and 0.4, 0.2 beyond the
+  // square's edges y = 1, z = 3: √(0.09 + 0.16 + 0.04) = √0.29.
+  const Vec3 corner(6.3, 1.4, 3.2);
+  EXPECT_NEAR(index_.ObstacleDistance(corner), std::sqrt(0.29), 1e-12);
+  // Behind the sheet (the side away from its normals), 0.2 from it: not inside anything.
+  const Vec3 behind(5.8, 0.5, 2.0);
+  EXPECT_NEAR(index_.ObstacleDistance(behind), 0.2, 1e-12);
+  EXPECT_NEAR(index_.SignedDistance(behind), -0.2, 1e-12);  // the side it is seen from
+  EXPECT_FALSE(index_.Inside(behind));
+  EXPECT_NEAR(index_.SphereClearance(behind, 0.125), 0.075, 1e-12);
+}
+
+TEST_F(CubeAndSheet, ObstacleDistanceIsTheBoxAndSquareReference) {
+  // Analytic: min(signed distance to the box, unsigned distance to the square), at 5000
+  // seeded points around both.
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<double> x(-4.0, 8.0), yz(-4.0, 4.0);
+  int compared = 0, inside = 0, sheet_nearest = 0;
+  for (int i = 0; i < 5000; ++i) {
+    const Vec3 p(x(rng), yz(rng), yz(rng) + 2.5);
+    const double cube = BoxSignedDistance(box_, p), sheet = SquareDistance(p, 6.0, 0.0, 2.0, 1.0);
+    const double reference = std::min(cube, sheet);
+    ClosestPoint c;
+    const double d = index_.ObstacleDistance(p, &c);
+    EXPECT_NEAR(d, reference, 1e-9) << ToString(p);
+    EXPECT_NEAR(c.distance, std::abs(reference), 1e-9) << ToString(p);
+    EXPECT_NEAR((c.point - p).norm(), c.distance, 1e-12) << ToString(p);
+    EXPECT_EQ(index_.Inside(p), cube < 0.0) << ToString(p);
+    ++compared;
+    inside += cube < 0.0 ? 1 : 0;
+    sheet_nearest += sheet < cube ? 1 : 0;
+  }
+  EXPECT_EQ(compared, 5000);
+  EXPECT_GT(inside, 500);  // both terms decide at many points
+  EXPECT_GT(sheet_nearest, 500);
+}
+
+TEST(MeshIndexComponents, AnOpenSheetInsideAClosedBodyLeavesItsInsideNegative) {
+  // The sheet {z = 2.5, |x|, |y| ≤ 1} floats inside the cube [−2.5, 2.5]² × [0, 5].
+  const TriangleMesh cube = MakeCubeMesh(Vec3(-2.5, -2.5, 0.0), 5.0, 4);
+  std::vector<Vec3> vertices = cube.vertices();
+  std::vector<Face> faces = cube.faces();
+  const int base = static_cast<int>(vertices.size());
+  vertices.insert(vertices.end(),
+                  {Vec3(-1, -1, 2.5), Vec3(1, -1, 2.5), Vec3(1, 1, 2.5), Vec3(-1, 1, 2.5)});
+  faces.push_back({base, base + 1, base + 2});
+  faces.push_back({base, base + 2, base + 3});
+  const MeshIndex index(std::make_shared<const TriangleMesh>(vertices, faces));
+  // Hand-worked: (0.2, 0.3, 2.7) is 0.2 above the sheet, its nearest triangle, and inside the
+  // cube 2.2 from the face y = 2.5 (2.3 from x = 2.5 and z = 5, 2.7 from z = 0).
+  const Vec3 p(0.2, 0.3, 2.7);
+  EXPECT_NEAR(index.UnsignedDistance(p), 0.2, 1e-12);
+  ClosestPoint c;
+  EXPECT_NEAR(index.ObstacleDistance(p, &c), -2.2, 1e-12);
+  EXPECT_NEAR((c.point - Vec3(0.2, 2.5, 2.7)).norm(), 0.0, 1e-12);
+  EXPECT_TRUE(index.Inside(p));
+  EXPECT_NEAR(index.SphereClearance(p, 0.375), -2.575, 1e-12);
 }
 
 }  // namespace

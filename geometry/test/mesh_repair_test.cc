@@ -32,6 +32,7 @@ TEST(Repair, CleanCubeIsUntouched) {
   const RepairedMesh r = RepairMesh(Cube());
   EXPECT_TRUE(r.report.closed);
   EXPECT_TRUE(r.report.outward_oriented);
+  EXPECT_EQ(r.report.components_closed, 1);
   EXPECT_EQ(r.report.self_intersections, 0);
   EXPECT_EQ(r.report.boundary_edges, 0);
   EXPECT_EQ(r.report.faces_reoriented, 0);
@@ -84,7 +85,7 @@ TEST(Repair, AMissingFaceIsAHoleThatGetsFilled) {
   EXPECT_NEAR(r.mesh.surface_area(), 150.0, 1e-6);
   // Every face is a real triangle: the result can be indexed and queried.
   for (const Triangle& t : r.mesh.triangles()) EXPECT_GT(t.area, 0.0);
-  const MeshIndex index(std::make_shared<const TriangleMesh>(r.mesh), r.report.closed);
+  const MeshIndex index(std::make_shared<const TriangleMesh>(r.mesh));
   EXPECT_NEAR(index.SignedDistance(Vec3(0.3, 0.2, 6.0)), 1.0, 1e-9);
   EXPECT_LT(index.SignedDistance(Vec3(0.3, 0.2, 4.9)), 0.0);
 }
@@ -103,6 +104,14 @@ TEST(Repair, AStraySheetIsNotCappedIntoAShell) {
   EXPECT_EQ(r.mesh.num_triangles(), 193);
   EXPECT_FALSE(r.report.closed);
   EXPECT_EQ(r.report.components, 2);
+  EXPECT_EQ(r.report.components_closed, 1);  // the cube; the stray triangle is open
+  ASSERT_FALSE(r.report.warnings.empty());
+  EXPECT_NE(r.report.warnings[0].find("1 of 2 components"), std::string::npos)
+      << r.report.warnings[0];
+  // The stray triangle does not open the cube: a point inside it is inside (hand-worked:
+  // (0, 0, 1) is 1 above the bottom face z = 0, 2.5 from the sides, 4 from the top).
+  const MeshIndex index(std::make_shared<const TriangleMesh>(r.mesh));
+  EXPECT_NEAR(index.ObstacleDistance(Vec3(0, 0, 1)), -1.0, 1e-12);
 }
 
 TEST(Repair, LargeHolesStayOpenWithAWarningAndKeepTheNormalsSide) {

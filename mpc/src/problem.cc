@@ -72,12 +72,13 @@ Eigen::Matrix3d InflatedMetric(const geometry::Ellipsoid& e, double drone_radius
 
 MeshClearance MeasureMeshClearance(const geometry::MeshIndex& mesh, const Vector3d& pos) {
   // One exact AABB query (instead of a term per triangle); ∇d = n is the unit vector from the
-  // closest point q (signed for a closed mesh). ∇²d from the feature q lies on: the distance to
-  // a face's plane is linear, to an edge's line r = |(I − u uᵀ)(p − q)| has ∇²r =
-  // (I − u uᵀ − n nᵀ)/r, to a vertex (I − n nᵀ)/r; the sign of a signed d carries over (/d).
+  // closest point q (negative inside a closed component; open ones by their unsigned
+  // distance). ∇²d from the feature q lies on: the distance to a face's plane is linear, to an
+  // edge's line r = |(I − u uᵀ)(p − q)| has ∇²r = (I − u uᵀ − n nᵀ)/r, to a vertex
+  // (I − n nᵀ)/r; the sign of a signed d carries over (/d).
   geometry::ClosestPoint c;
   MeshClearance out;
-  out.distance = mesh.closed() ? mesh.SignedDistance(pos, &c) : (c = mesh.Closest(pos)).distance;
+  out.distance = mesh.ObstacleDistance(pos, &c);
   if (c.distance <= 1e-12) return out;  // on the surface: ∇d is not defined
   const Vector3d n = (out.distance < 0 ? -1.0 : 1.0) * (pos - c.point) / c.distance;
   out.gradient = n;

@@ -299,10 +299,9 @@ std::string Serve(const std::string& request, std::map<uint64_t, HostMesh>* mesh
       std::vector<geometry::Face> faces(r.Count(3 * sizeof(int)));
       for (geometry::Face& f : faces)
         for (int& i : f) i = r.Get<int>();
-      const bool closed = r.Get<bool>();
       auto mesh =
           std::make_shared<const geometry::TriangleMesh>(std::move(vertices), std::move(faces));
-      (*meshes)[id].index = std::make_shared<const geometry::MeshIndex>(mesh, closed);
+      (*meshes)[id].index = std::make_shared<const geometry::MeshIndex>(mesh);
       w.Put(Status::kOk);
       return w.bytes;
     }
@@ -704,7 +703,6 @@ Input RemoteController::Solve(const State& x, MpcSummary* summary, std::vector<S
           m.Put(static_cast<uint32_t>(mesh.faces().size()));
           for (const geometry::Face& f : mesh.faces())
             for (int i : f) m.Put(i);
-          m.Put(mesh_->closed());
           std::string sent = pool.Call(h, m.bytes);
           Reader mr(sent);
           Check(mr);

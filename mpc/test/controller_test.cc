@@ -102,7 +102,7 @@ TEST(MpcController, ASolveStarvedOfItsBudgetByTheIpoptLockDoesNotBreakTheNextOne
 TEST(MpcController, HardConstraintsHoldFromAStartNextToAnObstacle) {
   auto mesh = std::make_shared<const geometry::TriangleMesh>(
       geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
-  auto index = std::make_shared<const geometry::MeshIndex>(mesh, true);
+  auto index = std::make_shared<const geometry::MeshIndex>(mesh);
   geometry::Ellipsoid ob;
   ob.centre = Vector3d(5.0, 0.0, 2.5);
   ob.radii = Vector3d(0.4, 0.4, 1.2);

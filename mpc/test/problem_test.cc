@@ -17,7 +17,7 @@ using Eigen::Vector3d;
 struct FaceScene {
   std::shared_ptr<const geometry::TriangleMesh> mesh = std::make_shared<geometry::TriangleMesh>(
       geometry::MakeCubeMesh(Vector3d(-2.5, -2.5, 0), 5.0, 4));
-  geometry::MeshIndex index{mesh, true};
+  geometry::MeshIndex index{mesh};
   std::vector<geometry::Triangle> face;
   geometry::Ellipsoid obstacle;
 

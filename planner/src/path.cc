@@ -18,7 +18,7 @@ using geometry::World;
 
 // Clearance of a point from the mesh and the known obstacles (negative inside either).
 double Clearance(const World& w, const Vec3& p) {
-  double c = w.mesh_report.closed ? w.index->SignedDistance(p) : w.index->UnsignedDistance(p);
+  double c = w.index->ObstacleDistance(p);
   for (const Ellipsoid& e : w.obstacles) c = std::min(c, e.SignedDistance(p));
   return c;
 }

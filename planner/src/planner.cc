@@ -154,7 +154,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   std::vector<Vec3> positions;
   for (int i = 0; i < grid.size(); ++i) {
     const Vec3 p = grid.Point(i);
-    const double d = index.SignedDistance(p);
+    const double d = index.ObstacleDistance(p);
     if (d < options.d_min || d > options.d_max) continue;
     if (clearance[static_cast<size_t>(i)] <= options.drone_radius) continue;
     positions.push_back(p);
@@ -304,7 +304,7 @@ WorkEstimate EstimateWork(const World& world, const PlannerOptions& options) {
     for (int i = 0; i < samples; ++i) {
       const Vec3 at(i % side + 0.5, (i / side) % side + 0.5, i / (side * side) + 0.5);
       const Vec3 p = exact ? grid.Point(i) : Vec3(box.min + box.Size().cwiseProduct(at / side));
-      const double d = world.index->SignedDistance(p);
+      const double d = world.index->ObstacleDistance(p);
       if (d < options.d_min || d > options.d_max) continue;
       if (std::min(Clearance(world, p), p.z() - world.ground_z) <= options.drone_radius) continue;
       ++in_shell;  // the planner's test of a candidate position

@@ -5,6 +5,7 @@
 
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "insp/geometry/mesh.h"
 
@@ -32,17 +33,25 @@ struct ClosestPoint {
 
 class MeshIndex {
  public:
-  /// `closed` selects the semantics of distances: for a closed mesh the signed distance is
-  /// negative inside; for an open surface, negative on the side opposite to the normals,
-  /// and sphere collision uses the unsigned distance. Throws std::invalid_argument for an
-  /// empty mesh or one with degenerate triangles.
-  MeshIndex(std::shared_ptr<const TriangleMesh> mesh, bool closed);
+  /// Splits the mesh into connected components (triangles sharing a vertex) and decides for
+  /// each whether it is closed (every edge has exactly two of its triangles). Only the closed
+  /// components have an inside: ObstacleDistance, Inside and the sphere queries are negative
+  /// or colliding inside a closed component, while an open component (a stray sheet) counts
+  /// by its unsigned distance and never makes the rest of the mesh "open". Throws
+  /// std::invalid_argument for an empty mesh or one with degenerate triangles.
+  explicit MeshIndex(std::shared_ptr<const TriangleMesh> mesh);
   ~MeshIndex();
   MeshIndex(const MeshIndex&) = delete;
   MeshIndex& operator=(const MeshIndex&) = delete;
 
   const TriangleMesh& mesh() const { return *mesh_; }
-  bool closed() const { return closed_; }
+  /// Every component is closed.
+  bool closed() const { return closed_components_ == components_; }
+  int components() const { return components_; }
+  int closed_components() const { return closed_components_; }
+  /// The component of triangle `t` (0 … components() − 1), and whether it is closed.
+  int Component(int t) const { return component_[static_cast<size_t>(t)]; }
+  bool ComponentClosed(int c) const { return component_closed_[static_cast<size_t>(c)]; }
 
   /// First triangle hit by the ray origin + s·direction, 0 ≤ s ≤ max_distance (direction
   /// need not be unit; distances are in metres).
@@ -53,20 +62,29 @@ class MeshIndex {
 
   ClosestPoint Closest(const Vec3& p) const;
   double UnsignedDistance(const Vec3& p) const { return Closest(p).distance; }
-  /// Positive outside (the normals' side), negative inside; exact for closed manifold meshes.
+  /// Signed by the pseudo-normal of the nearest feature, whatever its component: positive on
+  /// the normals' side, negative on the other (inside, for a closed manifold component, where
+  /// it is exact; behind, for an open one). The side a surface is seen from.
   double SignedDistance(const Vec3& p) const;
   /// The same from one query, also returning the closest point (for a distance and its
   /// gradient together).
   double SignedDistance(const Vec3& p, ClosestPoint* closest) const;
-  bool Inside(const Vec3& p) const { return SignedDistance(p) < 0.0; }
 
-  /// Clearance of a sphere (centre c, radius r) from the mesh: distance minus r; negative
-  /// when it penetrates (or, for a closed mesh, lies inside).
+  /// Distance from the mesh as a solid obstacle: the smaller of the signed distance to the
+  /// closed components (negative inside one of them) and the unsigned distance to the open
+  /// ones. `closest` (if given) is the closest point of the term that decided it, so
+  /// |result| = closest->distance.
+  double ObstacleDistance(const Vec3& p, ClosestPoint* closest = nullptr) const;
+  /// Inside a closed component.
+  bool Inside(const Vec3& p) const { return ObstacleDistance(p) < 0.0; }
+
+  /// Clearance of a sphere (centre c, radius r) from the mesh: ObstacleDistance minus r;
+  /// negative when it penetrates or lies inside a closed component.
   double SphereClearance(const Vec3& c, double r) const;
   bool SphereCollides(const Vec3& c, double r) const { return SphereClearance(c, r) <= 0.0; }
 
   /// True when a sphere of radius r moved along [a, b] never touches the mesh (FCL capsule
-  /// test; for a closed mesh the start must also be outside).
+  /// test; the ends must also be outside every closed component).
   bool SweptSphereClear(const Vec3& a, const Vec3& b, double r) const;
   /// Smallest clearance of the swept sphere from the mesh (0 when it touches).
   double SweptSphereClearance(const Vec3& a, const Vec3& b, double r) const;
@@ -74,7 +92,10 @@ class MeshIndex {
  private:
   class Impl;
   std::shared_ptr<const TriangleMesh> mesh_;
-  bool closed_;
+  std::vector<int> component_;          // per triangle
+  std::vector<bool> component_closed_;  // per component
+  int components_ = 0;
+  int closed_components_ = 0;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -47,9 +47,10 @@ struct MeshReport {
   int vertices = 0;
   int faces = 0;
   int components = 0;
+  int components_closed = 0;  // components without a boundary edge: they have an inside
   int holes_left = 0;
   int boundary_edges_left = 0;
-  bool closed = false;
+  bool closed = false;  // every component is closed
   bool manifold = false;
   bool outward_oriented = false;  // only meaningful when closed
   int self_intersections = -1;    // intersecting face pairs; -1 = not checked
