@@ -1,7 +1,7 @@
 find_package(nlohmann_json 3 REQUIRED)
 find_library(GEOGRAPHICLIB_LIBRARY NAMES GeographicLib REQUIRED)
 
-add_library(insp_planner STATIC src/export.cc src/options_json.cc src/path.cc src/planner.cc
+add_library(insp_planner STATIC src/export.cc src/fleet.cc src/options_json.cc src/path.cc src/planner.cc
                                src/set_cover.cc src/tsp.cc)
 add_library(insp::planner ALIAS insp_planner)
 target_include_directories(insp_planner PUBLIC include PRIVATE src)
@@ -11,7 +11,7 @@ target_link_libraries(insp_planner
 insp_project_target(insp_planner)
 
 if(INSP_BUILD_TESTS)
-  foreach(name planner set_cover tsp export path)
+  foreach(name planner set_cover tsp export path fleet)
     insp_add_test(NAME planner_${name}_test SOURCES test/${name}_test.cc LIBS insp::planner)
   endforeach()
   target_link_libraries(planner_export_test PRIVATE nlohmann_json::nlohmann_json)

@@ -16,6 +16,7 @@
 #include "insp/geometry/scenes.h"
 #include "insp/geometry/world.h"
 #include "insp/planner/export.h"
+#include "insp/planner/fleet.h"
 #include "insp/planner/planner.h"
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/planner.pb.h"
@@ -37,26 +38,32 @@ struct PlanArgs {
          pitch_max_deg = 90, pitch_step_deg = 30;
   std::vector<double> home, box;
   std::string server;
+  planner::FleetOptions fleet;
+  std::string fleet_out;
+  bool fleet_asked = false;  // any fleet option given
 };
+
+nlohmann::json PlanSummaryJson(const planner::Plan& p, const std::string& out) {
+  return {{"scene", p.scene},
+          {"viewpoints", p.viewpoints.size()},
+          {"tour_length_m", p.tour_length_m},
+          {"coverage_mesh_pct", p.coverage_mesh_pct},
+          {"coverage_selection_pct", p.coverage_selection_pct},
+          {"observable_triangles", p.m_gp.size()},
+          {"unobservable_triangles", p.unobservable.size()},
+          {"candidates", p.candidates},
+          {"candidate_views", p.candidate_views},
+          {"planning_time_s", p.planning_time_s},
+          {"all_edges_collision_free", p.all_edges_collision_free},
+          {"time_budget_hit", p.time_budget_hit},
+          {"out", out}};
+}
 
 // The summary `insp plan` prints, the same whether it planned here or on a server.
 void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
                const std::string& where) {
   if (json) {
-    const nlohmann::json j = {{"scene", p.scene},
-                              {"viewpoints", p.viewpoints.size()},
-                              {"tour_length_m", p.tour_length_m},
-                              {"coverage_mesh_pct", p.coverage_mesh_pct},
-                              {"coverage_selection_pct", p.coverage_selection_pct},
-                              {"observable_triangles", p.m_gp.size()},
-                              {"unobservable_triangles", p.unobservable.size()},
-                              {"candidates", p.candidates},
-                              {"candidate_views", p.candidate_views},
-                              {"planning_time_s", p.planning_time_s},
-                              {"all_edges_collision_free", p.all_edges_collision_free},
-                              {"time_budget_hit", p.time_budget_hit},
-                              {"out", out}};
-    std::cout << j.dump(2) << "\n";
+    std::cout << PlanSummaryJson(p, out).dump(2) << "\n";
     return;
   }
   std::cout << std::fixed << std::setprecision(1) << p.scene << where << ": " << p.viewpoints.size()
@@ -67,6 +74,33 @@ void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
             << ", planned in " << std::setprecision(2) << p.planning_time_s << " s"
             << (p.time_budget_hit ? " (time budget hit: partial)" : "")
             << (out.empty() ? "" : ", written to " + out) << "\n";
+}
+
+// `insp plan … --drones K`: the plan's viewpoints shared among K drones in battery sorties.
+void PlanAndPrintFleet(const PlanArgs& a, const geometry::World& world, const planner::Plan& p,
+                       const planner::PlannerOptions& o) {
+  const planner::FleetPlan fleet =
+      planner::PlanFleet(world, p, a.fleet, o.drone_radius, o.clearance_margin);
+  const std::string json = planner::FleetToJson(fleet);
+  if (!a.fleet_out.empty()) WriteFile(a.fleet_out, json);
+  if (a.json) {  // one document: the plan's summary and the fleet
+    std::cout << nlohmann::json{{"plan", PlanSummaryJson(p, a.out)},
+                                {"fleet", nlohmann::json::parse(json)}}
+                     .dump(2)
+              << "\n";
+    return;
+  }
+  std::cout << std::fixed << std::setprecision(1) << "fleet of " << fleet.drones.size() << ": "
+            << fleet.fleet_duration_s << " s (one drone: " << fleet.single_duration_s
+            << " s), a sortie may use " << std::setprecision(0) << 100.0 * fleet.battery_budget
+            << " % of a battery" << (a.fleet_out.empty() ? "" : ", written to " + a.fleet_out)
+            << "\n";
+  for (size_t d = 0; d < fleet.drones.size(); ++d) {
+    const planner::DroneRoute& r = fleet.drones[d];
+    std::cout << std::setprecision(1) << "  drone " << d << " from " << geometry::ToString(r.pad)
+              << ": " << r.views << " views in " << r.sorties.size() << " sorties, " << r.duration_s
+              << " s, " << std::setprecision(2) << r.energy_fraction << " batteries\n";
+  }
 }
 
 // `insp plan X --server EP`: the world on the server (a built-in scene by name, a mesh file or
@@ -141,7 +175,27 @@ void AddPlanCommands(CLI::App& app) {
                    "plan on inspectord at this endpoint (a built-in scene, or a mesh or world "
                    "file it is sent with the files it names) with every option above, instead "
                    "of here");
-  plan->callback([a] {
+  plan->add_option("--drones", a->fleet.drones,
+                   "share the viewpoints among this many drones in battery-sized sorties")
+      ->check(CLI::Range(1, 64));
+  plan->add_option("--battery-min", a->fleet.battery_min,
+                   "minutes a full battery hovers (with --drones)")
+      ->capture_default_str();
+  plan->add_option("--reserve", a->fleet.reserve,
+                   "fraction of the battery a sortie leaves unused (with --drones)")
+      ->capture_default_str();
+  plan->add_option("--fleet-out", a->fleet_out, "write the fleet as JSON to this file");
+  plan->callback([a, plan] {
+    for (const char* flag : {"--drones", "--battery-min", "--reserve", "--fleet-out"})
+      a->fleet_asked = a->fleet_asked || plan->count(flag) > 0;
+    if (a->fleet_asked && !a->server.empty())
+      throw std::invalid_argument(
+          "--drones, --battery-min, --reserve and --fleet-out plan a fleet here; the server "
+          "does not plan fleets yet");
+    if (a->fleet_asked) {
+      std::string why;
+      if (!a->fleet.IsValid(&why)) throw std::invalid_argument(why);
+    }
     if (geometry::IsBuiltinScene(a->scene) && (a->units != "m" || a->up_axis != "auto"))
       throw std::invalid_argument("--units and --up-axis are for mesh files, not the built-in '" +
                                   a->scene + "'");
@@ -172,6 +226,11 @@ void AddPlanCommands(CLI::App& app) {
       p = planner::PlanInspection(world, o, [&bar](const std::string& s, double f) { bar(s, f); });
     }
     if (!a->out.empty()) WriteFile(a->out, planner::PlanToJson(p));
+    if (a->fleet_asked) {
+      if (!a->json) PrintPlan(p, false, a->out, "");
+      PlanAndPrintFleet(*a, world, p, o);
+      return;
+    }
     PrintPlan(p, a->json, a->out, "");
   });
 
