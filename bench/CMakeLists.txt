@@ -32,3 +32,7 @@ target_link_libraries(insp-bench-plan-server PRIVATE insp::client insp::wire_pla
                                                      nlohmann_json::nlohmann_json CLI11::CLI11)
 add_dependencies(insp-bench-plan-server inspectord)  # it runs the server next to it
 insp_project_target(insp-bench-plan-server)
+
+add_executable(insp-bench-fleet fleet_bench.cc)
+target_link_libraries(insp-bench-fleet PRIVATE insp::planner nlohmann_json::nlohmann_json CLI11::CLI11)
+insp_project_target(insp-bench-fleet)

@@ -74,7 +74,7 @@ TEST(FleetEnergy, HoverEmptiesTheBatteryInItsMinutesAndDragCostsThrustToTheThree
   o.mass_kg = 1.0;
   o.drag_area_m2 = 2.0 * 9.80665 / (1.225 * 100.0);  // ½ ρ C_dA v² = m g
   EXPECT_NEAR(o.FlightPowerRatio(), std::pow(2.0, 0.75), 1e-12);
-  // The defaults: at 1.5 m/s the thrust is within 0.1 % of the weight.
+  // The defaults: at 1.7 m/s the thrust is within 0.1 % of the weight.
   EXPECT_LT(FleetOptions{}.FlightPowerRatio() - 1.0, 1e-3);
 }
 
@@ -216,15 +216,15 @@ TEST(Fleet, TwoClustersGoOneToEachDrone) {
   const std::set<int> east = {0, 1, 2, 3, 4, 5, 6, 7}, west = {8, 9, 10, 11, 12, 13, 14, 15};
   EXPECT_TRUE((of[0] == east && of[1] == west) || (of[0] == west && of[1] == east));
   // One ring flown from a pad: in at some vertex, round the octagon (7 chords of 2 · 5 sin(π/8))
-  // and back from the vertex next to it — the best of those 16 ways, at 1.5 m/s with 2.5 s per
-  // view. Either pad, either ring: the same time (the scene is mirror-symmetric in x and y).
+  // and back from the vertex next to it — the best of those 16 ways, at the default 1.7 m/s and 7.2
+  // s per view. Either pad, either ring: the same time (the scene is mirror-symmetric in x and y).
   const double chord = 2.0 * 5.0 * std::sin(M_PI / 8.0);
   double ring_s = std::numeric_limits<double>::infinity();
   for (int i = 0; i < 8; ++i) {
     for (const int step : {1, 7}) {
       const double trip = (views[static_cast<size_t>(i)] - pads[1]).norm() +
                           (views[static_cast<size_t>((i + step) % 8)] - pads[1]).norm();
-      ring_s = std::min(ring_s, (7.0 * chord + trip) / 1.5 + 8 * 2.5);
+      ring_s = std::min(ring_s, (7.0 * chord + trip) / 1.7 + 8 * 7.2);
     }
   }
   EXPECT_NEAR(fleet.fleet_duration_s, ring_s, 1e-6);

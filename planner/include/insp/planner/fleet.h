@@ -27,10 +27,13 @@ struct FleetOptions {
   /// One take-off pad per drone (free points); empty = `drones` pads 3 m apart in a row along y
   /// centred on the plan's home.
   std::vector<Vec3> pads;
-  double battery_min = 20.0;   // minutes of hover on a full battery
-  double reserve = 0.2;        // fraction of the battery a sortie must leave unused
-  double speed = 1.5;          // m/s, mean speed along the edges
-  double view_time_s = 2.5;    // s at each viewpoint (settle, photo)
+  double battery_min = 20.0;  // minutes of hover on a full battery
+  double reserve = 0.2;       // fraction of the battery a sortie must leave unused
+  // The executive's pace, fitted to two flown missions (docs/experiments.md, in process,
+  // online): the cube, 70.5 s for a 59.3 m tour of 5 viewpoints, and the aircraft, 2,606.8 s
+  // for 663.5 m and 309 viewpoints — L / speed + n · view_time through both.
+  double speed = 1.7;          // m/s, mean speed along the edges
+  double view_time_s = 7.2;    // s at each viewpoint (approach, settle, photos)
   double swap_time_s = 120.0;  // s on the pad between two sorties (land, swap, take off)
   double mass_kg = 1.5;
   double drag_area_m2 = 0.05;  // C_d A
