@@ -74,7 +74,13 @@ class MeshIndex::Impl {
     const Vec3 c = ToVec(point);
     ClosestPoint out{c, Id(id), (c - p).norm()};
     const Triangle& t = mesh.triangle(out.triangle);
-    const Location where = Locate(t, c);
+    Location where = Locate(t, c);
+    // On an edge or a vertex but straight in front of the face (its neighbours coplanar, or p
+    // on the border of the face's region): the distance is the plane's there.
+    if (where.feature != ClosestFeature::kFace && out.distance > 0.0 &&
+        std::abs((p - c).dot(t.normal)) >= (1.0 - 1e-9) * out.distance) {
+      where.feature = ClosestFeature::kFace;
+    }
     out.feature = where.feature;
     if (where.feature == ClosestFeature::kEdge) {
       const std::array<const Vec3*, 3> corner = {&t.a, &t.b, &t.c};

@@ -286,11 +286,27 @@ bool MpcOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void MovingSphere::Validate(int horizon) const {
+  if (centres.size() != static_cast<size_t>(horizon + 1))
+    throw std::invalid_argument("moving sphere: " + std::to_string(centres.size()) +
+                                " centres for a horizon of " + std::to_string(horizon) +
+                                " stages (one per stage and now: " + std::to_string(horizon + 1) +
+                                ")");
+  for (size_t k = 0; k < centres.size(); ++k) {
+    if (!centres[k].allFinite())
+      throw std::invalid_argument("moving sphere: centre " + std::to_string(k) + " is not finite");
+  }
+  if (!(std::isfinite(radius) && radius > 0.0))
+    throw std::invalid_argument("moving sphere: radius " + std::to_string(radius) +
+                                " must be finite and > 0");
+}
+
 class MpcController::Impl {
  public:
   MpcOptions options;
   std::shared_ptr<const geometry::MeshIndex> mesh;
   std::vector<geometry::Ellipsoid> obstacles;
+  std::vector<MovingSphere> movers;
   std::shared_ptr<const InformationCost> information;
   std::optional<Eigen::Vector3d> target;
   Iterate last;             // latest Ipopt iterate (for the warm start), even when it was not used
@@ -410,7 +426,8 @@ void MpcController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
   // the next solve is still warm.
   Iterate& last = impl_->last;
   const int N = impl_->options.horizon;
-  const int extra = (impl_->mesh ? 1 : 0) + 1;  // mesh clearance, speed
+  // Moving spheres, mesh clearance, speed.
+  const int extra = static_cast<int>(impl_->movers.size()) + (impl_->mesh ? 1 : 0) + 1;
   const auto old_n = static_cast<int>(impl_->obstacles.size());
   const auto new_n = static_cast<int>(obstacles.size());
   if (last.lambda.size() == static_cast<size_t>(6 * N + N * (old_n + extra))) {
@@ -441,6 +458,21 @@ void MpcController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
   impl_->warm_solved_once = false;
 }
 
+void MpcController::SetMovingSpheres(std::vector<MovingSphere> spheres) {
+  for (const MovingSphere& m : spheres) m.Validate(impl_->options.horizon);
+  if (impl_->remote) return impl_->remote->SetMovingSpheres(std::move(spheres));
+  if (spheres.size() == impl_->movers.size()) {  // the same structure: only the centres move
+    if (impl_->problem) impl_->problem->MoveSpheres(spheres);
+    impl_->movers = std::move(spheres);
+    return;
+  }
+  impl_->movers = std::move(spheres);
+  impl_->last.lambda.clear();  // another layout: the primal iterate stays warm
+  impl_->adapter = nullptr;
+  impl_->problem.reset();
+  impl_->warm_solved_once = false;
+}
+
 const std::vector<State>& MpcController::predicted_states() const { return impl_->predicted; }
 
 void MpcController::LimitNextBudget(double seconds) {
@@ -459,8 +491,9 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
   const MpcOptions& o = impl_->options;
   const auto start = Clock::now();
   if (!impl_->problem) {
-    impl_->problem = std::make_unique<internal::MpcProblem>(
-        o, impl_->mesh.get(), impl_->obstacles, impl_->information.get(), impl_->target, x);
+    impl_->problem = std::make_unique<internal::MpcProblem>(o, impl_->mesh.get(), impl_->obstacles,
+                                                            impl_->information.get(), impl_->target,
+                                                            x, impl_->movers);
     impl_->adapter = new Adapter(impl_->problem.get());
     impl_->warm_solved_once = false;
   }

@@ -93,7 +93,7 @@ MeshClearance MeasureMeshClearance(const geometry::MeshIndex& mesh, const Vector
 MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mesh,
                        const std::vector<geometry::Ellipsoid>& obstacles,
                        const InformationCost* information, std::optional<Vector3d> target,
-                       const State& x0)
+                       const State& x0, std::vector<MovingSphere> movers)
     : options_(options),
       mesh_(mesh),
       obstacles_(obstacles),
@@ -102,13 +102,30 @@ MpcProblem::MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mes
       x0_(x0) {
   N_ = options.horizon;
   n_ = 6 * (N_ + 1) + 3 * N_;
-  per_stage_ = static_cast<int>(obstacles_.size()) + (mesh_ ? 1 : 0) + 1;
+  // Per stage: obstacles, moving spheres, mesh clearance, speed.
+  per_stage_ = static_cast<int>(obstacles_.size() + movers.size()) + (mesh_ ? 1 : 0) + 1;
   m_ = 6 * N_ + N_ * per_stage_;
   for (const geometry::Ellipsoid& e : obstacles_)
     inflated_metric_.push_back(InflatedMetric(e, options.params.drone_radius));
   stages_.resize(static_cast<size_t>(N_ + 1));
   accel_.resize(static_cast<size_t>(N_));
   BuildStructure();
+  MoveSpheres(std::move(movers));
+}
+
+void MpcProblem::MoveSpheres(std::vector<MovingSphere> movers) {
+  const size_t built = static_cast<size_t>(per_stage_ - (mesh_ ? 2 : 1)) - obstacles_.size();
+  if (movers.size() != built)
+    throw std::invalid_argument("moving spheres: " + std::to_string(movers.size()) +
+                                " for a problem built with " + std::to_string(built));
+  mover_scale_.clear();
+  for (const MovingSphere& m : movers) {
+    m.Validate(N_);
+    const double r = options_.params.drone_radius + m.radius;
+    mover_scale_.push_back(1.0 / (r * r));
+  }
+  movers_ = std::move(movers);
+  z_cache_.clear();
 }
 
 void MpcProblem::Reset(const State& x0, std::optional<Vector3d> target,
@@ -184,6 +201,7 @@ void MpcProblem::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) cons
     // drone sphere outside (level ≥ 1) and r_drone from the mesh.
     const double slack = options_.acceptable_violation;
     for (size_t q = 0; q < obstacles_.size(); ++q, ++c) g_l[r + c] = 1.0 + slack, g_u[r + c] = kInf;
+    for (size_t j = 0; j < movers_.size(); ++j, ++c) g_l[r + c] = 1.0 + slack, g_u[r + c] = kInf;
     if (mesh_) g_l[r + c] = p.drone_radius + slack, g_u[r + c] = kInf, ++c;
     g_l[r + c] = -kInf, g_u[r + c] = p.max_speed * p.max_speed;
   }
@@ -215,6 +233,13 @@ void MpcProblem::UpdateConstraints(const double* z) {
       const Vector3d w = pos - obstacles_[q].centre;
       s.obstacle_level.push_back(w.dot(inflated_metric_[q] * w));
       s.obstacle_grad.push_back(2.0 * inflated_metric_[q] * w);
+    }
+    s.mover_level.clear();
+    s.mover_grad.clear();
+    for (size_t j = 0; j < movers_.size(); ++j) {
+      const Vector3d w = pos - movers_[j].centres[static_cast<size_t>(k)];
+      s.mover_level.push_back(mover_scale_[j] * w.squaredNorm());
+      s.mover_grad.push_back(2.0 * mover_scale_[j] * w);
     }
     if (mesh_) {
       s.mesh = MeasureMeshClearance(*mesh_, pos);
@@ -298,6 +323,7 @@ void MpcProblem::G(const double* z, double* g) {
     const int r = 6 * N_ + (k - 1) * per_stage_;
     int c = 0;
     for (double level : s.obstacle_level) g[r + c++] = level;
+    for (double level : s.mover_level) g[r + c++] = level;
     if (mesh_) g[r + c++] = s.mesh.distance;
     double v2 = 0.0;
     for (int i = 3; i < 6; ++i) v2 += z[X(k) + i] * z[X(k) + i];
@@ -327,6 +353,9 @@ void MpcProblem::JacobianValues(const double* z, double* v) {
   for (int k = 1; k <= N_; ++k) {
     const StageCache& s = stages_[static_cast<size_t>(k)];
     for (const Vector3d& g : s.obstacle_grad) {
+      for (int j = 0; j < 3; ++j) v[idx++] = g[j];
+    }
+    for (const Vector3d& g : s.mover_grad) {
       for (int j = 0; j < 3; ++j) v[idx++] = g[j];
     }
     if (mesh_) {
@@ -362,6 +391,9 @@ void MpcProblem::HessianValues(const double* z, double sigma, const double* lamb
         for (int j = 0; j <= i; ++j)
           v[HessState(k, i, j)] += lambda[r + c] * 2.0 * inflated_metric_[q](i, j);
       }
+    }
+    for (size_t j = 0; j < movers_.size(); ++j, ++c) {
+      for (int i = 0; i < 3; ++i) v[HessState(k, i, i)] += lambda[r + c] * 2.0 * mover_scale_[j];
     }
     if (mesh_) {  // ∇²d of the clearance (0 where a face is nearest)
       for (int i = 0; i < 3; ++i) {

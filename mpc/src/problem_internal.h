@@ -63,7 +63,8 @@ class MpcProblem {
  public:
   MpcProblem(const MpcOptions& options, const geometry::MeshIndex* mesh,
              const std::vector<geometry::Ellipsoid>& obstacles, const InformationCost* information,
-             std::optional<Eigen::Vector3d> target, const State& x0);
+             std::optional<Eigen::Vector3d> target, const State& x0,
+             std::vector<MovingSphere> movers = {});
 
   int n() const { return n_; }
   int m() const { return m_; }
@@ -74,6 +75,8 @@ class MpcProblem {
   /// state, target and information cost; the derivative caches are dropped.
   void Reset(const State& x0, std::optional<Eigen::Vector3d> target,
              const InformationCost* information);
+  /// New centres for the same number of moving spheres (std::invalid_argument otherwise).
+  void MoveSpheres(std::vector<MovingSphere> movers);
 
   void Bounds(double* x_l, double* x_u, double* g_l, double* g_u) const;
   double F(const double* z);
@@ -92,6 +95,8 @@ class MpcProblem {
     Evaluation objective;  // position part of the objective at p_k
     std::vector<double> obstacle_level;
     std::vector<Eigen::Vector3d> obstacle_grad;
+    std::vector<double> mover_level;  // |p − c|² / (r_drone + r)², ≥ 1 outside
+    std::vector<Eigen::Vector3d> mover_grad;
     MeshClearance mesh;
   };
   // What is cached for z_cache_: constraints (dynamics, clearances), + objective value,
@@ -108,6 +113,8 @@ class MpcProblem {
   const geometry::MeshIndex* mesh_;
   std::vector<geometry::Ellipsoid> obstacles_;    // as given (potential)
   std::vector<Eigen::Matrix3d> inflated_metric_;  // M'ᵀM' of the inflated ellipsoids
+  std::vector<MovingSphere> movers_;
+  std::vector<double> mover_scale_;  // 1 / (r_drone + r)²
   const InformationCost* information_;
   std::optional<Eigen::Vector3d> target_;
   State x0_;

@@ -211,6 +211,25 @@ void PutObstacles(Writer& w, const std::vector<geometry::Ellipsoid>& obstacles) 
   }
 }
 
+void PutMovers(Writer& w, const std::vector<MovingSphere>& movers) {
+  w.Put(static_cast<uint32_t>(movers.size()));
+  for (const MovingSphere& m : movers) {
+    w.Put(m.radius);
+    w.Put(static_cast<uint32_t>(m.centres.size()));
+    for (const Eigen::Vector3d& c : m.centres) w.Put(c);
+  }
+}
+
+std::vector<MovingSphere> GetMovers(Reader& r) {
+  std::vector<MovingSphere> movers(r.Count(sizeof(double) + sizeof(uint32_t)));
+  for (MovingSphere& m : movers) {
+    m.radius = r.Get<double>();
+    m.centres.resize(r.Count(3 * sizeof(double)));
+    for (Eigen::Vector3d& c : m.centres) c = r.Vec();
+  }
+  return movers;
+}
+
 std::vector<geometry::Ellipsoid> GetObstacles(Reader& r) {
   std::vector<geometry::Ellipsoid> out(r.Count(15 * sizeof(double)));
   for (geometry::Ellipsoid& e : out) {
@@ -339,6 +358,7 @@ std::string Serve(const std::string& request, std::map<uint64_t, HostMesh>* mesh
         c.SetTarget(std::nullopt);
       }
       if (r.Get<bool>()) c.SetObstacles(GetObstacles(r));
+      if (r.Get<bool>()) c.SetMovingSpheres(GetMovers(r));
       switch (r.Get<uint8_t>()) {  // 0 unchanged, 1 none, 2 this one
         case 1:
           c.SetInformation(nullptr);
@@ -673,6 +693,11 @@ void RemoteController::SetInformation(std::shared_ptr<const InformationCost> inf
   information_ = std::move(information);
 }
 
+void RemoteController::SetMovingSpheres(std::vector<MovingSphere> spheres) {
+  movers_ = std::move(spheres);
+  movers_changed_ = true;
+}
+
 void RemoteController::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
   for (const geometry::Ellipsoid& e : obstacles) e.Validate();
   obstacles_ = std::move(obstacles);
@@ -712,7 +737,8 @@ Input RemoteController::Solve(const State& x, MpcSummary* summary, std::vector<S
         Check(cr);
         generation_ = h.generation;
         obstacles_changed_ = false;
-        information_changed_ = true;  // the new problem has none yet
+        information_changed_ = true;         // the new problem has none yet
+        movers_changed_ = !movers_.empty();  // nor moving spheres
       }
       // The period's budget counts from when the step asked, not from when the host was free
       // (a command late by another mission's long solve is no use either); a floor of a few
@@ -728,6 +754,8 @@ Input RemoteController::Solve(const State& x, MpcSummary* summary, std::vector<S
       if (target_) w.Put(*target_);
       w.Put(obstacles_changed_);
       if (obstacles_changed_) PutObstacles(w, obstacles_);
+      w.Put(movers_changed_);
+      if (movers_changed_) PutMovers(w, movers_);
       if (!information_changed_) {
         w.Put(uint8_t{0});
       } else if (!information_) {
@@ -745,7 +773,7 @@ Input RemoteController::Solve(const State& x, MpcSummary* summary, std::vector<S
       const std::string reply = pool.Call(h, w.bytes);
       Reader r(reply);
       Check(r);
-      obstacles_changed_ = information_changed_ = false;
+      obstacles_changed_ = information_changed_ = movers_changed_ = false;
       Input u;
       for (int i = 0; i < 3; ++i) u[i] = r.Get<double>();
       MpcSummary s;

@@ -23,6 +23,7 @@ class RemoteController {
   void SetInformation(std::shared_ptr<const InformationCost> information);
   void SetTarget(std::optional<Eigen::Vector3d> target) { target_ = target; }
   void SetObstacles(std::vector<geometry::Ellipsoid> obstacles);
+  void SetMovingSpheres(std::vector<MovingSphere> spheres);
   /// The host's solve; when the host died, hover (fallback) and rebuild there next time.
   Input Solve(const State& x, MpcSummary* summary, std::vector<State>* predicted);
 
@@ -31,9 +32,10 @@ class RemoteController {
   MpcOptions options_;
   std::shared_ptr<const geometry::MeshIndex> mesh_;
   std::vector<geometry::Ellipsoid> obstacles_;
+  std::vector<MovingSphere> movers_;
   std::shared_ptr<const InformationCost> information_;
   std::optional<Eigen::Vector3d> target_;
-  bool obstacles_changed_ = false, information_changed_ = false;
+  bool obstacles_changed_ = false, information_changed_ = false, movers_changed_ = false;
   int host_ = -1;
   uint64_t id_ = 0;
   uint64_t generation_ = 0;  // of the host it was created in (0: not created there)

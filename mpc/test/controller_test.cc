@@ -4,6 +4,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -124,6 +126,56 @@ TEST(MpcController, HardConstraintsHoldFromAStartNextToAnObstacle) {
     x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
     EXPECT_GE(inflated.Level(x.head<3>()), 1.0 - 1e-6);
   }
+}
+
+// Another drone flying head-on (0.3 m off the line) towards one on its way to a target, its
+// path known as a moving sphere: the drone steps aside and keeps r_drone + r (0.375 + 0.875 m)
+// from it at every step, then settles at the target. The same flight without the moving
+// sphere passes 0.3 m from the other's centre.
+TEST(MpcController, AMovingSphereOnAHeadOnCourseIsKeptClearOf) {
+  MpcOptions o;
+  o.time_budget_s = 1.0;
+  const double h = o.params.h, radius = 0.875;
+  auto other = [](double t) { return Vector3d(16.0 - t, 0.3, 5.0); };  // 1 m/s towards −x
+  auto fly = [&](bool sensed, double* closest, Vector3d* end) {
+    MpcController c(o, nullptr, {});
+    const Vector3d target(10.0, 0.0, 5.0);
+    c.SetTarget(target);
+    State x = State::Zero();
+    x[2] = 5.0;
+    *closest = std::numeric_limits<double>::infinity();
+    for (int step = 0; step < 400; ++step) {
+      const double t = step * h;
+      if (sensed) {
+        MovingSphere m;
+        m.radius = radius;
+        for (int k = 0; k <= o.horizon; ++k) m.centres.push_back(other(t + k * h));
+        c.SetMovingSpheres({m});
+      }
+      MpcSummary s;
+      const Input u = c.Solve(x, &s);
+      x = Step(x, u, o.yaw, h, o.params.mass, o.params.gravity);
+      *closest = std::min(*closest, (x.head<3>() - other(t + h)).norm());
+    }
+    *end = x.head<3>();
+  };
+  double closest = 0.0, blind_closest = 0.0;
+  Vector3d end, blind_end;
+  fly(true, &closest, &end);
+  fly(false, &blind_closest, &blind_end);
+  EXPECT_GE(closest, o.params.drone_radius + radius - 1e-3);
+  EXPECT_LT((end - Vector3d(10.0, 0.0, 5.0)).norm(), 0.1);
+  EXPECT_LT(blind_closest, 0.5);  // the encounter is real
+  RecordProperty("closest_m", std::to_string(closest));
+  // Bad spheres are refused by name.
+  MpcController c(o, nullptr, {});
+  MovingSphere m;
+  m.radius = radius;
+  m.centres.assign(3, Vector3d::Zero());
+  EXPECT_THROW(c.SetMovingSpheres({m}), std::invalid_argument);
+  m.centres.assign(static_cast<size_t>(o.horizon + 1), Vector3d::Zero());
+  m.radius = std::nan("");
+  EXPECT_THROW(c.SetMovingSpheres({m}), std::invalid_argument);
 }
 
 }  // namespace

@@ -231,6 +231,25 @@ TEST(MeasureMeshClearance, HessianIsTheCurvatureOfTheNearestFeature) {
   EXPECT_EQ(faces, 60);
 }
 
+// In front of a face, exactly on its triangulation's inner edges and vertices (the 4 × 4 grid
+// of the cube's x = 2.5 face: y, z multiples of 1.25): the distance is the plane's, x − 2.5,
+// with no curvature, though the nearest point is an edge or a vertex of some triangle.
+TEST(MeasureMeshClearance, FlatInnerEdgesAndVerticesHaveThePlanesZeroCurvature) {
+  const FaceScene scene(Vector3d(9, 9, 9));
+  int compared = 0;
+  for (const double y : {-1.25, 0.0, 0.4, 1.25}) {
+    for (const double z : {1.25, 2.5, 3.75}) {
+      const Vector3d pos(4.3, y, z);
+      const MeshClearance m = MeasureMeshClearance(scene.index, pos);
+      EXPECT_NEAR(m.distance, 1.8, 1e-12) << pos.transpose();
+      EXPECT_LT((m.gradient - Vector3d::UnitX()).norm(), 1e-12) << pos.transpose();
+      EXPECT_LT(m.hessian.norm(), 1e-12) << pos.transpose() << "\n" << m.hessian;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 12);
+}
+
 // Finite differences of the assembled problem where an edge or a vertex of the mesh is the
 // nearest feature (the cube's +x+y edge and +x+y+z corner, within the potential's reach D):
 // the mesh potential's Hessian φ'' n nᵀ + φ' ∇²d and the clearance constraint's λ ∇²d.
@@ -304,6 +323,69 @@ TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
   std::string log;
   EXPECT_EQ(IpoptDerivativeCheck(&p, z, &log), 0) << log;
   EXPECT_NE(log.find("Starting derivative checker"), std::string::npos) << log;
+}
+
+}  // namespace
+}  // namespace insp::mpc::internal
+
+namespace insp::mpc::internal {
+namespace {
+
+// Two moving spheres (other drones' predictions) next to an obstacle and the mesh: the rows
+// are |p_k − c_k|² / (r_drone + r)² (hand-computed at one stage), their derivatives exact by
+// finite differences and by Ipopt's checker, and new centres for the same count keep the
+// structure.
+TEST(MpcProblem, MovingSpheresAreExactHardConstraints) {
+  const FaceScene scene(Vector3d(5.6, 0.8, 2.6));
+  MpcOptions o;
+  o.horizon = 6;
+  std::vector<MovingSphere> movers(2);
+  for (int k = 0; k <= o.horizon; ++k) {
+    movers[0].centres.emplace_back(4.0 + 0.1 * k, -0.5, 2.5);  // crossing in x
+    movers[1].centres.emplace_back(4.2, 0.5 - 0.05 * k, 3.0);  // crossing in y
+  }
+  movers[0].radius = 0.875;  // another drone's 0.375 m + 0.5 m separation margin
+  movers[1].radius = 0.5;
+  State x0;
+  x0 << 4.0, 0.1, 2.4, 0.2, -0.1, 0.05;
+  MpcProblem p(o, &scene.index, {scene.obstacle}, nullptr, Vector3d(4.5, -0.5, 2.0), x0, movers);
+  // Per stage: 1 obstacle, 2 movers, mesh, speed.
+  EXPECT_EQ(p.m(), 6 * o.horizon + o.horizon * 5);
+  std::vector<double> z(static_cast<size_t>(p.n()));
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k <= o.horizon; ++k) {
+    const Vector3d pos(3.7 + 0.3 * std::abs(u(rng)), 0.6 * u(rng), 2.5 + 0.6 * u(rng));
+    for (int i = 0; i < 3; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : pos[i];
+    for (int i = 3; i < 6; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : 0.4 * u(rng);
+  }
+  for (int k = 0; k < o.horizon; ++k) {
+    z[p.U(k)] = 24.5 + 4 * u(rng);
+    z[p.U(k) + 1] = 0.15 * u(rng);
+    z[p.U(k) + 2] = 0.15 * u(rng);
+  }
+  // Stage 3 at (4.3, 0.0, 2.5), hand-worked: mover 0 is at (4.3, −0.5, 2.5), 0.5 m away,
+  // (0.5 / 1.25)² = 0.16; mover 1 at (4.2, 0.35, 3.0): 0.01 + 0.1225 + 0.25 = 0.3825 m², over
+  // 0.875² = 0.765625.
+  z[p.X(3)] = 4.3, z[p.X(3) + 1] = 0.0, z[p.X(3) + 2] = 2.5;
+  std::vector<double> g(static_cast<size_t>(p.m()));
+  p.G(z.data(), g.data());
+  const int row = 6 * o.horizon + 2 * 5;  // stage 3's rows start after stages 1 and 2
+  EXPECT_NEAR(g[static_cast<size_t>(row + 1)], 0.16, 1e-12);
+  EXPECT_NEAR(g[static_cast<size_t>(row + 2)], 0.3825 / 0.765625, 1e-12);
+  std::vector<double> lower(static_cast<size_t>(p.n())), upper(lower), g_l(g), g_u(g);
+  p.Bounds(lower.data(), upper.data(), g_l.data(), g_u.data());
+  EXPECT_DOUBLE_EQ(g_l[static_cast<size_t>(row + 1)], 1.0 + o.acceptable_violation);
+  EXPECT_EQ(CompareWithFiniteDifferences(p, z, rng), p.n());
+  std::string log;
+  EXPECT_EQ(IpoptDerivativeCheck(&p, z, &log), 0) << log;
+  // New centres, same count: the same structure; another count is refused by name.
+  for (Vector3d& c : movers[0].centres) c.y() += 0.25;
+  p.MoveSpheres(movers);
+  p.G(z.data(), g.data());
+  EXPECT_NEAR(g[static_cast<size_t>(row + 1)], (0.25 * 0.25) / (1.25 * 1.25), 1e-12);
+  movers.pop_back();
+  EXPECT_THROW(p.MoveSpheres(movers), std::invalid_argument);
 }
 
 }  // namespace

@@ -62,6 +62,13 @@ Trace Fly(int steps) {
       c.SetInformation(nullptr);
       c.SetTarget(Vector3d(7.0, 0.0, 4.0));
     }
+    if (k >= 22) {  // another drone coming closer: new centres every step, the same count
+      MovingSphere other;
+      other.radius = 0.875;
+      for (int j = 0; j <= o.horizon; ++j)
+        other.centres.emplace_back(9.5 - 0.05 * (k + j), 1.0, 4.0);
+      c.SetMovingSpheres({other});
+    }
     MpcSummary s;
     const Input u = c.Solve(x, &s);
     t.inputs.push_back(u);

@@ -45,6 +45,19 @@ struct MpcOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// Another drone (or any moving body) as a sphere along its predicted path: centres[k] is where
+/// it is expected at stage k of the next solve (time t + k h, k = 0 … horizon) and `radius` its
+/// own radius plus the separation margin. A hard constraint at every stage keeps the drone
+/// sphere outside: |p_k − c_k| ≥ r_drone + radius.
+struct MovingSphere {
+  std::vector<Eigen::Vector3d> centres;
+  double radius = 0.0;
+
+  /// std::invalid_argument naming the problem: not horizon + 1 centres, a non-finite centre,
+  /// a radius not finite and > 0.
+  void Validate(int horizon) const;
+};
+
 enum class SolveStatus { kConverged, kAcceptable, kBudgetHit, kInfeasible, kFailed };
 const char* ToString(SolveStatus s);
 
@@ -72,6 +85,10 @@ class MpcController {
   /// A P2P target (6-6) with zero velocity (nullopt: none).
   void SetTarget(std::optional<Eigen::Vector3d> target);
   void SetObstacles(std::vector<geometry::Ellipsoid> obstacles);
+  /// The moving spheres of the next solves (others' predictions), validated. The same number
+  /// as before keeps the problem and its warm start (only the centres move); another number
+  /// rebuilds it like SetObstacles.
+  void SetMovingSpheres(std::vector<MovingSphere> spheres);
 
   /// One MPC iteration from the measured state: the input to apply now (F, roll, pitch).
   /// Throws std::invalid_argument for a non-finite state.
