@@ -19,10 +19,11 @@ target_link_libraries(insp_mission_log PUBLIC insp::mission_core PRIVATE SQLite:
 insp_project_target(insp_mission_log)
 
 # The executive of Algorithm 1 and the in-process runner (MPC, planner).
-add_library(insp_mission STATIC src/executive.cc src/run.cc)
+add_library(insp_mission STATIC src/executive.cc src/fleet_run.cc src/run.cc)
 add_library(insp::mission ALIAS insp_mission)
 target_include_directories(insp_mission PUBLIC include PRIVATE src)
-target_link_libraries(insp_mission PUBLIC insp::mission_core insp::planner insp::mpc)
+target_link_libraries(insp_mission PUBLIC insp::mission_core insp::planner insp::mpc
+                                   PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 insp_project_target(insp_mission)
 
 if(INSP_BUILD_TESTS)
@@ -30,6 +31,7 @@ if(INSP_BUILD_TESTS)
                 LIBS insp::mission_core)
   insp_add_test(NAME mission_executive_test SOURCES test/executive_test.cc LIBS insp::mission)
   target_link_libraries(mission_executive_test PRIVATE nlohmann_json::nlohmann_json)
+  insp_add_test(NAME mission_fleet_run_test SOURCES test/fleet_run_test.cc LIBS insp::mission)
   insp_add_test(NAME mission_log_test SOURCES test/log_test.cc LIBS insp::mission_log
                 insp::mission)
   target_link_libraries(mission_log_test PRIVATE SQLite::SQLite3)

@@ -696,6 +696,10 @@ void Executive::ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacle
   }
 }
 
+void Executive::SetMovingSpheres(std::vector<mpc::MovingSphere> spheres) {
+  impl_->controller->SetMovingSpheres(std::move(spheres));
+}
+
 std::vector<Event> Executive::TakeEvents() { return std::exchange(impl_->events, {}); }
 const std::vector<Event>& Executive::pending_events() const { return impl_->events; }
 

@@ -50,6 +50,27 @@ DroneCommand LocalLink::Step(const DroneReport& report) {
   return ServeStep(*executive_, report, &last_);
 }
 
+FlightOptions FlightOptionsFor(const RunOptions& options) {
+  FlightOptions flight;
+  flight.period_s = options.executive.mpc.params.h;
+  flight.latency_s = options.latency_s;
+  flight.sample_period_s = options.sample_period_s;
+  flight.hover_window_s = options.executive.hover_window_s;
+  flight.camera = PhotoCoverage(options.executive.planner);
+  return flight;
+}
+
+void AddExecutiveMetrics(const Executive& executive, MissionReport* report) {
+  report->infeasible = executive.infeasible();
+  report->infeasible_triangles = static_cast<int>(report->infeasible.size());
+  report->coverage_gp_pct = executive.coverage_gp_pct();
+  report->coverage_feasible_pct = executive.coverage_feasible_pct();
+  report->coverage_mesh_pct = executive.coverage_mesh_pct();
+  report->complete = report->end == "complete" && report->coverage_feasible_pct >= 100.0 - 1e-9;
+  report->score = executive.score();
+  report->photos = executive.photos();
+}
+
 MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
                                   const geometry::World& model, const planner::Plan& plan,
                                   const RunOptions& options,
@@ -74,12 +95,7 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
   }
   Simulator sim(truth, x0, options.simulator, t0);
   LocalLink link(&executive);
-  FlightOptions flight;
-  flight.period_s = options.executive.mpc.params.h;
-  flight.latency_s = options.latency_s;
-  flight.sample_period_s = options.sample_period_s;
-  flight.hover_window_s = options.executive.hover_window_s;
-  flight.camera = PhotoCoverage(options.executive.planner);
+  const FlightOptions flight = FlightOptionsFor(options);
   FlightObserver observe;
   if (observer) {
     observe = [&](const Simulator& s, const DroneCommand& c) {
@@ -87,14 +103,7 @@ MissionReport RunSimulatedMission(std::shared_ptr<const geometry::World> truth,
     };
   }
   Fly(sim, link, flight, &report, progress, observe);
-  report.infeasible = executive.infeasible();
-  report.infeasible_triangles = static_cast<int>(report.infeasible.size());
-  report.coverage_gp_pct = executive.coverage_gp_pct();
-  report.coverage_feasible_pct = executive.coverage_feasible_pct();
-  report.coverage_mesh_pct = executive.coverage_mesh_pct();
-  report.complete = report.end == "complete" && report.coverage_feasible_pct >= 100.0 - 1e-9;
-  report.score = executive.score();
-  report.photos = executive.photos();
+  AddExecutiveMetrics(executive, &report);
   report.wall_time_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
   return report;
 }

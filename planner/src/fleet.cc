@@ -26,7 +26,10 @@ constexpr double kBlockedPenalty =
 class SplitDp {
  public:
   SplitDp(const Eigen::MatrixXd& length, int pad, const FleetOptions& options)
-      : length_(length), pad_(pad), options_(options), budget_(1.0 - options.reserve) {}
+      : length_(length),
+        pad_(pad),
+        options_(options),
+        budget_((1.0 - options.reserve) * (1.0 - options.planning_margin)) {}
 
   void Append(int node) {
     route_.push_back(node);
@@ -284,6 +287,8 @@ bool FleetOptions::IsValid(std::string* why) const {
     if (!pads[p].allFinite()) return fail("pad " + std::to_string(p) + " is not finite");
   if (!positive(battery_min))
     return fail("battery_min (" + std::to_string(battery_min) + ") must be > 0");
+  if (!(planning_margin >= 0.0 && planning_margin < 1.0))
+    return fail("planning_margin (" + std::to_string(planning_margin) + ") must be in [0, 1)");
   if (!(reserve >= 0.0 && reserve < 1.0))
     return fail("reserve (" + std::to_string(reserve) + ") must be in [0, 1)");
   if (!positive(speed)) return fail("speed (" + std::to_string(speed) + ") must be > 0");
@@ -328,7 +333,9 @@ DroneRoute SplitIntoSorties(const Eigen::MatrixXd& length, int pad, const std::v
           "the round trip from pad " + std::to_string(pad) + " needs " +
           std::to_string(100.0 *
                          options.EnergyFraction(trip / options.speed, options.view_time_s)) +
-          " % of it, a sortie may use " + std::to_string(100.0 * (1.0 - options.reserve)) + " %");
+          " % of it, a sortie is planned to use at most " +
+          std::to_string(100.0 * (1.0 - options.reserve) * (1.0 - options.planning_margin)) +
+          " % (reserve and planning margin)");
     }
   }
   Vec3 position = Vec3::Zero();
@@ -354,6 +361,7 @@ FleetPlan SolveFleet(const Eigen::MatrixXd& length, const std::vector<Vec3>& pad
   const int n = static_cast<int>(length.rows()) - k;
   FleetPlan out;
   out.battery_budget = 1.0 - options.reserve;
+  out.planned_budget = out.battery_budget * (1.0 - options.planning_margin);
 
   std::vector<int> order(static_cast<size_t>(n));
   std::iota(order.begin(), order.end(), k);
@@ -563,7 +571,8 @@ std::string FleetToJson(const FleetPlan& fleet) {
   return nlohmann::json{{"drones", std::move(drones)},
                         {"fleet_duration_s", fleet.fleet_duration_s},
                         {"single_duration_s", fleet.single_duration_s},
-                        {"battery_budget", fleet.battery_budget}}
+                        {"battery_budget", fleet.battery_budget},
+                        {"planned_budget", fleet.planned_budget}}
       .dump(2);
 }
 

@@ -35,7 +35,8 @@ struct Reference {
 Reference FlyWithCuts(const Eigen::MatrixXd& l, int pad, const std::vector<int>& views,
                       unsigned cuts, const FleetOptions& o) {
   Reference r;
-  const double battery_s = 60.0 * o.battery_min * (1.0 - o.reserve);
+  // What a sortie is planned to: the battery less the reserve, less the planning margin.
+  const double battery_s = 60.0 * o.battery_min * (1.0 - o.reserve) * (1.0 - o.planning_margin);
   size_t begin = 0;
   for (size_t end = 1; end <= views.size(); ++end) {
     const bool last = end == views.size();
@@ -101,7 +102,7 @@ TEST(FleetSorties, TheSplitIsTheBestOfEveryCutSet) {
     std::vector<int> flown;
     double sum = 0.0;
     for (const Sortie& s : r.sorties) {
-      EXPECT_LE(s.energy_fraction, 1.0 - o.reserve + 1e-12);
+      EXPECT_LE(s.energy_fraction, (1.0 - o.reserve) * (1.0 - o.planning_margin) + 1e-12);
       flown.insert(flown.end(), s.viewpoints.begin(), s.viewpoints.end());
       sum += s.duration_s;
     }
@@ -124,6 +125,7 @@ TEST(FleetSorties, AViewpointBeyondTheBatteryIsNamed) {
   o.speed = 1.0;
   o.view_time_s = 0.0;
   o.reserve = 0.0;
+  o.planning_margin = 0.0;
   o.drag_area_m2 = 0.0;  // flight costs exactly hover power
   o.battery_min = 45.0 / 60.0;
   const Eigen::MatrixXd l = Lengths({Vec3::Zero()}, {Vec3(10, 0, 0), Vec3(20, 0, 0)});
@@ -254,7 +256,7 @@ TEST(Fleet, TheCubeSharedByTwoDronesFliesCollisionFreeSortiesFromTheirPads) {
   const Plan plan = PlanInspection(cube, PlannerOptions{});
   FleetOptions o;
   o.drones = 2;
-  o.battery_min = 0.6;  // 28.8 s a sortie: the farthest viewpoint takes 25.3 s alone
+  o.battery_min = 0.8;  // 30.7 s planned a sortie: the farthest viewpoint takes 25.3 s alone
   const FleetPlan fleet = PlanFleet(cube, plan, o);
   const std::vector<std::vector<Plan>> sorties = SortiePlans(cube, plan, fleet);
   ASSERT_EQ(sorties.size(), 2u);
@@ -268,7 +270,7 @@ TEST(Fleet, TheCubeSharedByTwoDronesFliesCollisionFreeSortiesFromTheirPads) {
       EXPECT_EQ(p.home, fleet.drones[d].pad);
       EXPECT_TRUE(p.all_edges_collision_free);
       EXPECT_EQ(p.edges.size(), p.viewpoints.size() + 1);
-      EXPECT_LE(fleet.drones[d].sorties[s].energy_fraction, 0.8 + 1e-12);
+      EXPECT_LE(fleet.drones[d].sorties[s].energy_fraction, 0.8 * 0.8 + 1e-12);  // planned
       for (int v : fleet.drones[d].sorties[s].viewpoints) seen.insert(v);
       ++count;
     }

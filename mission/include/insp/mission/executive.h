@@ -96,6 +96,9 @@ class Executive {
   void ReportPhoto(const geometry::Photo& photo);
   /// Obstacles sensed since the last report (validated; duplicates ignored).
   void ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacles);
+  /// Other drones near it for the next Steps, as their predicted paths (the MPC's moving
+  /// spheres, mpc::MovingSphere; validated).
+  void SetMovingSpheres(std::vector<mpc::MovingSphere> spheres);
   /// Events since the last call.
   std::vector<Event> TakeEvents();
   /// The events TakeEvents would return now.

@@ -56,6 +56,13 @@ class LocalLink : public ControlLink {
   Command last_;
 };
 
+/// The flight options of a run: the controller's period, the latency, the timeline's sampling,
+/// the hover window and the photo truth of the planner's camera.
+FlightOptions FlightOptionsFor(const RunOptions& options);
+/// The executive's part of a flown mission's report: infeasible triangles, coverages, complete,
+/// score, photos.
+void AddExecutiveMetrics(const Executive& executive, MissionReport* report);
+
 /// Called after every control step with the executive, the simulator (its state is the one
 /// the command was computed for), the command and the step's events; returning false ends the
 /// mission there (its report's `end` is then "stopped").

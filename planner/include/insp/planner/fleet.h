@@ -29,6 +29,10 @@ struct FleetOptions {
   std::vector<Vec3> pads;
   double battery_min = 20.0;  // minutes of hover on a full battery
   double reserve = 0.2;       // fraction of the battery a sortie must leave unused
+  // Of what a sortie may use, the fraction the plan leaves for the flight model's error (the
+  // cube's sorties flew from −19 % to +21 % of the model's time): sorties are planned to
+  // (1 − reserve)(1 − planning_margin) of a battery.
+  double planning_margin = 0.2;
   // The executive's pace, fitted to two flown missions (docs/experiments.md, in process,
   // online): the cube, 70.5 s for a 59.3 m tour of 5 viewpoints, and the aircraft, 2,606.8 s
   // for 663.5 m and 309 viewpoints — L / speed + n · view_time through both.
@@ -65,7 +69,8 @@ struct FleetPlan {
   std::vector<DroneRoute> drones;
   double fleet_duration_s = 0.0;   // the longest drone's
   double single_duration_s = 0.0;  // one drone from the first pad, same model (T₁)
-  double battery_budget = 0.0;     // the energy fraction a sortie may use
+  double battery_budget = 0.0;     // the energy fraction a sortie may use (1 − reserve)
+  double planned_budget = 0.0;     // what the sorties were planned to (less the margin)
 };
 
 /// The combinatorial core on a travel-length matrix: nodes 0 … k−1 are the pads, k … k+n−1

@@ -1,0 +1,61 @@
+// A fleet flown in process (issue 17): every drone flies its sorties (planner::SortiePlans),
+// one simulator and one executive per sortie, all drones in step on one clock, a battery swap
+// on the pad between two sorties. Each drone's MPC keeps clear of the drones before it in a
+// fixed priority (drone 0 first) as moving spheres along their latest predicted paths — the
+// later drone yields, which settles head-on conflicts — and of every drone standing on its pad.
+// The report measures what the issue asks: the fleet's duration, the smallest distance between
+// any two drones over the whole flight, coverage of the global plan's M_gp by all photos.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "insp/mission/report.h"
+#include "insp/mission/run.h"
+#include "insp/planner/fleet.h"
+
+namespace insp::mission {
+
+struct FleetRunOptions {
+  RunOptions run;  // every sortie's (its resume is not used)
+  // Kept between two drone spheres (the MPC keeps 5 cm more for its tracking error).
+  double separation_margin = 0.5;
+  double swap_time_s = 120.0;  // on the pad between two sorties (planner::FleetOptions)
+  bool IsValid(std::string* why) const;
+};
+
+struct FleetDroneReport {
+  std::vector<MissionReport> sorties;
+  std::vector<double> sortie_flight_s;  // take-off to landing, each sortie (the battery's use)
+  double duration_s = 0.0;  // when its last sortie ended (the fleet's clock starts at 0)
+  int photos = 0;
+  double energy_fraction = 0.0;  // the fleet plan's estimate of the batteries it used
+};
+
+struct FleetReport {
+  std::string scene;
+  int drones = 0, sorties = 0;
+  double fleet_duration_s = 0.0;       // the last drone's end
+  double min_separation_m = 0.0;       // centre to centre, between any two drones, at every period
+  int collisions = 0;                  // with the mesh or true obstacles, all sorties
+  bool complete = false;               // every sortie complete and M_gp's feasible part covered
+  double coverage_gp_pct = 0.0;        // area of the union of photos' triangles ∩ M_gp / M_gp
+  double coverage_feasible_pct = 0.0;  // the same without the triangles declared infeasible
+  std::vector<FleetDroneReport> per_drone;
+};
+
+/// Flies `fleet` (with the sortie plans SortiePlans made of `plan`). `truth`: the real world;
+/// `model`: what every executive knows at the start. Throws std::invalid_argument for bad
+/// options or sortie plans that do not match the fleet.
+FleetReport RunSimulatedFleet(std::shared_ptr<const geometry::World> truth,
+                              const geometry::World& model, const planner::Plan& plan,
+                              const planner::FleetPlan& fleet,
+                              const std::vector<std::vector<planner::Plan>>& sortie_plans,
+                              const FleetRunOptions& options);
+
+/// The fleet's report.json: the fields above, per drone its duration, energy, photos and each
+/// sortie's report fields (not its timeline).
+std::string FleetReportToJson(const FleetReport& report);
+
+}  // namespace insp::mission
