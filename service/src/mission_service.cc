@@ -321,13 +321,15 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
     mission::Command cmd;
     mission::DroneCommand answer;
     Guard([&] { answer = mission::ServeStep(e, report, &cmd); });
+    // Committed to the log first, then shown (view, telemetry, reply): whatever a viewer or
+    // the drone saw survives a kill.
+    const std::string log_error = LogEvents(*s, answer.events, e);
     double coverage;  // the view's, computed only when a photo changed it
     {
       std::lock_guard<std::mutex> view_lock(s->view_mutex);
       Observe(e, req.time_s(), x, cmd, answer.events, &s->view);
       coverage = s->view.coverage_gp_pct;
     }
-    const std::string log_error = LogEvents(*s, answer.events, 0);  // committed before the reply
     answer.coverage_gp_pct = coverage;
     ToProto(answer, reply);
     reply->set_solve_status(cmd.solve.message);
@@ -518,12 +520,12 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           std::lock_guard<std::mutex> lock(s->mutex);
           s->executive.reset();
         }
+        LogEnd(*s, "stopped");  // after any mission_done, before viewers see it
         {
           std::lock_guard<std::mutex> lock(s->view_mutex);
           if (!s->view.done) s->view.end = "stopped";
           s->view.done = true;
         }
-        LogEnd(*s, "stopped");  // after any mission_done
         std::lock_guard<std::mutex> lock(mutex_);
         stopped_.emplace_front(c.session, std::move(s));
         if (stopped_.size() > kStoppedKept) stopped_.pop_back();

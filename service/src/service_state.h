@@ -195,9 +195,11 @@ class ServiceState {
   std::shared_ptr<void> Reserve(const std::string& client);
   /// A mission's take-off time: take_off_spacing_s after the previous one's, or now.
   Clock::time_point TakeOffSlot();
-  /// Appends a session's events[from…] to the mission log (if any) with the view's totals;
-  /// the error text when that failed (the mission goes on; the server's log says so).
-  std::string LogEvents(Session& s, const std::vector<mission::Event>& events, size_t from);
+  /// Appends a session's events (and any a failed write left) to the mission log (if any)
+  /// with the executive's totals; the error text when that failed (the mission goes on; the
+  /// server's log says so). Called before the view, the telemetry or the reply shows them.
+  std::string LogEvents(Session& s, const std::vector<mission::Event>& events,
+                        const mission::Executive& executive);
   void LogEnd(const Session& s, const std::string& end);
   /// A mission only the log holds (an earlier run of the server), read-only: its view and
   /// plan, no world (nullptr if the log has none by that id).

@@ -63,16 +63,14 @@ std::shared_ptr<void> ServiceState::Reserve(const std::string& client) {
 }
 
 std::string ServiceState::LogEvents(Session& s, const std::vector<mission::Event>& events,
-                                    size_t from) {
+                                    const mission::Executive& executive) {
   if (!log_) return {};
-  s.unlogged.insert(s.unlogged.end(), events.begin() + static_cast<long>(from), events.end());
+  s.unlogged.insert(s.unlogged.end(), events.begin(), events.end());
   if (s.unlogged.empty()) return {};
-  mission::Totals totals;
-  {
-    std::lock_guard<std::mutex> lock(s.view_mutex);
-    totals = {s.view.coverage_gp_pct, s.view.coverage_feasible_pct, s.view.coverage_mesh_pct,
-              s.view.score, s.view.photos};
-  }
+  // The executive's totals (the view's are written from them only after this commit).
+  const mission::Totals totals{executive.coverage_gp_pct(), executive.coverage_feasible_pct(),
+                               executive.coverage_mesh_pct(), executive.score(),
+                               executive.photos()};
   try {
     log_->AppendAll(s.id, s.unlogged, 0, totals, &s.next_seq);  // seqs move on only if committed
     s.unlogged.clear();
@@ -226,12 +224,12 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
       const auto observe = [&](const mission::Executive& e, const mission::Simulator& sim,
                                const mission::Command& cmd,
                                const std::vector<mission::Event>& events) {
-        // The view first: the events are logged with its totals (coverage, score).
+        // Committed first, then shown: whatever a viewer saw survives a kill.
+        LogEvents(*s, events, e);
         {
           std::lock_guard<std::mutex> lock(s->view_mutex);
           Observe(e, sim.time(), sim.state(), cmd, events, &s->view);
         }
-        LogEvents(*s, events, 0);
         if (speed > 0.0) {  // paced: simulated time runs `speed` times the wall clock
           const auto due =
               wall_start + std::chrono::duration_cast<Clock::duration>(
