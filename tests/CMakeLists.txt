@@ -49,7 +49,7 @@ insp_add_process_test(NAME limits_test TIMEOUT 120 LIBS PkgConfig::ZMQ Eigen3::E
 target_include_directories(limits_test PRIVATE ${PROJECT_SOURCE_DIR}/mpc/include)
 # The mission log: kill -9 mid-mission and resume (insp-sim and server-simulated), bad logs.
 insp_add_process_test(NAME resume_test TIMEOUT 300
-                      LIBS insp::mission_log nlohmann_json::nlohmann_json
+                      LIBS insp::mission_log insp::server_flight nlohmann_json::nlohmann_json
                       TOOLS inspectord insp-sim)
 
 # insp against inspectord: plan --server, mission start, mission report.

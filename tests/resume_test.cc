@@ -1,8 +1,9 @@
-// The durable mission log over real processes: inspectord killed with SIGKILL mid-mission, a
-// new inspectord on the same database lists the mission as interrupted, reports it from the
-// log, and `insp-sim --resume` (or Mission/Resume for a server-simulated mission) flies it on
-// to the coverage an uninterrupted run reaches, losing no triangle covered before the kill.
-// Bad database files and bad Resume requests get clear errors.
+// The durable mission log over real processes: inspectord killed with SIGKILL mid-mission holds
+// exactly the photos the Step replies and the page showed; a new inspectord on the same database
+// lists the mission as interrupted, reports it from the log, and `insp-sim --resume` (or
+// Mission/Resume for a server-simulated mission) flies it on to the coverage an uninterrupted run
+// reaches, losing no triangle covered before the kill. Bad database files and bad Resume requests
+// get clear errors.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -17,6 +18,7 @@
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
+#include "server_flight.h"
 #include "support.h"
 
 namespace {
@@ -78,29 +80,70 @@ nlohmann::json ReadJson(const fs::path& file) {
   return nlohmann::json::parse(in);
 }
 
+// The photo events of Step replies for photos the drone took (mission::PhotoTaken).
+std::vector<insp::mission::Event> PhotosIn(const std::vector<insp::mission::Event>& events) {
+  std::vector<insp::mission::Event> photos;
+  for (const insp::mission::Event& e : events)
+    if (insp::mission::PhotoTaken(e)) photos.push_back(e);
+  return photos;
+}
+
 TEST(Resume, InspSimGoesOnAfterKillNineWithEverythingCoveredAndTheUninterruptedCoverage) {
   const fs::path db = Dir() / "sim.db";
   std::string mission;
   std::set<int> at_kill;
   {
     insp::test::Daemon first(Config(db));
-    RpcClient rpc(first.endpoint(), 30.0, 0);
-    // insp-sim's own timeout and retries: a Step slowed by a loaded machine is retried, not
-    // the end of the flight.
-    const pid_t sim =
-        insp::test::Spawn({INSP_SIM, "--server", first.endpoint(), "--scene", "cube", "--quiet"});
-    mission = WaitForPhotos(rpc, 4, 120.0);
+    // insp-sim's flight (FlyOnServer) in this process, with its retries, stopped between two
+    // Steps once their replies acknowledged four photos, the last of which covered something
+    // (one that covered nothing new is committed with the next event written, log.cc
+    // AppendAll): nothing is in flight when the server is killed.
+    RpcClient rpc(first.endpoint(), 30.0, 3);
+    insp::client::ServerFlightOptions o;
+    o.scene = "cube";
+    std::vector<insp::mission::Event> acknowledged;
+    struct Enough {};
+    try {
+      insp::client::FlyOnServer(rpc, o, [&](const insp::mission::MissionReport& r) {
+        const std::vector<insp::mission::Event> photos = PhotosIn(r.events);
+        if (photos.size() < 4 || photos.back().triangles.empty()) return;
+        acknowledged = r.events;
+        throw Enough{};
+      });
+      FAIL() << "the mission ended before its fourth photo";
+    } catch (const Enough&) {
+    }
+    mission = rpc.session();
+    // Reference: the Step replies' photo events (newly covered triangles, poses).
+    const std::vector<insp::mission::Event> photos = PhotosIn(acknowledged);
+    std::set<int> covered;
+    std::vector<const insp::mission::Event*> rows;  // photos that covered something
+    for (const insp::mission::Event& e : photos) {
+      covered.insert(e.triangles.begin(), e.triangles.end());
+      if (!e.triangles.empty()) rows.push_back(&e);
+    }
+    // What the page shows: exactly that.
+    RpcClient viewer(first.endpoint(), 30.0, 0);
+    EXPECT_EQ(Listed(viewer, mission).photos(), static_cast<int>(photos.size()));
+    const v1::ReportReply page = Report(viewer, mission);
+    EXPECT_EQ(page.photos(), static_cast<int>(photos.size()));
+    EXPECT_EQ(Covered(page), covered);
     first.Kill();  // mid-mission
-    ::kill(sim, SIGKILL);
-    insp::test::Wait(sim);
-    ASSERT_FALSE(mission.empty()) << "no mission with 4 photos";
-    // What the log committed (every photo a Step reply acknowledged).
+    // What the log committed: exactly the acknowledged photos.
     insp::mission::MissionLog log(db.string(), false);
     const insp::mission::LoggedMission m = *log.Mission(mission);
     EXPECT_EQ(m.State(), "interrupted");
-    EXPECT_GE(m.progress.photos, 3);  // the 4th may have been in its Step when killed
+    EXPECT_EQ(m.progress.photos, static_cast<int>(photos.size()));
     at_kill.insert(m.progress.covered.begin(), m.progress.covered.end());
-    ASSERT_FALSE(at_kill.empty());
+    EXPECT_EQ(at_kill, covered);
+    ASSERT_EQ(m.photos.size(), rows.size());
+    for (size_t i = 0; i < rows.size(); ++i) {
+      EXPECT_EQ(m.photos[i].first, rows[i]->time_s) << "photo " << i;
+      EXPECT_EQ(m.photos[i].second.position, rows[i]->pose.position) << "photo " << i;
+      EXPECT_EQ(m.photos[i].second.yaw, rows[i]->pose.yaw) << "photo " << i;
+      EXPECT_EQ(m.photos[i].second.pitch, rows[i]->pose.pitch) << "photo " << i;
+    }
+    EXPECT_EQ(m.resume_time_s, rows.back()->time_s);
   }
   insp::test::Daemon second(Config(db));
   RpcClient rpc(second.endpoint(), 30.0, 0);
@@ -151,15 +194,19 @@ TEST(Resume, AServerSimulatedMissionIsFlownOnByResume) {
     rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
     mission = started.session();
     ASSERT_EQ(WaitForPhotos(rpc, 3, 120.0), mission);
+    const v1::ReportReply page = Report(rpc, mission);
     first.Kill();
     insp::mission::MissionLog log(db.string(), false);
     const insp::mission::LoggedMission m = *log.Mission(mission);
     EXPECT_EQ(m.State(), "interrupted");
     EXPECT_TRUE(m.record.simulated);
-    // The page shows a photo just before its event is committed: the kill may fall between.
+    // Every photo the page showed is committed (events are committed before they are shown);
+    // the simulator flies on until the kill, so the log may hold more than the page showed.
     logged_photos = m.progress.photos;
-    EXPECT_GE(logged_photos, 2);
+    EXPECT_GE(page.photos(), 3);
+    EXPECT_GE(logged_photos, page.photos());
     at_kill.insert(m.progress.covered.begin(), m.progress.covered.end());
+    for (int t : Covered(page)) EXPECT_TRUE(at_kill.count(t)) << "shown triangle " << t;
   }
   insp::test::Daemon second(Config(db));
   RpcClient rpc(second.endpoint(), 30.0, 0);
