@@ -215,6 +215,13 @@ int64_t MissionLog::Integer(const std::string& sql) {
   return s.Int(0);
 }
 
+MissionLog::Settings MissionLog::settings() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement mode(db_, "PRAGMA journal_mode");
+  if (!mode.ok() || mode.Step() != SQLITE_ROW) Fail("cannot read");
+  return {mode.Text(0), Integer("PRAGMA synchronous")};
+}
+
 MissionLog::~MissionLog() { sqlite3_close_v2(db_); }
 
 void MissionLog::Fail(const std::string& what) const {

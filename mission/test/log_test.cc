@@ -123,6 +123,27 @@ TEST_F(MissionLogTest, AMissionIsReadBackFromItsEventsAlone) {
   EXPECT_FALSE(log.Mission("nope"));
 }
 
+// A committed event survives kill -9 and power loss (log.h) only in WAL mode with
+// synchronous=FULL, for a new file and for one reopened.
+TEST_F(MissionLogTest, ItRunsInWalModeWithSynchronousFull) {
+  for (bool create : {true, false}) {
+    MissionLog log(Path("m.db"), create);
+    const MissionLog::Settings s = log.settings();
+    EXPECT_EQ(s.journal_mode, "wal") << (create ? "created" : "reopened");
+    EXPECT_EQ(s.synchronous, 2) << "FULL, " << (create ? "created" : "reopened");
+    // Independent: a connection of its own on the file reads the file's journal mode (the
+    // synchronous setting is a connection's own, read above).
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open_v2(Path("m.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    sqlite3_stmt* mode = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &mode, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(mode), SQLITE_ROW);
+    EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(mode, 0)), "wal");
+    sqlite3_finalize(mode);
+    sqlite3_close(db);
+  }
+}
+
 // Photos that covered nothing new are not rows (a drone that photographs nothing at 20 Hz
 // must not grow the log by 20 rows a second); their count travels in the totals.
 TEST_F(MissionLogTest, PhotosThatCoverNothingNewAreCountedButNotRows) {

@@ -109,6 +109,13 @@ class MissionLog {
   /// a photo that covered nothing new is left out (its count is in `totals`).
   void AppendAll(const std::string& mission, const std::vector<Event>& events, size_t from,
                  const Totals& totals, int64_t* next_seq);
+  /// What a committed event's durability rests on, read back by PRAGMA on the log's own
+  /// connection: journal_mode ("wal") and synchronous (2: FULL).
+  struct Settings {
+    std::string journal_mode;
+    int64_t synchronous = -1;
+  };
+  Settings settings();
 
  private:
   void Open(bool create);  // checks or creates the schema
