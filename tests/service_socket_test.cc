@@ -259,26 +259,53 @@ TEST(Inspectord, EveryStepIsPublishedAsTelemetryForItsSession) {
   v1::StartReply started;
   const std::string session = StartMission(rpc, &started);
   sub.set(zmq::sockopt::subscribe, "telemetry." + session);
-  // The subscription reaches the publisher some time later (until then PUB drops what it
-  // sends): step until the first message comes, from home at rest each time.
-  sub.set(zmq::sockopt::rcvtimeo, 200);
-  zmq::message_t topic, body;
-  bool got = false;
-  for (int i = 0; i < 300 && !got; ++i) {
+  // Step n is at time 0.05 n, from home at rest each time.
+  std::vector<double> times;
+  const auto step = [&] {
+    const int n = static_cast<int>(times.size());
+    times.push_back(0.05 * n);
     ASSERT_EQ(
-        rpc.Exchange(StepEnvelope(session, "t-" + std::to_string(i), started, 0.05 * i)).code(),
+        rpc.Exchange(StepEnvelope(session, "t-" + std::to_string(n), started, times.back())).code(),
         v1::OK);
-    got = sub.recv(topic).has_value();
+  };
+  const auto receive = [&](v1::Telemetry* t) {
+    zmq::message_t topic, body;
+    if (!sub.recv(topic)) return false;
+    EXPECT_EQ(topic.to_string(), "telemetry." + session);
+    return sub.recv(body) && t->ParseFromString(body.to_string());
+  };
+  // The subscription reaches the publisher some time later (until then PUB drops what it
+  // sends): step until the first message comes.
+  sub.set(zmq::sockopt::rcvtimeo, 200);
+  v1::Telemetry t;
+  bool got = false;
+  while (times.size() < 300 && !got) {
+    step();
+    got = receive(&t);
   }
   ASSERT_TRUE(got) << "no telemetry after 300 Steps";
-  ASSERT_TRUE(sub.recv(body));
-  EXPECT_EQ(topic.to_string(), "telemetry." + session);
-  v1::Telemetry t;
-  ASSERT_TRUE(t.ParseFromString(body.to_string()));
   EXPECT_EQ(t.session(), session);
   EXPECT_DOUBLE_EQ(t.state().position().z(), started.home().z());
   EXPECT_EQ(t.segments(), started.segments());
   EXPECT_FALSE(t.predicted().empty());
+  // From then on every Step is published once, in order: the messages are those of the Steps
+  // after the first one's (some may be on their way already), then of kSteps more, each the
+  // next Step's time.
+  const auto first = std::find(times.begin(), times.end(), t.time_s());
+  ASSERT_NE(first, times.end()) << "telemetry at time " << t.time_s() << " of no Step";
+  size_t next = static_cast<size_t>(first - times.begin()) + 1;
+  constexpr int kSteps = 50;
+  for (int i = 0; i < kSteps; ++i) step();
+  sub.set(zmq::sockopt::rcvtimeo, 10000);
+  int received = 0;
+  for (; next < times.size(); ++next, ++received) {
+    ASSERT_TRUE(receive(&t)) << "no telemetry for Step " << next << " of " << times.size();
+    ASSERT_EQ(t.time_s(), times[next]) << "out of order or missing at Step " << next;
+    EXPECT_EQ(t.session(), session);
+  }
+  EXPECT_GE(received, kSteps);
+  sub.set(zmq::sockopt::rcvtimeo, 0);
+  EXPECT_FALSE(receive(&t)) << "a message more than Steps, at time " << t.time_s();
 }
 
 // Last (gtest runs the tests of a file in order): SIGTERM ends the server cleanly.
@@ -408,8 +435,10 @@ TEST(Inspectord, APacedSimulatedMissionStopsAtOnceAndBadViewerInputIsRefused) {
   start.set_simulate(true);
   start.set_speed(1.0);  // real time
   v1::StartReply started;
-  const auto sent = std::chrono::steady_clock::now();
   rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+  // The mission's clock starts with it (after planning): wall time from its reply, whose way
+  // here is the only time the mission may have flown before it.
+  const auto replied = std::chrono::steady_clock::now();
   rpc.set_session(started.session());
   v1::WatchRequest negative;
   negative.set_photos_seen(-1);
@@ -421,12 +450,16 @@ TEST(Inspectord, APacedSimulatedMissionStopsAtOnceAndBadViewerInputIsRefused) {
   do {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     w = Watch(rpc);
-  } while (w.time_s() <= 0.5 && std::chrono::steady_clock::now() < sent + std::chrono::seconds(60));
+  } while (w.time_s() <= 0.5 &&
+           std::chrono::steady_clock::now() < replied + std::chrono::seconds(60));
   const double wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - replied).count();
   EXPECT_FALSE(w.done());
   EXPECT_GT(w.time_s(), 0.5);
-  EXPECT_LE(w.time_s(), wall_s + 0.05);
+  // At most one control period ahead (the view shows the end of the step being paced), plus
+  // the Start reply's way here (generous on a loaded machine: a flight flat out is seconds
+  // ahead).
+  EXPECT_LE(w.time_s(), wall_s + started.period_s() + 0.1);
   v1::ListReply list;
   rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
   const auto listed = [&] {
