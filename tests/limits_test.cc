@@ -195,7 +195,9 @@ TEST(Limits, PipelinedStepsOfOneSessionBeyondTheInFlightLimitAreRefusedThenRun) 
 }
 
 // Retries of a Step still being served wait for its reply without taking an in-flight slot,
-// but no more of them than max_in_flight_per_session (1 here): the next is refused.
+// but no more of them than max_in_flight_per_session (1 here): the next is refused. Three
+// copies sent at once, in whatever order they arrive: the first is served (its solve waits for
+// the frozen host), the second waits for it, the third is refused at once.
 TEST(Limits, RetriesWaitingForAStepBeingServedAreBounded) {
   RpcClient rpc(Server().endpoint(), 60.0, 0);
   const v1::StartReply started = StartCube(rpc);
@@ -210,31 +212,30 @@ TEST(Limits, RetriesWaitingForAStepBeingServedAreBounded) {
     sockets.back().set(zmq::sockopt::rcvtimeo, 20000);
   }
   insp::test::Frozen frozen(hosts);
-  sockets[0].send(zmq::buffer(step));  // served: its solve waits for the frozen host
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  sockets[1].send(zmq::buffer(step));  // a retry: waits for that reply
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  sockets[2].send(zmq::buffer(step));  // one more retry
+  for (zmq::socket_t& socket : sockets) socket.send(zmq::buffer(step));
   const auto reply = [](zmq::socket_t& socket) {
     zmq::message_t m;
     v1::ReplyEnvelope r;
     if (socket.recv(m)) r.ParseFromArray(m.data(), static_cast<int>(m.size()));
     return r;
   };
-  // Whichever of the two retries came second is refused at once; the other waits.
-  zmq::pollitem_t items[] = {{sockets[1].handle(), 0, ZMQ_POLLIN, 0},
+  // The server's signal: the refusal, the only reply while the host is frozen.
+  zmq::pollitem_t items[] = {{sockets[0].handle(), 0, ZMQ_POLLIN, 0},
+                             {sockets[1].handle(), 0, ZMQ_POLLIN, 0},
                              {sockets[2].handle(), 0, ZMQ_POLLIN, 0}};
-  zmq::poll(items, 2, std::chrono::milliseconds(20000));
-  const int refused_at = (items[0].revents & ZMQ_POLLIN) ? 1 : 2;
-  ASSERT_TRUE(items[refused_at - 1].revents & ZMQ_POLLIN) << "no retry was refused";
-  const v1::ReplyEnvelope refused = reply(sockets[static_cast<size_t>(refused_at)]);
+  ASSERT_EQ(zmq::poll(items, 3, std::chrono::milliseconds(20000)), 1) << "no copy was refused";
+  size_t refused_at = 0;
+  while (!(items[refused_at].revents & ZMQ_POLLIN)) ++refused_at;
+  const v1::ReplyEnvelope refused = reply(sockets[refused_at]);
   EXPECT_EQ(refused.code(), v1::RESOURCE_EXHAUSTED) << refused.message();
   EXPECT_NE(refused.message().find("still being served"), std::string::npos) << refused.message();
   frozen.Release();
-  const v1::ReplyEnvelope first = reply(sockets[0]);
-  const v1::ReplyEnvelope retry = reply(sockets[static_cast<size_t>(3 - refused_at)]);
-  EXPECT_EQ(first.code(), v1::OK) << first.message();
-  EXPECT_EQ(first.SerializeAsString(), retry.SerializeAsString());  // solved once
+  std::vector<v1::ReplyEnvelope> answered;
+  for (size_t i = 0; i < sockets.size(); ++i)
+    if (i != refused_at) answered.push_back(reply(sockets[i]));
+  ASSERT_EQ(answered.size(), 2u);
+  EXPECT_EQ(answered[0].code(), v1::OK) << answered[0].message();
+  EXPECT_EQ(answered[0].SerializeAsString(), answered[1].SerializeAsString());  // solved once
 }
 
 // Missions started together take off take_off_spacing_s apart: the second one's Steps from
