@@ -19,6 +19,9 @@ solver_hosts: -1               # MPC solver processes: -1 one per core, 0 in the
 # curve_key_file: /etc/inspectord/server.key
 # curve_clients: [/etc/inspectord/clients/alice.pub]
 heartbeat_ms: 2000
+# SIGTERM: new and queued requests are refused UNAVAILABLE, those being served get this long to
+# be answered (below systemd's TimeoutStopSec, 90 s by default).
+shutdown_grace_s: 30
 # The durable mission log (SQLite; WAL, synchronous=FULL): photos, segments, obstacles, the
 # infeasible; after a crash or restart `insp mission list` shows interrupted missions and
 # `insp-sim --resume MISSION` (Mission/Resume) flies them on. The service's StateDirectory:

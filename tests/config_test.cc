@@ -60,6 +60,9 @@ TEST(Config, ATypoOrABadValueStopsTheServerNamingTheSetting) {
   const Exit range = StartWith(std::string(kEndpoints) + "max_plan_time_s: -1\n");
   EXPECT_NE(range.status, 0);
   EXPECT_NE(range.err.find("max_plan_time_s must be"), std::string::npos) << range.err;
+  const Exit grace = StartWith(std::string(kEndpoints) + "shutdown_grace_s: 0\n");
+  EXPECT_NE(grace.status, 0);
+  EXPECT_NE(grace.err.find("shutdown_grace_s must be"), std::string::npos) << grace.err;
 }
 
 TEST(Config, AWebSocketEndpointOffLoopbackNeedsAllowRemoteWs) {

@@ -89,6 +89,12 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
   return out;
 }
 
+std::string UnavailableReply(const std::string& payload, const std::string& message) {
+  v1::RequestEnvelope request;
+  const std::string id = request.ParseFromString(payload) ? request.request_id() : std::string();
+  return ErrorReply(id, v1::UNAVAILABLE, message);
+}
+
 ServiceState::ServiceState(const ServerConfig& config) : config_(config) {
   if (!config.mission_log.empty())
     log_ = std::make_unique<mission::MissionLog>(config.mission_log, true);

@@ -19,4 +19,8 @@ std::string HandleRequest(const ServerConfig& config, ServiceState& state,
                           const Dispatcher& dispatcher, const std::string& payload,
                           const std::string& client, std::string* topic, std::string* telemetry);
 
+/// An UNAVAILABLE reply envelope to a request not served (the server is stopping), with the
+/// request_id of `payload` when it has one.
+std::string UnavailableReply(const std::string& payload, const std::string& message);
+
 }  // namespace insp::service

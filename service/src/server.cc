@@ -9,8 +9,10 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <iostream>
+#include <map>
 #include <set>
 #include <thread>
 #include <vector>
@@ -29,10 +31,17 @@ constexpr const char* kReplies = "inproc://replies";
 constexpr const char* kTelemetry = "inproc://telemetry";
 
 struct Job {
+  uint64_t id = 0;                    // its key in Impl::in_flight_
   std::vector<zmq::message_t> route;  // identity (and the REQ delimiter), echoed back
   std::string payload;
   std::string client;  // the CURVE key (ZAP User-Id) or the peer's address
 };
+
+std::vector<zmq::message_t> Copy(const std::vector<zmq::message_t>& route) {
+  std::vector<zmq::message_t> copy;
+  for (const zmq::message_t& m : route) copy.emplace_back(m.data(), m.size());
+  return copy;
+}
 
 // Who sent a message: the ZAP user id (the client's CURVE key) when there is one, else the
 // peer's address ("" when libzmq knows neither).
@@ -113,6 +122,10 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "max_worlds and max_world_triangles must be >= 1";
     return false;
   }
+  if (!(shutdown_grace_s > 0.0 && shutdown_grace_s <= 600.0)) {
+    *why = "shutdown_grace_s must be in (0, 600] seconds";
+    return false;
+  }
   if (!(max_plan_time_s > 0.0) || !std::isfinite(max_plan_time_s)) {
     *why = "max_plan_time_s must be a finite number of seconds > 0";
     return false;
@@ -186,6 +199,8 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.max_world_triangles = kv.second.as<int64_t>();
       } else if (key == "max_plan_time_s") {
         c.max_plan_time_s = kv.second.as<double>();
+      } else if (key == "shutdown_grace_s") {
+        c.shutdown_grace_s = kv.second.as<double>();
       } else if (key == "data_dirs") {
         c.data_dirs = kv.second.as<std::vector<std::string>>();
       } else {
@@ -287,11 +302,7 @@ class Server::Impl {
         throw;
       }
       if (items[0].revents & ZMQ_POLLIN) Receive();
-      if (items[1].revents & ZMQ_POLLIN) {
-        std::vector<zmq::message_t> parts;
-        if (zmq::recv_multipart(replies_, std::back_inserter(parts)))
-          zmq::send_multipart(frontend_, parts, zmq::send_flags::dontwait);
-      }
+      if (items[1].revents & ZMQ_POLLIN) ForwardReply();
       if (items[2].revents & ZMQ_POLLIN) {  // [topic, Telemetry] from a worker
         std::vector<zmq::message_t> parts;
         if (zmq::recv_multipart(telemetry_, std::back_inserter(parts)) && publisher_)
@@ -302,36 +313,101 @@ class Server::Impl {
         last_sweep = Clock::now();
       }
     }
+    Drain();
     {
       std::lock_guard<std::mutex> lock(mutex_);
       stopping_ = true;
     }
     cv_.notify_all();
     for (std::thread& t : workers) t.join();
-    // Replies of the requests finished while stopping.
-    std::vector<zmq::message_t> parts;
-    while (zmq::recv_multipart(replies_, std::back_inserter(parts), zmq::recv_flags::dontwait)) {
-      zmq::send_multipart(frontend_, parts, zmq::send_flags::dontwait);
-      parts.clear();
+    while (ForwardReply(zmq::recv_flags::dontwait)) {  // the last ones, if any
     }
+    // Closed with the server: what is still queued to clients leaves first.
+    frontend_.set(zmq::sockopt::linger, 2000);
   }
 
  private:
-  void Receive() {
+  // Stopping: no new work (what arrives or is queued is refused), the requests being served
+  // answered as they finish, for up to shutdown_grace_s; those still running then refused.
+  void Drain() {
+    std::deque<Job> queued;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      queued.swap(jobs_);
+    }
+    for (const Job& job : queued) Refuse(job.id, job.payload);
+    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(config_.shutdown_grace_s));
+    while (!in_flight_.empty() && Clock::now() < until) {
+      zmq::pollitem_t items[] = {{frontend_.handle(), 0, ZMQ_POLLIN, 0},
+                                 {replies_.handle(), 0, ZMQ_POLLIN, 0}};
+      try {
+        zmq::poll(items, 2, std::chrono::milliseconds(100));
+      } catch (const zmq::error_t& e) {
+        if (e.num() == EINTR) continue;
+        throw;
+      }
+      if (items[0].revents & ZMQ_POLLIN) {
+        Job job;
+        if (Take(&job)) Refuse(job.id, job.payload);
+      }
+      if (items[1].revents & ZMQ_POLLIN) ForwardReply();
+    }
+    std::vector<uint64_t> unfinished;
+    for (const auto& entry : in_flight_) unfinished.push_back(entry.first);
+    for (uint64_t id : unfinished) Refuse(id, "");  // their replies, if any, are dropped
+  }
+
+  // UNAVAILABLE to a request (its request_id from `payload`, none when empty).
+  void Refuse(uint64_t id, const std::string& payload) {
+    const auto it = in_flight_.find(id);
+    if (it == in_flight_.end()) return;
+    std::vector<zmq::message_t> parts = std::move(it->second);
+    in_flight_.erase(it);
+    parts.emplace_back(UnavailableReply(
+        payload,
+        "inspectord is shutting down: retry when it is back (the mission log keeps "
+        "every acknowledged event)"));
+    zmq::send_multipart(frontend_, parts, zmq::send_flags::dontwait);
+  }
+
+  // A request from the frontend, in in_flight_ until it is answered (false: none to answer).
+  bool Take(Job* job) {
     std::vector<zmq::message_t> parts;
     if (!zmq::recv_multipart(frontend_, std::back_inserter(parts), zmq::recv_flags::dontwait))
-      return;
-    if (parts.size() < 2) return;  // no identity: nothing to answer
-    Job job;
-    job.client = ClientOf(parts.back());
-    job.payload = parts.back().to_string();
+      return false;
+    if (parts.size() < 2) return false;  // no identity: nothing to answer
+    job->id = next_job_++;
+    job->client = ClientOf(parts.back());
+    job->payload = parts.back().to_string();
     parts.pop_back();
-    job.route = std::move(parts);
+    job->route = std::move(parts);
+    in_flight_.emplace(job->id, Copy(job->route));
+    return true;
+  }
+
+  void Receive() {
+    Job job;
+    if (!Take(&job)) return;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       jobs_.push_back(std::move(job));
     }
     cv_.notify_one();
+  }
+
+  // A worker's reply [job id, route…, reply] to its client, unless it was refused already.
+  bool ForwardReply(zmq::recv_flags flags = zmq::recv_flags::none) {
+    std::vector<zmq::message_t> parts;
+    if (!zmq::recv_multipart(replies_, std::back_inserter(parts), flags)) return false;
+    uint64_t id = 0;
+    std::memcpy(&id, parts.front().data(), std::min(sizeof id, parts.front().size()));
+    if (in_flight_.erase(id) == 0) return true;
+    zmq::send_multipart(frontend_,
+                        std::vector<zmq::message_t>(std::make_move_iterator(parts.begin() + 1),
+                                                    std::make_move_iterator(parts.end())),
+                        zmq::send_flags::dontwait);
+    return true;
   }
 
   void Work() {
@@ -355,6 +431,7 @@ class Server::Impl {
         telemetry.send(zmq::buffer(topic), zmq::send_flags::sndmore);
         telemetry.send(zmq::buffer(message), zmq::send_flags::dontwait);
       }
+      out.send(zmq::buffer(&job.id, sizeof job.id), zmq::send_flags::sndmore);
       for (zmq::message_t& m : job.route) out.send(m, zmq::send_flags::sndmore);
       out.send(zmq::buffer(reply), zmq::send_flags::none);
     }
@@ -419,6 +496,9 @@ class Server::Impl {
   std::condition_variable cv_;
   std::deque<Job> jobs_;
   bool stopping_ = false;
+  // The requests not answered yet, by job id: their routes (the serving thread's alone).
+  std::map<uint64_t, std::vector<zmq::message_t>> in_flight_;
+  uint64_t next_job_ = 1;
   // The ZAP handler's thread, stopped and joined first however the server goes (a throwing
   // constructor included).
   struct StoppedThread {

@@ -64,6 +64,11 @@ struct ServerConfig {
   // The ws endpoint never uses it (ZWS2.0 has no security mechanism): keep it on loopback.
   std::string curve_key_file;
   std::vector<std::string> curve_clients;
+  // SIGTERM (Serve's stop): the server stops taking work — requests that arrive or wait in
+  // the queue are refused with UNAVAILABLE — and the requests being served get this long to
+  // finish and be answered; those still running then are refused too (the process ends when
+  // they return: a Plan within its time budget, a Step within its solve's).
+  double shutdown_grace_s = 30.0;
   // The durable mission log (SQLite; created if absent, its directory must exist): every
   // mission's events, committed before the reply that follows them. Empty = no log (and no
   // Resume).
@@ -87,7 +92,8 @@ class Server {
   std::string endpoint() const;
   std::string ws_endpoint() const;
   std::string pub_endpoint() const;
-  /// Serves until `stop` becomes true (checked every 100 ms), then drains and returns.
+  /// Serves until `stop` becomes true (checked every 100 ms), then drains (shutdown_grace_s)
+  /// and returns.
   void Serve(const std::atomic<bool>& stop);
 
  private:
