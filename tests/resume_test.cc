@@ -13,9 +13,12 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <zmq.hpp>
 
 #include "insp/mission/log.h"
+#include "insp/v1/health.pb.h"
 #include "insp/v1/mission.pb.h"
+#include "insp/v1/planner.pb.h"
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
 #include "server_flight.h"
@@ -302,6 +305,126 @@ TEST(Resume, BadRequestsAreRefusedWithTheReason) {
     EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION);
     EXPECT_NE(std::string(e.what()).find("mission_log"), std::string::npos) << e.what();
   }
+}
+
+// SIGTERM on a busy server (its solver host frozen, so that a Step is held in its solve, and a
+// Plan of another client sent): it stops taking work — a request sent after it is refused
+// UNAVAILABLE, the server's signal that it is draining — answers the Step once its solve can
+// finish and the Plan (or refuses it), exits 0, and the log reopens with every event the Step
+// replies acknowledged, no more and no less.
+TEST(Resume, SigtermOnABusyServerFinishesItsRequestsAndLosesNothingAcknowledged) {
+  const fs::path db = Dir() / "sigterm.db";
+  insp::test::Daemon server(
+      Config(db) + "solver_hosts: 1\nmax_in_flight_per_session: 1\nshutdown_grace_s: 15\n");
+  RpcClient rpc(server.endpoint(), 30.0, 3);
+  insp::client::ServerFlightOptions o;
+  o.scene = "cube";
+  std::vector<insp::mission::Event> acknowledged;
+  double t = 0.0;
+  struct Enough {};
+  try {  // flown to its first photo that covered something (committed at once, as above)
+    insp::client::FlyOnServer(rpc, o, [&](const insp::mission::MissionReport& r) {
+      const std::vector<insp::mission::Event> photos = PhotosIn(r.events);
+      if (photos.empty() || photos.back().triangles.empty()) return;
+      acknowledged = r.events;
+      t = r.duration_s;
+      throw Enough{};
+    });
+    FAIL() << "the mission ended before its first photo";
+  } catch (const Enough&) {
+  }
+  const std::string mission = rpc.session();
+  v1::StartReply here;  // a Step from where the last photo was taken, at rest
+  const insp::geometry::Vec3 p = PhotosIn(acknowledged).back().pose.position;
+  here.mutable_home()->set_x(p.x());
+  here.mutable_home()->set_y(p.y());
+  here.mutable_home()->set_z(p.z());
+  const std::vector<pid_t> hosts = insp::test::ChildrenOf(server.pid());
+  ASSERT_EQ(hosts.size(), 1u);
+  zmq::context_t context;
+  std::vector<zmq::socket_t> steps;
+  for (int i = 0; i < 2; ++i) {
+    steps.emplace_back(context, zmq::socket_type::dealer);
+    steps.back().connect(server.endpoint());
+    steps.back().set(zmq::sockopt::rcvtimeo, 20000);
+  }
+  const auto reply = [](zmq::socket_t& socket) {
+    zmq::message_t m;
+    v1::ReplyEnvelope r;
+    if (socket.recv(m)) r.ParseFromArray(m.data(), static_cast<int>(m.size()));
+    return r;
+  };
+  insp::test::Frozen frozen(hosts);
+  // Two Steps: one is served (held in its solve), the other refused (max_in_flight_per_session
+  // 1) — the signal that one is in flight.
+  for (int i = 0; i < 2; ++i)
+    steps[static_cast<size_t>(i)].send(
+        zmq::buffer(insp::test::StepEnvelope(mission, "held-" + std::to_string(i), here, t + 0.05)
+                        .SerializeAsString()));
+  zmq::pollitem_t items[] = {{steps[0].handle(), 0, ZMQ_POLLIN, 0},
+                             {steps[1].handle(), 0, ZMQ_POLLIN, 0}};
+  ASSERT_EQ(zmq::poll(items, 2, std::chrono::milliseconds(20000)), 1);
+  const size_t refused_at = (items[0].revents & ZMQ_POLLIN) ? 0 : 1;
+  EXPECT_EQ(reply(steps[refused_at]).code(), v1::RESOURCE_EXHAUSTED);
+  zmq::socket_t& held = steps[1 - refused_at];
+  zmq::socket_t planner(context, zmq::socket_type::dealer);
+  planner.connect(server.endpoint());
+  planner.set(zmq::sockopt::rcvtimeo, 20000);
+  v1::RequestEnvelope plan;
+  plan.set_method("/insp.v1.Planner/Plan");
+  plan.set_request_id("plan-1");
+  plan.set_api_version(1);
+  plan.set_payload(v1::PlanRequest{}.SerializeAsString());
+  planner.send(zmq::buffer(plan.SerializeAsString()));
+
+  ASSERT_EQ(kill(server.pid(), SIGTERM), 0);
+  RpcClient late(server.endpoint(), 5.0, 0);
+  v1::Code code = v1::OK;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (code == v1::OK && std::chrono::steady_clock::now() < until) {
+    try {
+      v1::HealthCheckReply h;
+      late.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
+    } catch (const RpcFailure& e) {
+      code = e.code();
+    }
+  }
+  EXPECT_EQ(code, v1::UNAVAILABLE) << "requests still taken after SIGTERM";
+  frozen.Release();
+  const v1::ReplyEnvelope answered = reply(held);
+  ASSERT_EQ(answered.code(), v1::OK) << "the Step in flight: " << answered.message();
+  v1::StepReply last;
+  ASSERT_TRUE(last.ParseFromString(answered.payload()));
+  for (const v1::Event& e : last.events()) {
+    insp::mission::Event event;
+    ASSERT_TRUE(insp::mission::ParseEventType(e.type(), &event.type)) << e.type();
+    event.triangles.assign(e.triangles().begin(), e.triangles().end());
+    event.detail = e.detail();
+    acknowledged.push_back(event);
+  }
+  const v1::ReplyEnvelope planned = reply(planner);
+  EXPECT_TRUE(planned.code() == v1::OK || planned.code() == v1::UNAVAILABLE)
+      << planned.code() << " " << planned.message();
+  std::string rest;
+  EXPECT_EQ(server.Terminate(&rest), 0) << rest;
+  EXPECT_NE(rest.find("inspectord stopped"), std::string::npos) << rest;
+
+  // Reference: the acknowledged events (the photos taken, their triangles, the rows: every
+  // event but a photo that covered nothing new).
+  int photos = 0, rows = 0;
+  std::set<int> covered;
+  for (const insp::mission::Event& e : acknowledged) {
+    photos += insp::mission::PhotoTaken(e) ? 1 : 0;
+    rows += e.type == insp::mission::Event::Type::kPhoto && e.triangles.empty() ? 0 : 1;
+    if (e.type == insp::mission::Event::Type::kPhoto)
+      covered.insert(e.triangles.begin(), e.triangles.end());
+  }
+  const insp::mission::LoggedMission m =
+      *insp::mission::MissionLog(db.string(), false).Mission(mission);
+  EXPECT_EQ(m.State(), "interrupted");  // resumable
+  EXPECT_EQ(m.events, rows);
+  EXPECT_EQ(m.progress.photos, photos);
+  EXPECT_EQ(std::set<int>(m.progress.covered.begin(), m.progress.covered.end()), covered);
 }
 
 // inspectord with a log it cannot use stops at once with a message naming the file.
