@@ -6,9 +6,11 @@
 // get clear errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -307,68 +309,118 @@ TEST(Resume, BadRequestsAreRefusedWithTheReason) {
   }
 }
 
-// SIGTERM on a busy server (its solver host frozen, so that a Step is held in its solve, and a
-// Plan of another client sent): it stops taking work — a request sent after it is refused
-// UNAVAILABLE, the server's signal that it is draining — answers the Step once its solve can
-// finish and the Plan (or refuses it), exits 0, and the log reopens with every event the Step
-// replies acknowledged, no more and no less.
-TEST(Resume, SigtermOnABusyServerFinishesItsRequestsAndLosesNothingAcknowledged) {
-  const fs::path db = Dir() / "sigterm.db";
-  insp::test::Daemon server(
-      Config(db) + "solver_hosts: 1\nmax_in_flight_per_session: 1\nshutdown_grace_s: 15\n");
-  RpcClient rpc(server.endpoint(), 30.0, 3);
+// A server busy with a mission flown to its first photo that covered something (committed at
+// once, as above) and a Step of it held in its MPC solve (the solver host frozen).
+struct BusyServer {
+  BusyServer(const fs::path& log, double grace_s)
+      : db(log),
+        server(Config(db) + "solver_hosts: 1\nmax_in_flight_per_session: 1\nshutdown_grace_s: " +
+               std::to_string(grace_s) + "\n"),
+        rpc(server.endpoint(), 30.0, 3) {}
+  fs::path db;
+  insp::test::Daemon server;
+  RpcClient rpc;
+  std::string mission;
+  std::vector<insp::mission::Event> acknowledged;  // by the Step replies
+  zmq::context_t context;
+  std::vector<zmq::socket_t> steps;
+  zmq::socket_t* held = nullptr;  // the Step in flight
+  std::unique_ptr<insp::test::Frozen> frozen;
+};
+
+v1::ReplyEnvelope ReplyOn(zmq::socket_t& socket) {
+  zmq::message_t m;
+  v1::ReplyEnvelope r;
+  if (socket.recv(m)) r.ParseFromArray(m.data(), static_cast<int>(m.size()));
+  return r;
+}
+
+void HoldAStep(BusyServer* b) {
   insp::client::ServerFlightOptions o;
   o.scene = "cube";
-  std::vector<insp::mission::Event> acknowledged;
   double t = 0.0;
   struct Enough {};
-  try {  // flown to its first photo that covered something (committed at once, as above)
-    insp::client::FlyOnServer(rpc, o, [&](const insp::mission::MissionReport& r) {
+  try {
+    insp::client::FlyOnServer(b->rpc, o, [&](const insp::mission::MissionReport& r) {
       const std::vector<insp::mission::Event> photos = PhotosIn(r.events);
       if (photos.empty() || photos.back().triangles.empty()) return;
-      acknowledged = r.events;
+      b->acknowledged = r.events;
       t = r.duration_s;
       throw Enough{};
     });
     FAIL() << "the mission ended before its first photo";
   } catch (const Enough&) {
   }
-  const std::string mission = rpc.session();
+  b->mission = b->rpc.session();
   v1::StartReply here;  // a Step from where the last photo was taken, at rest
-  const insp::geometry::Vec3 p = PhotosIn(acknowledged).back().pose.position;
+  const insp::geometry::Vec3 p = PhotosIn(b->acknowledged).back().pose.position;
   here.mutable_home()->set_x(p.x());
   here.mutable_home()->set_y(p.y());
   here.mutable_home()->set_z(p.z());
-  const std::vector<pid_t> hosts = insp::test::ChildrenOf(server.pid());
+  const std::vector<pid_t> hosts = insp::test::ChildrenOf(b->server.pid());
   ASSERT_EQ(hosts.size(), 1u);
-  zmq::context_t context;
-  std::vector<zmq::socket_t> steps;
   for (int i = 0; i < 2; ++i) {
-    steps.emplace_back(context, zmq::socket_type::dealer);
-    steps.back().connect(server.endpoint());
-    steps.back().set(zmq::sockopt::rcvtimeo, 20000);
+    b->steps.emplace_back(b->context, zmq::socket_type::dealer);
+    b->steps.back().connect(b->server.endpoint());
+    b->steps.back().set(zmq::sockopt::rcvtimeo, 20000);
   }
-  const auto reply = [](zmq::socket_t& socket) {
-    zmq::message_t m;
-    v1::ReplyEnvelope r;
-    if (socket.recv(m)) r.ParseFromArray(m.data(), static_cast<int>(m.size()));
-    return r;
-  };
-  insp::test::Frozen frozen(hosts);
+  b->frozen = std::make_unique<insp::test::Frozen>(hosts);
   // Two Steps: one is served (held in its solve), the other refused (max_in_flight_per_session
   // 1) — the signal that one is in flight.
-  for (int i = 0; i < 2; ++i)
-    steps[static_cast<size_t>(i)].send(
-        zmq::buffer(insp::test::StepEnvelope(mission, "held-" + std::to_string(i), here, t + 0.05)
-                        .SerializeAsString()));
-  zmq::pollitem_t items[] = {{steps[0].handle(), 0, ZMQ_POLLIN, 0},
-                             {steps[1].handle(), 0, ZMQ_POLLIN, 0}};
+  for (size_t i = 0; i < 2; ++i)
+    b->steps[i].send(zmq::buffer(
+        insp::test::StepEnvelope(b->mission, "held-" + std::to_string(i), here, t + 0.05)
+            .SerializeAsString()));
+  zmq::pollitem_t items[] = {{b->steps[0].handle(), 0, ZMQ_POLLIN, 0},
+                             {b->steps[1].handle(), 0, ZMQ_POLLIN, 0}};
   ASSERT_EQ(zmq::poll(items, 2, std::chrono::milliseconds(20000)), 1);
   const size_t refused_at = (items[0].revents & ZMQ_POLLIN) ? 0 : 1;
-  EXPECT_EQ(reply(steps[refused_at]).code(), v1::RESOURCE_EXHAUSTED);
-  zmq::socket_t& held = steps[1 - refused_at];
-  zmq::socket_t planner(context, zmq::socket_type::dealer);
-  planner.connect(server.endpoint());
+  ASSERT_EQ(ReplyOn(b->steps[refused_at]).code(), v1::RESOURCE_EXHAUSTED);
+  b->held = &b->steps[1 - refused_at];
+}
+
+// SIGTERM, then requests until one is refused UNAVAILABLE: the server's signal that it drains.
+v1::Code TerminatedAndRefusing(BusyServer& b) {
+  EXPECT_EQ(kill(b.server.pid(), SIGTERM), 0);
+  RpcClient late(b.server.endpoint(), 5.0, 0);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (std::chrono::steady_clock::now() < until) {
+    try {
+      v1::HealthCheckReply h;
+      late.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
+    } catch (const RpcFailure& e) {
+      return e.code();
+    }
+  }
+  return v1::OK;
+}
+
+// The acknowledged events' photos (taken), rows (every event but a photo that covered nothing
+// new) and covered triangles.
+struct Acknowledged {
+  int photos = 0, rows = 0;
+  std::set<int> covered;
+};
+Acknowledged Count(const std::vector<insp::mission::Event>& events) {
+  Acknowledged a;
+  for (const insp::mission::Event& e : events) {
+    a.photos += insp::mission::PhotoTaken(e) ? 1 : 0;
+    const bool photo = e.type == insp::mission::Event::Type::kPhoto;
+    a.rows += photo && e.triangles.empty() ? 0 : 1;
+    if (photo) a.covered.insert(e.triangles.begin(), e.triangles.end());
+  }
+  return a;
+}
+
+// SIGTERM on the busy server, with a Plan of another client sent too: it stops taking work,
+// answers the held Step once its solve can finish and the Plan (or refuses it), exits 0, and
+// the log reopens with every event the Step replies acknowledged, no more and no less.
+TEST(Resume, SigtermOnABusyServerFinishesItsRequestsAndLosesNothingAcknowledged) {
+  BusyServer b(Dir() / "sigterm.db", 15.0);
+  HoldAStep(&b);
+  if (HasFatalFailure()) return;
+  zmq::socket_t planner(b.context, zmq::socket_type::dealer);
+  planner.connect(b.server.endpoint());
   planner.set(zmq::sockopt::rcvtimeo, 20000);
   v1::RequestEnvelope plan;
   plan.set_method("/insp.v1.Planner/Plan");
@@ -377,21 +429,9 @@ TEST(Resume, SigtermOnABusyServerFinishesItsRequestsAndLosesNothingAcknowledged)
   plan.set_payload(v1::PlanRequest{}.SerializeAsString());
   planner.send(zmq::buffer(plan.SerializeAsString()));
 
-  ASSERT_EQ(kill(server.pid(), SIGTERM), 0);
-  RpcClient late(server.endpoint(), 5.0, 0);
-  v1::Code code = v1::OK;
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (code == v1::OK && std::chrono::steady_clock::now() < until) {
-    try {
-      v1::HealthCheckReply h;
-      late.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
-    } catch (const RpcFailure& e) {
-      code = e.code();
-    }
-  }
-  EXPECT_EQ(code, v1::UNAVAILABLE) << "requests still taken after SIGTERM";
-  frozen.Release();
-  const v1::ReplyEnvelope answered = reply(held);
+  EXPECT_EQ(TerminatedAndRefusing(b), v1::UNAVAILABLE) << "requests still taken after SIGTERM";
+  b.frozen->Release();
+  const v1::ReplyEnvelope answered = ReplyOn(*b.held);
   ASSERT_EQ(answered.code(), v1::OK) << "the Step in flight: " << answered.message();
   v1::StepReply last;
   ASSERT_TRUE(last.ParseFromString(answered.payload()));
@@ -400,31 +440,51 @@ TEST(Resume, SigtermOnABusyServerFinishesItsRequestsAndLosesNothingAcknowledged)
     ASSERT_TRUE(insp::mission::ParseEventType(e.type(), &event.type)) << e.type();
     event.triangles.assign(e.triangles().begin(), e.triangles().end());
     event.detail = e.detail();
-    acknowledged.push_back(event);
+    b.acknowledged.push_back(event);
   }
-  const v1::ReplyEnvelope planned = reply(planner);
+  const v1::ReplyEnvelope planned = ReplyOn(planner);
   EXPECT_TRUE(planned.code() == v1::OK || planned.code() == v1::UNAVAILABLE)
       << planned.code() << " " << planned.message();
   std::string rest;
-  EXPECT_EQ(server.Terminate(&rest), 0) << rest;
+  EXPECT_EQ(b.server.Terminate(&rest), 0) << rest;
   EXPECT_NE(rest.find("inspectord stopped"), std::string::npos) << rest;
 
-  // Reference: the acknowledged events (the photos taken, their triangles, the rows: every
-  // event but a photo that covered nothing new).
-  int photos = 0, rows = 0;
-  std::set<int> covered;
-  for (const insp::mission::Event& e : acknowledged) {
-    photos += insp::mission::PhotoTaken(e) ? 1 : 0;
-    rows += e.type == insp::mission::Event::Type::kPhoto && e.triangles.empty() ? 0 : 1;
-    if (e.type == insp::mission::Event::Type::kPhoto)
-      covered.insert(e.triangles.begin(), e.triangles.end());
-  }
+  const Acknowledged a = Count(b.acknowledged);
   const insp::mission::LoggedMission m =
-      *insp::mission::MissionLog(db.string(), false).Mission(mission);
+      *insp::mission::MissionLog(b.db.string(), false).Mission(b.mission);
   EXPECT_EQ(m.State(), "interrupted");  // resumable
-  EXPECT_EQ(m.events, rows);
-  EXPECT_EQ(m.progress.photos, photos);
-  EXPECT_EQ(std::set<int>(m.progress.covered.begin(), m.progress.covered.end()), covered);
+  EXPECT_EQ(m.events, a.rows);
+  EXPECT_EQ(m.progress.photos, a.photos);
+  EXPECT_EQ(std::set<int>(m.progress.covered.begin(), m.progress.covered.end()), a.covered);
+}
+
+// A request still running shutdown_grace_s after SIGTERM is refused UNAVAILABLE then (the held
+// Step's solve cannot finish until its host is let go); the server exits 0 once it returns, and
+// the log holds every acknowledged event (the refused Step's may be there too: committed after
+// its refusal, never acknowledged).
+TEST(Resume, SigtermRefusesWhatIsStillRunningAfterTheGraceAndExitsZero) {
+  BusyServer b(Dir() / "sigterm-grace.db", 1.0);
+  HoldAStep(&b);
+  if (HasFatalFailure()) return;
+  const auto signalled = std::chrono::steady_clock::now();
+  ASSERT_EQ(kill(b.server.pid(), SIGTERM), 0);
+  const v1::ReplyEnvelope refused = ReplyOn(*b.held);
+  EXPECT_EQ(refused.code(), v1::UNAVAILABLE) << refused.message();
+  EXPECT_NE(refused.message().find("shutting down"), std::string::npos) << refused.message();
+  // Within the grace (1 s) and the poll period, generously on a loaded machine.
+  EXPECT_LT(std::chrono::steady_clock::now() - signalled, std::chrono::seconds(10));
+  b.frozen->Release();
+  std::string rest;
+  EXPECT_EQ(b.server.Terminate(&rest), 0) << rest;
+  const Acknowledged a = Count(b.acknowledged);
+  const insp::mission::LoggedMission m =
+      *insp::mission::MissionLog(b.db.string(), false).Mission(b.mission);
+  EXPECT_EQ(m.State(), "interrupted");
+  EXPECT_GE(m.events, a.rows);
+  EXPECT_GE(m.progress.photos, a.photos);
+  for (int t : a.covered) EXPECT_TRUE(std::count(m.progress.covered.begin(),
+                                                 m.progress.covered.end(), t))
+      << "triangle " << t << " was lost";
 }
 
 // inspectord with a log it cannot use stops at once with a message naming the file.
