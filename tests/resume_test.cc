@@ -482,9 +482,9 @@ TEST(Resume, SigtermRefusesWhatIsStillRunningAfterTheGraceAndExitsZero) {
   EXPECT_EQ(m.State(), "interrupted");
   EXPECT_GE(m.events, a.rows);
   EXPECT_GE(m.progress.photos, a.photos);
-  for (int t : a.covered) EXPECT_TRUE(std::count(m.progress.covered.begin(),
-                                                 m.progress.covered.end(), t))
-      << "triangle " << t << " was lost";
+  for (int t : a.covered)
+    EXPECT_TRUE(std::count(m.progress.covered.begin(), m.progress.covered.end(), t))
+        << "triangle " << t << " was lost";
 }
 
 // inspectord with a log it cannot use stops at once with a message naming the file.

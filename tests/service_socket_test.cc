@@ -186,7 +186,10 @@ TEST(Inspectord, ARetriedStepIsAnsweredFromTheCacheNotRunTwice) {
 }
 
 // A client that timed out resends on a fresh socket (Lazy Pirate) while the first copy is
-// still being served: the copy waits for that reply instead of running the Step again.
+// still being served: the copy waits for that reply instead of running the Step again. Four
+// copies at once, in whatever order they arrive: one is served (its solve waits for the frozen
+// host), two wait for it (max_in_flight_per_session 2), the fourth is refused at once — the
+// server's signal that the others are served or waiting.
 TEST(Inspectord, ARetryArrivingWhileItsFirstCopyIsServedGetsItsReply) {
   RpcClient rpc(Server().endpoint(), 20.0, 0);
   v1::StartReply started;
@@ -195,33 +198,41 @@ TEST(Inspectord, ARetryArrivingWhileItsFirstCopyIsServedGetsItsReply) {
   ASSERT_FALSE(hosts.empty()) << "no solver host";
   const std::string step = StepEnvelope(session, "held-1", started, 0.0).SerializeAsString();
   zmq::context_t context;
-  zmq::socket_t first(context, zmq::socket_type::dealer), retry(context, zmq::socket_type::dealer);
-  first.connect(Server().endpoint());
-  retry.connect(Server().endpoint());
-  first.set(zmq::sockopt::rcvtimeo, 20000);
-  retry.set(zmq::sockopt::rcvtimeo, 20000);
+  std::vector<zmq::socket_t> copies;
+  for (int i = 0; i < 4; ++i) {
+    copies.emplace_back(context, zmq::socket_type::dealer);
+    copies.back().connect(Server().endpoint());
+    copies.back().set(zmq::sockopt::rcvtimeo, 20000);
+  }
   insp::test::Frozen frozen(hosts);  // the Step's MPC solve waits for its host
-  first.send(zmq::buffer(step));
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  retry.send(zmq::buffer(step));
-  // The session's two requests in flight (max_in_flight_per_session 2) hold two of the four
-  // workers; everyone else is still served.
+  for (zmq::socket_t& copy : copies) copy.send(zmq::buffer(step));
+  const auto reply = [](zmq::socket_t& socket) {
+    zmq::message_t m;
+    v1::ReplyEnvelope r;
+    if (socket.recv(m)) r.ParseFromArray(m.data(), static_cast<int>(m.size()));
+    return r;
+  };
+  std::vector<zmq::pollitem_t> items;
+  for (zmq::socket_t& copy : copies) items.push_back({copy.handle(), 0, ZMQ_POLLIN, 0});
+  ASSERT_EQ(zmq::poll(items.data(), items.size(), std::chrono::milliseconds(20000)), 1);
+  size_t refused_at = 0;
+  while (!(items[refused_at].revents & ZMQ_POLLIN)) ++refused_at;
+  const v1::ReplyEnvelope refused = reply(copies[refused_at]);
+  EXPECT_EQ(refused.code(), v1::RESOURCE_EXHAUSTED) << refused.message();
+  // Three of the four workers held; everyone else is still served.
   RpcClient other(Server().endpoint(), 5.0, 0);
   v1::HealthCheckReply h;
   other.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);
   EXPECT_EQ(h.status(), v1::HealthCheckReply::SERVING);
-  zmq::message_t early;
-  EXPECT_FALSE(retry.recv(early, zmq::recv_flags::dontwait)) << "answered before the first";
   frozen.Release();
-  zmq::message_t a, b;
-  ASSERT_TRUE(first.recv(a));
-  ASSERT_TRUE(retry.recv(b));
-  v1::ReplyEnvelope ra, rb;
-  ASSERT_TRUE(ra.ParseFromArray(a.data(), static_cast<int>(a.size())));
-  ASSERT_TRUE(rb.ParseFromArray(b.data(), static_cast<int>(b.size())));
-  EXPECT_EQ(ra.code(), v1::OK) << ra.message();
+  std::vector<v1::ReplyEnvelope> answered;
+  for (size_t i = 0; i < copies.size(); ++i)
+    if (i != refused_at) answered.push_back(reply(copies[i]));
+  ASSERT_EQ(answered.size(), 3u);
+  EXPECT_EQ(answered[0].code(), v1::OK) << answered[0].message();
   // Byte-identical, measured solve time included: the MPC solved once.
-  EXPECT_EQ(ra.SerializeAsString(), rb.SerializeAsString());
+  for (const v1::ReplyEnvelope& r : answered)
+    EXPECT_EQ(r.SerializeAsString(), answered[0].SerializeAsString());
 }
 
 TEST(Inspectord, TheWebSocketEndpointAnswersHealthOverZws2) {
