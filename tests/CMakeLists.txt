@@ -47,11 +47,12 @@ insp_add_process_test(NAME curve_auth_test TIMEOUT 120 LIBS insp::keys TOOLS ins
 insp_add_process_test(NAME limits_test TIMEOUT 120 LIBS PkgConfig::ZMQ Eigen3::Eigen
                       TOOLS inspectord)
 target_include_directories(limits_test PRIVATE ${PROJECT_SOURCE_DIR}/mpc/include)
-# The mission log: kill -9 mid-mission and resume (insp-sim and server-simulated), SIGTERM on a
-# busy server, bad logs.
+find_package(SQLite3 REQUIRED)
+# The mission log: kill -9 mid-mission and resume (insp-sim and server-simulated), a Step shown
+# only once committed (the log held locked), SIGTERM on a busy server, bad logs.
 insp_add_process_test(NAME resume_test TIMEOUT 300
                       LIBS insp::mission_log insp::server_flight nlohmann_json::nlohmann_json
-                           PkgConfig::ZMQ
+                           PkgConfig::ZMQ SQLite::SQLite3
                       TOOLS inspectord insp-sim)
 
 # insp against inspectord: plan --server, mission start, mission report.

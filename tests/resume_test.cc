@@ -5,6 +5,7 @@
 // reaches, losing no triangle covered before the kill. Bad database files and bad Resume requests
 // get clear errors.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <algorithm>
 #include <chrono>
@@ -307,6 +308,71 @@ TEST(Resume, BadRequestsAreRefusedWithTheReason) {
     EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION);
     EXPECT_NE(std::string(e.what()).find("mission_log"), std::string::npos) << e.what();
   }
+}
+
+// The order the tests above rely on, seen from outside: a Step's events are committed before a
+// viewer sees the Step. Another connection holds the log's write lock (BEGIN IMMEDIATE) while a
+// Step reporting an obstacle (an obstacle_learned event, a row) is served: while its commit
+// waits, Watch shows the mission as before the Step (looked at for 1 s, well within the log's
+// 5 s busy timeout); once the lock goes, the reply, then Watch, show it and the log holds it.
+TEST(Resume, AViewerSeesAStepOnlyOnceItsEventsAreCommitted) {
+  const fs::path db = Dir() / "order.db";
+  insp::test::Daemon server(Config(db));
+  RpcClient rpc(server.endpoint(), 30.0, 0);
+  v1::StartReply started;
+  rpc.Call("/insp.v1.Mission/Start", v1::StartRequest{}, &started, 120.0);
+  rpc.set_session(started.session());
+  ASSERT_EQ(rpc.Exchange(insp::test::StepEnvelope(started.session(), "o-0", started, 0.0)).code(),
+            v1::OK);
+  sqlite3* lock = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &lock), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(lock, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+  v1::RequestEnvelope e = insp::test::StepEnvelope(started.session(), "o-1", started, 0.05);
+  v1::StepRequest step;
+  ASSERT_TRUE(step.ParseFromString(e.payload()));
+  v1::Ellipsoid* o = step.add_obstacles();  // far from the cube and the drone
+  o->mutable_centre()->set_x(40.0);
+  o->mutable_centre()->set_y(40.0);
+  o->mutable_centre()->set_z(1.0);
+  o->mutable_radii()->set_x(1.0);
+  o->mutable_radii()->set_y(1.0);
+  o->mutable_radii()->set_z(1.0);
+  e.set_payload(step.SerializeAsString());
+  zmq::context_t context;
+  zmq::socket_t dealer(context, zmq::socket_type::dealer);
+  dealer.connect(server.endpoint());
+  dealer.set(zmq::sockopt::rcvtimeo, 20000);
+  dealer.send(zmq::buffer(e.SerializeAsString()));
+  int looks = 0;
+  for (const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+       std::chrono::steady_clock::now() < until; ++looks) {
+    v1::WatchReply w;
+    rpc.Call("/insp.v1.Mission/Watch", v1::WatchRequest{}, &w);
+    ASSERT_EQ(w.time_s(), 0.0) << "shown before its events were committed";
+    ASSERT_EQ(w.known_obstacles_size(), 0) << "shown before its events were committed";
+  }
+  EXPECT_GT(looks, 0);
+  ASSERT_EQ(sqlite3_exec(lock, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(lock);
+  zmq::message_t m;
+  ASSERT_TRUE(dealer.recv(m));
+  v1::ReplyEnvelope r;
+  ASSERT_TRUE(r.ParseFromArray(m.data(), static_cast<int>(m.size())));
+  ASSERT_EQ(r.code(), v1::OK) << r.message();
+  v1::StepReply reply;
+  ASSERT_TRUE(reply.ParseFromString(r.payload()));
+  std::vector<std::string> types;
+  for (const v1::Event& event : reply.events()) types.push_back(event.type());
+  EXPECT_EQ(types, std::vector<std::string>{"obstacle_learned"});
+  v1::WatchReply w;
+  rpc.Call("/insp.v1.Mission/Watch", v1::WatchRequest{}, &w);
+  EXPECT_EQ(w.time_s(), 0.05);
+  EXPECT_EQ(w.known_obstacles_size(), 1);
+  server.Kill();
+  const insp::mission::LoggedMission logged =
+      *insp::mission::MissionLog(db.string(), false).Mission(started.session());
+  EXPECT_EQ(logged.events, 1);
+  EXPECT_EQ(logged.progress.obstacles.size(), 1u);
 }
 
 // A server busy with a mission flown to its first photo that covered something (committed at
