@@ -70,11 +70,20 @@ Vec3 ToZUp(const Vec3& p_scene, SceneUp up) {
   }
 }
 
+// The weld grid's cell index of coordinate c. A point far from the others relative to the
+// tolerance (a vertex no face uses, a tiny mesh far from the origin) gives a quotient beyond
+// int64: it is clamped, with room for the neighbour offsets, so the conversion is defined
+// (found by fuzz/fuzz_mesh). Clamped points share a cell; the distance test still decides.
+int64_t Cell(double c, double tolerance) {
+  const double q = std::floor(c / tolerance);
+  return static_cast<int64_t>(std::isnan(q) ? 0.0 : std::clamp(q, -4e18, 4e18));
+}
+
 // Welds vertices closer than `tolerance` by snapping to a grid and checking neighbour cells.
 std::vector<int> WeldVertices(const std::vector<Vec3>& points, double tolerance,
                               std::vector<Vec3>* welded) {
   std::vector<int> remap(points.size());
-  if (tolerance <= 0.0) {
+  if (!(tolerance > 0.0) || !std::isfinite(tolerance)) {  // nothing to weld (or a box of inf)
     *welded = points;
     for (size_t i = 0; i < points.size(); ++i) remap[i] = static_cast<int>(i);
     return remap;
@@ -90,9 +99,8 @@ std::vector<int> WeldVertices(const std::vector<Vec3>& points, double tolerance,
   welded->clear();
   for (size_t i = 0; i < points.size(); ++i) {
     const Vec3& p = points[i];
-    const std::array<int64_t, 3> key = {static_cast<int64_t>(std::floor(p.x() / tolerance)),
-                                        static_cast<int64_t>(std::floor(p.y() / tolerance)),
-                                        static_cast<int64_t>(std::floor(p.z() / tolerance))};
+    const std::array<int64_t, 3> key = {Cell(p.x(), tolerance), Cell(p.y(), tolerance),
+                                        Cell(p.z(), tolerance)};
     int found = -1;
     for (int dx = -1; dx <= 1 && found < 0; ++dx) {
       for (int dy = -1; dy <= 1 && found < 0; ++dy) {
