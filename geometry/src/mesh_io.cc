@@ -1,14 +1,18 @@
 #include "insp/geometry/mesh_io.h"
 
+#include "mesh_io_internal.h"
 #include "text_internal.h"
 
+#include <assimp/BaseImporter.h>
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/commonMetaData.h>
 #include <assimp/config.h>
 #include <assimp/importerdesc.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <algorithm>
-#include <assimp/DefaultIOSystem.h>
+#include <assimp/IOStream.hpp>
+#include <assimp/IOSystem.hpp>
 #include <assimp/Importer.hpp>
 #include <cctype>
 #include <chrono>
@@ -18,6 +22,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <unordered_map>
 
@@ -299,37 +304,38 @@ SceneUp DeclaredUp(const std::string& path, const Assimp::Importer& importer,
   return {2, 1};
 }
 
-RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options) {
-  Assimp::Importer importer;
-  // Points and lines carry no surface; drop them during import.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
-                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  // An explicit up axis is about the file's own coordinates: keep assimp from turning a Collada
-  // file's declared up axis into +Y first.
-  if (options.up_axis != UpAxis::kAuto) {
-    importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
+// Points and lines carry no surface: the importer drops them. An explicit up axis is about the
+// file's own coordinates: keep assimp from turning a Collada file's declared up axis into +Y
+// first. Set on every read (a reused importer keeps its properties).
+void Configure(Assimp::Importer* importer, const MeshLoadOptions& options) {
+  importer->SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                               aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  importer->SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION,
+                            options.up_axis != UpAxis::kAuto);
+}
+
+constexpr unsigned kImportSteps = aiProcess_Triangulate | aiProcess_SortByPType;
+
+// Why the importer returned no scene for `path` (a file of format `extension`).
+[[noreturn]] void ThrowReadFailure(const std::string& path, const std::string& extension,
+                                   const Assimp::Importer& importer,
+                                   const MeshLoadOptions& options) {
+  const std::string error = importer.GetErrorString();
+  if (error.find("bad_alloc") != std::string::npos) {
+    throw MeshLoadError(path + ": reading needs more than the importer's memory limit (" +
+                        std::to_string(options.import_memory_limit_mb) +
+                        " MB): the file is malformed or too large");
   }
-  auto* io = new ConfinedIOSystem(path, options.allowed_roots);
-  importer.SetIOHandler(io);  // the importer owns it from here
-  const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType;
-  const aiScene* scene = importer.ReadFile(path, flags);
-  if (!io->refused().empty()) {
-    throw MeshAccessError(path + ": refers to '" + io->refused().front() +
-                        "', outside the folders it may read from (" +
-                        FolderList(options.allowed_roots) + ")");
+  if (!importer.IsExtensionSupported(extension)) {
+    throw MeshLoadError(path + ": unknown mesh format '" + extension + "' (" + error + ")");
   }
-  if (scene == nullptr) {
-    const std::string error = importer.GetErrorString();
-    if (error.find("bad_alloc") != std::string::npos) {
-      throw MeshLoadError(path + ": reading needs more than the importer's memory limit (" +
-                          std::to_string(options.import_memory_limit_mb) +
-                          " MB): the file is malformed or too large");
-    }
-    if (!importer.IsExtensionSupported(Extension(path))) {
-      throw MeshLoadError(path + ": unknown mesh format '" + Extension(path) + "' (" + error + ")");
-    }
-    throw MeshLoadError(path + ": cannot be read: " + error);
-  }
+  throw MeshLoadError(path + ": cannot be read: " + error);
+}
+
+// The scene's meshes as one soup: node transforms baked, up axis and units applied; checked
+// for non-finite coordinates and out-of-range indices. Errors name `path`.
+RawSoup SoupFromScene(const std::string& path, const Assimp::Importer& importer,
+                      const aiScene* scene, const MeshLoadOptions& options) {
   if (scene->mRootNode == nullptr || scene->mNumMeshes == 0) {
     throw MeshLoadError(path + ": the file contains no mesh");
   }
@@ -379,6 +385,22 @@ RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options
   }
   if (soup.faces.empty()) throw MeshLoadError(path + ": the file contains no triangles (no faces)");
   soup.stats.input_faces = static_cast<int>(soup.faces.size());
+  return soup;
+}
+
+RawSoup ImportWithAssimp(const std::string& path, const MeshLoadOptions& options) {
+  Assimp::Importer importer;
+  Configure(&importer, options);
+  auto* io = new ConfinedIOSystem(path, options.allowed_roots);
+  importer.SetIOHandler(io);  // the importer owns it from here
+  const aiScene* scene = importer.ReadFile(path, kImportSteps);
+  if (!io->refused().empty()) {
+    throw MeshAccessError(path + ": refers to '" + io->refused().front() +
+                          "', outside the folders it may read from (" +
+                          FolderList(options.allowed_roots) + ")");
+  }
+  if (scene == nullptr) ThrowReadFailure(path, Extension(path), importer, options);
+  RawSoup soup = SoupFromScene(path, importer, scene, options);
   soup.referenced_files = io->opened();
   return soup;
 }
@@ -582,23 +604,8 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
   }
 }
 
-}  // namespace
-
-MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("mesh load options: " + why);
-  if (!options.allowed_roots.empty() && !InsideOneOf(Resolved(path), options.allowed_roots)) {
-    throw MeshAccessError(path + ": outside the folders meshes may be read from (" +
-                        FolderList(options.allowed_roots) + ")");
-  }
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    throw MeshLoadError(path + ": no such file");
-  }
-  if (std::filesystem::file_size(path, ec) == 0) throw MeshLoadError(path + ": the file is empty");
-
-  RawSoup raw =
-      options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options);
+// The soup welded (vertices closer than the weld tolerance merged) and compacted.
+MeshReadResult Welded(RawSoup raw, const MeshLoadOptions& options) {
   MeshReadResult result;
   result.stats = raw.stats;
   result.referenced_files = std::move(raw.referenced_files);
@@ -626,6 +633,95 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   result.soup = TriangleMesh(std::move(compact), std::move(raw.faces));
   return result;
 }
+
+}  // namespace
+
+MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("mesh load options: " + why);
+  if (!options.allowed_roots.empty() && !InsideOneOf(Resolved(path), options.allowed_roots)) {
+    throw MeshAccessError(path + ": outside the folders meshes may be read from (" +
+                          FolderList(options.allowed_roots) + ")");
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw MeshLoadError(path + ": no such file");
+  }
+  if (std::filesystem::file_size(path, ec) == 0) throw MeshLoadError(path + ": the file is empty");
+
+  return Welded(
+      options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options),
+      options);
+}
+
+// --- Reading from memory, in process (the mesh fuzzer) ---------------------------------
+
+namespace internal {
+namespace {
+
+// Opens no file: what a mesh read from memory refers to (a glTF's external buffers) is not
+// there, and nothing on the disk is read instead.
+class NoFilesIOSystem : public Assimp::IOSystem {
+ public:
+  bool Exists(const char*) const override { return false; }
+  char getOsSeparator() const override { return '/'; }
+  Assimp::IOStream* Open(const char*, const char*) override { return nullptr; }
+  void Close(Assimp::IOStream* stream) override { delete stream; }
+};
+
+// The extensions an importer claims ("stl stla" -> {"stl", "stla"}).
+std::vector<std::string> ExtensionsOf(const aiImporterDesc& desc) {
+  std::vector<std::string> list;
+  std::istringstream words(desc.mFileExtensions != nullptr ? desc.mFileExtensions : "");
+  for (std::string w; words >> w;) list.push_back(Lower(w));
+  return list;
+}
+
+}  // namespace
+
+class MemoryMeshReader::Impl {
+ public:
+  Assimp::Importer importer;
+};
+
+MemoryMeshReader::MemoryMeshReader(const std::vector<std::string>& extensions)
+    : impl_(std::make_unique<Impl>()) {
+  Assimp::Importer& importer = impl_->importer;
+  std::vector<Assimp::BaseImporter*> others;
+  for (size_t i = 0; i < importer.GetImporterCount(); ++i) {
+    const aiImporterDesc* desc = importer.GetImporterInfo(i);
+    const std::vector<std::string> own =
+        desc != nullptr ? ExtensionsOf(*desc) : std::vector<std::string>{};
+    const bool wanted = std::any_of(own.begin(), own.end(), [&](const std::string& e) {
+      return std::find(extensions.begin(), extensions.end(), e) != extensions.end();
+    });
+    if (!wanted) others.push_back(importer.GetImporter(i));
+  }
+  // Unregistered importers are not deleted by the importer; they are ours.
+  for (Assimp::BaseImporter* other : others) {
+    importer.UnregisterLoader(other);
+    delete other;
+  }
+  importer.SetIOHandler(new NoFilesIOSystem);  // the importer owns it
+}
+
+MemoryMeshReader::~MemoryMeshReader() = default;
+
+MeshReadResult MemoryMeshReader::Read(const void* data, size_t size, const std::string& extension,
+                                      const MeshLoadOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("mesh load options: " + why);
+  const std::string name = "<memory>." + extension;
+  if (size == 0) throw MeshLoadError(name + ": the file is empty");
+  Assimp::Importer& importer = impl_->importer;
+  Configure(&importer, options);
+  const aiScene* scene =
+      importer.ReadFileFromMemory(data, size, kImportSteps, Lower(extension).c_str());
+  if (scene == nullptr) ThrowReadFailure(name, "." + Lower(extension), importer, options);
+  return Welded(SoupFromScene(name, importer, scene, options), options);
+}
+
+}  // namespace internal
 
 namespace {
 
