@@ -9,7 +9,8 @@ endfunction()
 # The request decoder and dispatcher: raw bytes as one message from a client.
 insp_fuzz_target(fuzz_request insp::service)
 target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR}/service/src)
-# The mesh loader (every supported format: the first byte picks the file extension).
+# The mesh pipeline in process (the first byte picks the format; see fuzz_mesh.cc for which).
 insp_fuzz_target(fuzz_mesh insp::geometry)
+target_include_directories(fuzz_mesh PRIVATE ${PROJECT_SOURCE_DIR}/geometry/src)
 # The plan JSON reader.
 insp_fuzz_target(fuzz_plan_json insp::planner)
