@@ -10,13 +10,6 @@
 namespace insp::geometry {
 namespace {
 
-// Independent reference for a sphere on a segment: distance from the centre to the segment.
-bool SegmentHitsSphere(const Vec3& a, const Vec3& b, const Vec3& c, double r) {
-  const Vec3 d = b - a;
-  const double s = std::clamp((c - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
-  return (a + s * d - c).norm() < r;
-}
-
 std::array<Vec3, 4> Samples(const Triangle& t, double pull) {
   return {t.centroid, t.a + pull * (t.centroid - t.a), t.b + pull * (t.centroid - t.b),
           t.c + pull * (t.centroid - t.c)};
@@ -54,26 +47,93 @@ TEST_F(CubeCoverage, TooCloseOrTooFarSeesNothing) {
   EXPECT_TRUE(TakePhoto(index_, {}, pose, CoverageOptions{}).triangles.empty());
 }
 
-TEST_F(CubeCoverage, AnObstacleHidesExactlyTheTrianglesBehindIt) {
+// The shadow of a ball on the +x face, by hand: camera C = (5.5, 0.625, 1.875) in front of the
+// centre of one 1.25 m cell (y in [0, 1.25], z in [1.25, 2.5]), ball of radius 0.5 at
+// C − (1.3, 0, 0), wholly between C and the face (x from 3.7 to 4.7; the face is x = 2.5).
+// A face point Q is hidden iff CQ meets the ball, iff the angle between CQ and the axis is
+// below α, sin α = 0.5 / 1.3 = 5/13, tan α = 5/12; the axis is normal to the face, 3 m from
+// C, so the shadow is the disc of radius 3 · 5/12 = 1.25 m about the cell's centre.
+TEST_F(CubeCoverage, AnObstacleHidesWhatItsShadowCovers) {
+  using Vec2 = Eigen::Vector2d;
+  const Vec2 centre(0.625, 1.875);  // (y, z) on the face
+  const double shadow = 3.0 * 5.0 / 12.0;
   CameraPose pose;
-  pose.position = Vec3(5.5, 0.0, 2.5);
+  pose.position = Vec3(5.5, centre.x(), centre.y());
   Ellipsoid ball;
-  ball.centre = Vec3(4.0, 0.4, 2.0);
+  ball.centre = pose.position - Vec3(1.3, 0.0, 0.0);
   ball.radii = Vec3::Constant(0.5);
-  const std::vector<Ellipsoid> obstacles = {ball};
   const CoverageOptions options;
-  const Photo photo = TakePhoto(index_, obstacles, pose, options);
-  std::vector<int> expected;
-  for (int id : FaceTriangles(Vec3::UnitX())) {
-    bool hidden = false;
-    for (const Vec3& q : Samples(mesh_->triangle(id), options.inward_pull)) {
-      hidden = hidden || SegmentHitsSphere(pose.position, q, ball.centre, 0.5);
+  const std::vector<int> face = FaceTriangles(Vec3::UnitX());
+  ASSERT_EQ(TakePhoto(index_, {}, pose, options).triangles, face);  // all 32 seen without it
+  const std::vector<int> seen =
+      TakePhoto(index_, std::vector<Ellipsoid>{ball}, pose, options).triangles;
+  auto yz = [](const Vec3& p) { return Vec2(p.y(), p.z()); };
+  // Dense sampling: the centroids of the m² equal sub-triangles of a triangle, in the shadow or
+  // not. The fraction is off only by the sub-triangles the disc's edge crosses: ±0.05 at m = 200.
+  auto shadowed_fraction = [&](const Triangle& t) {
+    const int m = 200;
+    const Vec2 a = yz(t.a), u = (yz(t.b) - a) / m, v = (yz(t.c) - a) / m;
+    int in = 0;
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; i + j < m; ++j) {
+        in += ((a + (i + 1.0 / 3) * u + (j + 1.0 / 3) * v) - centre).norm() < shadow;
+        if (i + j + 1 < m)
+          in += ((a + (i + 2.0 / 3) * u + (j + 2.0 / 3) * v) - centre).norm() < shadow;
+      }
     }
-    if (!hidden) expected.push_back(id);
+    return static_cast<double>(in) / (m * m);
+  };
+  int lit = 0, dark = 0, mostly_dark = 0, dark_corner = 0;
+  for (int id : face) {
+    const Triangle& t = mesh_->triangle(id);
+    const std::array<Vec2, 3> v = {yz(t.a), yz(t.b), yz(t.c)};
+    double nearest = kInfinity, farthest = 0.0;  // over the triangle, from the disc's centre
+    double deepest_corner = kInfinity;           // a vertex's distance, less its pull
+    for (int k = 0; k < 3; ++k) {
+      const Vec2 p = v[k], q = v[(k + 1) % 3];
+      const double s = std::clamp((centre - p).dot(q - p) / (q - p).squaredNorm(), 0.0, 1.0);
+      nearest = std::min(nearest, (p + s * (q - p) - centre).norm());
+      farthest = std::max(farthest, (p - centre).norm());
+      deepest_corner = std::min(
+          deepest_corner, (p - centre).norm() + options.inward_pull * (yz(t.centroid) - p).norm());
+    }
+    const Vec2 e0 = v[1] - v[0], e1 = v[2] - v[1], e2 = v[0] - v[2];
+    auto cross = [](const Vec2& x, const Vec2& y) { return x.x() * y.y() - x.y() * y.x(); };
+    const double s0 = cross(e0, centre - v[0]), s1 = cross(e1, centre - v[1]),
+                 s2 = cross(e2, centre - v[2]);
+    if ((s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0)) nearest = 0.0;
+    const double fraction = shadowed_fraction(t);
+    const bool covered = std::find(seen.begin(), seen.end(), id) != seen.end();
+    if (nearest > shadow + 0.01) {
+      // Analytic: no point of it in the shadow (the sampling agrees): it is covered.
+      EXPECT_EQ(fraction, 0.0) << id;
+      EXPECT_TRUE(covered) << id;
+      ++lit;
+    } else if (farthest < shadow - 0.01) {
+      // Analytic: all of it in the shadow (a disc is convex): it is not covered.
+      EXPECT_EQ(fraction, 1.0) << id;
+      EXPECT_FALSE(covered) << id;
+      ++dark;
+    } else if (fraction > 5.0 / 9.0 + 0.05) {
+      // A line through the centroid leaves at most 5/9 of a triangle on one side, so a convex
+      // shadow missing the centroid hides at most 5/9 of it: this one hides the centroid,
+      // which coverage requires to be seen (SPEC §5.1).
+      EXPECT_FALSE(covered) << id << " is " << fraction << " in shadow";
+      ++mostly_dark;
+    } else if (deepest_corner < shadow - 0.01) {
+      // A vertex is deeper in the shadow than coverage pulls it towards the centroid.
+      EXPECT_FALSE(covered) << id;
+      ++dark_corner;
+    }
   }
-  EXPECT_EQ(photo.triangles, expected);
-  EXPECT_LT(expected.size(), 32u);
-  EXPECT_GT(expected.size(), 16u);
+  // By hand from the cell layout: the cell under the camera is dark (2 triangles); its eight
+  // neighbours are partly in the shadow (14 triangles touch the disc), 4 of them more than
+  // 5/9 of their area (0.71), the other 10 with a corner 0.88 m from the centre; 16 are lit.
+  EXPECT_EQ(lit, 16);
+  EXPECT_EQ(dark, 2);
+  EXPECT_EQ(mostly_dark, 4);
+  EXPECT_EQ(dark_corner, 10);
+  EXPECT_EQ(seen.size(), 16u);  // exactly the lit ones
 }
 
 TEST(Coverage, TheMeshOccludesItself) {
