@@ -39,9 +39,9 @@ max_len_of() { case "$1" in fuzz_mesh) echo 4096 ;; *) echo 0 ;; esac; }
 timeout_of() { case "$1" in fuzz_mesh) echo 2 ;; *) echo 30 ;; esac; }
 malloc_limit_of() { case "$1" in fuzz_mesh) echo 512 ;; *) echo 4096 ;; esac; }
 
-# The module of the first frame of the first stack in report $1 that is not the sanitizer
-# runtime, libFuzzer or the C/C++ runtime; "" when there is none. Frames are printed as
-# "#N <module> <function>" (stack_trace_format below).
+# The first frame ("<module> <function>") of the first stack in report $1 that is not the
+# sanitizer runtime, libFuzzer or the C/C++ runtime; "" when there is none. Frames are printed
+# as "#N <module> <function>" (stack_trace_format below).
 first_own_frame() {
   awk '
     /^#[0-9]+ / {
@@ -50,7 +50,7 @@ first_own_frame() {
       if (fn ~ /^(__sanitizer|__asan|__ubsan|__lsan|__interceptor_|__interception|___interceptor_)/) next
       if (fn ~ /^fuzzer::/ || fn ~ /^(malloc|calloc|realloc|free|operator)$/) next
       if (module ~ /\/(libc\.so|libm\.so|libstdc\+\+\.so|libgcc_s\.so|ld-linux)/) next
-      print module; exit
+      sub(/^#[0-9]+ /, ""); print; exit
     }
     seen && !/^#[0-9]+ / { exit }   # the end of the first stack
   ' "$1"
@@ -113,14 +113,14 @@ for t in "${targets[@]}"; do
       ASAN_OPTIONS="detect_leaks=0:stack_trace_format='#%n %m %f'" \
         UBSAN_OPTIONS="print_stacktrace=1:stack_trace_format='#%n %m %f'" \
         "build-fuzz/bin/$t" "${opts[@]:0:3}" "$findings/$a" >"$report" 2>&1 || true
-      module=$(first_own_frame "$report")
-      if [[ "$module" == */libassimp.so* ]]; then
+      frame=$(first_own_frame "$report")
+      if [[ "${frame%% *}" == */libassimp.so* ]]; then
         third_party=$((third_party + 1))
         mv "$findings/$a" "$report" "$third"/
         echo "$t: third-party crash in libassimp (not ours, fuzzing goes on): $third/$a"
       else
         ours=1
-        echo "$t: CRASH in ${module:-an unreadable stack} — input $findings/$a, report $report"
+        echo "$t: CRASH in ${frame:-an unreadable stack} — input $findings/$a, report $report"
         grep -E "ERROR|SUMMARY|runtime error" "$report" | head -5 || true
         sed -n '/^#0 /,/^#12 /p' "$report" | head -14
       fi
