@@ -342,6 +342,28 @@ TEST(MeshIo, AutoStandsGltfOnItsYAxis) {
   EXPECT_EQ(compared, 2);
 }
 
+// Found by fuzz/fuzz_mesh (UBSan): a vertex far from the mesh relative to the weld tolerance —
+// here one no face uses, at x = 1e35, against 1e-7 of a 1.4 m box — put the weld grid's cell
+// index beyond int64 (undefined behaviour; a release build goes on, so this test can only show
+// the result, which UBSan builds check too). The triangle reads; the unused vertex is dropped.
+TEST(MeshIo, AVertexFarBeyondTheWeldGridReads) {
+  const std::string path = TempPath("far_vertex.gltf");
+  // Positions (0,0,0), (1,0,0), (0,1,0), (1e35,0,0) as float32, indices 0 1 2 as uint16.
+  WriteText(path, R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],
+    "nodes":[{"mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3",
+                  "min":[0,0,0],"max":[1e35,1,0]},
+                 {"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}],
+    "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},
+                   {"buffer":0,"byteOffset":48,"byteLength":6}],
+    "buffers":[{"byteLength":56,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAADBOaeQAAAAAAAAAAAAABAAIAAAA="}]})");
+  const MeshReadResult read = ReadMeshFile(path);
+  EXPECT_EQ(read.stats.input_vertices, 4);
+  EXPECT_EQ(read.soup.num_triangles(), 1);
+  EXPECT_EQ(read.soup.num_vertices(), 3);
+  EXPECT_NEAR(read.soup.bounding_box().Diagonal(), std::sqrt(2.0), 1e-12);
+}
+
 // A mesh may name other files (a glTF's buffers, an OBJ's materials); with allowed roots the
 // importer opens none outside them. The files outside here are valid (the box's own buffer), so
 // a load that succeeded would mean the importer read them.
