@@ -1,0 +1,101 @@
+// The map of sensed obstacles (issue 16): each range scan is filtered (structure and ground
+// returns dropped), downsampled to voxels and clustered; clusters are associated with the
+// tracked obstacles they come within cluster_tolerance_m of (several at once: merged), refitted
+// when they grow, confirmed once seen in enough scans and forgotten when they were not
+// (spurious returns, noise off the structure). The confirmed obstacles, as conservative
+// ellipsoids, are what the executive should treat as its known obstacles.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "insp/geometry/ellipsoid.h"
+#include "insp/geometry/mesh.h"
+#include "insp/geometry/range_scan.h"
+#include "insp/perception/mvee.h"
+#include "insp/perception/structure_filter.h"
+
+namespace insp::perception {
+
+struct ObstacleMapOptions {
+  StructureFilterOptions structure;
+  double voxel_size_m = 0.1;  // edge of the downsampling voxels
+  /// Voxels closer than this (centre to centre, m) belong to one obstacle. Above the beam
+  /// spacing on an obstacle at the ranges that matter (16 beams over 30°: 0.35 m at 10 m).
+  double cluster_tolerance_m = 0.5;
+  /// A voxel is kept when it and its 26 neighbours hold at least this many returns of the scan
+  /// (radius outlier removal): a spurious return is alone, a surface return has neighbours
+  /// along its scan line (0.4° azimuth steps: 0.17 m apart at 25 m).
+  int min_neighbour_returns = 3;
+  int min_cluster_points = 5;         // returns one scan must have of a new obstacle
+  int confirm_scans = 2;              // scans an obstacle must be seen in before it is reported
+  int forget_after_scans = 10;        // an unconfirmed obstacle unseen this long is dropped
+  double range_noise_sigma_m = 0.02;  // the sensor's σ
+  double noise_sigmas = 3.0;          // inflation covers this many σ
+  double min_radius_m = 0.15;         // see ObstacleFitOptions
+  MveeOptions mvee{.tolerance = 1e-2, .max_iterations = 10000};
+
+  bool IsValid(std::string* why) const;
+  /// The margin around the MVEE of the voxel centres: half a voxel diagonal (a return is at
+  /// most that far from its voxel's centre) plus noise_sigmas · σ.
+  double inflation_m() const;
+};
+
+/// One tracked obstacle.
+struct SensedObstacle {
+  int id = 0;
+  bool confirmed = false;
+  int scans_seen = 0;     // scans with at least min_cluster_points returns of it
+  int64_t last_seen = 0;  // the update (1, 2, …) it was last seen in
+  int voxels = 0;
+  int revision = 0;               // increments at every refit
+  geometry::Ellipsoid core;       // encloses every voxel centre (named "sensed-<id>")
+  geometry::Ellipsoid ellipsoid;  // core inflated by inflation_m(): the obstacle to avoid
+};
+
+/// How one update went (counts of this scan).
+struct ScanUpdate {
+  int points = 0;          // returns in the scan
+  int ground = 0;          // dropped as ground
+  int structure = 0;       // dropped as structure
+  int voxels = 0;          // occupied voxels of the remaining returns
+  int isolated = 0;        // of them, dropped by min_neighbour_returns
+  int clusters = 0;        // clusters of those voxels
+  int noise_clusters = 0;  // too small to start an obstacle, touching none: discarded
+  int created = 0, merged = 0, refitted = 0, confirmed = 0, forgotten = 0;
+  /// The confirmed obstacle set differs from before this update (re-plan).
+  bool obstacles_changed = false;
+};
+
+class ObstacleMap {
+ public:
+  /// `structure` and `ground_z` are the known world (copied). Throws std::invalid_argument for
+  /// invalid options (the message names the field).
+  ObstacleMap(const geometry::TriangleMesh& structure, double ground_z,
+              const ObstacleMapOptions& options = {});
+  ~ObstacleMap();
+  ObstacleMap(ObstacleMap&&) noexcept;
+  ObstacleMap& operator=(ObstacleMap&&) noexcept;
+
+  const ObstacleMapOptions& options() const;
+  const StructureFilter& structure_filter() const;
+
+  /// Adds one scan (a dropped scan is simply not reported). Throws std::invalid_argument for a
+  /// non-finite point, naming its index. Not thread-safe: one map per mission.
+  ScanUpdate Update(const geometry::RangeScan& scan);
+
+  /// The confirmed obstacles' inflated ellipsoids, by id (stable names "sensed-<id>": a refit
+  /// keeps the name and changes the shape).
+  std::vector<geometry::Ellipsoid> Obstacles() const;
+  /// Every tracked obstacle, confirmed or not, by id.
+  std::vector<SensedObstacle> Tracks() const;
+  int64_t updates() const;
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace insp::perception

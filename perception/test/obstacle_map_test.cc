@@ -1,0 +1,237 @@
+#include "insp/perception/obstacle_map.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "insp/geometry/range_sensor.h"
+#include "insp/geometry/scenes.h"
+
+namespace insp::perception {
+namespace {
+
+using geometry::RangeScan;
+using geometry::Vec3;
+using Source = geometry::ReturnTruth::Source;
+
+// A blob of `n` returns around `centre` (σ = 0.1 m), as one synthetic scan.
+RangeScan Blob(const Vec3& centre, int n, uint64_t seed, int64_t index) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 0.1);
+  RangeScan s;
+  s.index = index;
+  for (int i = 0; i < n; ++i) s.points.push_back(centre + Vec3(g(rng), g(rng), g(rng)));
+  return s;
+}
+
+// Returns along a segment from a to b, every 0.05 m.
+RangeScan Bar(const Vec3& a, const Vec3& b, int64_t index) {
+  RangeScan s;
+  s.index = index;
+  const int n = static_cast<int>((b - a).norm() / 0.05);
+  for (int i = 0; i <= n; ++i) s.points.push_back(a + (b - a) * i / n);
+  return s;
+}
+
+ObstacleMap EmptyWorldMap(const ObstacleMapOptions& o = {}) {
+  // The cube far away: the synthetic returns below are none of its business.
+  return ObstacleMap(geometry::MakeCubeMesh(Vec3(100, 100, 0), 5.0, 2), 0.0, o);
+}
+
+TEST(ObstacleMap, DefaultOptionsAreValidAndBadOnesThrow) {
+  std::string why;
+  EXPECT_TRUE(ObstacleMapOptions{}.IsValid(&why)) << why;
+  ObstacleMapOptions bad;
+  bad.confirm_scans = 0;
+  try {
+    EmptyWorldMap(bad);
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "obstacle map options: confirm_scans must be >= 1");
+  }
+  bad = {};
+  bad.mvee.tolerance = -1.0;
+  EXPECT_THROW(EmptyWorldMap(bad), std::invalid_argument);
+  ObstacleMap map = EmptyWorldMap();
+  RangeScan nan = Blob(Vec3(0, 0, 2), 3, 1, 0);
+  nan.points[1].x() = std::nan("");
+  try {
+    map.Update(nan);
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("scan 0: point 1 [", 0), 0u) << e.what();
+  }
+  // hand-worked: half the diagonal of a 0.1 m voxel (0.0866 m) + 3 × 0.02 m.
+  EXPECT_NEAR(ObstacleMapOptions{}.inflation_m(), 0.05 * std::sqrt(3.0) + 0.06, 1e-12);
+}
+
+TEST(ObstacleMap, AnObstacleIsReportedOnceSeenInConfirmScans) {
+  ObstacleMap map = EmptyWorldMap();
+  const ScanUpdate first = map.Update(Blob(Vec3(0, 0, 2), 40, 1, 0));
+  EXPECT_EQ(first.created, 1);
+  EXPECT_FALSE(first.obstacles_changed);
+  EXPECT_TRUE(map.Obstacles().empty());  // seen once: not yet
+  const ScanUpdate second = map.Update(Blob(Vec3(0, 0, 2), 40, 2, 1));
+  EXPECT_EQ(second.created, 0);
+  EXPECT_EQ(second.confirmed, 1);
+  EXPECT_TRUE(second.obstacles_changed);
+  const auto obstacles = map.Obstacles();
+  ASSERT_EQ(obstacles.size(), 1u);
+  EXPECT_EQ(obstacles[0].name, "sensed-1");
+  EXPECT_NO_THROW(obstacles[0].Validate());
+  EXPECT_LT((obstacles[0].centre - Vec3(0, 0, 2)).norm(), 0.1);
+  // The same returns again change nothing: every voxel is inside the core already.
+  const ScanUpdate third = map.Update(Blob(Vec3(0, 0, 2), 40, 1, 2));
+  EXPECT_EQ(third.refitted, 0);
+  EXPECT_FALSE(third.obstacles_changed);
+}
+
+TEST(ObstacleMap, SpuriousReturnsAreForgotten) {
+  ObstacleMapOptions o;
+  o.forget_after_scans = 5;
+  ObstacleMap map = EmptyWorldMap(o);
+  // Two returns 4 m apart: each alone in its neighbourhood, dropped before clustering.
+  RangeScan lone;
+  lone.points = {Vec3(3, 3, 3), Vec3(3, -1, 3)};
+  EXPECT_EQ(map.Update(lone).isolated, 2);
+  // Four returns in one voxel: supported, but too few to start an obstacle.
+  RangeScan few;
+  few.points = {Vec3(3.01, 3.01, 3.01), Vec3(3.02, 3.01, 3.01), Vec3(3.03, 3.02, 3.01),
+                Vec3(3.04, 3.03, 3.01)};
+  const ScanUpdate small = map.Update(few);
+  EXPECT_EQ(small.isolated, 0);
+  EXPECT_EQ(small.noise_clusters, 1);
+  EXPECT_TRUE(map.Tracks().empty());
+  // Enough for a tentative obstacle, never seen again: gone after forget_after_scans updates.
+  map.Update(Blob(Vec3(-3, 1, 2), 10, 4, 1));
+  ASSERT_EQ(map.Tracks().size(), 1u);
+  int forgotten = 0;
+  for (int k = 0; k < 5; ++k) {
+    forgotten += map.Update(RangeScan{}).forgotten;
+    EXPECT_TRUE(map.Obstacles().empty());
+  }
+  EXPECT_EQ(forgotten, 1);
+  EXPECT_TRUE(map.Tracks().empty());
+}
+
+TEST(ObstacleMap, ClustersBridgingTwoObstaclesMergeThem) {
+  ObstacleMap map = EmptyWorldMap();
+  RangeScan all;
+  auto feed = [&](const RangeScan& s) {
+    all.points.insert(all.points.end(), s.points.begin(), s.points.end());
+    return map.Update(s);
+  };
+  EXPECT_EQ(feed(Bar(Vec3(0, 0, 2), Vec3(1, 0, 2), 0)).created, 1);
+  EXPECT_EQ(feed(Bar(Vec3(2.5, 0, 2), Vec3(3.5, 0, 2), 1)).created, 1);  // 1.5 m apart
+  ASSERT_EQ(map.Tracks().size(), 2u);
+  const ScanUpdate bridge = feed(Bar(Vec3(0.8, 0, 2), Vec3(2.7, 0, 2), 2));
+  EXPECT_EQ(bridge.merged, 1);
+  const auto tracks = map.Tracks();
+  ASSERT_EQ(tracks.size(), 1u);
+  EXPECT_TRUE(tracks[0].confirmed);
+  // brute force: the merged ellipsoid encloses every return fed to it.
+  int compared = 0;
+  for (const Vec3& p : all.points) {
+    EXPECT_LT(tracks[0].ellipsoid.Level(p), 1.0) << geometry::ToString(p);
+    ++compared;
+  }
+  EXPECT_EQ(compared, static_cast<int>(all.points.size()));
+}
+
+TEST(ObstacleMap, SameScansGiveTheSameObstacles) {
+  auto run = [] {
+    ObstacleMap map = EmptyWorldMap();
+    for (int k = 0; k < 6; ++k) map.Update(Blob(Vec3(0.2 * k, 0, 2), 60, 10 + k, k));
+    return map.Obstacles();
+  };
+  const auto a = run(), b = run();
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  EXPECT_TRUE(a[0].SameShapeAs(b[0]));
+}
+
+// The brief's end-to-end contract: a LiDAR (σ = 2 cm, 1 % spurious, 10 % dropped scans) flying
+// an arc around one ellipsoid obstacle next to the cube. Truth comes from the simulator's
+// per-return labels, which the map never sees.
+TEST(ObstacleMap, MovingLidarAroundOneObstacleFitsOneConservativeEllipsoid) {
+  auto world = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+  geometry::Ellipsoid truth;
+  truth.centre = Vec3(5.5, 0.5, 2.0);  // 1.4 m from the cube's face x = 2.5
+  truth.radii = Vec3(0.8, 0.5, 1.0);
+  truth.rotation = geometry::RotationFromRollPitchYaw(0.0, 0.0, 0.5);
+  world->obstacles = {truth};
+  geometry::RangeSensorOptions so;
+  so.dropped_scan_fraction = 0.1;
+  so.seed = 16;
+  const geometry::RangeSensor sensor(world, so);
+  ObstacleMap map(*world->mesh, world->ground_z);
+
+  std::vector<Vec3> seen;  // the obstacle's true surface points in scans that arrived
+  int dropped = 0, structure_points = 0;
+  for (int k = 0; k < 24; ++k) {
+    const double a = -1.2 + 2.4 * k / 23.0;  // an arc on the far side from the cube
+    geometry::SensorPose pose;
+    pose.position = truth.centre + Vec3(4.5 * std::cos(a), 4.5 * std::sin(a), 0.3 + 0.05 * k);
+    pose.rotation = geometry::RotationFromRollPitchYaw(0.0, 0.0, a + M_PI);
+    const geometry::SimulatedScan scan = sensor.Scan(pose, k, 0.1 * k);
+    if (scan.dropped) {
+      ++dropped;
+      continue;
+    }
+    for (size_t i = 0; i < scan.truth.size(); ++i) {
+      if (scan.truth[i].source == Source::kObstacle) seen.push_back(scan.truth[i].true_point);
+      if (scan.truth[i].source == Source::kStructure) ++structure_points;
+    }
+    map.Update(scan.scan);
+  }
+  EXPECT_GT(dropped, 0);
+  EXPECT_GT(structure_points, 5000);  // the cube is in view: its returns must all be dropped
+  ASSERT_GT(seen.size(), 3000u);
+
+  const auto obstacles = map.Obstacles();
+  ASSERT_EQ(obstacles.size(), 1u) << "false obstacles from the structure or spurious returns";
+  const geometry::Ellipsoid& fitted = obstacles[0];
+  size_t inside = 0;
+  for (const Vec3& p : seen) inside += fitted.Level(p) <= 1.0 ? 1 : 0;
+  EXPECT_GE(static_cast<double>(inside), 0.999 * static_cast<double>(seen.size()))
+      << inside << " of " << seen.size();
+  // It is the obstacle, not a blob around the scene: centred on it and at most a few times its
+  // volume (the inflation is 0.15 m on radii of 0.5–1 m).
+  EXPECT_LT((fitted.centre - truth.centre).norm(), 0.3);
+  EXPECT_LT(fitted.radii.prod(), 3.0 * truth.radii.prod());
+  EXPECT_GT(fitted.radii.prod(), truth.radii.prod());
+}
+
+// The robustness case for the structure alone: σ = 5 cm (the 0.15 m tolerance is 3σ, so
+// 0.3 % of the cube's and the ground's returns lie beyond it), 1 % spurious returns, a full
+// circle around the cube: no obstacle may come of it.
+TEST(ObstacleMap, NoisyScansOfTheStructureAloneGiveNoObstacle) {
+  auto world = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+  geometry::RangeSensorOptions so;
+  so.range_noise_sigma_m = 0.05;
+  so.seed = 5;
+  const geometry::RangeSensor sensor(world, so);
+  ObstacleMapOptions mo;
+  mo.range_noise_sigma_m = 0.05;
+  ObstacleMap map(*world->mesh, world->ground_z, mo);
+  int structure = 0, beyond = 0;
+  for (int k = 0; k < 40; ++k) {
+    const double a = 2.0 * M_PI * k / 40.0;
+    geometry::SensorPose pose;
+    pose.position = Vec3(6.0 * std::cos(a), 6.0 * std::sin(a), 1.0 + 0.1 * (k % 20));
+    pose.rotation = geometry::RotationFromRollPitchYaw(0.0, 0.0, a + M_PI);
+    const geometry::SimulatedScan scan = sensor.Scan(pose, k);
+    for (size_t i = 0; i < scan.truth.size(); ++i) {
+      if (scan.truth[i].source != Source::kStructure) continue;
+      ++structure;
+      if (map.structure_filter().NearStructureDistance(scan.scan.points[i]) > 0.15) ++beyond;
+    }
+    map.Update(scan.scan);
+    ASSERT_TRUE(map.Obstacles().empty()) << "scan " << k;
+  }
+  EXPECT_GT(structure, 100000);
+  EXPECT_GT(beyond, 50);  // the noise did put returns outside the tolerance (96 with seed 5)
+}
+
+}  // namespace
+}  // namespace insp::perception
