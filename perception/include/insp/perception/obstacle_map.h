@@ -22,9 +22,10 @@ namespace insp::perception {
 struct ObstacleMapOptions {
   StructureFilterOptions structure;
   double voxel_size_m = 0.1;  // edge of the downsampling voxels
-  /// Voxels closer than this (centre to centre, m) belong to one obstacle. Above the beam
-  /// spacing on an obstacle at the ranges that matter (16 beams over 30°: 0.35 m at 10 m).
-  double cluster_tolerance_m = 0.5;
+  /// Voxels closer than this (centre to centre, m) belong to one obstacle. Above the ring
+  /// spacing of a 16-beam LiDAR on an obstacle (2°: 0.87 m at 25 m), so that one obstacle's
+  /// rings join; a gap narrower than 1 m is no passage for a 0.75 m drone anyway.
+  double cluster_tolerance_m = 1.0;
   /// A voxel is kept when it and its 26 neighbours hold at least this many returns of the scan
   /// (radius outlier removal): a spurious return is alone, a surface return has neighbours
   /// along its scan line (0.4° azimuth steps: 0.17 m apart at 25 m).
