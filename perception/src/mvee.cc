@@ -66,6 +66,76 @@ bool Invert(const MatrixXd& x, MatrixXd* x_inv) {
   return x_inv->allFinite();
 }
 
+// Khachiyan's iteration with Todd–Yildirim away steps on the lifted points q (columns), from
+// the weights *u; leaves the weights and X(u)⁻¹.
+enum class KhachiyanStatus { kConverged, kMaxIterations, kSingular };
+KhachiyanStatus Khachiyan(const MatrixXd& q, double tolerance, int max_iterations, VectorXd* u_io,
+                          MatrixXd* x_inv_out, int* iterations) {
+  VectorXd& u = *u_io;
+  MatrixXd& x_inv = *x_inv_out;
+  const int n = static_cast<int>(q.cols());
+  const double m = static_cast<double>(q.rows());
+  auto rebuild = [&]() { return Invert(q * u.asDiagonal() * q.transpose(), &x_inv); };
+  if (!rebuild()) {
+    u = VectorXd::Constant(n, 1.0 / n);
+    if (!rebuild()) return KhachiyanStatus::kSingular;
+  }
+  VectorXd omega = Levels(q, x_inv);
+  KhachiyanStatus status = KhachiyanStatus::kMaxIterations;
+  int it = 0;
+  for (; it < max_iterations; ++it) {
+    int j = 0;
+    const double kappa = omega.maxCoeff(&j);
+    int k = -1;
+    double omega_k = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      if (u[i] > 0.0 && omega[i] < omega_k) omega_k = omega[i], k = i;
+    }
+    const double plus = kappa / m - 1.0, minus = 1.0 - omega_k / m;
+    if (std::max(plus, minus) <= tolerance) {
+      status = KhachiyanStatus::kConverged;
+      break;
+    }
+    // The exact line search of log det X along e_idx − u: τ = (ω − m) / (m (ω − 1)) —
+    // positive (Khachiyan's step towards the farthest point) or negative (an away step from
+    // the nearest supporting point, at most dropping it).
+    int idx;
+    double tau;
+    bool drop = false;
+    if (plus >= minus) {
+      idx = j;
+      tau = (kappa - m) / (m * (kappa - 1.0));
+    } else {
+      idx = k;
+      tau = (omega_k - m) / (m * (omega_k - 1.0));
+      const double bound = -u[k] / (1.0 - u[k]);
+      if (tau <= bound) tau = bound, drop = true;
+    }
+    const double w = omega[idx];
+    u *= 1.0 - tau;
+    u[idx] += tau;
+    if (drop) u[idx] = 0.0;
+    // Sherman–Morrison for X⁺ = (1 − τ) X + τ q qᵀ, and the levels with it.
+    const VectorXd v = x_inv * q.col(idx);
+    const double c = tau / ((1.0 - tau) + tau * w);
+    x_inv = (x_inv - c * v * v.transpose()) / (1.0 - tau);
+    const VectorXd g = q.transpose() * v;
+    omega = (omega - c * g.cwiseProduct(g)) / (1.0 - tau);
+    if ((it + 1) % 64 == 0) {  // against drift of the rank-one updates
+      if (!rebuild()) return KhachiyanStatus::kSingular;
+      omega = Levels(q, x_inv);
+    }
+  }
+  *iterations = it;
+  if (!rebuild()) return KhachiyanStatus::kSingular;  // X(u)⁻¹ of the final weights, exactly
+  return status;
+}
+
+// Sets of up to this many points are solved whole; larger ones through the active set, which
+// grows by at most kAddPerRound points a round.
+constexpr int kWholeSetBelow = 128;
+constexpr size_t kAddPerRound = 64;
+
 }  // namespace
 
 bool MveeOptions::IsValid(std::string* why) const {
@@ -107,61 +177,68 @@ MveeResult MinimumVolumeEnclosingEllipsoid(const MatrixXd& points, const MveeOpt
   q.row(d).setOnes();
   const double m = d + 1.0;
 
+  // Active set (a core set): iterate on a subset, then check every point against the subset's
+  // X(u); add those beyond the tolerance and go on. Weights outside the subset are 0, so the
+  // stopping rule — max over all points ω_i ≤ (1 + ε)(d + 1) — is the same as without it.
   VectorXd u = InitialWeights(x);
-  MatrixXd x_inv;
-  auto rebuild = [&]() { return Invert(q * u.asDiagonal() * q.transpose(), &x_inv); };
-  if (!rebuild()) {
-    u = VectorXd::Constant(n, 1.0 / n);
-    if (!rebuild()) return result;
-  }
-  VectorXd omega = Levels(q, x_inv);
-
-  result.termination = MveeResult::Termination::kMaxIterations;
-  int it = 0;
-  for (; it < options.max_iterations; ++it) {
-    int j = 0;
-    const double kappa = omega.maxCoeff(&j);
-    int k = -1;
-    double omega_k = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < n; ++i) {
-      if (u[i] > 0.0 && omega[i] < omega_k) omega_k = omega[i], k = i;
+  std::vector<int> active;
+  if (n <= kWholeSetBelow) {
+    for (int i = 0; i < n; ++i) active.push_back(i);
+  } else {
+    std::vector<char> in(static_cast<size_t>(n), 0);
+    auto take = [&](int i) {
+      if (!in[static_cast<size_t>(i)]) in[static_cast<size_t>(i)] = 1, active.push_back(i);
+    };
+    for (int i = 0; i < n; ++i)
+      if (u[i] > 0.0) take(i);
+    for (int a = 0; a < d; ++a) {
+      int hi = 0, lo = 0;
+      x.row(a).maxCoeff(&hi);
+      x.row(a).minCoeff(&lo);
+      take(hi);
+      take(lo);
     }
-    const double plus = kappa / m - 1.0, minus = 1.0 - omega_k / m;
-    if (std::max(plus, minus) <= options.tolerance) {
+    std::sort(active.begin(), active.end());
+  }
+  result.termination = MveeResult::Termination::kMaxIterations;
+  int total = 0;
+  MatrixXd x_inv;
+  for (;;) {
+    const Eigen::Index na = static_cast<Eigen::Index>(active.size());
+    MatrixXd qa(d + 1, na);
+    VectorXd ua(na);
+    for (Eigen::Index i = 0; i < na; ++i) {
+      qa.col(i) = q.col(active[static_cast<size_t>(i)]);
+      ua[i] = u[active[static_cast<size_t>(i)]];
+    }
+    if (ua.sum() <= 0.0) ua.setConstant(1.0 / static_cast<double>(na));
+    ua /= ua.sum();
+    int used = 0;
+    const KhachiyanStatus status =
+        Khachiyan(qa, options.tolerance, options.max_iterations - total, &ua, &x_inv, &used);
+    total += used;
+    if (status == KhachiyanStatus::kSingular) return MveeResult{};
+    u.setZero();
+    for (Eigen::Index i = 0; i < na; ++i) u[active[static_cast<size_t>(i)]] = ua[i];
+    if (status == KhachiyanStatus::kMaxIterations || na == n) {
+      if (status == KhachiyanStatus::kConverged)
+        result.termination = MveeResult::Termination::kConverged;
+      break;
+    }
+    const VectorXd omega = Levels(q, x_inv);
+    std::vector<std::pair<double, int>> beyond;
+    for (int i = 0; i < n; ++i)
+      if (omega[i] > (1.0 + options.tolerance) * m) beyond.emplace_back(-omega[i], i);
+    if (beyond.empty()) {
       result.termination = MveeResult::Termination::kConverged;
       break;
     }
-    // The exact line search of log det X along e_idx − u: τ = (ω − m) / (m (ω − 1)) —
-    // positive (Khachiyan's step towards the farthest point) or negative (an away step from
-    // the nearest supporting point, at most dropping it).
-    int idx;
-    double tau;
-    bool drop = false;
-    if (plus >= minus) {
-      idx = j;
-      tau = (kappa - m) / (m * (kappa - 1.0));
-    } else {
-      idx = k;
-      tau = (omega_k - m) / (m * (omega_k - 1.0));
-      const double bound = -u[k] / (1.0 - u[k]);
-      if (tau <= bound) tau = bound, drop = true;
-    }
-    const double w = omega[idx];
-    u *= 1.0 - tau;
-    u[idx] += tau;
-    if (drop) u[idx] = 0.0;
-    // Sherman–Morrison for X⁺ = (1 − τ) X + τ q qᵀ, and the levels with it.
-    const VectorXd v = x_inv * q.col(idx);
-    const double c = tau / ((1.0 - tau) + tau * w);
-    x_inv = (x_inv - c * v * v.transpose()) / (1.0 - tau);
-    const VectorXd g = q.transpose() * v;
-    omega = (omega - c * g.cwiseProduct(g)) / (1.0 - tau);
-    if ((it + 1) % 64 == 0) {  // against drift of the rank-one updates
-      if (!rebuild()) return MveeResult{};
-      omega = Levels(q, x_inv);
-    }
+    const size_t add = std::min<size_t>(beyond.size(), kAddPerRound);
+    std::partial_sort(beyond.begin(), beyond.begin() + static_cast<long>(add), beyond.end());
+    for (size_t k = 0; k < add; ++k) active.push_back(beyond[k].second);
+    std::sort(active.begin(), active.end());
   }
-  result.iterations = it;
+  result.iterations = total;
 
   // c = Σ u_i x_i, A = (Σ u_i x_i x_iᵀ − c cᵀ)⁻¹ / d, then scaled to enclose every point.
   const VectorXd c = x * u;

@@ -108,6 +108,34 @@ TEST(Mvee, SymmetricPointsOnAnEllipsoidRecoverIt) {
   EXPECT_NEAR(e.radii.minCoeff(), 0.6, 1e-7);
 }
 
+// analytic: points strictly inside change nothing, so the symmetric design above plus 3000
+// interior points still has the ellipsoid as MVEE — solved through the active set (n > 128).
+TEST(Mvee, InteriorPointsDoNotChangeTheEllipsoid) {
+  geometry::Ellipsoid truth;
+  truth.centre = Vec3(-1.0, 4.0, 0.5);
+  truth.radii = Vec3(0.7, 3.0, 1.1);
+  truth.rotation = geometry::RotationFromRollPitchYaw(1.0, 0.2, -0.6);
+  std::vector<Vec3> unit = {Vec3::UnitX(),  -Vec3::UnitX(), Vec3::UnitY(),
+                            -Vec3::UnitY(), Vec3::UnitZ(),  -Vec3::UnitZ()};
+  for (int i = 0; i < 8; ++i)
+    unit.push_back(Vec3(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1).normalized());
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 0.95);
+  for (int i = 0; i < 3000; ++i) unit.push_back(Vec3(g(rng), g(rng), g(rng)).normalized() * u(rng));
+  std::shuffle(unit.begin(), unit.end(), rng);  // the design points anywhere in the order
+  MatrixXd p(3, static_cast<Eigen::Index>(unit.size()));
+  for (size_t i = 0; i < unit.size(); ++i)
+    p.col(static_cast<Eigen::Index>(i)) =
+        truth.centre + truth.rotation * unit[i].cwiseProduct(truth.radii);
+  const MveeResult r = MinimumVolumeEnclosingEllipsoid(p, Tight());
+  ASSERT_EQ(r.termination, MveeResult::Termination::kConverged);
+  const Mat3 want = truth.rotation * truth.radii.cwiseInverse().cwiseAbs2().asDiagonal() *
+                    truth.rotation.transpose();
+  EXPECT_NEAR((r.centre - truth.centre).norm(), 0.0, 1e-7);
+  EXPECT_NEAR((r.shape - want).norm() / want.norm(), 0.0, 1e-7);
+}
+
 // analytic (approximately): 2000 Fibonacci-spiral points on the surface, nearly a uniform
 // design, have the ellipsoid itself as MVEE to within the spiral's irregularity.
 TEST(Mvee, DenseSurfacePointsRecoverTheEllipsoid) {
