@@ -36,3 +36,7 @@ insp_project_target(insp-bench-plan-server)
 add_executable(insp-bench-fleet fleet_bench.cc)
 target_link_libraries(insp-bench-fleet PRIVATE insp::planner nlohmann_json::nlohmann_json CLI11::CLI11)
 insp_project_target(insp-bench-fleet)
+
+add_executable(insp-bench-perception perception_bench.cc)
+target_link_libraries(insp-bench-perception PRIVATE insp::perception nlohmann_json::nlohmann_json CLI11::CLI11)
+insp_project_target(insp-bench-perception)

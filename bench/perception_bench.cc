@@ -1,0 +1,152 @@
+// Perception time per range scan, and the simulated sensor's raycast time, on a built-in scene
+// (default: aircraft-clutter). Writes JSON:
+//   build/bin/insp-bench-perception [--scene aircraft-clutter] [--json FILE] [--scans N]
+//       [--channels 16] [--azimuth-steps 1800]
+// The drone flies a loop around the structure (6 m beyond its box, 3 m up, --scans scans);
+// each scan is raycast (RangeSensor::Scan) and given to one ObstacleMap (ObstacleMap::Update),
+// both timed separately, single thread. Figures are medians (and p90, max) over the scans in
+// ms; the machine is shared and noisy, so compare runs made together. The quality fields say
+// what the map made of it: fitted obstacles, those containing no true obstacle return (false),
+// and the fraction of true obstacle surface points the fitted ellipsoids contain.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "insp/geometry/range_sensor.h"
+#include "insp/geometry/scenes.h"
+#include "insp/perception/obstacle_map.h"
+
+namespace {
+
+using insp::geometry::Vec3;
+using Clock = std::chrono::steady_clock;
+using Source = insp::geometry::ReturnTruth::Source;
+
+double Ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+nlohmann::json Summary(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return {{"median", v[v.size() / 2]}, {"p90", v[v.size() * 9 / 10]}, {"max", v.back()}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string scene = "aircraft-clutter", out;
+  int scans = 80, channels = 16, azimuth_steps = 1800;
+  CLI::App app{"Perception and range-sensor time per scan on a built-in scene (JSON)"};
+  app.add_option("--scene", scene, "built-in scene")->capture_default_str();
+  app.add_option("--json", out, "write the results to this file");
+  app.add_option("--scans", scans, "scans along the loop")
+      ->capture_default_str()
+      ->check(CLI::Range(5, 100000));
+  app.add_option("--channels", channels, "LiDAR beams in elevation")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 512));
+  app.add_option("--azimuth-steps", azimuth_steps, "LiDAR beams per turn")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  CLI11_PARSE(app, argc, argv);
+
+  auto t = Clock::now();
+  const auto world =
+      std::make_shared<const insp::geometry::World>(insp::geometry::MakeBuiltinScene(scene));
+  const double scene_s = Ms(t) / 1e3;
+
+  insp::geometry::RangeSensorOptions so;  // σ = 2 cm, 1 % spurious, 30 m
+  so.lidar.channels = channels;
+  so.lidar.azimuth_steps = azimuth_steps;
+  // A VLP-16 at 10 Hz (0.2° azimuth steps) with its fan widened down to −25°, as if tilted to
+  // see the ground ahead: about 16k returns a scan around the aircraft, the 15k-point
+  // scan (±15° gives 11k).
+  so.lidar.min_elevation = -25.0 * M_PI / 180.0;
+  so.lidar.max_elevation = 15.0 * M_PI / 180.0;
+  const insp::geometry::RangeSensor sensor(world, so);
+
+  t = Clock::now();
+  insp::perception::ObstacleMap map(*world->mesh, world->ground_z);
+  const double map_build_s = Ms(t) / 1e3;
+
+  const insp::geometry::Box box = world->mesh->bounding_box();
+  const Vec3 centre = box.Centre(), half = 0.5 * box.Size();
+  std::vector<double> sensor_ms, perception_ms, filter_ms, points;
+  std::vector<Vec3> obstacle_points;  // true surface points of the obstacles, all scans
+  double sink = 0.0;
+  for (int k = 0; k < scans; ++k) {
+    const double a = 2.0 * M_PI * k / scans;
+    insp::geometry::SensorPose pose;
+    pose.position = Vec3(centre.x() + (half.x() + 6.0) * std::cos(a),
+                         centre.y() + (half.y() + 6.0) * std::sin(a), world->ground_z + 3.0);
+    pose.rotation = insp::geometry::RotationFromRollPitchYaw(0.0, 0.0, a + M_PI / 2);
+    t = Clock::now();
+    const insp::geometry::SimulatedScan scan = sensor.Scan(pose, k, 0.1 * k);
+    sensor_ms.push_back(Ms(t));
+    points.push_back(static_cast<double>(scan.scan.points.size()));
+    for (size_t i = 0; i < scan.truth.size(); ++i) {
+      const Vec3& p = scan.truth[i].true_point;
+      // What perception can tell from the ground and the structure at all.
+      if (scan.truth[i].source == Source::kObstacle &&
+          map.structure_filter().Classify(p) == insp::perception::StructureFilter::Label::kUnknown)
+        obstacle_points.push_back(p);
+    }
+    t = Clock::now();
+    for (const Vec3& p : scan.scan.points)
+      sink += static_cast<double>(map.structure_filter().Classify(p));
+    filter_ms.push_back(Ms(t));
+    t = Clock::now();
+    const insp::perception::ScanUpdate u = map.Update(scan.scan);
+    perception_ms.push_back(Ms(t));
+    sink += u.voxels;
+  }
+
+  const auto fitted = map.Obstacles();
+  int false_obstacles = 0;
+  for (const auto& e : fitted) {
+    bool real = false;
+    for (const Vec3& p : obstacle_points) real = real || e.Level(p) <= 1.0;
+    false_obstacles += real ? 0 : 1;
+  }
+  size_t contained = 0;
+  for (const Vec3& p : obstacle_points) {
+    bool in = false;
+    for (const auto& e : fitted) in = in || e.Level(p) <= 1.0;
+    contained += in ? 1 : 0;
+  }
+  const double contained_fraction =
+      obstacle_points.empty() ? 1.0 : static_cast<double>(contained) / obstacle_points.size();
+
+  nlohmann::json doc = {{"scene", scene},
+                        {"triangles", world->mesh->num_triangles()},
+                        {"true_obstacles", world->obstacles.size()},
+                        {"scene_build_s", scene_s},
+                        {"map_build_s", map_build_s},
+                        {"structure_filter_cells", map.structure_filter().cells()},
+                        {"sensor",
+                         {{"channels", channels},
+                          {"azimuth_steps", azimuth_steps},
+                          {"beams", sensor.beam_directions().size()},
+                          {"range_noise_sigma_m", so.range_noise_sigma_m},
+                          {"spurious_fraction", so.spurious_fraction}}},
+                        {"scans", scans},
+                        {"points_per_scan", Summary(points)},
+                        {"sensor_raycast_ms", Summary(sensor_ms)},
+                        {"structure_filter_ms", Summary(filter_ms)},
+                        {"perception_ms", Summary(perception_ms)},
+                        {"threads", 1},
+                        {"obstacles_fitted", fitted.size()},
+                        {"false_obstacles", false_obstacles},
+                        {"obstacle_points_seen", obstacle_points.size()},
+                        {"obstacle_points_contained_fraction", contained_fraction},
+                        {"checksum", sink}};
+  std::cout << doc.dump(2) << "\n";
+  if (!out.empty()) {
+    std::ofstream(out) << doc.dump(2) << "\n";
+    std::cout << "wrote " << out << "\n";
+  }
+  return 0;
+}
