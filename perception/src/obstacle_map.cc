@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -27,7 +28,10 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
   if (min_neighbour_returns < 1) return fail("min_neighbour_returns must be >= 1");
   if (min_cluster_points < 1) return fail("min_cluster_points must be >= 1");
   if (confirm_scans < 1) return fail("confirm_scans must be >= 1");
+  if (confirm_voxels < 1) return fail("confirm_voxels must be >= 1");
   if (forget_after_scans < 1) return fail("forget_after_scans must be >= 1");
+  if (!(free_space_bin_rad > 0.0) || !(free_space_bin_rad <= 0.2))
+    return fail("free_space_bin_rad must be in (0, 0.2]");
   if (!(range_noise_sigma_m >= 0.0) || !std::isfinite(range_noise_sigma_m))
     return fail("range_noise_sigma_m must be finite and >= 0");
   if (!(noise_sigmas >= 0.0) || !std::isfinite(noise_sigmas))
@@ -46,8 +50,56 @@ namespace {
 struct Track {
   SensedObstacle state;
   std::vector<uint64_t> voxels;  // keys, in the order they were added
+  int revisited = 0;             // voxels hit in at least two scans
   bool has_fit = false;
   bool dirty = false;
+};
+
+struct VoxelState {
+  int track = 0;
+  int scans_hit = 0;     // scans with a return in this voxel
+  int64_t last_hit = 0;  // the update of the latest
+};
+
+// Per direction bin (world frame, azimuth × elevation), the nearest return of one scan: a
+// voxel whose bin holds returns only beyond it was seen through.
+class RangeImage {
+ public:
+  RangeImage(const geometry::RangeScan& scan, double bin)
+      : origin_(scan.origin),
+        bin_(bin),
+        columns_(static_cast<int>(std::ceil(2.0 * M_PI / bin))),
+        rows_(static_cast<int>(std::ceil(M_PI / bin)) + 1),
+        nearest_(static_cast<size_t>(columns_) * static_cast<size_t>(rows_), geometry::kInfinity) {
+    for (const Vec3& p : scan.points) {
+      const Vec3 d = p - origin_;
+      const double r = d.norm();
+      if (!(r > 0.0)) continue;
+      double& cell = nearest_[Index(d / r)];
+      cell = std::min(cell, r);
+    }
+  }
+  // The nearest return in the direction of p, +∞ when the bin has none.
+  double Nearest(const Vec3& p, double* range) const {
+    const Vec3 d = p - origin_;
+    *range = d.norm();
+    if (!(*range > 0.0)) return 0.0;
+    return nearest_[Index(d / *range)];
+  }
+
+ private:
+  size_t Index(const Vec3& unit) const {
+    const double azimuth = std::atan2(unit.y(), unit.x()) + M_PI;                    // [0, 2π]
+    const double elevation = std::asin(std::clamp(unit.z(), -1.0, 1.0)) + M_PI / 2;  // [0, π]
+    const int c = std::min(columns_ - 1, static_cast<int>(azimuth / bin_));
+    const int r = std::min(rows_ - 1, static_cast<int>(elevation / bin_));
+    return static_cast<size_t>(r) * static_cast<size_t>(columns_) + static_cast<size_t>(c);
+  }
+
+  Vec3 origin_;
+  double bin_;
+  int columns_, rows_;
+  std::vector<double> nearest_;
 };
 
 }  // namespace
@@ -130,14 +182,19 @@ class ObstacleMap::Impl {
       }
     }
 
-    // 4. Confirm, forget, refit.
+    // 4. Free space: voxels of unconfirmed obstacles that this scan's beams went through.
+    if (options_.carve_free_space) out.carved = Carve(scan);
+
+    // 5. Confirm, forget, refit.
     for (auto it = tracks_.begin(); it != tracks_.end();) {
       Track& t = it->second;
-      if (!t.state.confirmed && t.state.scans_seen >= options_.confirm_scans) {
+      if (!t.state.confirmed && t.state.scans_seen >= options_.confirm_scans &&
+          t.revisited >= options_.confirm_voxels) {
         t.state.confirmed = true;
         ++out.confirmed;
       }
-      if (!t.state.confirmed && updates_ - t.state.last_seen >= options_.forget_after_scans) {
+      if (!t.state.confirmed &&
+          (t.voxels.empty() || updates_ - t.state.last_seen >= options_.forget_after_scans)) {
         for (uint64_t key : t.voxels) Unindex(key);
         it = tracks_.erase(it);
         ++out.forgotten;
@@ -212,7 +269,7 @@ class ObstacleMap::Impl {
   // Appends the tracks owning a voxel within cluster_tolerance_m of v.
   void Touching(const Voxel& v, std::vector<int>* touched) const {
     if (const auto own = owner_.find(v.key); own != owner_.end()) {
-      touched->push_back(own->second);
+      touched->push_back(own->second.track);
       return;  // a voxel is closest to itself; its neighbours are that track's or merged in
     }
     const double tol2 = options_.cluster_tolerance_m * options_.cluster_tolerance_m;
@@ -223,7 +280,7 @@ class ObstacleMap::Impl {
           const auto cell = coarse_.find(NeighbourKey(base, di, dj, dk));
           if (cell == coarse_.end()) continue;
           for (uint64_t key : cell->second) {
-            const int track = owner_.at(key);
+            const int track = owner_.at(key).track;
             if (std::find(touched->begin(), touched->end(), track) != touched->end()) continue;
             if ((VoxelCentre(key, options_.voxel_size_m) - v.centre).squaredNorm() <= tol2)
               touched->push_back(track);
@@ -234,8 +291,15 @@ class ObstacleMap::Impl {
   }
 
   void Add(Track* t, const Voxel& v) {
-    if (owner_.count(v.key)) return;  // already this track's (merged before)
-    owner_[v.key] = t->state.id;
+    if (const auto own = owner_.find(v.key); own != owner_.end()) {  // this track's already
+      VoxelState& state = own->second;
+      if (state.last_hit != updates_) {
+        state.last_hit = updates_;
+        if (++state.scans_hit == 2) ++t->revisited;
+      }
+      return;
+    }
+    owner_[v.key] = VoxelState{t->state.id, 1, updates_};
     coarse_[CoarseKey(v.centre)].push_back(v.key);
     t->voxels.push_back(v.key);
     t->state.voxels = static_cast<int>(t->voxels.size());
@@ -247,15 +311,49 @@ class ObstacleMap::Impl {
     Track& a = tracks_.at(into);
     Track& b = tracks_.at(from);
     for (uint64_t key : b.voxels) {
-      owner_[key] = into;
+      owner_.at(key).track = into;
       a.voxels.push_back(key);
     }
+    a.revisited += b.revisited;
     a.state.voxels = static_cast<int>(a.voxels.size());
     a.state.scans_seen = std::max(a.state.scans_seen, b.state.scans_seen);
     a.state.last_seen = std::max(a.state.last_seen, b.state.last_seen);
     a.state.confirmed = a.state.confirmed || b.state.confirmed;
     a.dirty = true;
     tracks_.erase(from);
+  }
+
+  // Removes from the unconfirmed tracks the voxels not hit by this scan whose direction holds
+  // returns only farther than the voxel by more than the inflation margin: the beams passed
+  // through them (a spurious return there never repeats). Confirmed obstacles are kept.
+  int Carve(const geometry::RangeScan& scan) {
+    std::optional<RangeImage> image;
+    const double margin = options_.inflation_m();
+    int carved = 0;
+    for (auto& [id, t] : tracks_) {
+      if (t.state.confirmed) continue;
+      std::vector<uint64_t> kept;
+      kept.reserve(t.voxels.size());
+      for (uint64_t key : t.voxels) {
+        const VoxelState& state = owner_.at(key);
+        if (state.last_hit != updates_) {
+          if (!image) image.emplace(scan, options_.free_space_bin_rad);
+          double range;
+          const double nearest = image->Nearest(VoxelCentre(key, options_.voxel_size_m), &range);
+          if (std::isfinite(nearest) && nearest > range + margin) {
+            if (state.scans_hit >= 2) --t.revisited;
+            Unindex(key);
+            ++carved;
+            t.dirty = true;
+            continue;
+          }
+        }
+        kept.push_back(key);
+      }
+      t.voxels = std::move(kept);
+      t.state.voxels = static_cast<int>(t.voxels.size());
+    }
+    return carved;
   }
 
   void Unindex(uint64_t key) {
@@ -284,7 +382,7 @@ class ObstacleMap::Impl {
   StructureFilter filter_;
   ObstacleFitOptions fit_;
   std::map<int, Track> tracks_;                                 // by id: deterministic order
-  std::unordered_map<uint64_t, int> owner_;                     // voxel key → track id
+  std::unordered_map<uint64_t, VoxelState> owner_;              // voxel key → its track
   std::unordered_map<uint64_t, std::vector<uint64_t>> coarse_;  // cell of cluster_tolerance_m
   int next_id_ = 1;
   int64_t updates_ = 0;

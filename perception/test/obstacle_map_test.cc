@@ -114,6 +114,49 @@ TEST(ObstacleMap, SpuriousReturnsAreForgotten) {
   EXPECT_TRUE(map.Tracks().empty());
 }
 
+// Spurious returns follow the sensor: seen in two scans near each other but never in the same
+// voxels, they are not confirmed; the same surface hit again is.
+TEST(ObstacleMap, ConfirmationNeedsVoxelsHitTwice) {
+  ObstacleMap map = EmptyWorldMap();
+  map.Update(Bar(Vec3(0, 0, 2.05), Vec3(1, 0, 2.05), 0));
+  map.Update(Bar(Vec3(0, 0.35, 2.05), Vec3(1, 0.35, 2.05), 1));  // 0.35 m over: other voxels
+  ASSERT_EQ(map.Tracks().size(), 1u);
+  EXPECT_EQ(map.Tracks()[0].scans_seen, 2);
+  EXPECT_FALSE(map.Tracks()[0].confirmed);
+  const ScanUpdate again = map.Update(Bar(Vec3(0, 0, 2.05), Vec3(1, 0, 2.05), 2));
+  EXPECT_EQ(again.confirmed, 1);
+  EXPECT_EQ(map.Obstacles().size(), 1u);
+}
+
+// Free space: a tentative obstacle the next scan's beams pass through (they return from a wall
+// 5 m behind it) is carved away and forgotten; the wall stays.
+TEST(ObstacleMap, VoxelsSeenThroughAreCarved) {
+  ObstacleMap map = EmptyWorldMap();
+  RangeScan blob = Blob(Vec3(0, 0, 2), 60, 5, 0);
+  blob.origin = Vec3(-5, 0, 2);
+  map.Update(blob);
+  ASSERT_EQ(map.Tracks().size(), 1u);
+  const int blob_voxels = map.Tracks()[0].voxels;
+  RangeScan wall;
+  wall.index = 1;
+  wall.origin = Vec3(-5, 0, 2);
+  for (int i = -20; i <= 20; ++i)
+    for (int j = -20; j <= 20; ++j) wall.points.emplace_back(5.0, 0.05 * i, 2.0 + 0.05 * j);
+  const ScanUpdate u = map.Update(wall);
+  // hand-worked: the blob (±0.3 m at 5 m: ±3.4°) lies inside the wall's ±5.7° from the origin.
+  EXPECT_EQ(u.carved, blob_voxels);
+  EXPECT_EQ(u.forgotten, 1);
+  ASSERT_EQ(map.Tracks().size(), 1u);
+  EXPECT_NEAR(map.Tracks()[0].core.centre.x(), 5.0, 0.1);
+  // Without carving the blob stays.
+  ObstacleMapOptions keep;
+  keep.carve_free_space = false;
+  ObstacleMap kept = EmptyWorldMap(keep);
+  kept.Update(blob);
+  EXPECT_EQ(kept.Update(wall).carved, 0);
+  EXPECT_EQ(kept.Tracks().size(), 2u);
+}
+
 TEST(ObstacleMap, ClustersBridgingTwoObstaclesMergeThem) {
   ObstacleMap map = EmptyWorldMap();
   RangeScan all;
@@ -150,56 +193,80 @@ TEST(ObstacleMap, SameScansGiveTheSameObstacles) {
   EXPECT_TRUE(a[0].SameShapeAs(b[0]));
 }
 
-// The brief's end-to-end contract: a LiDAR (σ = 2 cm, 1 % spurious, 10 % dropped scans) flying
-// an arc around one ellipsoid obstacle next to the cube. Truth comes from the simulator's
-// per-return labels, which the map never sees.
-TEST(ObstacleMap, MovingLidarAroundOneObstacleFitsOneConservativeEllipsoid) {
-  auto world = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+// The end-to-end contract: a sensor flying an arc around one ellipsoid obstacle next to the
+// cube, with noise, 1 % spurious returns and 10 % dropped scans. Truth comes from the
+// simulator's per-return labels, which the map never sees.
+struct ArcRun {
   geometry::Ellipsoid truth;
-  truth.centre = Vec3(5.5, 0.5, 2.0);  // 1.4 m from the cube's face x = 2.5
-  truth.radii = Vec3(0.8, 0.5, 1.0);
-  truth.rotation = geometry::RotationFromRollPitchYaw(0.0, 0.0, 0.5);
-  world->obstacles = {truth};
-  geometry::RangeSensorOptions so;
+  std::vector<Vec3> seen;  // the obstacle's true surface points in scans that arrived
+  int dropped = 0, structure_points = 0;
+  std::vector<geometry::Ellipsoid> fitted;
+};
+
+ArcRun FlyArc(geometry::RangeSensorOptions so, double sigma) {
+  ArcRun run;
+  auto world = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+  run.truth.centre = Vec3(5.5, 0.5, 2.0);  // 1.4 m from the cube's face x = 2.5
+  run.truth.radii = Vec3(0.8, 0.5, 1.0);
+  run.truth.rotation = geometry::RotationFromRollPitchYaw(0.0, 0.0, 0.5);
+  world->obstacles = {run.truth};
+  so.range_noise_sigma_m = sigma;
   so.dropped_scan_fraction = 0.1;
   so.seed = 16;
   const geometry::RangeSensor sensor(world, so);
-  ObstacleMap map(*world->mesh, world->ground_z);
-
-  std::vector<Vec3> seen;  // the obstacle's true surface points in scans that arrived
-  int dropped = 0, structure_points = 0;
+  ObstacleMapOptions mo;
+  mo.range_noise_sigma_m = sigma;
+  ObstacleMap map(*world->mesh, world->ground_z, mo);
   for (int k = 0; k < 24; ++k) {
     const double a = -1.2 + 2.4 * k / 23.0;  // an arc on the far side from the cube
     geometry::SensorPose pose;
-    pose.position = truth.centre + Vec3(4.5 * std::cos(a), 4.5 * std::sin(a), 0.3 + 0.05 * k);
+    pose.position = run.truth.centre + Vec3(4.5 * std::cos(a), 4.5 * std::sin(a), 0.3 + 0.05 * k);
+    // Facing the obstacle (and the cube behind it): the depth camera's x axis.
     pose.rotation = geometry::RotationFromRollPitchYaw(0.0, 0.0, a + M_PI);
     const geometry::SimulatedScan scan = sensor.Scan(pose, k, 0.1 * k);
     if (scan.dropped) {
-      ++dropped;
+      ++run.dropped;
       continue;
     }
     for (size_t i = 0; i < scan.truth.size(); ++i) {
-      if (scan.truth[i].source == Source::kObstacle) seen.push_back(scan.truth[i].true_point);
-      if (scan.truth[i].source == Source::kStructure) ++structure_points;
+      if (scan.truth[i].source == Source::kObstacle) run.seen.push_back(scan.truth[i].true_point);
+      if (scan.truth[i].source == Source::kStructure) ++run.structure_points;
     }
     map.Update(scan.scan);
   }
-  EXPECT_GT(dropped, 0);
-  EXPECT_GT(structure_points, 5000);  // the cube is in view: its returns must all be dropped
-  ASSERT_GT(seen.size(), 3000u);
+  run.fitted = map.Obstacles();
+  return run;
+}
 
-  const auto obstacles = map.Obstacles();
-  ASSERT_EQ(obstacles.size(), 1u) << "false obstacles from the structure or spurious returns";
-  const geometry::Ellipsoid& fitted = obstacles[0];
+void ExpectOneConservativeEllipsoid(const ArcRun& run) {
+  EXPECT_GT(run.dropped, 0);
+  EXPECT_GT(run.structure_points, 5000);  // the cube is in view: its returns must all be dropped
+  ASSERT_GT(run.seen.size(), 3000u);
+  ASSERT_EQ(run.fitted.size(), 1u) << "false obstacles from the structure or spurious returns";
+  const geometry::Ellipsoid& fitted = run.fitted[0];
   size_t inside = 0;
-  for (const Vec3& p : seen) inside += fitted.Level(p) <= 1.0 ? 1 : 0;
-  EXPECT_GE(static_cast<double>(inside), 0.999 * static_cast<double>(seen.size()))
-      << inside << " of " << seen.size();
+  for (const Vec3& p : run.seen) inside += fitted.Level(p) <= 1.0 ? 1 : 0;
+  EXPECT_GE(static_cast<double>(inside), 0.999 * static_cast<double>(run.seen.size()))
+      << inside << " of " << run.seen.size();
   // It is the obstacle, not a blob around the scene: centred on it and at most a few times its
-  // volume (the inflation is 0.15 m on radii of 0.5–1 m).
-  EXPECT_LT((fitted.centre - truth.centre).norm(), 0.3);
-  EXPECT_LT(fitted.radii.prod(), 3.0 * truth.radii.prod());
-  EXPECT_GT(fitted.radii.prod(), truth.radii.prod());
+  // volume (the inflation is 0.15–0.24 m on radii of 0.5–1 m).
+  EXPECT_LT((fitted.centre - run.truth.centre).norm(), 0.3);
+  EXPECT_LT(fitted.radii.prod(), 3.5 * run.truth.radii.prod());
+  EXPECT_GT(fitted.radii.prod(), run.truth.radii.prod());
+}
+
+TEST(ObstacleMap, MovingLidarAroundOneObstacleFitsOneConservativeEllipsoid) {
+  ExpectOneConservativeEllipsoid(FlyArc(geometry::RangeSensorOptions{}, 0.02));
+}
+
+TEST(ObstacleMap, MovingLidarWithFiveCentimetreNoiseStillFitsOne) {
+  ExpectOneConservativeEllipsoid(FlyArc(geometry::RangeSensorOptions{}, 0.05));
+}
+
+TEST(ObstacleMap, MovingDepthCameraFitsOneConservativeEllipsoid) {
+  geometry::RangeSensorOptions so;
+  so.kind = geometry::RangeSensorKind::kDepthCamera;
+  ExpectOneConservativeEllipsoid(FlyArc(so, 0.02));
 }
 
 // The robustness case for the structure alone: σ = 5 cm (the 0.15 m tolerance is 3σ, so

@@ -6,6 +6,7 @@
 // ellipsoids, are what the executive should treat as its known obstacles.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -30,9 +31,17 @@ struct ObstacleMapOptions {
   /// (radius outlier removal): a spurious return is alone, a surface return has neighbours
   /// along its scan line (0.4° azimuth steps: 0.17 m apart at 25 m).
   int min_neighbour_returns = 3;
-  int min_cluster_points = 5;         // returns one scan must have of a new obstacle
-  int confirm_scans = 2;              // scans an obstacle must be seen in before it is reported
-  int forget_after_scans = 10;        // an unconfirmed obstacle unseen this long is dropped
+  int min_cluster_points = 5;  // returns one scan must have of a new obstacle
+  int confirm_scans = 2;       // scans an obstacle must be seen in before it is reported
+  /// …and voxels of it hit in at least two scans: a surface is hit again where it is, spurious
+  /// returns (which follow the sensor) land somewhere else every time.
+  int confirm_voxels = 3;
+  int forget_after_scans = 10;  // an unconfirmed obstacle unseen this long is dropped
+  /// Free-space carving: an unconfirmed obstacle's voxel that a later scan's beams passed
+  /// through (the returns in its direction bin all lie beyond it by more than inflation_m())
+  /// is removed. Bins are free_space_bin_rad square in azimuth and elevation.
+  bool carve_free_space = true;
+  double free_space_bin_rad = 1.0 * M_PI / 180.0;
   double range_noise_sigma_m = 0.02;  // the sensor's σ
   double noise_sigmas = 3.0;          // inflation covers this many σ
   double min_radius_m = 0.15;         // see ObstacleFitOptions
@@ -65,6 +74,7 @@ struct ScanUpdate {
   int isolated = 0;        // of them, dropped by min_neighbour_returns
   int clusters = 0;        // clusters of those voxels
   int noise_clusters = 0;  // too small to start an obstacle, touching none: discarded
+  int carved = 0;          // voxels of unconfirmed obstacles seen through (free space)
   int created = 0, merged = 0, refitted = 0, confirmed = 0, forgotten = 0;
   /// The confirmed obstacle set differs from before this update (re-plan).
   bool obstacles_changed = false;
