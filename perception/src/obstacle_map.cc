@@ -1,6 +1,7 @@
 #include "insp/perception/obstacle_map.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -26,6 +27,8 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
   if (!(cluster_tolerance_m > 0.0) || !std::isfinite(cluster_tolerance_m))
     return fail("cluster_tolerance_m must be finite and > 0");
   if (min_neighbour_returns < 1) return fail("min_neighbour_returns must be >= 1");
+  if (!(support_angle_rad >= 0.0) || !(support_angle_rad <= 0.1))
+    return fail("support_angle_rad must be in [0, 0.1]");
   if (min_cluster_points < 1) return fail("min_cluster_points must be >= 1");
   if (confirm_scans < 1) return fail("confirm_scans must be >= 1");
   if (confirm_voxels < 1) return fail("confirm_voxels must be >= 1");
@@ -79,21 +82,40 @@ class RangeImage {
       cell = std::min(cell, r);
     }
   }
-  // The nearest return in the direction of p, +∞ when the bin has none.
+  // The nearest return in the direction of p and the 8 bins around it (so that a voxel on an
+  // obstacle's silhouette, seen from the side, is not taken for seen through), +∞ when they
+  // hold none.
   double Nearest(const Vec3& p, double* range) const {
     const Vec3 d = p - origin_;
     *range = d.norm();
     if (!(*range > 0.0)) return 0.0;
-    return nearest_[Index(d / *range)];
+    const Vec3 unit = d / *range;
+    const int c = Column(unit), r = Row(unit);
+    double nearest = geometry::kInfinity;
+    for (int dr = -1; dr <= 1; ++dr) {
+      const int rr = std::clamp(r + dr, 0, rows_ - 1);
+      for (int dc = -1; dc <= 1; ++dc) {
+        const int cc = (c + dc + columns_) % columns_;  // the azimuth wraps around
+        nearest =
+            std::min(nearest, nearest_[static_cast<size_t>(rr) * static_cast<size_t>(columns_) +
+                                       static_cast<size_t>(cc)]);
+      }
+    }
+    return nearest;
   }
 
  private:
-  size_t Index(const Vec3& unit) const {
-    const double azimuth = std::atan2(unit.y(), unit.x()) + M_PI;                    // [0, 2π]
+  int Column(const Vec3& unit) const {
+    const double azimuth = std::atan2(unit.y(), unit.x()) + M_PI;  // [0, 2π]
+    return std::min(columns_ - 1, static_cast<int>(azimuth / bin_));
+  }
+  int Row(const Vec3& unit) const {
     const double elevation = std::asin(std::clamp(unit.z(), -1.0, 1.0)) + M_PI / 2;  // [0, π]
-    const int c = std::min(columns_ - 1, static_cast<int>(azimuth / bin_));
-    const int r = std::min(rows_ - 1, static_cast<int>(elevation / bin_));
-    return static_cast<size_t>(r) * static_cast<size_t>(columns_) + static_cast<size_t>(c);
+    return std::min(rows_ - 1, static_cast<int>(elevation / bin_));
+  }
+  size_t Index(const Vec3& unit) const {
+    return static_cast<size_t>(Row(unit)) * static_cast<size_t>(columns_) +
+           static_cast<size_t>(Column(unit));
   }
 
   Vec3 origin_;
@@ -138,7 +160,7 @@ class ObstacleMap::Impl {
       }
     }
     // 2. Voxels and their clusters.
-    const std::vector<Voxel> voxels = SupportedVoxels(rest, &out);
+    const std::vector<Voxel> voxels = SupportedVoxels(rest, scan.origin, &out);
     std::vector<Vec3> centres;
     centres.reserve(voxels.size());
     for (const Voxel& v : voxels) centres.push_back(v.centre);
@@ -228,22 +250,42 @@ class ObstacleMap::Impl {
   int64_t updates() const { return updates_; }
 
  private:
-  // The occupied voxels of the remaining returns, without the isolated ones.
-  std::vector<Voxel> SupportedVoxels(const std::vector<Vec3>& rest, ScanUpdate* out) const {
+  // The occupied voxels of the remaining returns, without the isolated ones. The neighbourhood
+  // grows with the range, as the spacing of the beams does: at range r the returns are counted
+  // in the 27 cells of the first grid (voxel × 2^l) whose cell is at least r · support_angle.
+  std::vector<Voxel> SupportedVoxels(const std::vector<Vec3>& rest, const Vec3& origin,
+                                     ScanUpdate* out) const {
     const std::vector<Voxel> all = VoxelDownsample(rest, options_.voxel_size_m);
     out->voxels = static_cast<int>(all.size());
-    auto count = [&](uint64_t key) {  // `all` is sorted by key
-      const auto it = std::lower_bound(all.begin(), all.end(), key,
-                                       [](const Voxel& v, uint64_t k) { return v.key < k; });
-      return it != all.end() && it->key == key ? it->points : 0;
+    constexpr int kLevels = 5;  // cells of 1, 2, 4, 8, 16 voxels
+    std::array<std::unordered_map<uint64_t, int>, kLevels> counts;
+    std::array<bool, kLevels> built{};
+    auto count = [&](int level, uint64_t key) {
+      if (level == 0) {  // `all` is sorted by key
+        const auto it = std::lower_bound(all.begin(), all.end(), key,
+                                         [](const Voxel& v, uint64_t k) { return v.key < k; });
+        return it != all.end() && it->key == key ? it->points : 0;
+      }
+      const auto it = counts[static_cast<size_t>(level)].find(key);
+      return it == counts[static_cast<size_t>(level)].end() ? 0 : it->second;
     };
     std::vector<Voxel> kept;
     kept.reserve(all.size());
     for (const Voxel& v : all) {
+      const double want = (v.centre - origin).norm() * options_.support_angle_rad;
+      int level = 0;
+      while (level + 1 < kLevels && options_.voxel_size_m * (1 << level) < want) ++level;
+      const double cell = options_.voxel_size_m * (1 << level);
+      if (level > 0 && !built[static_cast<size_t>(level)]) {
+        for (const Voxel& w : all)
+          counts[static_cast<size_t>(level)][VoxelKey(w.centre, cell)] += w.points;
+        built[static_cast<size_t>(level)] = true;
+      }
+      const uint64_t key = level == 0 ? v.key : VoxelKey(v.centre, cell);
       int support = 0;
       for (int di = -1; di <= 1 && support < options_.min_neighbour_returns; ++di)
         for (int dj = -1; dj <= 1; ++dj)
-          for (int dk = -1; dk <= 1; ++dk) support += count(NeighbourKey(v.key, di, dj, dk));
+          for (int dk = -1; dk <= 1; ++dk) support += count(level, NeighbourKey(key, di, dj, dk));
       if (support >= options_.min_neighbour_returns) {
         kept.push_back(v);
       } else {

@@ -114,6 +114,23 @@ TEST(ObstacleMap, SpuriousReturnsAreForgotten) {
   EXPECT_TRUE(map.Tracks().empty());
 }
 
+// Far surfaces are sampled sparsely (beams spread with range): returns 0.2 m apart at 20 m are
+// not isolated, because the neighbourhood grows to 1.2 m there (1° · 20 m → 0.4 m cells); with
+// a fixed 0.3 m neighbourhood every one of them would be.
+TEST(ObstacleMap, TheNeighbourhoodOfAReturnGrowsWithItsRange) {
+  RangeScan far;
+  far.origin = Vec3(0, 0, 2);
+  for (int i = 0; i < 11; ++i)
+    for (int j = 0; j < 11; ++j) far.points.emplace_back(20.05, 0.05 + 0.2 * i, 1.05 + 0.2 * j);
+  ObstacleMap adaptive = EmptyWorldMap();
+  EXPECT_EQ(adaptive.Update(far).isolated, 0);
+  ObstacleMapOptions fixed;
+  fixed.support_angle_rad = 0.0;
+  ObstacleMap fixed_map = EmptyWorldMap(fixed);
+  // hand-worked: the points sit in every other 0.1 m cell, so no two are in adjacent cells.
+  EXPECT_EQ(fixed_map.Update(far).isolated, 121);
+}
+
 // Spurious returns follow the sensor: seen in two scans near each other but never in the same
 // voxels, they are not confirmed; the same surface hit again is.
 TEST(ObstacleMap, ConfirmationNeedsVoxelsHitTwice) {

@@ -27,10 +27,14 @@ struct ObstacleMapOptions {
   /// spacing of a 16-beam LiDAR on an obstacle (2°: 0.87 m at 25 m), so that one obstacle's
   /// rings join; a gap narrower than 1 m is no passage for a 0.75 m drone anyway.
   double cluster_tolerance_m = 1.0;
-  /// A voxel is kept when it and its 26 neighbours hold at least this many returns of the scan
-  /// (radius outlier removal): a spurious return is alone, a surface return has neighbours
-  /// along its scan line (0.4° azimuth steps: 0.17 m apart at 25 m).
+  /// A voxel is kept when its neighbourhood holds at least min_neighbour_returns returns of the
+  /// scan (radius outlier removal): a spurious return is alone, a surface return has neighbours
+  /// along its scan line. The neighbourhood is the 27 cells around it of a grid whose cell is
+  /// the voxel, doubled until it is at least r · support_angle_rad across (r: the range from the
+  /// scan origin), since the beams spread with the range (0.56° between a 160-pixel, 90° depth
+  /// camera's pixels: 0.2 m at 20 m).
   int min_neighbour_returns = 3;
+  double support_angle_rad = 1.0 * M_PI / 180.0;
   int min_cluster_points = 5;  // returns one scan must have of a new obstacle
   int confirm_scans = 2;       // scans an obstacle must be seen in before it is reported
   /// …and voxels of it hit in at least two scans: a surface is hit again where it is, spurious
@@ -38,7 +42,8 @@ struct ObstacleMapOptions {
   int confirm_voxels = 3;
   int forget_after_scans = 10;  // an unconfirmed obstacle unseen this long is dropped
   /// Free-space carving: an unconfirmed obstacle's voxel that a later scan's beams passed
-  /// through (the returns in its direction bin all lie beyond it by more than inflation_m())
+  /// through (the returns in its direction bin and the 8 around it all lie beyond it by more
+  /// than inflation_m())
   /// is removed. Bins are free_space_bin_rad square in azimuth and elevation.
   bool carve_free_space = true;
   double free_space_bin_rad = 1.0 * M_PI / 180.0;
