@@ -1,13 +1,15 @@
 // Perception time per range scan, and the simulated sensor's raycast time, on a built-in scene
 // (default: aircraft-clutter). Writes JSON:
 //   build/bin/insp-bench-perception [--scene aircraft-clutter] [--json FILE] [--scans N]
-//       [--channels 16] [--azimuth-steps 1800]
+//       [--sensor lidar|camera] [--channels 16] [--azimuth-steps 1800]
 // The drone flies a loop around the structure (6 m beyond its box, 3 m up, --scans scans);
 // each scan is raycast (RangeSensor::Scan) and given to one ObstacleMap (ObstacleMap::Update),
 // both timed separately, single thread. Figures are medians (and p90, max) over the scans in
 // ms; the machine is shared and noisy, so compare runs made together. The quality fields say
 // what the map made of it: fitted obstacles, those containing no true obstacle return (false),
-// and the fraction of true obstacle surface points the fitted ellipsoids contain.
+// and, over the true obstacles that were fitted, the fraction of their surface points seen
+// (those perception can tell from the ground and the structure) that the fitted ellipsoids
+// contain; true obstacles seen but not fitted (e.g. glimpsed in one scan) are counted apart.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -37,7 +39,7 @@ nlohmann::json Summary(std::vector<double> v) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string scene = "aircraft-clutter", out;
+  std::string scene = "aircraft-clutter", out, kind = "lidar";
   int scans = 80, channels = 16, azimuth_steps = 1800;
   CLI::App app{"Perception and range-sensor time per scan on a built-in scene (JSON)"};
   app.add_option("--scene", scene, "built-in scene")->capture_default_str();
@@ -45,6 +47,9 @@ int main(int argc, char** argv) {
   app.add_option("--scans", scans, "scans along the loop")
       ->capture_default_str()
       ->check(CLI::Range(5, 100000));
+  app.add_option("--sensor", kind, "lidar, or camera (160 × 120 depth camera looking ahead)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"lidar", "camera"}));
   app.add_option("--channels", channels, "LiDAR beams in elevation")
       ->capture_default_str()
       ->check(CLI::Range(1, 512));
@@ -59,6 +64,7 @@ int main(int argc, char** argv) {
   const double scene_s = Ms(t) / 1e3;
 
   insp::geometry::RangeSensorOptions so;  // σ = 2 cm, 1 % spurious, 30 m
+  if (kind == "camera") so.kind = insp::geometry::RangeSensorKind::kDepthCamera;
   so.lidar.channels = channels;
   so.lidar.azimuth_steps = azimuth_steps;
   // A VLP-16 at 10 Hz (0.2° azimuth steps) with its fan widened down to −25°, as if tilted to
@@ -76,6 +82,7 @@ int main(int argc, char** argv) {
   const Vec3 centre = box.Centre(), half = 0.5 * box.Size();
   std::vector<double> sensor_ms, perception_ms, filter_ms, points;
   std::vector<Vec3> obstacle_points;  // true surface points of the obstacles, all scans
+  std::vector<int> obstacle_of;       // whose
   double sink = 0.0;
   for (int k = 0; k < scans; ++k) {
     const double a = 2.0 * M_PI * k / scans;
@@ -91,8 +98,11 @@ int main(int argc, char** argv) {
       const Vec3& p = scan.truth[i].true_point;
       // What perception can tell from the ground and the structure at all.
       if (scan.truth[i].source == Source::kObstacle &&
-          map.structure_filter().Classify(p) == insp::perception::StructureFilter::Label::kUnknown)
+          map.structure_filter().Classify(p) ==
+              insp::perception::StructureFilter::Label::kUnknown) {
         obstacle_points.push_back(p);
+        obstacle_of.push_back(scan.truth[i].obstacle);
+      }
     }
     t = Clock::now();
     for (const Vec3& p : scan.scan.points)
@@ -111,14 +121,34 @@ int main(int argc, char** argv) {
     for (const Vec3& p : obstacle_points) real = real || e.Level(p) <= 1.0;
     false_obstacles += real ? 0 : 1;
   }
-  size_t contained = 0;
-  for (const Vec3& p : obstacle_points) {
+  // Per true obstacle: its points seen, and how many the fitted ellipsoids contain.
+  const size_t nq = world->obstacles.size();
+  std::vector<size_t> seen(nq, 0), contained(nq, 0);
+  for (size_t i = 0; i < obstacle_points.size(); ++i) {
     bool in = false;
-    for (const auto& e : fitted) in = in || e.Level(p) <= 1.0;
-    contained += in ? 1 : 0;
+    for (const auto& e : fitted) in = in || e.Level(obstacle_points[i]) <= 1.0;
+    ++seen[static_cast<size_t>(obstacle_of[i])];
+    contained[static_cast<size_t>(obstacle_of[i])] += in ? 1 : 0;
+  }
+  // The measure: over the obstacles that were fitted (some of their points inside a
+  // fitted ellipsoid), the fraction of their seen points inside; the others are missed.
+  size_t fitted_seen = 0, fitted_in = 0, missed = 0, missed_points = 0;
+  nlohmann::json per_obstacle = nlohmann::json::array();
+  for (size_t q = 0; q < nq; ++q) {
+    per_obstacle.push_back({{"name", world->obstacles[q].name},
+                            {"points_seen", seen[q]},
+                            {"points_contained", contained[q]}});
+    if (seen[q] == 0) continue;
+    if (contained[q] > 0) {
+      fitted_seen += seen[q];
+      fitted_in += contained[q];
+    } else {
+      ++missed;
+      missed_points += seen[q];
+    }
   }
   const double contained_fraction =
-      obstacle_points.empty() ? 1.0 : static_cast<double>(contained) / obstacle_points.size();
+      fitted_seen == 0 ? 1.0 : static_cast<double>(fitted_in) / static_cast<double>(fitted_seen);
 
   nlohmann::json doc = {{"scene", scene},
                         {"triangles", world->mesh->num_triangles()},
@@ -142,6 +172,9 @@ int main(int argc, char** argv) {
                         {"false_obstacles", false_obstacles},
                         {"obstacle_points_seen", obstacle_points.size()},
                         {"obstacle_points_contained_fraction", contained_fraction},
+                        {"obstacles_missed", missed},
+                        {"obstacle_points_missed", missed_points},
+                        {"per_obstacle", per_obstacle},
                         {"checksum", sink}};
   std::cout << doc.dump(2) << "\n";
   if (!out.empty()) {
