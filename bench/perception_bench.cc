@@ -1,7 +1,7 @@
 // Perception time per range scan, and the simulated sensor's raycast time, on a built-in scene
 // (default: aircraft-clutter). Writes JSON:
 //   build/bin/insp-bench-perception [--scene aircraft-clutter] [--json FILE] [--scans N]
-//       [--sensor lidar|camera] [--channels 16] [--azimuth-steps 1800]
+//       [--sensor lidar|camera] [--sigma 0.02] [--dropped 0] [--channels 16] [--azimuth-steps 1800]
 // The drone flies a loop around the structure (6 m beyond its box, 3 m up, --scans scans);
 // each scan is raycast (RangeSensor::Scan) and given to one ObstacleMap (ObstacleMap::Update),
 // both timed separately, single thread. Figures are medians (and p90, max) over the scans in
@@ -41,6 +41,7 @@ nlohmann::json Summary(std::vector<double> v) {
 int main(int argc, char** argv) {
   std::string scene = "aircraft-clutter", out, kind = "lidar";
   int scans = 80, channels = 16, azimuth_steps = 1800;
+  double sigma = 0.02, dropped = 0.0;
   CLI::App app{"Perception and range-sensor time per scan on a built-in scene (JSON)"};
   app.add_option("--scene", scene, "built-in scene")->capture_default_str();
   app.add_option("--json", out, "write the results to this file");
@@ -50,6 +51,12 @@ int main(int argc, char** argv) {
   app.add_option("--sensor", kind, "lidar, or camera (160 × 120 depth camera looking ahead)")
       ->capture_default_str()
       ->check(CLI::IsMember({"lidar", "camera"}));
+  app.add_option("--sigma", sigma, "range noise σ (m), the sensor's and the map's")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--dropped", dropped, "fraction of scans lost")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.9));
   app.add_option("--channels", channels, "LiDAR beams in elevation")
       ->capture_default_str()
       ->check(CLI::Range(1, 512));
@@ -65,6 +72,8 @@ int main(int argc, char** argv) {
 
   insp::geometry::RangeSensorOptions so;  // σ = 2 cm, 1 % spurious, 30 m
   if (kind == "camera") so.kind = insp::geometry::RangeSensorKind::kDepthCamera;
+  so.range_noise_sigma_m = sigma;
+  so.dropped_scan_fraction = dropped;
   so.lidar.channels = channels;
   so.lidar.azimuth_steps = azimuth_steps;
   // A VLP-16 at 10 Hz (0.2° azimuth steps) with its fan widened down to −25°, as if tilted to
@@ -75,7 +84,9 @@ int main(int argc, char** argv) {
   const insp::geometry::RangeSensor sensor(world, so);
 
   t = Clock::now();
-  insp::perception::ObstacleMap map(*world->mesh, world->ground_z);
+  insp::perception::ObstacleMapOptions mo;
+  mo.range_noise_sigma_m = sigma;
+  insp::perception::ObstacleMap map(*world->mesh, world->ground_z, mo);
   const double map_build_s = Ms(t) / 1e3;
 
   const insp::geometry::Box box = world->mesh->bounding_box();
@@ -93,6 +104,7 @@ int main(int argc, char** argv) {
     t = Clock::now();
     const insp::geometry::SimulatedScan scan = sensor.Scan(pose, k, 0.1 * k);
     sensor_ms.push_back(Ms(t));
+    if (scan.dropped) continue;
     points.push_back(static_cast<double>(scan.scan.points.size()));
     for (size_t i = 0; i < scan.truth.size(); ++i) {
       const Vec3& p = scan.truth[i].true_point;
@@ -161,7 +173,9 @@ int main(int argc, char** argv) {
                           {"azimuth_steps", azimuth_steps},
                           {"beams", sensor.beam_directions().size()},
                           {"range_noise_sigma_m", so.range_noise_sigma_m},
-                          {"spurious_fraction", so.spurious_fraction}}},
+                          {"spurious_fraction", so.spurious_fraction},
+                          {"dropped_scan_fraction", so.dropped_scan_fraction}}},
+                        {"scans_perceived", perception_ms.size()},
                         {"scans", scans},
                         {"points_per_scan", Summary(points)},
                         {"sensor_raycast_ms", Summary(sensor_ms)},

@@ -43,8 +43,8 @@ struct ObstacleMapOptions {
   int forget_after_scans = 10;  // an unconfirmed obstacle unseen this long is dropped
   /// Free-space carving: an unconfirmed obstacle's voxel that a later scan's beams passed
   /// through (the returns in its direction bin and the 8 around it all lie beyond it by more
-  /// than inflation_m())
-  /// is removed. Bins are free_space_bin_rad square in azimuth and elevation.
+  /// than inflation_m()) is removed. Bins are free_space_bin_rad square in azimuth and
+  /// elevation. Uses RangeScan::origin.
   bool carve_free_space = true;
   double free_space_bin_rad = 1.0 * M_PI / 180.0;
   double range_noise_sigma_m = 0.02;  // the sensor's σ
