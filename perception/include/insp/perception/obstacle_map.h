@@ -4,6 +4,11 @@
 // when they grow, confirmed once seen in enough scans and forgotten when they were not
 // (spurious returns, noise off the structure). The confirmed obstacles, as conservative
 // ellipsoids, are what the executive should treat as its known obstacles.
+//
+// For a consumer: replace the whole sensed set by Obstacles() whenever an update says
+// obstacles_changed. Names ("sensed-<id>") are stable per track; a refit changes the shape under
+// the same name, a merge keeps the lower id and drops the other, and confirmed obstacles are
+// never forgotten (static obstacles; a moving one leaves its trail).
 #pragma once
 
 #include <cmath>
