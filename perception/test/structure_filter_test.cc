@@ -69,7 +69,7 @@ TEST(StructureFilter, ReturnsOnTheMeshAreDropped) {
 // The reference is CGAL's AABB tree (MeshIndex), independent of the filter's grid.
 TEST(StructureFilter, AgreesWithTheAabbTreeDistance) {
   const auto mesh = TiltedCube();
-  const geometry::MeshIndex index(mesh, true);
+  const geometry::MeshIndex index(mesh);
   for (double tol : {0.05, 0.15, 0.6}) {
     StructureFilterOptions o;
     o.tolerance_m = tol;
