@@ -86,4 +86,36 @@ if "$insp" mission run cube --method p2p --no-plots --quiet --time-budget 3 \
 fi
 grep -q "time budget spent" "$dir/run-short.txt" || fail "short run: $(cat "$dir/run-short.txt")"
 grep -q "mission failed" "$dir/run-short.err" || fail "short run: $(cat "$dir/run-short.err")"
+# A fleet: `insp plan --drones` shares the plan among drones in battery sorties (every
+# viewpoint once, every sortie within the planned battery); `insp mission run --drones` flies
+# them together, exits 0 only when complete, collision-free and apart; options it cannot honour
+# are refused.
+"$insp" plan cube --quiet --json --drones 2 --battery-min 0.8 --fleet-out "$dir/fleet.json" \
+  > "$dir/fleet_summary.json"
+python3 - "$dir/fleet_summary.json" "$dir/fleet.json" <<'PY'
+import json, sys
+summary, fleet = (json.load(open(f)) for f in sys.argv[1:3])
+assert summary["fleet"] == fleet, "--json prints the fleet it writes"
+views = sorted(v for d in fleet["drones"] for s in d["sorties"] for v in s["viewpoints"])
+assert views == list(range(summary["plan"]["viewpoints"])), views
+assert len(fleet["drones"]) == 2 and sum(len(d["sorties"]) for d in fleet["drones"]) > 2, fleet
+assert all(s["energy_fraction"] <= fleet["planned_budget"] + 1e-12
+           for d in fleet["drones"] for s in d["sorties"]), fleet
+PY
+"$insp" mission run cube --drones 2 --battery-min 0.8 --no-plots --quiet --latency 0.003 \
+  --out "$dir/fleet-run" > "$dir/fleet-run.txt" 2>/dev/null ||
+  fail "a complete fleet mission exited $?: $(cat "$dir/fleet-run.txt")"
+python3 - "$dir/fleet-run/report.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["complete"] and r["collisions"] == 0 and r["drones"] == 2, r
+assert r["min_separation_m"] >= 2 * 0.375 + 0.5, r["min_separation_m"]
+assert abs(r["fleet_duration_s"] - max(d["duration_s"] for d in r["per_drone"])) < 1e-9
+PY
+if "$insp" mission run cube --drones 2 --server tcp://127.0.0.1:1 --quiet 2> "$dir/err"; then
+  fail "a fleet through a server accepted"
+fi
+grep -q "the server does not fly fleets yet" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+if "$insp" plan cube --quiet --drones 2 --reserve 1.5 2> "$dir/err"; then fail "reserve 1.5"; fi
+grep -q "reserve (1.500000) must be in \[0, 1)" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
 echo "cli plan tests passed"

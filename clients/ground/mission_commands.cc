@@ -11,9 +11,11 @@
 
 #include "cli_util.h"
 #include "insp/geometry/world.h"
+#include "insp/mission/fleet_run.h"
 #include "insp/mission/log.h"
 #include "insp/mission/run.h"
 #include "insp/planner/export.h"
+#include "insp/planner/fleet.h"
 #include "insp/v1/mission.pb.h"
 #include "insp/v1/world.pb.h"
 #include "rpc_client.h"
@@ -73,6 +75,8 @@ struct MissionArgs {
   double time_budget_s = 3600.0, wind_n = 0.0, latency_s = -1.0, mpc_budget_s = 0.0;
   unsigned seed = 1;
   int threads = 0;
+  planner::FleetOptions fleet;  // with --drones etc.
+  bool fleet_asked = false;
 };
 
 // Runs /usr/bin/python3 with a report script; false when it could not run or failed.
@@ -130,14 +134,11 @@ Outcome RunOnServer(const MissionArgs& a, const std::string& dir) {
   return {std::move(r), dir};
 }
 
-Outcome RunOne(const MissionArgs& a, const std::string& dir) {
+// The run options of `insp mission run` from its arguments (validated).
+mission::RunOptions RunOptionsFrom(const MissionArgs& a) {
   mission::Method method;
   if (!mission::ParseMethod(a.method, &method))
     throw std::invalid_argument("method '" + a.method + "': use p2p, offline or online");
-  if (!a.server.empty()) return RunOnServer(a, dir);
-  auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
-  geometry::World model = *truth;
-  if (!a.known_obstacles) model.obstacles.clear();
   mission::RunOptions o;
   o.executive.method = method;
   o.executive.time_budget_s = a.time_budget_s;
@@ -152,20 +153,88 @@ Outcome RunOne(const MissionArgs& a, const std::string& dir) {
   }
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("mission options: " + why);
-  std::filesystem::create_directories(dir);
-  ProgressBar bar(!a.quiet);
+  return o;
+}
+
+// The plan to fly: --plan's (its planner options then become the executive's), or planned now
+// on the model; written to DIR/plan.json.
+planner::Plan PlanFor(const MissionArgs& a, const geometry::World& model, const std::string& dir,
+                      mission::RunOptions* o, ProgressBar& bar) {
   planner::Plan plan;
   if (!a.plan_file.empty()) {
     plan = planner::PlanFromJson(ReadFile(a.plan_file));
     if (!plan.options_json.empty()) {  // photos and repairs as it was planned: its camera
-      o.executive.planner = planner::PlannerOptionsFromJson(plan.options_json);
-      o.executive.planner.threads = a.threads;
+      o->executive.planner = planner::PlannerOptionsFromJson(plan.options_json);
+      o->executive.planner.threads = a.threads;
     }
   } else {
-    plan = planner::PlanInspection(model, o.executive.planner,
+    plan = planner::PlanInspection(model, o->executive.planner,
                                    [&bar](const std::string& s, double f) { bar("plan " + s, f); });
   }
   WriteFile(dir + "/plan.json", planner::PlanToJson(plan));
+  return plan;
+}
+
+// `insp mission run SCENE --drones K`: the plan shared among K drones in battery sorties
+// (planner::PlanFleet) and flown in process together (mission::RunSimulatedFleet); writes
+// plan.json, fleet.json and report.json (the fleet's) into `dir`; true when it succeeded:
+// complete, no collision, the drones always 2 r_drone + the margin apart.
+bool RunFleet(const MissionArgs& a, const std::string& dir) {
+  if (!a.server.empty())
+    throw std::invalid_argument(
+        "--drones, --battery-min and --reserve fly a fleet in process; the server does not fly "
+        "fleets yet");
+  std::string why;
+  if (!a.fleet.IsValid(&why)) throw std::invalid_argument(why);
+  mission::FleetRunOptions fo;
+  fo.run = RunOptionsFrom(a);
+  fo.swap_time_s = a.fleet.swap_time_s;
+  auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
+  geometry::World model = *truth;
+  if (!a.known_obstacles) model.obstacles.clear();
+  std::filesystem::create_directories(dir);
+  planner::Plan plan;
+  planner::FleetPlan fleet;
+  std::vector<std::vector<planner::Plan>> sorties;
+  {
+    ProgressBar bar(!a.quiet);
+    plan = PlanFor(a, model, dir, &fo.run, bar);
+    bar("fleet", 0.0);
+    const double r = fo.run.executive.planner.drone_radius;
+    const double margin = fo.run.executive.planner.clearance_margin;
+    fleet = planner::PlanFleet(model, plan, a.fleet, r, margin);
+    sorties = planner::SortiePlans(model, plan, fleet, r, margin);
+    WriteFile(dir + "/fleet.json", planner::FleetToJson(fleet));
+    bar.Line(a.scene + " " + a.method + ": " + std::to_string(a.fleet.drones) +
+             " drones flying (in process)");
+  }
+  const mission::FleetReport r = mission::RunSimulatedFleet(truth, model, plan, fleet, sorties, fo);
+  WriteFile(dir + "/report.json", mission::FleetReportToJson(r));
+  const double separation = 2 * fo.run.executive.mpc.params.drone_radius + fo.separation_margin;
+  std::cout << std::fixed << std::setprecision(1) << r.scene << " " << a.method << ", " << r.drones
+            << " drones in " << r.sorties
+            << " sorties: " << (r.complete ? "complete" : "NOT complete") << ", coverage "
+            << r.coverage_gp_pct << " % of M_gp (" << r.coverage_feasible_pct
+            << " % of the feasible set), " << r.fleet_duration_s
+            << " s (one drone, planned: " << fleet.single_duration_s << " s), " << r.collisions
+            << " collisions, closest two drones " << std::setprecision(2) << r.min_separation_m
+            << " m (at least " << separation << "), report " << dir << "/report.json\n";
+  if (!a.no_plots) std::cerr << "insp: note: no plots for a fleet yet (report.json has it all)\n";
+  return r.complete && r.collisions == 0 && r.min_separation_m >= separation;
+}
+
+Outcome RunOne(const MissionArgs& a, const std::string& dir) {
+  if (!a.server.empty()) {
+    RunOptionsFrom(a);  // the method named
+    return RunOnServer(a, dir);
+  }
+  mission::RunOptions o = RunOptionsFrom(a);
+  auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
+  geometry::World model = *truth;
+  if (!a.known_obstacles) model.obstacles.clear();
+  std::filesystem::create_directories(dir);
+  ProgressBar bar(!a.quiet);
+  const planner::Plan plan = PlanFor(a, model, dir, &o, bar);
   std::ostringstream label;
   label << a.scene << " " << a.method;
   mission::MissionReport r =
@@ -229,8 +298,24 @@ void AddMissionCommands(CLI::App& app) {
                   "here: what insp-sim does) instead of in process");
   run->add_flag("--no-plots", a->no_plots, "skip the PNG plots");
   run->add_flag("--quiet", a->quiet, "no progress line");
-  run->callback([a] {
+  run->add_option("--drones", a->fleet.drones,
+                  "share the plan among this many drones in battery sorties and fly them "
+                  "together (in process); report.json is the fleet's")
+      ->check(CLI::Range(1, 64));
+  run->add_option("--battery-min", a->fleet.battery_min,
+                  "minutes a full battery hovers (with --drones)")
+      ->capture_default_str();
+  run->add_option("--reserve", a->fleet.reserve,
+                  "fraction of the battery a sortie leaves unused (with --drones)")
+      ->capture_default_str();
+  run->callback([a, run] {
     const std::string dir = a->out.empty() ? "mission-" + a->scene + "-" + a->method : a->out;
+    for (const char* flag : {"--drones", "--battery-min", "--reserve"})
+      a->fleet_asked = a->fleet_asked || run->count(flag) > 0;
+    if (a->fleet_asked) {
+      if (!RunFleet(*a, dir)) throw std::runtime_error("fleet mission failed");
+      return;
+    }
     const Outcome o = RunOne(*a, dir);
     PrintSummary(o);
     if (!o.report.complete || o.report.collisions > 0) throw std::runtime_error("mission failed");
@@ -256,19 +341,22 @@ void AddMissionCommands(CLI::App& app) {
       ->capture_default_str();
   start->add_flag("--known-obstacles", st->known_obstacles,
                   "the planner and the executive know the world's obstacles from the start");
-  start->add_option("--world-id", st->world_id, "fly on this world of the server (insp world list)");
+  start->add_option("--world-id", st->world_id,
+                    "fly on this world of the server (insp world list)");
   start->add_option("--plan-id", st->plan_id, "fly this plan of the server (insp plan --server)");
   start->add_option("--method", st->method, "p2p, offline or online")->capture_default_str();
   start->add_option("--time-budget", st->time_budget_s, "simulated seconds (0: the server's)")
       ->check(CLI::NonNegativeNumber);
-  start->add_option("--mpc-budget", st->mpc_budget_s,
-                    "wall-clock budget of each MPC solve in seconds, up to 10 (0: the server's)")
+  start
+      ->add_option("--mpc-budget", st->mpc_budget_s,
+                   "wall-clock budget of each MPC solve in seconds, up to 10 (0: the server's)")
       ->check(CLI::Range(0.0, 10.0));
   start->add_flag("--simulate", st->simulate,
                   "the server flies it in its simulator against the world's truth (watch it with "
                   "insp mission watch)");
-  start->add_option("--speed", st->speed,
-                    "with --simulate: simulated seconds per wall second (0: as fast as it goes)")
+  start
+      ->add_option("--speed", st->speed,
+                   "with --simulate: simulated seconds per wall second (0: as fast as it goes)")
       ->check(CLI::NonNegativeNumber);
   start->callback([st] {
     const StartArgs& s = *st;
