@@ -246,6 +246,40 @@ TEST(Executive, PhotosNeverReportedCountAsSeeingNothingAndTheMissionEnds) {
   EXPECT_EQ(r.infeasible.size(), plan.m_gp.size());
 }
 
+// (6-3) by hand: a photo is asked for at the first period whose state is within ε = 0.1 of the
+// state one window (1 s) before, at the goal. Held at the viewpoint from t = 0: at t = 1.0
+// (not 0.95, the window is not full). Drifting in at 0.12 m/s until t = 2 (|Δx| = 0.12 over any
+// window before that, then the velocity's 0.12 jump is in the window until t = 3): at t = 3.0.
+TEST(Executive, APhotoWaitsForTheHoverConditionOverAWholeWindow) {
+  const planner::Plan plan = FirstSegments(1);
+  ExecutiveOptions o;
+  o.method = Method::kP2p;
+  const Vec3 goal = plan.viewpoints[0].position;
+  const double h = o.mpc.params.h;
+  auto first_photo = [&](double drift) {
+    Executive ex(CubePlan().model, plan, o);
+    for (int k = 0; k <= 200; ++k) {
+      const double t = k * h;
+      mpc::State x = mpc::State::Zero();
+      const double left = std::max(0.0, 2.0 - t);  // seconds of the drift still to come
+      x.head<3>() = goal - drift * left * Vec3::UnitX();
+      if (left > 0.0) x[3] = drift;
+      if (ex.Step(t, x).photo) return k;
+    }
+    return -1;
+  };
+  const auto held = [&] {  // at the goal, at rest, from the start
+    Executive ex(CubePlan().model, plan, o);
+    mpc::State x = mpc::State::Zero();
+    x.head<3>() = goal;
+    for (int k = 0; k <= 200; ++k)
+      if (ex.Step(k * h, x).photo) return k;
+    return -1;
+  };
+  EXPECT_EQ(held(), 20);             // t = 1.0
+  EXPECT_EQ(first_photo(0.12), 60);  // t = 3.0
+}
+
 // The executive's side of a period, in one order, and nothing applied of a refused report.
 TEST(Executive, ServeStepRefusesABadReportWholeAndAppliesNothing) {
   Executive e(CubePlan().model, CubePlan().plan, ExecutiveOptions{});
