@@ -91,7 +91,23 @@ grep -q "mission failed" "$dir/run-short.err" || fail "short run: $(cat "$dir/ru
 # them together, exits 0 only when complete, collision-free and apart; options it cannot honour
 # are refused.
 "$insp" plan cube --quiet --json --drones 2 --battery-min 0.8 --fleet-out "$dir/fleet.json" \
-  > "$dir/fleet_summary.json"
+  --sortie-dir "$dir/sorties" > "$dir/fleet_summary.json"
+# One ground-station mission per drone and sortie, from its pad.
+"$insp" export "$dir/sorties/drone-1-sortie-0.json" --format csv --out "$dir/d1s0.csv" > /dev/null
+python3 - "$dir/fleet.json" "$dir/sorties" <<'PY'
+import json, os, sys
+fleet, folder = json.load(open(sys.argv[1])), sys.argv[2]
+names = sorted(os.listdir(folder))
+expected = sorted(f"drone-{d}-sortie-{s}.json" for d, drone in enumerate(fleet["drones"])
+                  for s in range(len(drone["sorties"])))
+assert names == expected, (names, expected)
+for d, drone in enumerate(fleet["drones"]):
+    for s, sortie in enumerate(drone["sorties"]):
+        plan = json.load(open(os.path.join(folder, f"drone-{d}-sortie-{s}.json")))
+        assert plan["home"] == drone["pad"], (plan["home"], drone["pad"])
+        assert len(plan["viewpoints"]) == len(sortie["viewpoints"])
+PY
+[ "$(grep -c ',viewpoint,[0-9]' "$dir/d1s0.csv")" -ge 1 ] || fail "sortie CSV viewpoints"
 python3 - "$dir/fleet_summary.json" "$dir/fleet.json" <<'PY'
 import json, sys
 summary, fleet = (json.load(open(f)) for f in sys.argv[1:3])
@@ -116,6 +132,10 @@ if "$insp" mission run cube --drones 2 --server tcp://127.0.0.1:1 --quiet 2> "$d
   fail "a fleet through a server accepted"
 fi
 grep -q "the server does not fly fleets yet" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+if "$insp" plan cube --quiet --drones 2 --server tcp://127.0.0.1:1 2> "$dir/err"; then
+  fail "a fleet plan on a server accepted"
+fi
+grep -q "server does not plan fleets yet" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
 if "$insp" plan cube --quiet --drones 2 --reserve 1.5 2> "$dir/err"; then fail "reserve 1.5"; fi
 grep -q "reserve (1.500000) must be in \[0, 1)" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
 echo "cli plan tests passed"

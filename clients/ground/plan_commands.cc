@@ -39,7 +39,7 @@ struct PlanArgs {
   std::vector<double> home, box;
   std::string server;
   planner::FleetOptions fleet;
-  std::string fleet_out;
+  std::string fleet_out, sortie_dir;
   bool fleet_asked = false;  // any fleet option given
 };
 
@@ -83,6 +83,15 @@ void PlanAndPrintFleet(const PlanArgs& a, const geometry::World& world, const pl
       planner::PlanFleet(world, p, a.fleet, o.drone_radius, o.clearance_margin);
   const std::string json = planner::FleetToJson(fleet);
   if (!a.fleet_out.empty()) WriteFile(a.fleet_out, json);
+  if (!a.sortie_dir.empty()) {  // each sortie a plan of its own (insp export, insp mission run)
+    std::filesystem::create_directories(a.sortie_dir);
+    const auto sorties = planner::SortiePlans(world, p, fleet, o.drone_radius, o.clearance_margin);
+    for (size_t d = 0; d < sorties.size(); ++d)
+      for (size_t s = 0; s < sorties[d].size(); ++s)
+        WriteFile(
+            a.sortie_dir + "/drone-" + std::to_string(d) + "-sortie-" + std::to_string(s) + ".json",
+            planner::PlanToJson(sorties[d][s]));
+  }
   if (a.json) {  // one document: the plan's summary and the fleet
     std::cout << nlohmann::json{{"plan", PlanSummaryJson(p, a.out)},
                                 {"fleet", nlohmann::json::parse(json)}}
@@ -185,12 +194,17 @@ void AddPlanCommands(CLI::App& app) {
                    "fraction of the battery a sortie leaves unused (with --drones)")
       ->capture_default_str();
   plan->add_option("--fleet-out", a->fleet_out, "write the fleet as JSON to this file");
+  plan->add_option("--sortie-dir", a->sortie_dir,
+                   "write each sortie as a plan of its own, DIR/drone-D-sortie-S.json (with "
+                   "--drones; `insp export` makes a ground-station mission of each)");
   plan->callback([a, plan] {
-    for (const char* flag : {"--drones", "--battery-min", "--reserve", "--fleet-out"})
+    for (const char* flag :
+         {"--drones", "--battery-min", "--reserve", "--fleet-out", "--sortie-dir"})
       a->fleet_asked = a->fleet_asked || plan->count(flag) > 0;
     if (a->fleet_asked && !a->server.empty())
       throw std::invalid_argument(
-          "--drones, --battery-min, --reserve and --fleet-out plan a fleet here; the server "
+          "--drones, --battery-min, --reserve, --fleet-out and --sortie-dir plan a fleet here; the "
+          "server "
           "does not plan fleets yet");
     if (a->fleet_asked) {
       std::string why;
