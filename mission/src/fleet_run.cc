@@ -59,7 +59,9 @@ class Traffic {
       s.radius = radius;
       if (!o.flying) {
         s.centres.assign(static_cast<size_t>(horizon_ + 1), pads_[j]);
-      } else if (j < d && !o.predicted.empty()) {
+      } else if (j < d && o.predicted.empty()) {  // no solve of its own yet: where it is
+        s.centres.assign(static_cast<size_t>(horizon_ + 1), o.recent.back().second);
+      } else if (j < d) {
         const int last = static_cast<int>(o.predicted.size()) - 1;
         for (int k = 0; k <= horizon_; ++k) {
           const int i = std::clamp(
