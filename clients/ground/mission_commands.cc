@@ -217,10 +217,12 @@ bool RunFleet(const MissionArgs& a, const std::string& dir) {
             << r.coverage_gp_pct << " % of M_gp (" << r.coverage_feasible_pct
             << " % of the feasible set), " << r.fleet_duration_s
             << " s (one drone, planned: " << fleet.single_duration_s << " s), " << r.collisions
-            << " collisions, closest two drones " << std::setprecision(2) << r.min_separation_m
-            << " m (at least " << separation << "), report " << dir << "/report.json\n";
+            << " collisions, closest two drones " << std::setprecision(2)
+            << (std::isfinite(r.min_separation_m) ? std::to_string(r.min_separation_m) + " m"
+                                                  : std::string("(one drone)"))
+            << " (at least " << separation << " m), report " << dir << "/report.json\n";
   if (!a.no_plots) std::cerr << "insp: note: no plots for a fleet yet (report.json has it all)\n";
-  return r.complete && r.collisions == 0 && r.min_separation_m >= separation;
+  return r.complete && r.collisions == 0 && r.min_separation_m >= separation;  // +∞: one drone
 }
 
 Outcome RunOne(const MissionArgs& a, const std::string& dir) {

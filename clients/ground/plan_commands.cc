@@ -102,8 +102,8 @@ void PlanAndPrintFleet(const PlanArgs& a, const geometry::World& world, const pl
   std::cout << std::fixed << std::setprecision(1) << "fleet of " << fleet.drones.size() << ": "
             << fleet.fleet_duration_s << " s (one drone: " << fleet.single_duration_s
             << " s), a sortie may use " << std::setprecision(0) << 100.0 * fleet.battery_budget
-            << " % of a battery" << (a.fleet_out.empty() ? "" : ", written to " + a.fleet_out)
-            << "\n";
+            << " % of a battery (planned to " << 100.0 * fleet.planned_budget << " %)"
+            << (a.fleet_out.empty() ? "" : ", written to " + a.fleet_out) << "\n";
   for (size_t d = 0; d < fleet.drones.size(); ++d) {
     const planner::DroneRoute& r = fleet.drones[d];
     std::cout << std::setprecision(1) << "  drone " << d << " from " << geometry::ToString(r.pad)

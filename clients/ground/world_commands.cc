@@ -131,8 +131,8 @@ json ServerWorldJson(const v1::WorldInfo& w) {
 void PrintServerWorld(const v1::WorldInfo& w) {
   std::cout << std::fixed << std::setprecision(2) << "world " << w.world_id() << " '" << w.name()
             << "': " << w.triangles() << " triangles, " << w.surface_area_m2() << " m^2, "
-            << (w.closed() ? "closed" : "open") << ", " << w.known_obstacles()
-            << " known obstacles" << (w.shared() ? ", shared" : "") << "\n";
+            << (w.closed() ? "closed" : "open") << ", " << w.known_obstacles() << " known obstacles"
+            << (w.shared() ? ", shared" : "") << "\n";
   for (const std::string& warning : w.warnings()) std::cout << "  warning: " << warning << "\n";
 }
 
@@ -220,7 +220,8 @@ void AddWorldCommands(CLI::App& app) {
     }
     if (args->json) std::cout << all.dump(2) << "\n";
   });
-  CLI::App* remove = world->add_subcommand("delete", "delete a world of inspectord (and its plans)");
+  CLI::App* remove =
+      world->add_subcommand("delete", "delete a world of inspectord (and its plans)");
   remove->add_option("world_id", args->world_id, "the world's id (insp world list)")->required();
   remove->add_option("--server", args->server, "inspectord endpoint")->capture_default_str();
   remove->callback([args] {

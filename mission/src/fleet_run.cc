@@ -191,12 +191,16 @@ FleetReport RunSimulatedFleet(std::shared_ptr<const geometry::World> truth,
                                   std::to_string(sortie_plans[d].size()) + " plans");
     pads.push_back(fleet.drones[d].pad);
   }
-  const mpc::MpcParameters& params = options.run.executive.mpc.params;
+  // Each simulated drone solves on a computer of its own: waiting for another's solve in this
+  // process is not its time.
+  mission::RunOptions run = options.run;
+  run.executive.mpc.exclude_lock_wait = true;
+  const mpc::MpcParameters& params = run.executive.mpc.params;
   const double h = params.h;
-  Traffic traffic(pads, h, options.run.executive.mpc.horizon);
+  Traffic traffic(pads, h, run.executive.mpc.horizon);
   constexpr double kTrackingBuffer = 0.05;  // m: the flown path is not exactly the predicted one
   const double radius = params.drone_radius + options.separation_margin + kTrackingBuffer;
-  const FlightOptions flight = FlightOptionsFor(options.run);
+  const FlightOptions flight = FlightOptionsFor(run);
 
   std::vector<DroneResult> results(k);
   std::vector<std::exception_ptr> errors(k);
@@ -206,19 +210,21 @@ FleetReport RunSimulatedFleet(std::shared_ptr<const geometry::World> truth,
       DroneResult& out = results[d];
       out.covered.assign(static_cast<size_t>(model.mesh->num_triangles()), 0);
       for (size_t s = 0; s < sortie_plans[d].size(); ++s) {
-        if (s > 0) {  // land, swap the battery, take off again
-          t += options.swap_time_s;
+        if (s > 0) {  // land, swap the battery, take off again — on the fleet's period grid
+          t = h * std::ceil((t + options.swap_time_s) / h - 1e-9);
           traffic.OnPad(d, t);
         }
         const planner::Plan& sortie = sortie_plans[d][s];
-        Executive executive(model, sortie, options.run.executive);
+        ExecutiveOptions sortie_options = run.executive;
+        sortie_options.time_budget_s = t + run.executive.time_budget_s;  // each sortie's own
+        Executive executive(model, sortie, sortie_options);
         mpc::State x0 = mpc::State::Zero();
         x0.head<3>() = sortie.home;
-        Simulator sim(truth, x0, options.run.simulator, t);
+        Simulator sim(truth, x0, run.simulator, t);
         FleetLink link(&executive, &traffic, d, radius);
         MissionReport report;
         report.scene = sortie.scene;
-        report.method = ToString(options.run.executive.method);
+        report.method = ToString(run.executive.method);
         report.segments = static_cast<int>(sortie.viewpoints.size());
         Fly(sim, link, flight, &report);
         AddExecutiveMetrics(executive, &report);
@@ -299,7 +305,8 @@ std::string FleetReportToJson(const FleetReport& r) {
               {"drones", r.drones},
               {"sorties", r.sorties},
               {"fleet_duration_s", r.fleet_duration_s},
-              {"min_separation_m", r.min_separation_m},
+              {"min_separation_m",  // null: one drone, no pair
+               std::isfinite(r.min_separation_m) ? json(r.min_separation_m) : json(nullptr)},
               {"collisions", r.collisions},
               {"complete", r.complete},
               {"coverage_gp_pct", r.coverage_gp_pct},

@@ -50,11 +50,13 @@ TEST(FleetRun, TwoDronesShareTheCubeApartWithinTheirBatteries) {
       for (const MissionSample& m : s.timeline) at[d][std::lround(m.time_s / h)] = m.position;
   double closest = std::numeric_limits<double>::infinity();
   int compared = 0;
-  for (const auto& [step, p] : at[0]) {
-    const auto it = at[1].find(step);
-    const Eigen::Vector3d q = it != at[1].end() ? it->second : fleet.drones[1].pad;
-    closest = std::min(closest, (p - q).norm());
-    ++compared;
+  for (size_t d = 0; d < 2; ++d) {  // every period either flew; the other there or on its pad
+    for (const auto& [step, p] : at[d]) {
+      const auto it = at[1 - d].find(step);
+      const Eigen::Vector3d q = it != at[1 - d].end() ? it->second : fleet.drones[1 - d].pad;
+      closest = std::min(closest, (p - q).norm());
+      ++compared;
+    }
   }
   EXPECT_GT(compared, 500);
   EXPECT_GE(closest, separation);
@@ -75,8 +77,12 @@ TEST(FleetRun, SortiePlansMustMatchTheFleet) {
   }
   FleetRunOptions bad;
   bad.separation_margin = -1.0;
-  EXPECT_THROW(RunSimulatedFleet(truth, *truth, planner::Plan{}, fleet, {{}, {}}, bad),
-               std::invalid_argument);
+  try {
+    RunSimulatedFleet(truth, *truth, planner::Plan{}, fleet, {{}, {}}, bad);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "fleet run options: separation_margin must be finite and >= 0");
+  }
 }
 
 }  // namespace

@@ -44,6 +44,8 @@ class Adapter : public Ipopt::TNLP {
     budget_hit_ = false;
     result = {};
   }
+  // Moves the deadline by time the solve spent waiting (MpcOptions::exclude_lock_wait).
+  void ExtendDeadline(Clock::duration by) { deadline_ += by; }
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
                     IndexStyleEnum& style) override {
@@ -510,8 +512,14 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
                                       std::chrono::duration<double>(budget)));
   Ipopt::ApplicationReturnStatus rc;
   impl_->ipopt_errors.clear();
+  Clock::duration waited{0};
   {
+    const auto asked = Clock::now();
     std::lock_guard<std::mutex> lock(internal::IpoptMutex());
+    if (o.exclude_lock_wait) {
+      waited = Clock::now() - asked;
+      adapter->ExtendDeadline(waited);
+    }
     const Ipopt::SmartPtr<Ipopt::TNLP> tnlp(adapter);
     if (!duals) {
       rc = impl_->cold->OptimizeTNLP(tnlp);
@@ -586,7 +594,7 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
     }
   }
   impl_->predicted = impl_->Rollout(x, inputs);
-  s.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
+  s.solve_time_s = std::chrono::duration<double>(Clock::now() - start - waited).count();
   if (summary) *summary = s;
   return inputs.front();
 }

@@ -56,7 +56,7 @@ using Clock = std::chrono::steady_clock;
 // options goes over field by field; these catch a field added without its line below.
 static_assert(sizeof(MpcParameters) == 26 * sizeof(double),
               "MpcParameters changed: update PutParams/GetParams");
-static_assert(sizeof(MpcOptions) == sizeof(MpcParameters) + 120,
+static_assert(sizeof(MpcOptions) == sizeof(MpcParameters) + 128,
               "MpcOptions changed: update PutOptions/GetOptions");
 
 constexpr double kMinBudgetS = 0.005;   // the least a solve gets after waiting for its host
@@ -181,6 +181,7 @@ void PutOptions(Writer& w, const MpcOptions& o) {
   w.Put(o.horizon);
   w.Put(o.max_iterations);
   w.Put(o.information_all_stages);
+  w.Put(o.exclude_lock_wait);
   for (double v : {o.time_budget_s, o.cold_time_budget_s, o.tolerance, o.velocity_weight,
                    o.acceptable_tolerance, o.acceptable_violation, o.yaw})
     w.Put(v);
@@ -194,6 +195,7 @@ MpcOptions GetOptions(Reader& r) {
   o.horizon = r.Get<int>();
   o.max_iterations = r.Get<int>();
   o.information_all_stages = r.Get<bool>();
+  o.exclude_lock_wait = r.Get<bool>();
   for (double* v : {&o.time_budget_s, &o.cold_time_budget_s, &o.tolerance, &o.velocity_weight,
                     &o.acceptable_tolerance, &o.acceptable_violation, &o.yaw})
     *v = r.Get<double>();

@@ -171,11 +171,23 @@ TEST(MpcController, AMovingSphereOnAHeadOnCourseIsKeptClearOf) {
   MpcController c(o, nullptr, {});
   MovingSphere m;
   m.radius = radius;
+  auto refusal = [&](const MovingSphere& bad) {
+    try {
+      c.SetMovingSpheres({bad});
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
   m.centres.assign(3, Vector3d::Zero());
-  EXPECT_THROW(c.SetMovingSpheres({m}), std::invalid_argument);
+  EXPECT_EQ(refusal(m),
+            "moving sphere: 3 centres for a horizon of 20 stages (one per stage and now: 21)");
   m.centres.assign(static_cast<size_t>(o.horizon + 1), Vector3d::Zero());
+  m.centres[4].x() = std::nan("");
+  EXPECT_EQ(refusal(m), "moving sphere: centre 4 is not finite");
+  m.centres[4].x() = 0.0;
   m.radius = std::nan("");
-  EXPECT_THROW(c.SetMovingSpheres({m}), std::invalid_argument);
+  EXPECT_EQ(refusal(m), "moving sphere: radius nan must be finite and > 0");
 }
 
 }  // namespace

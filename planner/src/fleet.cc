@@ -115,7 +115,7 @@ std::vector<std::vector<int>> CutAt(const Eigen::MatrixXd& length, int k,
   for (int v : order) {
     double t = kInf;
     for (SplitDp& dp : dps) dp.Append(v), t = std::min(t, dp.time());
-    if (t <= limit) {
+    if (t <= limit && t < kInf) {
       pieces.back().push_back(v);
       continue;
     }
@@ -124,7 +124,7 @@ std::vector<std::vector<int>> CutAt(const Eigen::MatrixXd& length, int k,
     dps = fresh();
     t = kInf;
     for (SplitDp& dp : dps) dp.Append(v), t = std::min(t, dp.time());
-    if (t > limit) return {};
+    if (!(t <= limit && t < kInf)) return {};
   }
   return pieces;
 }
@@ -321,6 +321,8 @@ DroneRoute SplitIntoSorties(const Eigen::MatrixXd& length, int pad, const std::v
   const int num_pads = options.drones;
   Require(length.rows() == length.cols() && pad >= 0 && pad < num_pads && pad < length.rows(),
           "pad " + std::to_string(pad) + " is not a node of the length matrix");
+  Require(length.allFinite() && (length.array() >= 0.0).all(),
+          "the length matrix must be finite and non-negative");
   SplitDp dp(length, pad, options);
   for (int v : route) {
     Require(v >= num_pads && v < length.rows(),
@@ -370,16 +372,34 @@ FleetPlan SolveFleet(const Eigen::MatrixXd& length, const std::vector<Vec3>& pad
     bool reachable = false;
     for (int p = 0; p < k && !reachable; ++p)
       reachable = RouteTime(length, p, {v}, with_pads) < kInf;
-    if (!reachable) SplitIntoSorties(length, 0, {v}, with_pads);  // throws naming it
+    if (!reachable) {
+      double best = kInf;
+      for (int p = 0; p < k; ++p) best = std::min(best, length(p, v) + length(v, p));
+      throw std::invalid_argument(
+          "viewpoint " + std::to_string(v - k) + " cannot be reached within the battery from " +
+          "any pad: the shortest round trip needs " +
+          std::to_string(100.0 *
+                         with_pads.EnergyFraction(best / options.speed, options.view_time_s)) +
+          " % of it, a sortie is planned to use at most " +
+          std::to_string(100.0 * (1.0 - options.reserve) * (1.0 - options.planning_margin)) + " %");
+    }
   }
-  out.single_duration_s = SplitIntoSorties(length, 0, order, with_pads).duration_s;
+  // T₁: one drone from the best pad (+∞ when none flies every viewpoint).
+  out.single_duration_s = kInf;
+  for (int p = 0; p < k; ++p)
+    out.single_duration_s = std::min(out.single_duration_s, RouteTime(length, p, order, with_pads));
 
   // Route first, cluster second: the smallest limit at which the tour cuts into k pieces.
   std::vector<std::vector<int>> pieces;
   if (n > 0) {
-    double lo = 0.0, hi = kInf;
-    for (int p = 0; p < k; ++p) hi = std::min(hi, RouteTime(length, p, order, with_pads));
+    double lo = 0.0, hi = std::isfinite(out.single_duration_s) ? out.single_duration_s : 1e9;
     pieces = CutAt(length, k, order, with_pads, hi);
+    // A limit at which the greedy cut succeeds: a drone's time is not monotone in the pieces it
+    // flies when detours break the triangle inequality, so grow the limit until it cuts.
+    while (pieces.empty() && hi < 1e15) pieces = CutAt(length, k, order, with_pads, hi *= 2.0);
+    if (pieces.empty())
+      throw std::invalid_argument("the tour cannot be cut into " + std::to_string(k) +
+                                  " pieces each flown from one pad within its battery");
     for (int iteration = 0; iteration < 60 && hi - lo > 1e-6 * hi; ++iteration) {
       const double mid = 0.5 * (lo + hi);
       auto cut = CutAt(length, k, order, with_pads, mid);
@@ -410,6 +430,14 @@ FleetPlan SolveFleet(const Eigen::MatrixXd& length, const std::vector<Vec3>& pad
     out.drones.push_back(SplitIntoSorties(length, d, routes[static_cast<size_t>(d)], with_pads));
     out.fleet_duration_s = std::max(out.fleet_duration_s, out.drones.back().duration_s);
   }
+  std::vector<int> flown(static_cast<size_t>(n), 0);  // each viewpoint exactly once
+  for (const DroneRoute& d : out.drones)
+    for (const Sortie& s : d.sorties)
+      for (int v : s.viewpoints) ++flown[static_cast<size_t>(v)];
+  for (int v = 0; v < n; ++v)
+    if (flown[static_cast<size_t>(v)] != 1)
+      throw std::logic_error("fleet: viewpoint " + std::to_string(v) + " flown " +
+                             std::to_string(flown[static_cast<size_t>(v)]) + " times");
   return out;
 }
 
@@ -568,11 +596,14 @@ std::string FleetToJson(const FleetPlan& fleet) {
                       {"views", d.views},
                       {"sorties", std::move(sorties)}});
   }
-  return nlohmann::json{{"drones", std::move(drones)},
-                        {"fleet_duration_s", fleet.fleet_duration_s},
-                        {"single_duration_s", fleet.single_duration_s},
-                        {"battery_budget", fleet.battery_budget},
-                        {"planned_budget", fleet.planned_budget}}
+  return nlohmann::json{
+      {"drones", std::move(drones)},
+      {"fleet_duration_s", fleet.fleet_duration_s},
+      {"single_duration_s",  // null: no one drone flies it all
+       std::isfinite(fleet.single_duration_s) ? nlohmann::json(fleet.single_duration_s)
+                                              : nlohmann::json(nullptr)},
+      {"battery_budget", fleet.battery_budget},
+      {"planned_budget", fleet.planned_budget}}
       .dump(2);
 }
 

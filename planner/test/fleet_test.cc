@@ -234,6 +234,48 @@ TEST(Fleet, TwoClustersGoOneToEachDrone) {
   EXPECT_LE(fleet.fleet_duration_s, 1.25 * fleet.single_duration_s / 2.0);
 }
 
+// More drones than viewpoints, and a viewpoint only the far pad reaches: each viewpoint is
+// flown once, by a drone that can, and T₁ is the best pad's.
+TEST(Fleet, MoreDronesThanViewpointsAndAViewpointOnlyOnePadReaches) {
+  FleetOptions o;
+  o.drones = 3;
+  o.speed = 1.0;
+  o.view_time_s = 0.0;
+  o.reserve = 0.0;
+  o.planning_margin = 0.0;
+  o.drag_area_m2 = 0.0;
+  o.battery_min = 50.0 / 60.0;  // 50 s: a round trip of at most 50 m
+  const std::vector<Vec3> pads = {Vec3(0, 0, 0), Vec3(40, 0, 0), Vec3(0, 40, 0)};
+  const Eigen::MatrixXd l = Lengths(pads, {Vec3(10, 0, 0), Vec3(60, 0, 0)});
+  // Hand-worked: viewpoint 1 at x = 60 is 60 m from pad 0 (120 m round trip: no), 20 m from
+  // pad 1 (40 m: yes) and √(60² + 40²) = 72.1 m from pad 2.
+  const FleetPlan fleet = SolveFleet(l, pads, o);
+  std::multiset<int> seen;
+  for (size_t d = 0; d < 3; ++d) {
+    for (const Sortie& s : fleet.drones[d].sorties) {
+      seen.insert(s.viewpoints.begin(), s.viewpoints.end());
+      for (int v : s.viewpoints) {
+        if (v == 1) {
+          EXPECT_EQ(d, 1u) << "only pad 1 reaches viewpoint 1";
+        }
+      }
+    }
+  }
+  EXPECT_EQ(seen, (std::multiset<int>{0, 1}));
+  EXPECT_NEAR(fleet.fleet_duration_s, 40.0, 1e-9);   // pad 1's 20 m out and back; pad 0's 20 m
+  EXPECT_TRUE(std::isinf(fleet.single_duration_s));  // no one pad flies both
+  o.battery_min = 30.0 / 60.0;  // now no pad reaches viewpoint 1 (its best trip is 40 m)
+  try {
+    SolveFleet(l, pads, o);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("viewpoint 1 cannot be reached within the battery from "
+                                         "any pad"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Fleet, BadOptionsAreNamed) {
   std::string why;
   FleetOptions o;

@@ -39,6 +39,10 @@ struct MpcOptions {
   // accepted iterate still keeps the drone sphere clear.
   double acceptable_tolerance = 5e-3;
   double acceptable_violation = 1e-3;
+  // Drones simulated together in one process each have a computer of their own: the wait for
+  // the process's Ipopt lock (another drone's solve) then counts neither against the budget nor
+  // in the solve time (a fleet flown in process). Off: it counts (one server, shared cores).
+  bool exclude_lock_wait = false;
   geometry::Box workspace;  // empty = unbounded
   double yaw = 0.0;         // held constant (§6-1)
 

@@ -68,7 +68,7 @@ struct DroneRoute {
 struct FleetPlan {
   std::vector<DroneRoute> drones;
   double fleet_duration_s = 0.0;   // the longest drone's
-  double single_duration_s = 0.0;  // one drone from the first pad, same model (T₁)
+  double single_duration_s = 0.0;  // one drone from the best pad, same model (T₁; +∞: none can)
   double battery_budget = 0.0;     // the energy fraction a sortie may use (1 − reserve)
   double planned_budget = 0.0;     // what the sorties were planned to (less the margin)
 };
