@@ -374,18 +374,25 @@ std::vector<geometry::Ellipsoid> Ellipsoids(const std::vector<reference::Sphere>
 // Compares Evaluate(p).value (and Occlusion(p).value) with the reference at the scene's hand
 // points and at `seeded` literal points drawn with `seed`; returns how many were compared and
 // counts in *occluded those where the occlusion term is ≥ 10 % of J.
+// `tolerance`: relative, for J and for the occlusion sum; *worst (if given) gets the largest
+// relative difference of J seen.
+struct Tolerance {
+  double j = 1e-9, occlusion = 1e-9;
+};
 int CompareWithReference(const Scene& scene, const MpcParameters& m, unsigned seed, int seeded,
-                         int* occluded) {
+                         int* occluded, const Tolerance& tolerance = {}, double* worst = nullptr) {
   const InformationCost cost(scene.triangles, Ellipsoids(scene.spheres), m);
   int compared = 0;
   auto compare = [&](const Vector3d& p) {
     const double expected = reference::Eq5_37_J(scene.triangles, scene.spheres, p, m);
     const double actual = cost.Evaluate(p).value;
-    EXPECT_NEAR(actual, expected, 1e-9 * std::abs(expected))
+    EXPECT_NEAR(actual, expected, tolerance.j * std::abs(expected))
         << scene.name << " at " << p.transpose() << " (relative error "
         << (actual - expected) / expected << ")";
+    if (worst != nullptr) *worst = std::max(*worst, std::abs(actual - expected) / expected);
     const double occlusion = reference::OcclusionSum(scene.triangles, scene.spheres, p, m);
-    EXPECT_NEAR(cost.Occlusion(p).value, occlusion, 1e-9 * std::abs(occlusion) + 1e-300)
+    EXPECT_NEAR(cost.Occlusion(p).value, occlusion,
+                tolerance.occlusion * std::abs(occlusion) + 1e-12)
         << scene.name << " at " << p.transpose();
     if (m.w_information * m.w_occlusion * occlusion >= 0.1 * expected) ++*occluded;
     ++compared;
@@ -513,6 +520,32 @@ TEST(InformationCost, HeightSigmoidsMatchAnIndependentReference) {
   // 2 parameter sets × (8 + 4 hand points + 2 × 30 seeded points).
   EXPECT_EQ(compared, 2 * (12 + 2 * 30));
   RecordProperty("points_compared", std::to_string(compared));
+}
+
+// Issue 18 item 5: J = Evaluate(p).value (and Occlusion(p).value) against the whole reference
+// above (thesis (4-3)…(4-7), (5-1)…(5-37) with SPEC §7's corrected (5-20), (5-21) at C and
+// weights) at 284 points, 51 or more with occlusion ≥ 10 % of J. Not to 1e-9: the product's
+// guards are always on. (1) The (5-20) denominator x = h tan δ − cL is the smooth positive
+// part 0.5 (x + √(x² + ε²)), ε = 0.05 L + 1e-3, which adds ≈ ε²/(4x) everywhere (straight above
+// the centroid of OneTriangle at h = 1.1 m each incidence penalty is 0.010061, not SPEC's 0.01;
+// J 0.23 % high there, 1.2e-6 at 6.5 m; at most 0.23 % at these points, x ≥ 0.3 m). (2) The
+// (5-33) axis guard (ε = 1e-3 in unit space) and the cut of terms below e^-30 put the
+// occlusion sum 2e-9…9e-8 low. Tolerances: J 0.5 %, occlusion 1e-6 relative (+1e-12).
+TEST(InformationCost, ValueMatchesAnIndependentReference) {
+  const std::vector<Scene> scenes = ComparisonScenes();
+  int compared = 0, occluded = 0;
+  unsigned seed = 18;
+  double worst = 0.0;
+  for (const MpcParameters& m : {MpcParameters{}, OtherParameters()}) {
+    for (const Scene& scene : scenes)
+      compared += CompareWithReference(scene, m, seed++, 30, &occluded, {0.005, 1e-6}, &worst);
+  }
+  RecordProperty("worst_relative_difference_of_J", std::to_string(worst));
+  // 2 parameter sets × (8 + 4 + 6 + 4 hand points + 4 × 30 seeded points).
+  EXPECT_EQ(compared, 2 * (22 + 4 * 30));
+  EXPECT_GE(occluded, 10);  // the occlusion term really takes part
+  RecordProperty("points_compared", std::to_string(compared));
+  RecordProperty("points_occluded", std::to_string(occluded));
 }
 
 }  // namespace

@@ -295,6 +295,16 @@ TEST(MpcProblem, ExactDerivativesWhereAnEdgeOrAVertexIsNearest) {
 // Ipopt's own second-order derivative checker on a full problem (obstacle with one stage
 // inside it, mesh, the face's information cost on every stage, P2P target) at a point where the
 // closest mesh features are faces (edges and vertices: the finite-difference tests above).
+// Inputs near hover for every stage: thrust 24.5 ± 4 N, roll and pitch ±0.15 rad.
+void FillInputs(const MpcProblem& p, int horizon, std::mt19937& rng, std::vector<double>* z) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < horizon; ++k) {
+    (*z)[static_cast<size_t>(p.U(k))] = 24.5 + 4 * u(rng);
+    (*z)[static_cast<size_t>(p.U(k) + 1)] = 0.15 * u(rng);
+    (*z)[static_cast<size_t>(p.U(k) + 2)] = 0.15 * u(rng);
+  }
+}
+
 TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
   const FaceScene scene(Vector3d(5.6, 0.8, 2.6));
   const geometry::MeshIndex& index = scene.index;
@@ -315,11 +325,7 @@ TEST(MpcProblem, IpoptDerivativeCheckerFindsNoErrors) {
     for (int i = 0; i < 3; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : pos[i];
     for (int i = 3; i < 6; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : 0.4 * u(rng);
   }
-  for (int k = 0; k < o.horizon; ++k) {
-    z[p.U(k)] = 24.5 + 4 * u(rng);
-    z[p.U(k) + 1] = 0.15 * u(rng);
-    z[p.U(k) + 2] = 0.15 * u(rng);
-  }
+  FillInputs(p, o.horizon, rng, &z);
   std::string log;
   EXPECT_EQ(IpoptDerivativeCheck(&p, z, &log), 0) << log;
   EXPECT_NE(log.find("Starting derivative checker"), std::string::npos) << log;
@@ -359,11 +365,7 @@ TEST(MpcProblem, MovingSpheresAreExactHardConstraints) {
     for (int i = 0; i < 3; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : pos[i];
     for (int i = 3; i < 6; ++i) z[p.X(k) + i] = k == 0 ? x0[i] : 0.4 * u(rng);
   }
-  for (int k = 0; k < o.horizon; ++k) {
-    z[p.U(k)] = 24.5 + 4 * u(rng);
-    z[p.U(k) + 1] = 0.15 * u(rng);
-    z[p.U(k) + 2] = 0.15 * u(rng);
-  }
+  FillInputs(p, o.horizon, rng, &z);
   // Stage 3 at (4.3, 0.0, 2.5), hand-worked: mover 0 is at (4.3, −0.5, 2.5), 0.5 m away,
   // (0.5 / 1.25)² = 0.16; mover 1 at (4.2, 0.35, 3.0): 0.01 + 0.1225 + 0.25 = 0.3825 m², over
   // 0.875² = 0.765625.
