@@ -39,16 +39,21 @@ class Traffic {
     changed_.notify_all();
   }
 
-  // Waits for the others to reach time t, then the moving spheres drone d keeps clear of: the
-  // flying drones before it (their predictions from their own last period, re-indexed to the
-  // stages of d's solve) and every drone on its pad.
+  // Waits for the others to reach time t (those before d in the priority to have flown it),
+  // then the moving spheres drone d keeps clear of: the flying drones before it (their
+  // predictions from t) and every drone on its pad.
   std::vector<mpc::MovingSphere> Before(size_t d, double t, double radius) {
     std::unique_lock<std::mutex> lock(mutex_);
     drones_[d].time = t;  // d has reached t
     changed_.notify_all();
+    // Everyone has reached t, and the flying drones before d have flown it: d sees their
+    // predictions from t, whatever the threads' timing (the same run gives the same flight).
     changed_.wait(lock, [&] {
-      for (size_t j = 0; j < drones_.size(); ++j)
-        if (j != d && drones_[j].time < t - 0.5 * h_) return false;
+      for (size_t j = 0; j < drones_.size(); ++j) {
+        if (j == d) continue;
+        if (drones_[j].time < t - 0.5 * h_) return false;
+        if (j < d && drones_[j].flying && drones_[j].predicted_at < t - 0.5 * h_) return false;
+      }
       return true;
     });
     std::vector<mpc::MovingSphere> out;

@@ -61,6 +61,24 @@ TEST(FleetRun, TwoDronesShareTheCubeApartWithinTheirBatteries) {
   EXPECT_GT(compared, 500);
   EXPECT_GE(closest, separation);
   EXPECT_GE(closest, r.min_separation_m - 1e-9);  // the report saw at least as close a moment
+  // The same run again gives the same flight, event for event, whatever the threads' timing
+  // (each drone sees the earlier drones' predictions from the same period).
+  const FleetReport again = RunSimulatedFleet(truth, model, plan, fleet, sorties, o);
+  ASSERT_EQ(again.per_drone.size(), 2u);
+  for (size_t d = 0; d < 2; ++d) {
+    ASSERT_EQ(again.per_drone[d].sorties.size(), r.per_drone[d].sorties.size());
+    for (size_t q = 0; q < r.per_drone[d].sorties.size(); ++q) {
+      const std::vector<Event>& a = r.per_drone[d].sorties[q].events;
+      const std::vector<Event>& b = again.per_drone[d].sorties[q].events;
+      ASSERT_EQ(a.size(), b.size()) << "drone " << d << " sortie " << q;
+      for (size_t e = 0; e < a.size(); ++e) {
+        EXPECT_EQ(a[e].type, b[e].type);
+        EXPECT_EQ(a[e].time_s, b[e].time_s);
+        EXPECT_EQ(a[e].triangles, b[e].triangles);
+      }
+    }
+  }
+  EXPECT_EQ(again.min_separation_m, r.min_separation_m);
   RecordProperty("min_separation_m", std::to_string(r.min_separation_m));
   RecordProperty("fleet_duration_s", std::to_string(r.fleet_duration_s));
 }
