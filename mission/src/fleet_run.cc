@@ -165,6 +165,11 @@ struct DroneResult {
 
 bool FleetRunOptions::IsValid(std::string* why) const {
   if (!run.IsValid(why)) return false;
+  if (run.resume) {  // every sortie starts at its pad: a resume point would be ignored
+    if (why != nullptr)
+      *why = "resume is not supported for a fleet (each sortie starts at its pad)";
+    return false;
+  }
   if (!(std::isfinite(separation_margin) && separation_margin >= 0.0)) {
     if (why != nullptr) *why = "separation_margin must be finite and >= 0";
     return false;

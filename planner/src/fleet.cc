@@ -10,9 +10,12 @@
 
 #include "insp/planner/path.h"
 #include "insp/planner/tsp.h"
+#include "path_internal.h"
 
 namespace insp::planner {
 namespace {
+
+using internal::PolylineLength;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kGravity = 9.80665;   // m/s²
@@ -453,12 +456,6 @@ std::vector<Vec3> Pads(const Plan& plan, const FleetOptions& options) {
   return pads;
 }
 
-double PolylineLength(const std::vector<Vec3>& path) {
-  double l = 0.0;
-  for (size_t s = 1; s < path.size(); ++s) l += (path[s] - path[s - 1]).norm();
-  return l;
-}
-
 }  // namespace
 
 FleetPlan PlanFleet(const geometry::World& world, const Plan& plan, const FleetOptions& options,
@@ -560,14 +557,10 @@ std::vector<std::vector<Plan>> SortiePlans(const geometry::World& world, const P
         const Vec3 a =
             edge.from < 0 ? p.home : p.viewpoints[static_cast<size_t>(edge.from)].position;
         const Vec3 b = edge.to < 0 ? p.home : p.viewpoints[static_cast<size_t>(edge.to)].position;
-        if (paths.SegmentFree(a, b)) {
-          edge.path = {a, b};
-        } else {
-          edge.detour = true;
-          edge.path = paths.Path(a, b);
-          if (edge.path.empty()) edge.path = {a, b};
-        }
-        edge.collision_free = paths.PathFree(edge.path);
+        edge.path = paths.Path(a, b);  // straight when free, else a verified detour
+        edge.collision_free = !edge.path.empty();
+        if (!edge.collision_free) edge.path = {a, b};
+        edge.detour = !edge.collision_free || edge.path.size() > 2;
         edge.length_m = PolylineLength(edge.path);
         p.tour_length_m += edge.length_m;
         p.all_edges_collision_free = p.all_edges_collision_free && edge.collision_free;

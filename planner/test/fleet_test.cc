@@ -118,15 +118,22 @@ TEST(FleetSorties, TheSplitIsTheBestOfEveryCutSet) {
   EXPECT_GE(multi, 15);  // the battery binds in most instances
 }
 
-TEST(FleetSorties, AViewpointBeyondTheBatteryIsNamed) {
-  // Hand-worked: pad at 0, viewpoints 10 m and 20 m out at 1 m/s, no view time: the far one's
-  // round trip is 40 s, a 35 s battery cannot do it, a 45 s one flies both in one 40 s sortie.
+// Times by hand: 1 m/s, no view time, no reserve or planning margin, flight at exactly hover
+// power (no drag), so a sortie of L metres takes L seconds of a battery.
+FleetOptions HandWorkedOptions() {
   FleetOptions o;
   o.speed = 1.0;
   o.view_time_s = 0.0;
   o.reserve = 0.0;
   o.planning_margin = 0.0;
-  o.drag_area_m2 = 0.0;  // flight costs exactly hover power
+  o.drag_area_m2 = 0.0;
+  return o;
+}
+
+TEST(FleetSorties, AViewpointBeyondTheBatteryIsNamed) {
+  // Hand-worked: pad at 0, viewpoints 10 m and 20 m out at 1 m/s, no view time: the far one's
+  // round trip is 40 s, a 35 s battery cannot do it, a 45 s one flies both in one 40 s sortie.
+  FleetOptions o = HandWorkedOptions();
   o.battery_min = 45.0 / 60.0;
   const Eigen::MatrixXd l = Lengths({Vec3::Zero()}, {Vec3(10, 0, 0), Vec3(20, 0, 0)});
   const DroneRoute r = SplitIntoSorties(l, 0, {1, 2}, o);
@@ -237,13 +244,8 @@ TEST(Fleet, TwoClustersGoOneToEachDrone) {
 // More drones than viewpoints, and a viewpoint only the far pad reaches: each viewpoint is
 // flown once, by a drone that can, and T₁ is the best pad's.
 TEST(Fleet, MoreDronesThanViewpointsAndAViewpointOnlyOnePadReaches) {
-  FleetOptions o;
+  FleetOptions o = HandWorkedOptions();
   o.drones = 3;
-  o.speed = 1.0;
-  o.view_time_s = 0.0;
-  o.reserve = 0.0;
-  o.planning_margin = 0.0;
-  o.drag_area_m2 = 0.0;
   o.battery_min = 50.0 / 60.0;  // 50 s: a round trip of at most 50 m
   const std::vector<Vec3> pads = {Vec3(0, 0, 0), Vec3(40, 0, 0), Vec3(0, 40, 0)};
   const Eigen::MatrixXd l = Lengths(pads, {Vec3(10, 0, 0), Vec3(60, 0, 0)});

@@ -18,7 +18,7 @@
 namespace insp::mission {
 
 struct FleetRunOptions {
-  RunOptions run;  // every sortie's (its resume is not used)
+  RunOptions run;  // every sortie's (a resume is refused; the time budget is per sortie)
   // Kept between two drone spheres (the MPC keeps 5 cm more for its tracking error).
   double separation_margin = 0.5;
   double swap_time_s = 120.0;  // on the pad between two sorties (planner::FleetOptions)
