@@ -22,7 +22,7 @@ insp_project_target(insp_mission_log)
 add_library(insp_mission STATIC src/executive.cc src/fleet_run.cc src/run.cc)
 add_library(insp::mission ALIAS insp_mission)
 target_include_directories(insp_mission PUBLIC include PRIVATE src)
-target_link_libraries(insp_mission PUBLIC insp::mission_core insp::planner insp::mpc
+target_link_libraries(insp_mission PUBLIC insp::mission_core insp::planner insp::mpc insp::perception
                                    PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 insp_project_target(insp_mission)
 

@@ -77,7 +77,54 @@ struct MissionArgs {
   int threads = 0;
   planner::FleetOptions fleet;  // with --drones etc.
   bool fleet_asked = false;
+  // How obstacles are learned (empty: sensed for a world with solid obstacles, else oracle) and
+  // the range sensor that senses them.
+  std::string obstacles, sensor = "lidar";
+  double sensor_noise_m = 0.02, sensor_outliers = 0.01, sensor_dropped = 0.0;
+  bool sensor_flags = false;  // one of them was given
 };
+
+// The range sensor of --sensor and its noise flags: a 16 × 900 LiDAR at 10 Hz to 30 m, or a
+// 160 × 120 depth camera at 15 Hz to 10 m.
+geometry::RangeSensorOptions SensorFrom(const MissionArgs& a) {
+  geometry::RangeSensorOptions s;
+  if (a.sensor == "depth") {
+    s.kind = geometry::RangeSensorKind::kDepthCamera;
+    s.max_range_m = 10.0;
+  } else if (a.sensor != "lidar") {
+    throw std::invalid_argument("sensor '" + a.sensor + "': use lidar or depth");
+  }
+  s.range_noise_sigma_m = a.sensor_noise_m;
+  s.spurious_fraction = a.sensor_outliers;
+  s.dropped_scan_fraction = a.sensor_dropped;
+  s.seed = a.seed;
+  std::string why;
+  if (!s.IsValid(&why)) throw std::invalid_argument("range sensor: " + why);
+  return s;
+}
+
+// Whether the world has obstacles with real shapes (nothing to hand over exactly).
+bool HasSolidObstacles(const geometry::World&) { return false; }
+
+// --obstacles for this world: sensed puts the range sensor on the simulated drone and
+// perception in the executive.
+void ApplyObstacleSource(const MissionArgs& a, const geometry::World& truth,
+                         mission::RunOptions* o) {
+  mission::ObstacleSource source = HasSolidObstacles(truth) ? mission::ObstacleSource::kSensed
+                                                            : mission::ObstacleSource::kOracle;
+  if (!a.obstacles.empty() && !mission::ParseObstacleSource(a.obstacles, &source))
+    throw std::invalid_argument("obstacles '" + a.obstacles + "': use sensed or oracle");
+  if (source == mission::ObstacleSource::kOracle) {
+    if (a.sensor_flags)
+      throw std::invalid_argument(
+          "--sensor, --sensor-noise, --sensor-outliers and --sensor-dropped need --obstacles "
+          "sensed");
+    return;
+  }
+  const geometry::RangeSensorOptions sensor = SensorFrom(a);
+  o->simulator.range_sensor = sensor;
+  o->executive.sensing = mission::SensingFor(sensor);
+}
 
 // Runs /usr/bin/python3 with a report script; false when it could not run or failed.
 bool RunPlotter(const std::string& script, const std::vector<std::string>& args) {
@@ -108,6 +155,8 @@ Outcome RunOnServer(const MissionArgs& a, const std::string& dir) {
     throw std::invalid_argument("--plan cannot be flown with --server (the server plans)");
   if (a.threads != 0)
     throw std::invalid_argument("--threads cannot be used with --server (the server's own)");
+  if (a.obstacles == "sensed" || a.sensor_flags)
+    throw std::invalid_argument("--obstacles sensed cannot be flown with --server yet");
   client::ServerFlightOptions o;
   o.scene = a.scene;
   o.method = a.method;
@@ -190,6 +239,7 @@ bool RunFleet(const MissionArgs& a, const std::string& dir) {
   fo.run = RunOptionsFrom(a);
   fo.swap_time_s = a.fleet.swap_time_s;
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
+  ApplyObstacleSource(a, *truth, &fo.run);
   geometry::World model = *truth;
   if (!a.known_obstacles) model.obstacles.clear();
   std::filesystem::create_directories(dir);
@@ -232,6 +282,7 @@ Outcome RunOne(const MissionArgs& a, const std::string& dir) {
   }
   mission::RunOptions o = RunOptionsFrom(a);
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
+  ApplyObstacleSource(a, *truth, &o);
   geometry::World model = *truth;
   if (!a.known_obstacles) model.obstacles.clear();
   std::filesystem::create_directories(dir);
@@ -266,6 +317,12 @@ void PrintSummary(const Outcome& o) {
             << " / mesh " << r.min_mesh_clearance_m << " m, solve median " << std::setprecision(2)
             << r.solve.median_ms << " ms p99 " << r.solve.p99_ms << " ms max " << r.solve.max_ms
             << " ms, report " << o.dir << "/report.json\n";
+  if (r.obstacles == "sensed") {
+    std::cout << "  obstacles sensed: " << r.obstacles_fitted << " fitted (" << r.false_obstacles
+              << " false) of " << r.obstacles_seen << " seen, from " << r.scans << " scans, "
+              << std::setprecision(2) << r.sensed_containment_pct
+              << " % of the true returns of each fitted obstacle inside\n";
+  }
 }
 
 }  // namespace
@@ -310,7 +367,28 @@ void AddMissionCommands(CLI::App& app) {
   run->add_option("--reserve", a->fleet.reserve,
                   "fraction of the battery a sortie leaves unused (with --drones)")
       ->capture_default_str();
+  run->add_option("--obstacles", a->obstacles,
+                  "sensed: a range sensor on the drone, obstacles fitted from its scans; oracle: "
+                  "each obstacle handed over as an ellipsoid within 10 m (default: sensed for a "
+                  "world with solid obstacles, else oracle)")
+      ->check(CLI::IsMember({"sensed", "oracle"}));
+  run->add_option("--sensor", a->sensor,
+                  "range sensor with --obstacles sensed: lidar (16 x 900 beams, 10 Hz, 30 m) or "
+                  "depth (160 x 120, 15 Hz, 10 m, looking the way it flies)")
+      ->check(CLI::IsMember({"lidar", "depth"}))
+      ->capture_default_str();
+  run->add_option("--sensor-noise", a->sensor_noise_m, "range noise sigma (m)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  run->add_option("--sensor-outliers", a->sensor_outliers, "fraction of spurious returns")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  run->add_option("--sensor-dropped", a->sensor_dropped, "fraction of scans lost")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   run->callback([a, run] {
+    for (const char* flag : {"--sensor", "--sensor-noise", "--sensor-outliers", "--sensor-dropped"})
+      a->sensor_flags = a->sensor_flags || run->count(flag) > 0;
     const std::string dir = a->out.empty() ? "mission-" + a->scene + "-" + a->method : a->out;
     for (const char* flag : {"--drones", "--battery-min", "--reserve"})
       a->fleet_asked = a->fleet_asked || run->count(flag) > 0;

@@ -1,6 +1,22 @@
 #include "insp/mission/events.h"
 
+#include <cstring>
+
 namespace insp::mission {
+
+bool ParseSensedName(const std::string& name, int* n) {
+  const size_t prefix = std::strlen(kSensedPrefix);
+  if (name.size() <= prefix || name.size() > prefix + 9 || name.compare(0, prefix, kSensedPrefix))
+    return false;
+  int value = 0;
+  for (size_t i = prefix; i < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9') return false;
+    value = 10 * value + (name[i] - '0');
+  }
+  if (value < 1 || name[prefix] == '0') return false;
+  *n = value;
+  return true;
+}
 
 const char* ToString(Method m) {
   switch (m) {

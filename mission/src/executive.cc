@@ -35,7 +35,7 @@ struct Move {
   double goal_area = -1.0;     // predicted target area from the goal (planned views), once
   double settled_since = 0.0;  // when it first settled near the goal
   std::shared_ptr<const mpc::InformationCost> information_cost;  // J of the targets
-  size_t information_obstacles = 0;  // the known obstacles J was built with
+  int information_obstacles = -1;  // the obstacle revision J was built with
 };
 
 CameraPose Aim(const Vec3& from, const Vec3& at, double pitch_min, double pitch_max) {
@@ -75,8 +75,32 @@ double TriangleScore(const geometry::Triangle& t, const Vec3& p, const mpc::MpcP
   return t.area * (q.w_incidence * h / len + q.w_height * (q.d_max - h) / (q.d_max - q.d_min));
 }
 
+bool SensingOptions::IsValid(std::string* why) const {
+  if (!map.IsValid(why)) {
+    *why = "sensing map: " + *why;
+    return false;
+  }
+  if (!(range_m > 0.0) || !std::isfinite(range_m)) {
+    *why = "sensing range_m must be finite and > 0";
+    return false;
+  }
+  if (!(stop_margin_m >= 0.0) || !std::isfinite(stop_margin_m)) {
+    *why = "sensing stop_margin_m must be finite and >= 0";
+    return false;
+  }
+  return true;
+}
+
+double StoppingSpeed(double distance_m, const mpc::MpcParameters& params) {
+  if (!(distance_m > 0.0)) return 0.0;
+  // v² / (2a) + v h − d = 0, the positive root.
+  const double a = params.gravity * std::tan(params.max_tilt), h = params.h;
+  return a * (-h + std::sqrt(h * h + 2.0 * distance_m / a));
+}
+
 bool ExecutiveOptions::IsValid(std::string* why) const {
   if (!mpc.IsValid(why)) return false;
+  if (sensing && !sensing->IsValid(why)) return false;
   if (!planner.IsValid(why)) return false;
   auto fail = [&](const std::string& text) {
     *why = text;
@@ -145,6 +169,15 @@ class Executive::Impl {
     mo.velocity_weight = o.velocity_weight;
     mo.workspace.min.z() =
         std::max(mo.workspace.min.z(), model.ground_z + o.mpc.params.drone_radius + 0.1);
+    fixed_obstacles = model.obstacles;
+    if (o.sensing) {
+      map = std::make_unique<perception::ObstacleMap>(mesh, model.ground_z, o.sensing->map);
+      const double stop = o.sensing->range_m - o.mpc.params.drone_radius - o.sensing->stop_margin_m;
+      mo.params.max_speed = std::min(mo.params.max_speed, StoppingSpeed(stop, o.mpc.params));
+      if (!(mo.params.max_speed > 0.0))
+        throw std::invalid_argument("sensing range_m leaves no room to stop: it must exceed "
+                                    "r_drone + stop_margin_m");
+    }
     controller = std::make_unique<mpc::MpcController>(mo, model.index, model.obstacles);
   }
 
@@ -207,7 +240,54 @@ class Executive::Impl {
     for (const geometry::Ellipsoid& k : model().obstacles)
       if (k.SameShapeAs(e)) return false;
     paths.AddObstacle(e);
+    fixed_obstacles.push_back(e);
     return true;
+  }
+
+  // The sensed set becomes `now` (the map's confirmed obstacles, named "sensed-<id>"; renamed
+  // past the ids a restored mission already used): an event for each new or refitted one.
+  // True when the model changed.
+  bool ReplaceSensed(std::vector<geometry::Ellipsoid> now) {
+    bool changed = now.size() != sensed.size();
+    for (geometry::Ellipsoid& e : now) {
+      int id = 0;
+      if (!ParseSensedName(e.name, &id))
+        throw std::logic_error("obstacle map names an obstacle " + e.name);
+      e.name = kSensedPrefix + std::to_string(id + sensed_id_offset);
+      const auto old = std::find_if(sensed.begin(), sensed.end(),
+                                    [&](const geometry::Ellipsoid& k) { return k.name == e.name; });
+      if (old != sensed.end() && old->SameShapeAs(e)) continue;
+      changed = true;
+      Emit(Event::Type::kObstacleLearned, last_time, segment, {},
+           (old == sensed.end() ? "sensed: " : kRefitted) + Describe(e));
+      events.back().obstacle = e;
+    }
+    if (!changed) return false;
+    sensed = std::move(now);
+    std::vector<geometry::Ellipsoid> all = fixed_obstacles;
+    all.insert(all.end(), sensed.begin(), sensed.end());
+    paths.SetObstacles(std::move(all));
+    return true;
+  }
+
+  // The model's obstacles changed: the MPC gets them, J is rebuilt, a move whose goal is taken
+  // goes to the repair and one whose path is blocked gets a new path.
+  void ObstaclesChanged() {
+    ++obstacle_revision;
+    controller->SetObstacles(model().obstacles);
+    if (!move || awaiting_photo) return;
+    Move& m = *move;
+    if (!Free(m.goal)) {  // the goal is taken: a viewpoint move goes to the repair
+      if (m.kind == Move::Kind::kViewpoint) attempts[static_cast<size_t>(m.segment)] = 1 << 20;
+      move.reset();
+      return;
+    }
+    std::vector<Vec3> rest = {last_position};
+    for (size_t i = m.next; i < m.path.size(); ++i) rest.push_back(m.path[i]);
+    if (!paths.PathFree(rest)) {
+      m.path = PathTo(last_position, m.goal);
+      m.next = 1;
+    }
   }
 
   std::vector<Vec3> PathTo(const Vec3& from, const Vec3& goal) const {
@@ -514,6 +594,12 @@ class Executive::Impl {
   ExecutiveOptions options;
   planner::Plan plan;
   planner::PathPlanner paths;  // holds the model world (mesh and known obstacles)
+  // The model's obstacles are fixed_obstacles (known at the start, reported, restored) and then
+  // the sensed ones; obstacle_revision counts their changes (J is rebuilt on one).
+  std::vector<geometry::Ellipsoid> fixed_obstacles, sensed;
+  std::unique_ptr<perception::ObstacleMap> map;  // options.sensing only
+  int sensed_id_offset = 0;  // a restored mission's sensed ids are not reused
+  int obstacle_revision = 0;
   std::unique_ptr<mpc::MpcController> controller;
   geometry::CoverageOptions coverage;
   std::vector<char> covered, infeasible_flag, in_gp;
@@ -604,9 +690,9 @@ Command Executive::Step(double time_s, const State& x) {
     m.information_since = time_s;
   }
   if (m.in_information) {
-    if (!m.information_cost || m.information_obstacles != s.model().obstacles.size()) {
+    if (!m.information_cost || m.information_obstacles != s.obstacle_revision) {
       m.information_cost = s.Information(s.Remaining(m.targets));
-      m.information_obstacles = s.model().obstacles.size();
+      m.information_obstacles = s.obstacle_revision;
     }
     s.controller->SetTarget(std::nullopt);
     s.controller->SetInformation(m.information_cost);
@@ -679,22 +765,20 @@ void Executive::ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacle
     s.events.back().obstacle = e;
     learned = true;
   }
-  if (!learned) return;
-  s.controller->SetObstacles(s.model().obstacles);
-  if (!s.move || s.awaiting_photo) return;
-  Move& m = *s.move;
-  if (!s.Free(m.goal)) {  // the goal is taken: a viewpoint move goes to the repair
-    if (m.kind == Move::Kind::kViewpoint) s.attempts[static_cast<size_t>(m.segment)] = 1 << 20;
-    s.move.reset();
-    return;
-  }
-  std::vector<Vec3> rest = {s.last_position};
-  for (size_t i = m.next; i < m.path.size(); ++i) rest.push_back(m.path[i]);
-  if (!s.paths.PathFree(rest)) {
-    m.path = s.PathTo(s.last_position, m.goal);
-    m.next = 1;
-  }
+  if (learned) s.ObstaclesChanged();
 }
+
+perception::ScanUpdate Executive::ReportScan(const geometry::RangeScan& scan) {
+  Impl& s = *impl_;
+  if (!s.map)
+    throw std::logic_error("a range scan, but this mission's obstacles are not sensed "
+                           "(it was started with oracle obstacles)");
+  const perception::ScanUpdate update = s.map->Update(scan);
+  if (update.obstacles_changed && s.ReplaceSensed(s.map->Obstacles())) s.ObstaclesChanged();
+  return update;
+}
+
+const perception::ObstacleMap* Executive::obstacle_map() const { return impl_->map.get(); }
 
 void Executive::SetMovingSpheres(std::vector<mpc::MovingSphere> spheres) {
   impl_->controller->SetMovingSpheres(std::move(spheres));
@@ -722,8 +806,15 @@ void Executive::Restore(const Progress& p) {
   if (p.photos < 0 || !std::isfinite(p.score))
     throw std::invalid_argument("restore: photos or score out of range");
   bool learned = false;
-  for (const geometry::Ellipsoid& e : p.obstacles) learned = s.Learn(e) || learned;
-  if (learned) s.controller->SetObstacles(s.model().obstacles);
+  for (const geometry::Ellipsoid& e : p.obstacles) {
+    learned = s.Learn(e) || learned;
+    int id = 0;
+    if (ParseSensedName(e.name, &id)) s.sensed_id_offset = std::max(s.sensed_id_offset, id);
+  }
+  if (learned) {
+    ++s.obstacle_revision;
+    s.controller->SetObstacles(s.model().obstacles);
+  }
   for (int t : p.covered) s.covered[static_cast<size_t>(t)] = 1;
   s.coverage_gp.reset();
   for (const InfeasibleTriangle& f : p.infeasible) {

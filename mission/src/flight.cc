@@ -8,6 +8,18 @@
 
 namespace insp::mission {
 
+const char* ToString(ObstacleSource s) { return s == ObstacleSource::kSensed ? "sensed" : "oracle"; }
+
+bool ParseObstacleSource(const std::string& text, ObstacleSource* out) {
+  for (ObstacleSource s : {ObstacleSource::kOracle, ObstacleSource::kSensed}) {
+    if (text == ToString(s)) {
+      *out = s;
+      return true;
+    }
+  }
+  return false;
+}
+
 bool FlightOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& text) {
     *why = text;
@@ -26,6 +38,10 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
          const FlightProgress& progress, const FlightObserver& observer) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("flight options: " + why);
+  const bool sensed = options.obstacles == ObstacleSource::kSensed;
+  if (sensed && !sim.has_range_sensor())
+    throw std::invalid_argument("sensed obstacles need the simulator's range_sensor");
+  report->obstacles = ToString(options.obstacles);
   std::vector<double> solve_ms;
   std::deque<std::pair<double, Vec3>> recent;  // positions over the last hover window
   double squared_settle = 0.0, sample_solve = 0.0, last_photo_time = sim.time();
@@ -52,12 +68,21 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
     r.time_s = sim.time();
     r.state = sim.state();
     r.photo = std::exchange(taken, std::nullopt);
-    for (int q : sim.NewlySensed())
-      r.obstacles.push_back(sim.truth().obstacles[static_cast<size_t>(q)]);
+    if (sensed) {
+      for (geometry::SimulatedScan& scan : sim.TakeScans()) {
+        report->scan_points += static_cast<long>(scan.scan.points.size());
+        r.scans.push_back(std::move(scan.scan));
+      }
+      report->scans += static_cast<int>(r.scans.size());
+    } else {
+      for (int q : sim.NewlySensed())
+        r.obstacles.push_back(sim.truth().obstacles[static_cast<size_t>(q)]);
+    }
     const DroneCommand cmd = link.Step(r);
     for (const Event& e : cmd.events) {
       if (e.type == Event::Type::kMissionDone) report->end = e.detail;
-      if (e.type == Event::Type::kObstacleLearned) ++report->obstacles_learned;
+      if (e.type == Event::Type::kObstacleLearned && e.detail.rfind(kRefitted, 0) != 0)
+        ++report->obstacles_learned;  // a refit is the same obstacle
       if (e.type == Event::Type::kRepairPlanned) ++report->repairs;
       report->events.push_back(e);
     }
@@ -103,6 +128,7 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
   report->photos = photos;
   report->duration_s = last_photo_time;
   AddSimulatorMetrics(sim, report);
+  if (sensed) AddSensingMetrics(sim, report);
   const double samples = static_cast<double>(std::max(1, photos)) *
                          std::max(1.0, options.hover_window_s / options.period_s);
   report->settling_rmse_m = std::sqrt(squared_settle / samples);

@@ -426,10 +426,14 @@ std::optional<LoggedMission> MissionLog::Load(const MissionRecord& r) {
         }
         case Event::Type::kObstacleLearned: {
           const geometry::Ellipsoid o = ObstacleFrom(j.at("obstacle"));
-          bool known = false;
-          for (const geometry::Ellipsoid& k : m.progress.obstacles)
-            known = known || k.SameShapeAs(o);
-          if (!known) m.progress.obstacles.push_back(o);
+          // A sensed obstacle's refit replaces its earlier shape (the same name).
+          int n = 0;
+          auto& known = m.progress.obstacles;
+          const auto same = std::find_if(known.begin(), known.end(), [&](const auto& k) {
+            return k.SameShapeAs(o) || (ParseSensedName(o.name, &n) && k.name == o.name);
+          });
+          if (same == known.end()) known.push_back(o);
+          else *same = o;
           break;
         }
         case Event::Type::kInfeasible:

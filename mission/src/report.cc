@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <nlohmann/json.hpp>
 
 namespace insp::mission {
@@ -11,6 +12,44 @@ void AddSimulatorMetrics(const Simulator& sim, MissionReport* r) {
   r->ground_contacts = sim.ground_contacts();
   r->min_mesh_clearance_m = sim.min_mesh_clearance();
   r->min_obstacle_clearance_m = std::min(sim.min_obstacle_clearance(), 1e3);  // 1e3: none
+}
+
+void AddSensingMetrics(const Simulator& sim, MissionReport* r) {
+  std::map<std::string, geometry::Ellipsoid> fitted;  // the latest shape of each
+  int n = 0;
+  for (const Event& e : r->events) {
+    if (e.type == Event::Type::kObstacleLearned && ParseSensedName(e.obstacle.name, &n))
+      fitted[e.obstacle.name] = e.obstacle;
+  }
+  constexpr double kKnownWorld = 0.25;
+  const geometry::World& truth = sim.truth();
+  std::map<int, std::pair<int, int>> per_obstacle;  // returns inside a fitted one, all
+  std::map<std::string, bool> holds_truth;
+  for (const auto& [name, e] : fitted) holds_truth[name] = false;
+  for (const Simulator::SeenPoint& s : sim.seen_obstacle_points()) {
+    auto& [inside, all] = per_obstacle[s.obstacle];
+    if (s.point.z() - truth.ground_z < kKnownWorld ||
+        truth.index->ObstacleDistance(s.point) < kKnownWorld)
+      continue;
+    ++all;
+    bool in = false;
+    for (const auto& [name, e] : fitted) {
+      if (!e.Contains(s.point)) continue;
+      in = true;
+      holds_truth[name] = true;
+    }
+    inside += in ? 1 : 0;
+  }
+  r->obstacles_seen = static_cast<int>(per_obstacle.size());
+  r->obstacles_fitted = static_cast<int>(fitted.size());
+  r->false_obstacles = 0;
+  for (const auto& [name, holds] : holds_truth) r->false_obstacles += holds ? 0 : 1;
+  r->sensed_containment_pct = 100.0;
+  for (const auto& [q, counts] : per_obstacle) {
+    if (counts.first > 0)
+      r->sensed_containment_pct =
+          std::min(r->sensed_containment_pct, 100.0 * counts.first / counts.second);
+  }
 }
 
 void SetSolveStats(std::vector<double> ms, SolveStats* s) {
@@ -84,6 +123,13 @@ std::string ReportToJson(const MissionReport& r) {
                     {"segments", r.segments},
                     {"obstacles_learned", r.obstacles_learned},
                     {"repairs", r.repairs},
+                    {"obstacles", r.obstacles},
+                    {"scans", r.scans},
+                    {"scan_points", r.scan_points},
+                    {"obstacles_seen", r.obstacles_seen},
+                    {"obstacles_fitted", r.obstacles_fitted},
+                    {"false_obstacles", r.false_obstacles},
+                    {"sensed_containment_pct", r.sensed_containment_pct},
                     {"settling_rmse_m", r.settling_rmse_m},
                     {"wall_time_s", r.wall_time_s},
                     {"timeline", timeline},

@@ -29,8 +29,20 @@ DroneCommand ServeStep(Executive& e, const DroneReport& r, Command* full) {
     throw std::invalid_argument(m.str());
   }
   for (const geometry::Ellipsoid& o : r.obstacles) o.Validate();
+  if (!r.scans.empty() && !e.obstacle_map())
+    throw std::logic_error("range scans, but this mission's obstacles are not sensed (it was "
+                           "started with oracle obstacles)");
+  for (size_t k = 0; k < r.scans.size(); ++k) {
+    const geometry::RangeScan& scan = r.scans[k];
+    bool finite = scan.origin.allFinite() && std::isfinite(scan.time_s);
+    for (const Vec3& p : scan.points) finite = finite && p.allFinite();
+    if (!finite)
+      throw std::invalid_argument("range scan " + std::to_string(scan.index) +
+                                  " has a non-finite origin, time or point");
+  }
   if (r.photo) e.ReportPhoto(*r.photo);  // validates before it changes anything
   if (!r.obstacles.empty()) e.ReportObstacles(r.obstacles);
+  for (const geometry::RangeScan& scan : r.scans) e.ReportScan(scan);
   const Command cmd = e.Step(r.time_s, r.state);
   DroneCommand c;
   c.input = cmd.input;
@@ -57,7 +69,18 @@ FlightOptions FlightOptionsFor(const RunOptions& options) {
   flight.sample_period_s = options.sample_period_s;
   flight.hover_window_s = options.executive.hover_window_s;
   flight.camera = PhotoCoverage(options.executive.planner);
+  flight.obstacles = options.executive.sensing ? ObstacleSource::kSensed : ObstacleSource::kOracle;
   return flight;
+}
+
+SensingOptions SensingFor(const geometry::RangeSensorOptions& sensor) {
+  SensingOptions s;
+  s.map.range_noise_sigma_m = sensor.range_noise_sigma_m;
+  const double tolerance = 0.1 + 3.0 * sensor.range_noise_sigma_m;
+  s.map.structure.tolerance_m = std::max(s.map.structure.tolerance_m, tolerance);
+  s.map.structure.ground_tolerance_m = std::max(s.map.structure.ground_tolerance_m, tolerance);
+  s.range_m = sensor.max_range_m;
+  return s;
 }
 
 void AddExecutiveMetrics(const Executive& executive, MissionReport* report) {

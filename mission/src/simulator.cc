@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 namespace insp::mission {
 
@@ -27,6 +28,10 @@ bool SimulatorOptions::IsValid(std::string* why) const {
     return fail("wind_force_sigma_n must be finite and >= 0");
   if (!(wind_time_constant_s > 0.0) || !std::isfinite(wind_time_constant_s))
     return fail("wind_time_constant_s must be finite and > 0");
+  if (range_sensor && !range_sensor->IsValid(why)) {
+    *why = "range_sensor: " + *why;
+    return false;
+  }
   return true;
 }
 
@@ -43,6 +48,10 @@ Simulator::Simulator(std::shared_ptr<const geometry::World> truth, const State& 
   }
   applied_ = Input(mpc::HoverThrust(options.params.mass, options.params.gravity), 0.0, 0.0);
   sensed_.assign(truth_->obstacles.size(), 0);
+  if (options.range_sensor) {
+    sensor_ = std::make_unique<geometry::RangeSensor>(truth_, *options.range_sensor);
+    next_scan_ = t0;
+  }
   min_mesh_ = mesh_clearance();
   min_obstacle_ = obstacle_clearance();
   CheckContacts();
@@ -95,8 +104,38 @@ void Simulator::Advance(double duration_s) {
     x_ += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
     time_ += dt;
     CheckContacts();
+    if (sensor_ && time_ >= next_scan_ - 1e-9) Scan();
   }
 }
+
+void Simulator::Scan() {
+  next_scan_ += sensor_->period_s();
+  geometry::SensorPose pose;
+  pose.position = x_.head<3>();
+  if (options_.range_sensor->kind == geometry::RangeSensorKind::kDepthCamera) {
+    const Vector3d v(x_[3], x_[4], 0.0);
+    if (v.norm() > 0.3) sensor_heading_ = v.normalized();  // hovering: the last heading
+    const Vector3d x = sensor_heading_, z = Vector3d::UnitZ();
+    pose.rotation.col(0) = x;
+    pose.rotation.col(1) = z.cross(x);
+    pose.rotation.col(2) = z;
+  }
+  geometry::SimulatedScan scan = sensor_->Scan(pose, scan_index_++, time_);
+  if (scan.dropped) return;
+  constexpr double kVoxel = 0.05;
+  for (const geometry::ReturnTruth& t : scan.truth) {
+    if (t.source != geometry::ReturnTruth::Source::kObstacle) continue;
+    // 21 bits per axis: ±52 km at 5 cm.
+    const Eigen::Vector3d c = (t.true_point / kVoxel).array().floor();
+    const int64_t key = ((static_cast<int64_t>(c.x()) & 0x1fffff) << 42) |
+                        ((static_cast<int64_t>(c.y()) & 0x1fffff) << 21) |
+                        (static_cast<int64_t>(c.z()) & 0x1fffff);
+    if (seen_voxels_.insert(key).second) seen_points_.push_back({t.obstacle, t.true_point});
+  }
+  scans_.push_back(std::move(scan));
+}
+
+std::vector<geometry::SimulatedScan> Simulator::TakeScans() { return std::exchange(scans_, {}); }
 
 double Simulator::mesh_clearance() const {
   return truth_->index->SphereClearance(x_.head<3>(), options_.params.drone_radius);

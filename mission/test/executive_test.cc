@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <map>
 #include <set>
 
 #include "insp/geometry/scenes.h"
@@ -144,6 +145,63 @@ TEST(Executive, AnObstacleOnTheWayIsLearnedAndAvoided) {
   EXPECT_GE(r.obstacles_learned, 1);
   EXPECT_EQ(r.collisions, 0);
   EXPECT_GT(r.min_obstacle_clearance_m, 0.0);
+}
+
+// The same post, sensed: a LiDAR on the drone (16 × 900 beams, 30 m, σ = 2 cm, 1 % spurious
+// returns), the post fitted from its returns by the executive's perception.
+TEST(Executive, AnObstacleOnTheWayIsSensedFittedAndAvoided) {
+  const planner::Plan& plan = CubePlan().plan;
+  geometry::Ellipsoid post;
+  post.centre = 0.5 * (plan.home + plan.viewpoints.front().position);
+  post.radii = Vector3d(0.6, 0.6, 3.0);
+  RunOptions o;
+  o.executive.time_budget_s = 600.0;
+  const geometry::RangeSensorOptions sensor;
+  o.simulator.range_sensor = sensor;
+  o.executive.sensing = SensingFor(sensor);
+  // Reproducible whatever the machine's load: every solve runs to convergence and each
+  // command takes effect after a fixed latency.
+  o.executive.mpc.time_budget_s = o.executive.mpc.cold_time_budget_s = 10.0;
+  o.latency_s = 0.02;
+  const MissionReport r = RunSimulatedMission(TruthWith({post}), CubePlan().model, plan, o);
+  EXPECT_TRUE(r.complete) << r.end;
+  EXPECT_EQ(r.obstacles, "sensed");
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_GT(r.min_obstacle_clearance_m, 0.0);
+  EXPECT_GE(r.scans, static_cast<int>(sensor.lidar.rate_hz * r.duration_s));
+  // The fitted obstacles from the events alone (the last shape of each name): one, on the
+  // post — its axis within 0.5 m of the post's, the post's side towards home (seen on the way
+  // out) inside it.
+  std::map<std::string, geometry::Ellipsoid> fitted;
+  for (const Event& e : r.events) {
+    if (e.type == Event::Type::kObstacleLearned) fitted[e.obstacle.name] = e.obstacle;
+  }
+  ASSERT_EQ(fitted.size(), 1u);
+  EXPECT_EQ(fitted.begin()->first, "sensed-1");
+  const geometry::Ellipsoid& f = fitted.begin()->second;
+  EXPECT_LT((f.centre - post.centre).head<2>().norm(), 0.5);
+  Vector3d towards_home = plan.home - post.centre;
+  towards_home.z() = 0.0;
+  EXPECT_TRUE(f.Contains(post.centre + 0.6 * towards_home.normalized()));
+  EXPECT_EQ(r.obstacles_fitted, 1);
+  EXPECT_EQ(r.false_obstacles, 0);
+  EXPECT_EQ(r.obstacles_seen, 1);
+}
+
+// v h + v² / (2 g tan(max_tilt)) = d, solved here by bisection.
+TEST(Executive, TheStoppingSpeedStopsWithinTheDistanceAfterOnePeriod) {
+  const mpc::MpcParameters p;
+  const double a = p.gravity * std::tan(p.max_tilt);
+  for (double d : {0.5, 3.0, 10.0, 28.6}) {
+    double lo = 0.0, hi = 100.0;
+    for (int i = 0; i < 200; ++i) {
+      const double v = 0.5 * (lo + hi);
+      (v * p.h + v * v / (2.0 * a) > d ? hi : lo) = v;
+    }
+    EXPECT_NEAR(StoppingSpeed(d, p), lo, 1e-9) << d;
+  }
+  EXPECT_EQ(StoppingSpeed(0.0, p), 0.0);
+  EXPECT_EQ(StoppingSpeed(-1.0, p), 0.0);
 }
 
 // The cube's first two segments alone (M_gp: their triangles): short missions for the tests of
@@ -294,10 +352,28 @@ TEST(Executive, ServeStepRefusesABadReportWholeAndAppliesNothing) {
   EXPECT_THROW(ServeStep(e, r), std::invalid_argument);
   EXPECT_TRUE(e.known_obstacles().empty());
   r.obstacles.clear();
+  geometry::RangeScan scan;
+  scan.points = {Vector3d(1, 2, 3)};
+  r.scans = {scan};  // this executive does not sense
+  EXPECT_THROW(ServeStep(e, r), std::logic_error);
+  r.scans.clear();
   r.state[0] = NAN;
   EXPECT_THROW(ServeStep(e, r), std::invalid_argument);
   EXPECT_EQ(e.photos(), 0);
   for (char c : e.covered()) EXPECT_EQ(c, 0);
+
+  ExecutiveOptions sensing;
+  sensing.sensing = SensingOptions{};
+  Executive s(CubePlan().model, CubePlan().plan, sensing);
+  r.state[0] = CubePlan().plan.home.x();
+  scan.points.push_back(Vector3d(1, NAN, 3));
+  r.scans = {scan, scan};
+  EXPECT_THROW(ServeStep(s, r), std::invalid_argument);
+  EXPECT_EQ(s.obstacle_map()->updates(), 0);
+  r.scans.front().points.pop_back();
+  r.scans.pop_back();
+  EXPECT_NO_THROW(ServeStep(s, r));
+  EXPECT_EQ(s.obstacle_map()->updates(), 1);
 }
 
 // (4-20) on one triangle: A = (0,0,0), B = (2,0,0), C = (0,2,0) (area 2, normal +z, centroid

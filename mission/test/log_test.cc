@@ -123,6 +123,47 @@ TEST_F(MissionLogTest, AMissionIsReadBackFromItsEventsAlone) {
   EXPECT_FALSE(log.Mission("nope"));
 }
 
+// A sensed obstacle's refit (the same "sensed-<n>" name, another shape) replaces its earlier
+// shape on the way back; any other obstacle of another shape is another obstacle, whatever its
+// name (two people may both be "person").
+TEST_F(MissionLogTest, ASensedObstaclesRefitReplacesItAndOtherObstaclesAddUp) {
+  MissionLog log(Path("m.db"), true);
+  log.Begin(Record("a"));
+  auto learned = [](int64_t seq, const std::string& name, double radius) {
+    LoggedEvent e;
+    e.seq = seq;
+    e.event.type = Event::Type::kObstacleLearned;
+    e.event.obstacle.centre = Vec3(4, 0, 1);
+    e.event.obstacle.radii = Vec3::Constant(radius);
+    e.event.obstacle.name = name;
+    return e;
+  };
+  EXPECT_TRUE(log.Append("a", learned(0, "sensed-2", 0.5)));
+  EXPECT_TRUE(log.Append("a", learned(1, "person", 0.3)));
+  EXPECT_TRUE(log.Append("a", learned(2, "sensed-2", 0.8)));  // refit
+  EXPECT_TRUE(log.Append("a", learned(3, "person", 0.4)));    // a second person
+  EXPECT_TRUE(log.Append("a", learned(4, "sensed-3", 0.5)));
+  const std::vector<geometry::Ellipsoid> o = log.Mission("a")->progress.obstacles;
+  ASSERT_EQ(o.size(), 4u);
+  EXPECT_EQ(o[0].name, "sensed-2");
+  EXPECT_EQ(o[0].radii.x(), 0.8);
+  EXPECT_EQ(o[1].name, "person");
+  EXPECT_EQ(o[2].name, "person");
+  EXPECT_EQ(o[2].radii.x(), 0.4);
+  EXPECT_EQ(o[3].name, "sensed-3");
+}
+
+TEST(SensedName, IsSensedDashAPositiveNumberWithoutLeadingZeros) {
+  int n = 0;
+  EXPECT_TRUE(ParseSensedName("sensed-1", &n));
+  EXPECT_EQ(n, 1);
+  EXPECT_TRUE(ParseSensedName("sensed-407", &n));
+  EXPECT_EQ(n, 407);
+  for (const char* bad : {"sensed-", "sensed-0", "sensed-01", "sensed-1a", "sensed--1",
+                          "Sensed-1", "person", "sensed-1234567890", ""})
+    EXPECT_FALSE(ParseSensedName(bad, &n)) << bad;
+}
+
 // A committed event survives kill -9 and power loss (log.h) only in WAL mode with
 // synchronous=FULL, for a new file and for one reopened.
 TEST_F(MissionLogTest, ItRunsInWalModeWithSynchronousFull) {

@@ -1,6 +1,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include "problem_internal.h"
 
@@ -194,13 +195,28 @@ void MpcProblem::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) cons
     for (int j = 1; j < 3; ++j) x_l[U(k) + j] = -p.max_tilt, x_u[U(k) + j] = p.max_tilt;
   }
   for (int i = 0; i < 6 * N_; ++i) g_l[i] = g_u[i] = 0.0;
+  // Tightened by the violation an accepted iterate may have, so that it still keeps the
+  // drone sphere outside (level ≥ 1) and r_drone from the mesh.
+  const double slack = options_.acceptable_violation;
+  // An obstacle that appears around the drone (a sensed obstacle's refit grows towards it, or
+  // one is reported late) has it inside its inflated level set already: level ≥ 1 would make
+  // every solve infeasible and the drone drift on its hover fallback, straight on. Its bound
+  // then lets the momentum carry it at most halfway deeper at the first stage and asks it to
+  // be no deeper than now at the horizon's end; the obstacle potential of the cost pushes it
+  // out, and the bound returns to 1 once it is out.
+  std::vector<double> start_level(obstacles_.size());
+  for (size_t q = 0; q < obstacles_.size(); ++q) {
+    const Vector3d w = x0_.head<3>() - obstacles_[q].centre;
+    start_level[q] = w.dot(inflated_metric_[q] * w);
+  }
   for (int k = 1; k <= N_; ++k) {
     const int r = 6 * N_ + (k - 1) * per_stage_;
     int c = 0;
-    // Tightened by the violation an accepted iterate may have, so that it still keeps the
-    // drone sphere outside (level ≥ 1) and r_drone from the mesh.
-    const double slack = options_.acceptable_violation;
-    for (size_t q = 0; q < obstacles_.size(); ++q, ++c) g_l[r + c] = 1.0 + slack, g_u[r + c] = kInf;
+    const double ramp = 0.5 + 0.5 * static_cast<double>(k) / N_;
+    for (size_t q = 0; q < obstacles_.size(); ++q, ++c) {
+      const bool inside = start_level[q] < 1.0 + slack;
+      g_l[r + c] = inside ? ramp * start_level[q] : 1.0 + slack, g_u[r + c] = kInf;
+    }
     for (size_t j = 0; j < movers_.size(); ++j, ++c) g_l[r + c] = 1.0 + slack, g_u[r + c] = kInf;
     if (mesh_) g_l[r + c] = p.drone_radius + slack, g_u[r + c] = kInf, ++c;
     g_l[r + c] = -kInf, g_u[r + c] = p.max_speed * p.max_speed;

@@ -128,6 +128,43 @@ TEST(MpcController, HardConstraintsHoldFromAStartNextToAnObstacle) {
   }
 }
 
+// An obstacle that appears around the drone (inside its drone-inflated level set, outside the
+// obstacle itself: a sensed obstacle refitted towards it) while it flies at it at 2 m/s: the
+// solves stay usable (no drift on the hover fallback), it never touches the obstacle, and it
+// is out of the inflated set — level ≥ 1 — within 3 s and stays out.
+TEST(MpcController, AnObstacleAppearingAroundTheDroneIsEscapedNotAFailure) {
+  geometry::Ellipsoid ob;
+  ob.centre = Vector3d(0.0, 0.0, 5.0);
+  ob.radii = Vector3d(1.0, 1.0, 1.0);
+  MpcOptions o;
+  o.time_budget_s = 1.0;
+  MpcController c(o, nullptr, {});
+  c.SetTarget(Vector3d(-6.0, 0.0, 5.0));  // the way it came: the obstacle is not in the way
+  State x = State::Zero();
+  x.head<3>() = Vector3d(-1.25, 0.0, 5.0);  // 0.25 m from the surface: inside 1 + r_drone
+  x[3] = 2.0;                                 // towards the centre
+  c.SetObstacles({ob});
+  const geometry::Ellipsoid inflated = ob.Inflated(o.params.drone_radius);
+  ASSERT_LT(inflated.Level(x.head<3>()), 1.0);
+  int fallbacks = 0;
+  double out_at = -1.0;
+  for (int k = 0; k < 120; ++k) {
+    MpcSummary s;
+    const Input u = c.Solve(x, &s);
+    fallbacks += s.fallback ? 1 : 0;
+    x = Step(x, u, o.yaw, o.params.h, o.params.mass, o.params.gravity);
+    EXPECT_GT(ob.SignedDistance(x.head<3>()), 0.0) << "step " << k;
+    const double level = inflated.Level(x.head<3>());
+    if (level >= 1.0 && out_at < 0.0) out_at = (k + 1) * o.params.h;
+    if (out_at >= 0.0) {
+      EXPECT_GE(level, 1.0 - 1e-6) << "step " << k;
+    }
+  }
+  EXPECT_EQ(fallbacks, 0);
+  EXPECT_GE(out_at, 0.0);
+  EXPECT_LE(out_at, 3.0);
+}
+
 // Another drone flying head-on (0.3 m off the line) towards one on its way to a target, its
 // path known as a moving sphere: the drone steps aside and keeps r_drone + r (0.375 + 0.875 m)
 // from it at every step, then settles at the target. The same flight without the moving

@@ -6,6 +6,7 @@
 #include <queue>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "path_internal.h"
 
@@ -168,6 +169,14 @@ struct PathPlanner::Impl {
   double radius;
   internal::Grid grid;
   std::vector<float> clearance;
+  std::vector<float> structure_clearance;  // mesh and ground only: SetObstacles starts here
+
+  void FoldIn(const geometry::Ellipsoid& obstacle) {
+    for (int i = 0; i < grid.size(); ++i) {
+      float& c = clearance[static_cast<size_t>(i)];
+      c = std::min(c, static_cast<float>(obstacle.SignedDistance(grid.Point(i))));
+    }
+  }
 };
 
 PathPlanner::PathPlanner(geometry::World world, double radius, double cell, int threads)
@@ -180,7 +189,11 @@ PathPlanner::PathPlanner(geometry::World world, double radius, double cell, int 
   impl_->world = std::move(world);
   impl_->radius = radius;
   impl_->grid = internal::MakeGrid(impl_->world.workspace, cell);
-  impl_->clearance = internal::ClearanceGrid(impl_->world, impl_->grid, threads);
+  std::vector<geometry::Ellipsoid> obstacles = std::exchange(impl_->world.obstacles, {});
+  impl_->structure_clearance = internal::ClearanceGrid(impl_->world, impl_->grid, threads);
+  impl_->clearance = impl_->structure_clearance;
+  impl_->world.obstacles = std::move(obstacles);
+  for (const geometry::Ellipsoid& e : impl_->world.obstacles) impl_->FoldIn(e);
 }
 
 PathPlanner::~PathPlanner() = default;
@@ -190,10 +203,14 @@ PathPlanner& PathPlanner::operator=(PathPlanner&&) noexcept = default;
 void PathPlanner::AddObstacle(const geometry::Ellipsoid& obstacle) {
   obstacle.Validate();
   impl_->world.obstacles.push_back(obstacle);
-  for (int i = 0; i < impl_->grid.size(); ++i) {
-    float& c = impl_->clearance[static_cast<size_t>(i)];
-    c = std::min(c, static_cast<float>(obstacle.SignedDistance(impl_->grid.Point(i))));
-  }
+  impl_->FoldIn(obstacle);
+}
+
+void PathPlanner::SetObstacles(std::vector<geometry::Ellipsoid> obstacles) {
+  for (const geometry::Ellipsoid& e : obstacles) e.Validate();
+  impl_->world.obstacles = std::move(obstacles);
+  impl_->clearance = impl_->structure_clearance;
+  for (const geometry::Ellipsoid& e : impl_->world.obstacles) impl_->FoldIn(e);
 }
 
 const geometry::World& PathPlanner::world() const { return impl_->world; }

@@ -243,5 +243,35 @@ TEST(PathPlanner, ALearnedObstacleBlocksTheStraightLineAndIsAvoided) {
   EXPECT_THROW(PathPlanner(cube, 0.0), std::invalid_argument);
 }
 
+// A refitted obstacle replaces the old one: the old pole no longer blocks, the new one does,
+// and the paths are those of a planner that only ever knew the new one.
+TEST(PathPlanner, SetObstaclesReplacesTheLearnedSetAsIfBuiltWithIt) {
+  geometry::World cube = geometry::MakeBuiltinScene("cube");
+  PathPlanner planner(cube, 0.475);
+  const Vec3 a(-6.0, -5.0, 3.0), b(6.0, -5.0, 3.0), c(-6.0, 5.0, 3.0), d(6.0, 5.0, 3.0);
+  const geometry::Ellipsoid south = Obstacle(Vec3(0.0, -5.0, 3.0), Vec3(0.5, 0.5, 2.5));
+  const geometry::Ellipsoid north = Obstacle(Vec3(0.0, 5.0, 3.0), Vec3(0.5, 0.5, 2.5));
+  planner.AddObstacle(south);
+  ASSERT_FALSE(planner.SegmentFree(a, b));
+  planner.SetObstacles({north});
+  EXPECT_TRUE(planner.SegmentFree(a, b));
+  EXPECT_FALSE(planner.SegmentFree(c, d));
+  geometry::World with_north = cube;
+  with_north.obstacles = {north};
+  const PathPlanner fresh(with_north, 0.475);
+  EXPECT_EQ(planner.Path(c, d), fresh.Path(c, d));
+  EXPECT_EQ(planner.Path(a, d), fresh.Path(a, d));
+  const Scene scene{&cube, kCubeSolid, {}, {{north.centre, 0.5, 2.5}}};
+  const std::vector<Vec3> path = planner.Path(c, d);
+  ASSERT_GE(path.size(), 3u);
+  EXPECT_EQ(ExpectClear(scene, path, 0.475), static_cast<int>(path.size()) - 1);
+  geometry::Ellipsoid bad;
+  bad.radii = Vec3(1, 0, 1);
+  EXPECT_THROW(planner.SetObstacles({south, bad}), std::invalid_argument);
+  EXPECT_EQ(planner.world().obstacles.size(), 1u);  // unchanged
+  planner.SetObstacles({});
+  EXPECT_TRUE(planner.SegmentFree(c, d));
+}
+
 }  // namespace
 }  // namespace insp::planner

@@ -49,6 +49,16 @@ bool PhotoTaken(const Event& e);
 /// The type named by ToString; false for anything else.
 bool ParseEventType(const std::string& text, Event::Type* out);
 
+/// Sensed obstacles are named "sensed-<n>" (n ≥ 1; perception's obstacle map names its tracks
+/// so, the executive renumbers them past a restored mission's): a learned obstacle with the name
+/// of an earlier sensed one is its refit and replaces it.
+inline constexpr const char* kSensedPrefix = "sensed-";
+/// How an obstacle_learned event's detail starts when it is a sensed obstacle's refit (not a
+/// new obstacle).
+inline constexpr const char* kRefitted = "refitted: ";
+/// n of a sensed obstacle's name; false for any other name.
+bool ParseSensedName(const std::string& name, int* n);
+
 struct InfeasibleTriangle {
   int triangle = -1;
   std::string reason;

@@ -16,15 +16,36 @@
 #include <vector>
 
 #include "insp/geometry/coverage.h"
+#include "insp/geometry/range_scan.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/events.h"
 #include "insp/mpc/controller.h"
+#include "insp/perception/obstacle_map.h"
 #include "insp/planner/plan.h"
 #include "insp/planner/planner.h"
 
 namespace insp::mission {
 
 using geometry::Vec3;
+
+/// Obstacles as the drone senses them (issue 16): its range scans (ReportScan) feed an obstacle
+/// map (perception/obstacle_map.h) whose confirmed ellipsoids are the sensed obstacles, replaced
+/// as a whole whenever the map changes (a refit keeps the name "sensed-<n>" and changes the
+/// shape, a merge drops one).
+struct SensingOptions {
+  perception::ObstacleMapOptions map;
+  /// The sensor's range (m). The MPC flies no faster than it can stop within it, one control
+  /// period of latency included: v h + v² / (2 g tan(max_tilt)) ≤ range − r_drone − stop_margin_m.
+  double range_m = 30.0;
+  double stop_margin_m = 1.0;
+
+  bool IsValid(std::string* why) const;
+};
+
+/// The speed from which the drone stops within `distance_m` (m): the root of
+/// v h + v² / (2 a) = distance with a = g tan(max_tilt), the horizontal deceleration at full
+/// tilt; 0 for distance ≤ 0.
+double StoppingSpeed(double distance_m, const mpc::MpcParameters& params);
 
 struct ExecutiveOptions {
   Method method = Method::kOnline;
@@ -56,6 +77,9 @@ struct ExecutiveOptions {
   // that never reports cannot hold the mission); reported later, it still covers.
   double photo_wait_s = 1.0;
   double time_budget_s = 3600.0;  // simulated mission time
+  /// Sensed obstacles from range scans; nullopt: obstacles arrive as ellipsoids through
+  /// ReportObstacles (the "oracle": the simulator hands over the true or enclosing ellipsoid).
+  std::optional<SensingOptions> sensing;
 
   bool IsValid(std::string* why) const;
 };
@@ -96,6 +120,13 @@ class Executive {
   void ReportPhoto(const geometry::Photo& photo);
   /// Obstacles sensed since the last report (validated; duplicates ignored).
   void ReportObstacles(const std::vector<geometry::Ellipsoid>& obstacles);
+  /// One range scan (options.sensing only, std::logic_error otherwise; std::invalid_argument for
+  /// a non-finite point, nothing changed then): the obstacle map is updated and, when its
+  /// confirmed set changed, the sensed obstacles are replaced by it — an obstacle_learned event
+  /// for each new or refitted one, the paths and the MPC re-planned around the new set.
+  perception::ScanUpdate ReportScan(const geometry::RangeScan& scan);
+  /// The obstacle map (options.sensing only, nullptr otherwise).
+  const perception::ObstacleMap* obstacle_map() const;
   /// Other drones near it for the next Steps, as their predicted paths (the MPC's moving
   /// spheres, mpc::MovingSphere; validated).
   void SetMovingSpheres(std::vector<mpc::MovingSphere> spheres);

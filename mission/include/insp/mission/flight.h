@@ -10,6 +10,7 @@
 
 #include <functional>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "insp/geometry/coverage.h"
@@ -24,8 +25,17 @@ struct DroneReport {
   double time_s = 0.0;
   mpc::State state = mpc::State::Zero();
   std::optional<geometry::Photo> photo;        // the photo the previous command asked for
-  std::vector<geometry::Ellipsoid> obstacles;  // sensed since the previous report
+  std::vector<geometry::Ellipsoid> obstacles;  // sensed since the previous report (oracle)
+  std::vector<geometry::RangeScan> scans;      // taken since the previous report (sensed)
 };
+
+/// How a flight learns its obstacles: handed over as ellipsoids when they come within the
+/// simulator's sensor_range_m (the true ellipsoid, or a solid's enclosing one), or sensed —
+/// the range sensor's scans go to the executive, whose perception fits the ellipsoids.
+enum class ObstacleSource { kOracle, kSensed };
+const char* ToString(ObstacleSource s);
+/// "oracle", "sensed"; false for anything else.
+bool ParseObstacleSource(const std::string& text, ObstacleSource* out);
 
 /// What it gets back.
 struct DroneCommand {
@@ -56,6 +66,7 @@ struct FlightOptions {
   double sample_period_s = 0.5;      // of the timeline
   double hover_window_s = 1.0;       // the settling RMSE's window before each photo
   geometry::CoverageOptions camera;  // the truth of a photo
+  ObstacleSource obstacles = ObstacleSource::kOracle;  // kSensed needs the simulator's sensor
   bool IsValid(std::string* why) const;
 };
 
@@ -69,7 +80,9 @@ using FlightObserver = std::function<bool(const Simulator&, const DroneCommand&)
 /// flight's part of `report`: events, timeline, solve times and their statistics (held periods
 /// left out), fallbacks, photos taken, settling RMSE, duration (to the last photo), the
 /// simulator's collisions and clearances, and `end` from the mission_done event ("stopped"
-/// when the observer ended it). Throws std::invalid_argument for bad options.
+/// when the observer ended it); sensed, the scans sent and the fitted obstacles (from the
+/// obstacle_learned events) against the truth (AddSensingMetrics). Throws
+/// std::invalid_argument for bad options or kSensed without a range sensor.
 void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, MissionReport* report,
          const FlightProgress& progress = {}, const FlightObserver& observer = {});
 

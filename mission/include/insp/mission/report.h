@@ -37,6 +37,17 @@ struct MissionReport {
   double score = 0.0;  // accumulated (4-20)
   SolveStats solve;
   int photos = 0, segments = 0, obstacles_learned = 0, repairs = 0;
+  // How the mission learned its obstacles ("oracle" or "sensed") and, sensed, the scans sent
+  // and what perception made of them against the truth (AddSensingMetrics).
+  std::string obstacles = "oracle";
+  int scans = 0;
+  long scan_points = 0;
+  int obstacles_seen = 0;    // true obstacles the sensor returned points of
+  int obstacles_fitted = 0;  // sensed obstacles the executive holds at the end
+  int false_obstacles = 0;   // of them, those containing no true obstacle's return
+  // Over the true obstacles a fitted one contains returns of: the smallest share (%) of such an
+  // obstacle's returns inside the fitted obstacles (100 when there is none).
+  double sensed_containment_pct = 100.0;
   double settling_rmse_m = 0.0;  // RMS distance from the photo position over the window before
   double wall_time_s = 0.0;
   std::vector<MissionSample> timeline;
@@ -47,6 +58,11 @@ struct MissionReport {
 
 /// The simulator's part of a report: collisions, ground contacts, minimum clearances.
 void AddSimulatorMetrics(const Simulator& sim, MissionReport* report);
+/// The sensed part of a report: the fitted obstacles — the last shape of each "sensed-<n>" in
+/// the report's obstacle_learned events, whichever way the executive was reached — against
+/// the simulator's true obstacle returns. Returns within 0.25 m of the ground or the structure
+/// are left out of the reference: perception drops them as the known world, by design.
+void AddSensingMetrics(const Simulator& sim, MissionReport* report);
 /// Median, p99, max and count of the solve times (ms); keeps `fallbacks`.
 void SetSolveStats(std::vector<double> solve_ms, SolveStats* stats);
 

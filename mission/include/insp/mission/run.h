@@ -37,11 +37,12 @@ struct RunOptions {
 };
 
 /// The executive's side of one control period, in the protocol's order: the photo result the
-/// drone reports (it belongs to the previous command), then the obstacles it sensed, then the
-/// step. What inspectord's Mission/Step runs and what the in-process runner runs. `full`
+/// drone reports (it belongs to the previous command), then the obstacles it sensed, then its
+/// range scans (perception), then the step. What inspectord's Mission/Step runs and what the in-process runner runs. `full`
 /// (optional) gets the executive's whole command. Throws std::invalid_argument for a
-/// non-finite time or state, a photo naming triangles not in the mesh, a bad obstacle, and
-/// std::logic_error for a photo result nobody asked for; nothing is applied then.
+/// non-finite time or state, a photo naming triangles not in the mesh, a bad obstacle or a
+/// non-finite scan, and std::logic_error for a photo result nobody asked for or scans for a
+/// mission without sensing; nothing is applied then.
 DroneCommand ServeStep(Executive& executive, const DroneReport& report, Command* full = nullptr);
 
 /// A drone's link to an executive in this process.
@@ -57,8 +58,14 @@ class LocalLink : public ControlLink {
 };
 
 /// The flight options of a run: the controller's period, the latency, the timeline's sampling,
-/// the hover window and the photo truth of the planner's camera.
+/// the hover window, the photo truth of the planner's camera and the obstacle source (sensed
+/// when the executive senses).
 FlightOptions FlightOptionsFor(const RunOptions& options);
+/// The executive's perception for a drone with this range sensor: the map's noise and structure
+/// tolerance from its σ (a return within 0.1 m + 3σ of the mesh or the ground is the known
+/// world), the stopping range its max_range_m.
+SensingOptions SensingFor(const geometry::RangeSensorOptions& sensor);
+
 /// The executive's part of a flown mission's report: infeasible triangles, coverages, complete,
 /// score, photos.
 void AddExecutiveMetrics(const Executive& executive, MissionReport* report);

@@ -3,16 +3,20 @@
 // force (Ornstein–Uhlenbeck), the true world with every obstacle, a sensor range inside which
 // obstacles become known, command latency (a command takes effect only after the
 // controller's measured solve time, rounded up to the integration step) and collision
-// detection on the true world at every integration step.
+// detection on the true world at every integration step, and optionally a range sensor that
+// scans the true world at its rate.
 #pragma once
 
 #include <deque>
 #include <memory>
 #include <random>
+#include <optional>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "insp/geometry/coverage.h"
+#include "insp/geometry/range_sensor.h"
 #include "insp/geometry/world.h"
 #include "insp/mpc/dynamics.h"
 #include "insp/mpc/parameters.h"
@@ -28,6 +32,10 @@ struct SimulatorOptions {
   double wind_force_sigma_n = 0.0;   // stationary std of the wind force per axis (N)
   double wind_time_constant_s = 2.0;
   unsigned seed = 1;
+  /// A range sensor on the drone (issue 16), scanning the true world at its rate: a LiDAR
+  /// upright at the drone's centre, or a depth camera looking the way the drone flies (its
+  /// heading held while it hovers). nullopt: no scans.
+  std::optional<geometry::RangeSensorOptions> range_sensor;
 
   bool IsValid(std::string* why) const;
 };
@@ -52,6 +60,18 @@ class Simulator {
   /// Indices (into truth().obstacles) of the obstacles that came within sensor range since the
   /// last call; each obstacle is reported once.
   std::vector<int> NewlySensed();
+  /// The range scans taken since the last call (options.range_sensor; dropped scans are left
+  /// out), each from where the drone was at its time, and what each return truly hit.
+  std::vector<geometry::SimulatedScan> TakeScans();
+  bool has_range_sensor() const { return sensor_ != nullptr; }
+  /// Every true obstacle surface point the sensor returned so far, one per 5 cm voxel
+  /// (noise-free), with the obstacle it is on: the reference the fitted obstacles are
+  /// measured against.
+  struct SeenPoint {
+    int obstacle = -1;  // the numbering of geometry::ReturnTruth::obstacle
+    geometry::Vec3 point = geometry::Vec3::Zero();
+  };
+  const std::vector<SeenPoint>& seen_obstacle_points() const { return seen_points_; }
   /// The truth photo from `pose`: every obstacle, the real mesh.
   geometry::Photo TakePhoto(const geometry::CameraPose& pose,
                             const geometry::CoverageOptions& options) const;
@@ -70,6 +90,7 @@ class Simulator {
  private:
   mpc::State Derivative(const mpc::State& x, const mpc::Input& u) const;
   void CheckContacts();
+  void Scan();
 
   std::shared_ptr<const geometry::World> truth_;
   SimulatorOptions options_;
@@ -80,6 +101,13 @@ class Simulator {
   Eigen::Vector3d wind_ = Eigen::Vector3d::Zero();
   std::mt19937 rng_;
   std::vector<char> sensed_;
+  std::unique_ptr<geometry::RangeSensor> sensor_;
+  double next_scan_ = 0.0;
+  int64_t scan_index_ = 0;
+  geometry::Vec3 sensor_heading_ = geometry::Vec3::UnitX();
+  std::vector<geometry::SimulatedScan> scans_;
+  std::vector<SeenPoint> seen_points_;
+  std::unordered_set<int64_t> seen_voxels_;
   double min_mesh_, min_obstacle_;
   bool in_contact_ = false, on_ground_ = false;
   int collisions_ = 0, ground_contacts_ = 0;

@@ -25,6 +25,10 @@ class PathPlanner {
 
   /// The world model learns an obstacle (validated; std::invalid_argument otherwise).
   void AddObstacle(const geometry::Ellipsoid& obstacle);
+  /// The world model's obstacles become exactly these (all validated first; nothing changes
+  /// on std::invalid_argument): a sensed obstacle refitted or merged away is replaced, not
+  /// added to. Costs one pass over the grid per obstacle, as AddObstacle.
+  void SetObstacles(std::vector<geometry::Ellipsoid> obstacles);
   const geometry::World& world() const;
   double radius() const;
 
