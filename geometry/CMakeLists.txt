@@ -12,9 +12,11 @@ add_library(insp_geometry STATIC
   src/mesh_index.cc
   src/mesh_io.cc
   src/mesh_repair.cc
+  src/mvee.cc
   src/observability.cc
   src/range_sensor.cc
   src/scenes.cc
+  src/solid.cc
   src/world.cc)
 add_library(insp::geometry ALIAS insp_geometry)
 target_include_directories(insp_geometry PUBLIC include PRIVATE src)
@@ -24,7 +26,7 @@ target_link_libraries(insp_geometry
 insp_project_target(insp_geometry)
 
 if(INSP_BUILD_TESTS)
-  foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair observability range_sensor scenes world)
+  foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair mvee observability range_sensor scenes solid world)
     insp_add_test(NAME geometry_${name}_test SOURCES test/${name}_test.cc LIBS insp::geometry)
   endforeach()
   target_compile_definitions(geometry_mesh_io_test PRIVATE

@@ -1,6 +1,5 @@
 add_library(insp_perception STATIC
   src/clustering.cc
-  src/mvee.cc
   src/obstacle_fit.cc
   src/obstacle_map.cc
   src/structure_filter.cc
@@ -11,7 +10,7 @@ target_link_libraries(insp_perception PUBLIC insp::geometry Eigen3::Eigen)
 insp_project_target(insp_perception)
 
 if(INSP_BUILD_TESTS)
-  foreach(name clustering mvee obstacle_fit obstacle_map structure_filter voxel_grid)
+  foreach(name clustering obstacle_fit obstacle_map structure_filter voxel_grid)
     insp_add_test(NAME perception_${name}_test SOURCES test/${name}_test.cc LIBS insp::perception)
   endforeach()
 endif()

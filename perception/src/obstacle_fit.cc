@@ -52,11 +52,12 @@ ObstacleFit FitObstacleEllipsoid(const std::vector<Vec3>& points,
     x.col(n++) = mean + options.min_radius_m * axis;
     x.col(n++) = mean - options.min_radius_m * axis;
   }
-  const MveeResult mvee = MinimumVolumeEnclosingEllipsoid(x.leftCols(n), options.mvee);
+  const geometry::MveeResult mvee =
+      geometry::MinimumVolumeEnclosingEllipsoid(x.leftCols(n), options.mvee);
   ObstacleFit fit;
   fit.termination = mvee.termination;
   fit.iterations = mvee.iterations;
-  if (mvee.termination == MveeResult::Termination::kDegenerate) {
+  if (mvee.termination == geometry::MveeResult::Termination::kDegenerate) {
     // Not reachable for finite input after the thickening above; the bounding ball is the
     // conservative answer should rounding ever get here.
     double r = options.min_radius_m;
@@ -64,7 +65,7 @@ ObstacleFit FitObstacleEllipsoid(const std::vector<Vec3>& points,
     fit.core.centre = mean;
     fit.core.radii = Vec3::Constant(r);
   } else {
-    fit.core = ToEllipsoid(mvee);
+    fit.core = geometry::ToEllipsoid(mvee);
     // Longer semi-axes only grow the solid (same centre and axes): it still encloses.
     fit.core.radii = fit.core.radii.cwiseMax(options.min_radius_m);
   }

@@ -77,7 +77,7 @@ TEST(ObstacleFit, ABlobIsEnclosedAndInflated) {
   ObstacleFitOptions o;
   o.inflation_m = 0.2;
   const ObstacleFit fit = FitObstacleEllipsoid(blob, o);
-  EXPECT_NE(fit.termination, MveeResult::Termination::kDegenerate);
+  EXPECT_NE(fit.termination, geometry::MveeResult::Termination::kDegenerate);
   int outside = 0;
   for (const Vec3& p : blob) {
     EXPECT_LE(fit.core.Level(p), 1.0 + 1e-9);

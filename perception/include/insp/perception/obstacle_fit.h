@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "insp/geometry/ellipsoid.h"
-#include "insp/perception/mvee.h"
+#include "insp/geometry/mvee.h"
 
 namespace insp::perception {
 
@@ -18,7 +18,7 @@ struct ObstacleFitOptions {
   double min_radius_m = 0.15;
   /// Added around the MVEE with Ellipsoid::Inflated (a Minkowski sum with a ball), in m.
   double inflation_m = 0.15;
-  MveeOptions mvee;
+  geometry::MveeOptions mvee;
 
   bool IsValid(std::string* why) const;
 };
@@ -26,7 +26,7 @@ struct ObstacleFitOptions {
 struct ObstacleFit {
   geometry::Ellipsoid core;      // encloses the input points (MVEE, radii ≥ min_radius_m)
   geometry::Ellipsoid inflated;  // core ⊕ ball(inflation_m): what the planner should avoid
-  MveeResult::Termination termination = MveeResult::Termination::kConverged;
+  geometry::MveeResult::Termination termination = geometry::MveeResult::Termination::kConverged;
   int iterations = 0;
 };
 

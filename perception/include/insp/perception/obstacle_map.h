@@ -19,8 +19,8 @@
 
 #include "insp/geometry/ellipsoid.h"
 #include "insp/geometry/mesh.h"
+#include "insp/geometry/mvee.h"
 #include "insp/geometry/range_scan.h"
-#include "insp/perception/mvee.h"
 #include "insp/perception/structure_filter.h"
 
 namespace insp::perception {
@@ -55,7 +55,7 @@ struct ObstacleMapOptions {
   double range_noise_sigma_m = 0.02;  // the sensor's σ
   double noise_sigmas = 3.0;          // inflation covers this many σ
   double min_radius_m = 0.15;         // see ObstacleFitOptions
-  MveeOptions mvee{.tolerance = 1e-2, .max_iterations = 10000};
+  geometry::MveeOptions mvee{.tolerance = 1e-2, .max_iterations = 10000};
 
   bool IsValid(std::string* why) const;
   /// The margin around the MVEE of the voxel centres: half a voxel diagonal (a return is at

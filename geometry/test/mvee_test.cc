@@ -1,4 +1,4 @@
-#include "insp/perception/mvee.h"
+#include "insp/geometry/mvee.h"
 
 #include <gtest/gtest.h>
 
@@ -6,13 +6,11 @@
 #include <cmath>
 #include <random>
 
-namespace insp::perception {
+namespace insp::geometry {
 namespace {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-using geometry::Mat3;
-using geometry::Vec3;
 
 MveeOptions Tight() {
   MveeOptions o;
@@ -83,10 +81,10 @@ TEST(Mvee, CubeAndEquilateralTriangleGiveTheirCircumspheres) {
 // the octahedral group, so their MVEE is the unit ball; the MVEE is affine-equivariant, so the
 // image of the points under x ↦ O + R diag(r) x has the ellipsoid (O, r, R) as its MVEE.
 TEST(Mvee, SymmetricPointsOnAnEllipsoidRecoverIt) {
-  geometry::Ellipsoid truth;
+  Ellipsoid truth;
   truth.centre = Vec3(3.0, -1.0, 2.0);
   truth.radii = Vec3(2.5, 1.2, 0.6);
-  truth.rotation = geometry::RotationFromRollPitchYaw(0.4, -0.2, 1.3);
+  truth.rotation = RotationFromRollPitchYaw(0.4, -0.2, 1.3);
   std::vector<Vec3> sphere = {Vec3::UnitX(),  -Vec3::UnitX(), Vec3::UnitY(),
                               -Vec3::UnitY(), Vec3::UnitZ(),  -Vec3::UnitZ()};
   for (int i = 0; i < 8; ++i)
@@ -97,7 +95,7 @@ TEST(Mvee, SymmetricPointsOnAnEllipsoidRecoverIt) {
         truth.centre + truth.rotation * sphere[i].cwiseProduct(truth.radii);
   const MveeResult r = MinimumVolumeEnclosingEllipsoid(p, Tight());
   ASSERT_EQ(r.termination, MveeResult::Termination::kConverged);
-  const geometry::Ellipsoid e = ToEllipsoid(r);
+  const Ellipsoid e = ToEllipsoid(r);
   EXPECT_NO_THROW(e.Validate());
   EXPECT_NEAR((e.centre - truth.centre).norm(), 0.0, 1e-7);
   // The shape matrices R diag(r)⁻² Rᵀ agree (axis order and signs are free).
@@ -111,10 +109,10 @@ TEST(Mvee, SymmetricPointsOnAnEllipsoidRecoverIt) {
 // analytic: points strictly inside change nothing, so the symmetric design above plus 3000
 // interior points still has the ellipsoid as MVEE — solved through the active set (n > 128).
 TEST(Mvee, InteriorPointsDoNotChangeTheEllipsoid) {
-  geometry::Ellipsoid truth;
+  Ellipsoid truth;
   truth.centre = Vec3(-1.0, 4.0, 0.5);
   truth.radii = Vec3(0.7, 3.0, 1.1);
-  truth.rotation = geometry::RotationFromRollPitchYaw(1.0, 0.2, -0.6);
+  truth.rotation = RotationFromRollPitchYaw(1.0, 0.2, -0.6);
   std::vector<Vec3> unit = {Vec3::UnitX(),  -Vec3::UnitX(), Vec3::UnitY(),
                             -Vec3::UnitY(), Vec3::UnitZ(),  -Vec3::UnitZ()};
   for (int i = 0; i < 8; ++i)
@@ -139,10 +137,10 @@ TEST(Mvee, InteriorPointsDoNotChangeTheEllipsoid) {
 // analytic (approximately): 2000 Fibonacci-spiral points on the surface, nearly a uniform
 // design, have the ellipsoid itself as MVEE to within the spiral's irregularity.
 TEST(Mvee, DenseSurfacePointsRecoverTheEllipsoid) {
-  geometry::Ellipsoid truth;
+  Ellipsoid truth;
   truth.centre = Vec3(-4.0, 0.5, 1.5);
   truth.radii = Vec3(0.9, 1.7, 0.4);
-  truth.rotation = geometry::RotationFromRollPitchYaw(-0.7, 0.3, 0.2);
+  truth.rotation = RotationFromRollPitchYaw(-0.7, 0.3, 0.2);
   const int n = 2000;
   MatrixXd p(3, n);
   for (int i = 0; i < n; ++i) {
@@ -153,7 +151,7 @@ TEST(Mvee, DenseSurfacePointsRecoverTheEllipsoid) {
   }
   const MveeResult r = MinimumVolumeEnclosingEllipsoid(p, MveeOptions{.tolerance = 1e-6});
   ASSERT_EQ(r.termination, MveeResult::Termination::kConverged);
-  const geometry::Ellipsoid e = ToEllipsoid(r);
+  const Ellipsoid e = ToEllipsoid(r);
   EXPECT_NEAR((e.centre - truth.centre).norm(), 0.0, 1e-3);
   // Every true surface point is on the fitted surface to 0.1 %.
   for (int i = 0; i < n; ++i) EXPECT_NEAR(Level(r, p.col(i)), 1.0, 2e-3);
@@ -167,7 +165,7 @@ TEST(Mvee, EnclosesEveryInputPoint) {
   int compared = 0;
   for (int n : {4, 5, 12, 60, 500, 3000}) {
     for (int trial = 0; trial < 3; ++trial) {
-      const Mat3 stretch = geometry::RotationFromRollPitchYaw(g(rng), g(rng), g(rng)) *
+      const Mat3 stretch = RotationFromRollPitchYaw(g(rng), g(rng), g(rng)) *
                            Vec3(3.0, 1.0, 0.05 + std::abs(g(rng))).asDiagonal();
       MatrixXd p(3, n);
       for (int i = 0; i < n; ++i) p.col(i) = stretch * Vec3(g(rng), g(rng), g(rng)) + Vec3(7, 0, 2);
@@ -217,4 +215,4 @@ TEST(Mvee, DegenerateSetsAreAValue) {
 }
 
 }  // namespace
-}  // namespace insp::perception
+}  // namespace insp::geometry

@@ -1,4 +1,4 @@
-#include "insp/perception/mvee.h"
+#include "insp/geometry/mvee.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -8,7 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
-namespace insp::perception {
+namespace insp::geometry {
 namespace {
 
 using Eigen::MatrixXd;
@@ -255,20 +255,20 @@ MveeResult MinimumVolumeEnclosingEllipsoid(const MatrixXd& points, const MveeOpt
   return result;
 }
 
-geometry::Ellipsoid ToEllipsoid(const MveeResult& mvee) {
+Ellipsoid ToEllipsoid(const MveeResult& mvee) {
   if (mvee.termination == MveeResult::Termination::kDegenerate)
     throw std::invalid_argument("mvee: a degenerate result has no ellipsoid");
   if (mvee.centre.size() != 3 || mvee.shape.rows() != 3 || mvee.shape.cols() != 3)
     throw std::invalid_argument("mvee: an ellipsoid needs a 3-D result, not " +
                                 std::to_string(mvee.centre.size()) + "-D");
-  Eigen::SelfAdjointEigenSolver<geometry::Mat3> eig(geometry::Mat3(mvee.shape));
-  geometry::Ellipsoid e;
+  Eigen::SelfAdjointEigenSolver<Mat3> eig(Mat3(mvee.shape));
+  Ellipsoid e;
   e.centre = mvee.centre;
-  geometry::Mat3 axes = eig.eigenvectors();
+  Mat3 axes = eig.eigenvectors();
   if (axes.determinant() < 0.0) axes.col(0) = -axes.col(0);
   e.rotation = axes;
   for (int i = 0; i < 3; ++i) e.radii[i] = 1.0 / std::sqrt(eig.eigenvalues()[i]);
   return e;
 }
 
-}  // namespace insp::perception
+}  // namespace insp::geometry

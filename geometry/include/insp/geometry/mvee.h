@@ -16,7 +16,7 @@
 
 #include "insp/geometry/ellipsoid.h"
 
-namespace insp::perception {
+namespace insp::geometry {
 
 struct MveeOptions {
   /// ε: stop when max ω_i ≤ (1 + ε)(d + 1) and min over the support ω_i ≥ (1 − ε)(d + 1).
@@ -47,6 +47,6 @@ MveeResult MinimumVolumeEnclosingEllipsoid(const Eigen::MatrixXd& points,
 
 /// A 3-D result as the product's ellipsoid: axes = eigenvectors of A (a proper rotation),
 /// radii = 1/√eigenvalue. Throws std::invalid_argument unless d = 3 and not degenerate.
-geometry::Ellipsoid ToEllipsoid(const MveeResult& mvee);
+Ellipsoid ToEllipsoid(const MveeResult& mvee);
 
-}  // namespace insp::perception
+}  // namespace insp::geometry
