@@ -81,13 +81,143 @@ T ReadScalar(const std::string& path, const YAML::Node& node, const std::string&
   }
 }
 
+std::string RelativeToWorldFile(const std::string& path, const std::string& file);
+
 // The mesh a world file names, relative to the world file's folder.
 std::string MeshPathOf(const std::string& path, const YAML::Node& root) {
-  std::filesystem::path mesh = ReadScalar<std::string>(path, root["mesh"], "mesh");
-  if (mesh.is_relative()) mesh = std::filesystem::path(path).parent_path() / mesh;
-  return mesh.string();
+  return RelativeToWorldFile(path, ReadScalar<std::string>(path, root["mesh"], "mesh"));
 }
 
+// A path a world file names, relative to the world file's folder.
+std::string RelativeToWorldFile(const std::string& path, const std::string& file) {
+  std::filesystem::path p = file;
+  if (p.is_relative()) p = std::filesystem::path(path).parent_path() / p;
+  return p.string();
+}
+
+// The shape keys of an obstacle entry (a part has no radii and no parts).
+const char* const kShapeKeys[] = {"radii", "box", "cylinder", "parts", "mesh"};
+
+// Which one of the shape keys the entry has; an error for none or several.
+std::string ShapeKind(const std::string& path, const YAML::Node& item, const std::string& where,
+                      bool allow_parts) {
+  std::string kind;
+  for (const char* key : kShapeKeys) {
+    if (!item[key]) continue;
+    if (!allow_parts && (std::string(key) == "radii" || std::string(key) == "parts"))
+      Fail(path,
+           where + ": a part cannot have '" + key + "' (a part is a box, a cylinder or a mesh)");
+    if (!kind.empty())
+      Fail(path, where + ": has both '" + kind + "' and '" + key + "' (one shape)");
+    kind = key;
+  }
+  if (kind.empty()) {
+    Fail(path,
+         where + (allow_parts ? ": needs one of radii (an ellipsoid), box, cylinder, parts or mesh"
+                              : ": needs one of box, cylinder or mesh"));
+  }
+  return kind;
+}
+
+// centre (or center) and rpy_deg; the centre defaults to the origin where it is optional.
+SolidPose ReadPose(const std::string& path, const YAML::Node& item, const std::string& where,
+                   bool centre_required) {
+  SolidPose pose;
+  const YAML::Node centre = item["centre"] ? item["centre"] : item["center"];
+  if (centre) {
+    pose.centre = ReadVec3(path, centre, where + ".centre");
+  } else if (centre_required) {
+    Fail(path, where + ": missing centre");
+  }
+  if (item["rpy_deg"]) {
+    const Vec3 rpy = ReadVec3(path, item["rpy_deg"], where + ".rpy_deg") * (M_PI / 180.0);
+    pose.rotation = RotationFromRollPitchYaw(rpy.x(), rpy.y(), rpy.z());
+  }
+  return pose;
+}
+
+double ReadPositive(const std::string& path, const YAML::Node& node, const std::string& key) {
+  if (!node) Fail(path, "missing " + key);
+  const double v = ReadDouble(path, node, key);
+  if (!(v > 0.0)) Fail(path, key + " (" + std::to_string(v) + ") must be > 0");
+  return v;
+}
+
+// The closed mesh, in the world frame, of an obstacle entry or a part of kind `kind` (box,
+// cylinder, mesh or parts), posed in `frame`.
+TriangleMesh ReadSolidShape(const std::string& path, const YAML::Node& item,
+                            const std::string& where, const std::string& kind,
+                            const SolidPose& frame, const MeshLoadOptions& load,
+                            const RepairOptions& repair) {
+  const bool part = where.find(".parts[") != std::string::npos;
+  std::set<std::string> keys = {"centre", "center", "rpy_deg", kind};
+  if (!part) keys.insert("name");
+  if (kind == "mesh") keys.insert({"units", "up_axis"});
+  CheckKeys(path, item, where, keys);
+  const SolidPose pose =
+      frame.Compose(ReadPose(path, item, where, kind == "box" || kind == "cylinder"));
+  if (kind == "box") {
+    const YAML::Node box = item["box"];
+    CheckKeys(path, box, where + ".box", {"size"});
+    if (!box["size"]) Fail(path, where + ".box: missing size");
+    const Vec3 size = ReadVec3(path, box["size"], where + ".box.size");
+    if ((size.array() <= 0.0).any())
+      Fail(path, where + ".box.size " + ToString(size) + " must be > 0 in every coordinate");
+    return MakeBoxMesh(size, pose);
+  }
+  if (kind == "cylinder") {
+    const YAML::Node c = item["cylinder"];
+    CheckKeys(path, c, where + ".cylinder", {"radius", "height", "segments"});
+    const double radius = ReadPositive(path, c["radius"], where + ".cylinder.radius");
+    const double height = ReadPositive(path, c["height"], where + ".cylinder.height");
+    int segments = 24;
+    if (c["segments"]) {
+      segments = ReadScalar<int>(path, c["segments"], where + ".cylinder.segments");
+      if (segments < 3)
+        Fail(path, where + ".cylinder.segments (" + std::to_string(segments) + ") must be >= 3");
+    }
+    return MakeCylinderMesh(radius, height, pose, segments);
+  }
+  if (kind == "parts") {
+    const YAML::Node parts = item["parts"];
+    if (!parts.IsSequence() || parts.size() == 0)
+      Fail(path, where + ".parts must be a non-empty list");
+    TriangleMesh mesh;
+    for (size_t j = 0; j < parts.size(); ++j) {
+      const std::string at = where + ".parts[" + std::to_string(j) + "]";
+      if (!parts[j].IsMap()) Fail(path, at + " must be a mapping");
+      const std::string part_kind = ShapeKind(path, parts[j], at, /*allow_parts=*/false);
+      mesh = Concatenate(mesh, ReadSolidShape(path, parts[j], at, part_kind, pose, load, repair));
+    }
+    return mesh;
+  }
+  // A mesh file: its own units (default metres) and up axis (default the world's).
+  MeshLoadOptions o = load;
+  o.unit_scale = 1.0;
+  if (item["units"]) {
+    try {
+      o.unit_scale = ParseUnitScale(ReadScalar<std::string>(path, item["units"], where + ".units"));
+    } catch (const std::invalid_argument& e) {
+      Fail(path, where + ".units: " + e.what());
+    }
+  }
+  if (item["up_axis"]) {
+    try {
+      o.up_axis = ParseUpAxis(ReadScalar<std::string>(path, item["up_axis"], where + ".up_axis"));
+    } catch (const std::invalid_argument& e) {
+      Fail(path, where + ".up_axis: " + e.what());
+    }
+  }
+  const std::string file = ReadScalar<std::string>(path, item["mesh"], where + ".mesh");
+  RepairedMesh repaired = LoadMesh(RelativeToWorldFile(path, file), o, repair);
+  if (!repaired.report.closed) {
+    Fail(path, where + ".mesh '" + file + "' is not closed after repair (" +
+                   std::to_string(repaired.report.boundary_edges_left) + " boundary edges, " +
+                   std::to_string(repaired.report.holes_left) +
+                   " holes left): a solid obstacle needs a closed mesh");
+  }
+  return Transformed(repaired.mesh, pose);
+}
 }  // namespace
 
 bool WorldOptions::IsValid(std::string* why) const {
@@ -99,9 +229,54 @@ bool WorldOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void SetSolidObstacles(World* world, std::vector<SolidObstacle> solids) {
+  TriangleMesh all;
+  std::vector<int> solid_of_triangle;
+  for (size_t i = 0; i < solids.size(); ++i) {
+    if (solids[i].name.empty())
+      throw std::invalid_argument("solid obstacle " + std::to_string(i) + " has no name");
+    if (solids[i].mesh.empty())
+      throw std::invalid_argument("solid obstacle '" + solids[i].name + "' has no triangles");
+    all = Concatenate(all, solids[i].mesh);
+    solid_of_triangle.insert(solid_of_triangle.end(),
+                             static_cast<size_t>(solids[i].mesh.num_triangles()),
+                             static_cast<int>(i));
+  }
+  std::shared_ptr<const MeshIndex> index;
+  if (!solids.empty()) {
+    index = std::make_shared<const MeshIndex>(std::make_shared<const TriangleMesh>(std::move(all)));
+    // A solid must have an inside: the same components test the structure's index makes.
+    for (int t = 0; t < index->mesh().num_triangles(); ++t) {
+      if (!index->ComponentClosed(index->Component(t))) {
+        throw std::invalid_argument(
+            "solid obstacle '" +
+            solids[static_cast<size_t>(solid_of_triangle[static_cast<size_t>(t)])].name +
+            "': its mesh is not closed (triangle " + std::to_string(t) +
+            " is in an open component)");
+      }
+    }
+  }
+  world->solids = std::move(solids);
+  world->solids_index = std::move(index);
+  world->solid_of_triangle = std::move(solid_of_triangle);
+}
+
+std::vector<Ellipsoid> ObstaclesAsEllipsoids(const World& world) {
+  std::vector<Ellipsoid> all = world.obstacles;
+  for (const SolidObstacle& s : world.solids) all.push_back(s.enclosing);
+  return all;
+}
+
+World KnownWorld(const World& truth, bool obstacles_known) {
+  World known = truth;
+  known.obstacles = obstacles_known ? ObstaclesAsEllipsoids(truth) : std::vector<Ellipsoid>{};
+  SetSolidObstacles(&known, {});
+  return known;
+}
+
 World MakeWorld(std::string name, TriangleMesh mesh, MeshReport report,
                 std::vector<Ellipsoid> obstacles, double ground_z, Box workspace,
-                double workspace_margin) {
+                double workspace_margin, std::vector<SolidObstacle> solids) {
   for (size_t i = 0; i < obstacles.size(); ++i) {
     if (obstacles[i].name.empty()) obstacles[i].name = "obstacle " + std::to_string(i);
     obstacles[i].Validate();
@@ -123,6 +298,7 @@ World MakeWorld(std::string name, TriangleMesh mesh, MeshReport report,
   }
   world.workspace = workspace;
   world.obstacles = std::move(obstacles);
+  SetSolidObstacles(&world, std::move(solids));
   return world;
 }
 
@@ -171,24 +347,35 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
   RepairedMesh repaired = LoadMesh(MeshPathOf(path, root), o.load, o.repair);
 
   std::vector<Ellipsoid> obstacles;
+  std::vector<SolidObstacle> solids;
   if (const YAML::Node list = root["obstacles"]) {
     if (!list.IsSequence()) Fail(path, "obstacles must be a list");
     for (size_t i = 0; i < list.size(); ++i) {
-      const std::string where = "obstacles[" + std::to_string(i) + "]";
+      std::string where = "obstacles[" + std::to_string(i) + "]";
       const YAML::Node item = list[i];
+      if (!item.IsMap()) Fail(path, where + " must be a mapping");
+      const std::string name = item["name"]
+                                   ? ReadScalar<std::string>(path, item["name"], where + ".name")
+                                   : "obstacle " + std::to_string(i);
+      const std::string kind = ShapeKind(path, item, where, /*allow_parts=*/true);
+      if (kind != "radii") {
+        // A solid's field errors name it here; an ellipsoid's Validate names it itself.
+        if (item["name"]) where += " '" + name + "'";
+        TriangleMesh mesh = ReadSolidShape(path, item, where, kind, SolidPose{}, o.load, o.repair);
+        try {
+          solids.push_back(MakeSolidObstacle(name, std::move(mesh)));
+        } catch (const std::invalid_argument& err) {
+          Fail(path, where + ": " + err.what());
+        }
+        continue;
+      }
       CheckKeys(path, item, where, {"name", "centre", "center", "radii", "rpy_deg"});
       Ellipsoid e;
-      e.name = item["name"] ? ReadScalar<std::string>(path, item["name"], where + ".name")
-                            : "obstacle " + std::to_string(i);
-      const YAML::Node centre = item["centre"] ? item["centre"] : item["center"];
-      if (!centre) Fail(path, where + ": missing centre");
-      if (!item["radii"]) Fail(path, where + ": missing radii");
-      e.centre = ReadVec3(path, centre, where + ".centre");
+      e.name = name;
       e.radii = ReadVec3(path, item["radii"], where + ".radii");
-      if (item["rpy_deg"]) {
-        const Vec3 rpy = ReadVec3(path, item["rpy_deg"], where + ".rpy_deg") * (M_PI / 180.0);
-        e.rotation = RotationFromRollPitchYaw(rpy.x(), rpy.y(), rpy.z());
-      }
+      const SolidPose pose = ReadPose(path, item, where, /*centre_required=*/true);
+      e.centre = pose.centre;
+      e.rotation = pose.rotation;
       try {
         e.Validate();
       } catch (const std::invalid_argument& err) {
@@ -213,7 +400,7 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
   const std::string name =
       root["name"] ? ReadScalar<std::string>(path, root["name"], "name") : path;
   return MakeWorld(name, std::move(repaired.mesh), std::move(repaired.report), std::move(obstacles),
-                   ground_z, workspace, o.workspace_margin);
+                   ground_z, workspace, o.workspace_margin, std::move(solids));
 }
 
 std::vector<BundledFile> MeshReferencedFiles(const std::string& mesh_path,
@@ -247,6 +434,35 @@ WorldFileBundle BundleWorldFile(const std::string& path) {
     bundle.files.push_back(std::move(f));
   }
   root["mesh"] = name;
+  // Obstacle meshes each in a folder of their own: their file names (and those of the files
+  // they refer to) cannot collide with the structure's or with each other's.
+  auto bundle_obstacle_mesh = [&](YAML::Node item, const std::string& folder) {
+    if (!item.IsMap() || !item["mesh"]) return;
+    const std::string where = folder;
+    const std::string file =
+        RelativeToWorldFile(path, ReadScalar<std::string>(path, item["mesh"], where + " mesh"));
+    const std::string renamed = folder + "/" + std::filesystem::path(file).filename().string();
+    bundle.files.push_back({renamed, file});
+    for (BundledFile& f : MeshReferencedFiles(file)) {
+      f.name = folder + "/" + f.name;
+      if (f.name == renamed)
+        Fail(path, "the obstacle mesh '" + file + "' refers to a file with its own name");
+      bundle.files.push_back(std::move(f));
+    }
+    item["mesh"] = renamed;
+  };
+  if (const YAML::Node list = root["obstacles"]; list && list.IsSequence()) {
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string folder = "obstacles/" + std::to_string(i);
+      YAML::Node item = list[i];
+      bundle_obstacle_mesh(item, folder);
+      if (item.IsMap() && item["parts"] && item["parts"].IsSequence()) {
+        YAML::Node parts = item["parts"];
+        for (size_t j = 0; j < parts.size(); ++j)
+          bundle_obstacle_mesh(parts[j], folder + "/" + std::to_string(j));
+      }
+    }
+  }
   YAML::Emitter out;
   out << root;
   bundle.world_yaml = out.c_str();

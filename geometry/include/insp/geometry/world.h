@@ -1,6 +1,6 @@
 // The world W (§1-2-4): a workspace box, the structure to inspect (a mesh with its query
-// index and repair report) and ellipsoid obstacles. Loaded from a built-in scene name, a
-// mesh file, or a YAML world file a user writes for their own structure.
+// index and repair report), ellipsoid obstacles and solid (mesh) obstacles. Loaded from a built-in
+// scene name, a mesh file, or a YAML world file a user writes for their own structure.
 #pragma once
 
 #include <memory>
@@ -12,6 +12,7 @@
 #include "insp/geometry/mesh_index.h"
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/mesh_repair.h"
+#include "insp/geometry/solid.h"
 
 namespace insp::geometry {
 
@@ -23,7 +24,29 @@ struct World {
   Box workspace;
   double ground_z = 0.0;  // the ground plane; the workspace does not go below it
   std::vector<Ellipsoid> obstacles;
+  /// Obstacles with their true shape (truth worlds: the simulator, the range sensor, photos).
+  /// The planner and the controller never see these meshes: they learn a solid as its
+  /// `enclosing` ellipsoid, in `obstacles` of their model.
+  std::vector<SolidObstacle> solids;
+  /// One index over the union of the solids' meshes, solid after solid in order; nullptr when
+  /// there are none. Set both with SetSolidObstacles.
+  std::shared_ptr<const MeshIndex> solids_index;
+  /// solids_index triangle → index into `solids`.
+  std::vector<int> solid_of_triangle;
 };
+
+/// Replaces the world's solids and builds their index. Throws std::invalid_argument naming the
+/// obstacle for an empty name or a mesh with an open component.
+void SetSolidObstacles(World* world, std::vector<SolidObstacle> solids);
+
+/// Every obstacle as an ellipsoid: World::obstacles, then each solid's `enclosing` one — for
+/// those that know ellipsoids only (a controller told the obstacles, a viewer).
+std::vector<Ellipsoid> ObstaclesAsEllipsoids(const World& world);
+
+/// The world as the planner and the executive know it from `truth`: the same structure (its
+/// mesh and index shared), workspace and ground; no solids; and obstacles only when
+/// `obstacles_known` — then every one as an ellipsoid (ObstaclesAsEllipsoids).
+World KnownWorld(const World& truth, bool obstacles_known);
 
 struct WorldOptions {
   MeshLoadOptions load;
@@ -38,7 +61,7 @@ struct WorldOptions {
 /// obstacles (std::invalid_argument naming the obstacle).
 World MakeWorld(std::string name, TriangleMesh mesh, MeshReport report,
                 std::vector<Ellipsoid> obstacles, double ground_z, Box workspace,
-                double workspace_margin);
+                double workspace_margin, std::vector<SolidObstacle> solids = {});
 
 /// `scene_or_file`: a built-in scene name (see scenes.h), a world file (.yaml/.yml) or a
 /// mesh file. Throws MeshLoadError / std::invalid_argument with a message naming the problem.
@@ -53,8 +76,23 @@ World LoadWorld(const std::string& scene_or_file, const WorldOptions& options = 
 ///   workspace_margin: 6.0
 ///   obstacles:
 ///     - {name: person, centre: [4, 0, 0.9], radii: [0.3, 0.3, 0.9], rpy_deg: [0, 0, 30]}
+///     - {name: tug, box: {size: [3, 1.8, 1.5]}, centre: [8, 0, 0.75], rpy_deg: [0, 0, 90]}
+///     - {name: post, cylinder: {radius: 0.2, height: 2, segments: 24}, centre: [2, 6, 1]}
+///     - name: stair-truck          # parts posed in the obstacle's frame (centre, rpy_deg)
+///       centre: [0, 9, 0]
+///       parts:
+///         - {box: {size: [4, 2, 1.2]}, centre: [0, 0, 0.6]}
+///         - {box: {size: [3, 1, 0.2]}, centre: [0.5, 0, 2.2], rpy_deg: [0, -30, 0]}
+///     - {name: cart, mesh: cart.stl, units: mm, up_axis: z, centre: [3, -5, 0], rpy_deg: [0, 0,
+///     0]}
 ///   repair: {fill_holes: true, max_hole_edges: 200, stitch_borders: true}
-/// Unknown keys are errors (a typo should not silently change a mission).
+/// An obstacle has exactly one of radii (an ellipsoid), box, cylinder, parts (boxes, cylinders
+/// and meshes; they must not overlap) or mesh (a solid: relative to the world file, default
+/// units m and the world's up axis, loaded and repaired like the structure mesh, and closed).
+/// The ellipsoid poses: centre and rpy_deg (roll, pitch, yaw in degrees, Z-Y-X); a cylinder's
+/// axis is its local z, a box's edges its local axes; a mesh's own origin goes to `centre`.
+/// Unknown keys are errors (a typo should not silently change a mission), as are non-finite
+/// numbers, sizes ≤ 0 and open meshes: each names the obstacle and the field.
 World LoadWorldFile(const std::string& path, const WorldOptions& options = {});
 
 /// A file sent along with a mesh or a world file: the relative name it is referred to by, and
@@ -72,6 +110,9 @@ std::vector<BundledFile> MeshReferencedFiles(const std::string& mesh_path,
 
 /// A world file made self-contained, to be sent to a server: its YAML with `mesh:` renamed to
 /// the mesh's file name, and the files — the mesh and those it refers to — by those names.
+/// An obstacle mesh (obstacles[i].mesh or obstacles[i].parts[j].mesh) is renamed to
+/// "obstacles/<i>/<file name>" (or "obstacles/<i>/<j>/<file name>") and sent with the files it
+/// refers to beside it, so names never collide.
 struct WorldFileBundle {
   std::string world_yaml;
   std::vector<BundledFile> files;
