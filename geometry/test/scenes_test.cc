@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <map>
+#include <random>
 
 #include "insp/geometry/mesh_io.h"
 
@@ -55,9 +56,94 @@ TEST_P(Scene, ClosedOutwardAndValid) {
   }
 }
 
+// Solids stand in the workspace, closed, clear of the structure by more than the drone's
+// diameter (2 × 0.375 m) plus a margin, and near enough to matter. Brute force: the structure's
+// distance at each solid's vertices, triangle centroids and seeded points on its triangles, and
+// the solids' distance at every structure vertex.
+TEST_P(Scene, SolidsAreClosedAndClearOfTheStructure) {
+  const World w = MakeBuiltinScene(GetParam());
+  if (w.solids.empty()) {
+    EXPECT_EQ(w.solids_index, nullptr);
+    return;
+  }
+  ASSERT_NE(w.solids_index, nullptr);
+  EXPECT_TRUE(w.solids_index->closed());
+  const double kClear = 2 * 0.375 + 0.25;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int compared = 0;
+  for (const SolidObstacle& s : w.solids) {
+    EXPECT_TRUE(EveryEdgeHasItsTwin(s.mesh)) << s.name;
+    EXPECT_GT(SignedVolume(s.mesh), 0.0) << s.name;
+    double nearest = kInfinity;
+    std::vector<Vec3> samples = s.mesh.vertices();
+    for (const Triangle& t : s.mesh.triangles()) {
+      samples.push_back(t.centroid);
+      for (int k = 0; k < 20; ++k) {
+        double a = u(rng), b = u(rng);
+        if (a + b > 1.0) a = 1.0 - a, b = 1.0 - b;
+        samples.push_back(t.a + a * (t.b - t.a) + b * (t.c - t.a));
+      }
+    }
+    for (const Vec3& q : samples) {
+      EXPECT_TRUE(w.workspace.Contains(q)) << s.name << " leaves the workspace at " << ToString(q);
+      EXPECT_GE(q.z(), w.ground_z - 1e-9) << s.name;
+      nearest = std::min(nearest, w.index->ObstacleDistance(q));
+      ++compared;
+    }
+    EXPECT_GT(nearest, kClear) << s.name << " is " << nearest << " m from the structure";
+    EXPECT_LT(nearest, 8.0) << s.name << " is too far to matter";
+  }
+  double structure_to_solids = kInfinity;
+  for (const Vec3& v : w.mesh->vertices())
+    structure_to_solids = std::min(structure_to_solids, w.solids_index->ObstacleDistance(v));
+  EXPECT_GT(structure_to_solids, kClear);
+  EXPECT_GT(compared, 0);
+}
+
 INSTANTIATE_TEST_SUITE_P(Builtin, Scene,
                          ::testing::Values("cube", "cube-clutter", "aircraft", "aircraft-tail",
-                                           "aircraft-clutter"));
+                                           "aircraft-clutter", "cube-clutter-mesh",
+                                           "aircraft-hangar"));
+
+// The solid scenes keep their ellipsoid twins' layout. Hand-worked: every solid is symmetric
+// about its twin's centre — a box, a 24-sided prism (vertices at 0°, 90°, 180°, 270°), the
+// platform's deck over four posts placed symmetrically, the stair truck's flight above the
+// middle of a longer chassis — so its bounding box is centred there (on the ground plan for
+// the aircraft, whose solids stand on the ground below the ellipsoids' centres).
+TEST(Scenes, SolidScenesFollowTheirEllipsoidTwins) {
+  const World mesh = MakeBuiltinScene("cube-clutter-mesh");
+  const World clutter = MakeBuiltinScene("cube-clutter");
+  EXPECT_TRUE(mesh.obstacles.empty());
+  ASSERT_EQ(mesh.solids.size(), clutter.obstacles.size());
+  for (size_t i = 0; i < mesh.solids.size(); ++i) {
+    EXPECT_EQ(mesh.solids[i].name, clutter.obstacles[i].name);
+    EXPECT_NEAR((mesh.solids[i].mesh.bounding_box().Centre() - clutter.obstacles[i].centre).norm(),
+                0.0, 1e-9)
+        << mesh.solids[i].name;
+  }
+  EXPECT_EQ(mesh.mesh->vertices(), clutter.mesh->vertices());
+
+  const World hangar = MakeBuiltinScene("aircraft-hangar");
+  const World aircraft = MakeBuiltinScene("aircraft-clutter");
+  EXPECT_TRUE(hangar.obstacles.empty());
+  std::map<std::string, Vec3> twin;
+  for (const Ellipsoid& e : aircraft.obstacles) twin[e.name] = e.centre;
+  twin["stair truck"] = twin["stairs"];
+  std::vector<std::string> names;
+  for (const SolidObstacle& s : hangar.solids) {
+    names.push_back(s.name);
+    ASSERT_TRUE(twin.count(s.name)) << s.name;
+    const Vec3 d = s.mesh.bounding_box().Centre() - twin[s.name];
+    EXPECT_NEAR(d.head<2>().norm(), 0.0, 1e-9) << s.name;
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"stair truck", "tug", "work platform", "mechanic 1",
+                                             "mechanic 2", "inspector"}));
+  // hand-worked: 96 triangles per person (24 segments), 12 per box, the platform 12 + 4 · 96.
+  EXPECT_EQ(hangar.solids[3].mesh.num_triangles(), 96);
+  EXPECT_EQ(hangar.solids[2].mesh.num_triangles(), 12 + 4 * 96);
+  EXPECT_EQ(hangar.solids_index->mesh().num_triangles(), 24 + 12 + 396 + 3 * 96);
+}
 
 TEST(Scenes, CubeIsTheThesisCube) {
   const World w = MakeBuiltinScene("cube");
@@ -118,7 +204,7 @@ TEST(Scenes, UnknownNameListsTheKnownOnes) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(),
                  "unknown scene 'boeing' (built-in scenes: cube, cube-clutter, aircraft, "
-                 "aircraft-tail, aircraft-clutter)");
+                 "aircraft-tail, aircraft-clutter, cube-clutter-mesh, aircraft-hangar)");
   }
 }
 

@@ -1,5 +1,8 @@
 // Built-in scenes, generated in code and deterministic (SPEC §5.1): `cube`, `cube-clutter`,
-// `aircraft`, `aircraft-tail`, `aircraft-clutter`.
+// `aircraft`, `aircraft-tail`, `aircraft-clutter` (the thesis' experiments: ellipsoid
+// obstacles), and with solid obstacles (World::solids, no ellipsoids): `cube-clutter-mesh`
+// (cube-clutter's obstacles as boxes and cylinders) and `aircraft-hangar` (the aircraft with a
+// stair truck, a tug, a work platform and three people).
 #pragma once
 
 #include <string>
