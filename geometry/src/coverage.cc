@@ -16,10 +16,13 @@ bool CoverageOptions::IsValid(std::string* why) const {
 }
 
 bool PointVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
-                  const Vec3& point, const Vec3& viewer) {
+                  const Vec3& point, const Vec3& viewer, const MeshIndex* solids) {
   for (const Ellipsoid& e : obstacles) {
     if (e.SegmentIntersects(viewer, point)) return false;
   }
+  // A solid's surface crossing the sight line hides the point (a viewer inside a solid has
+  // collided and the segment may cross nothing: no photo is taken from there).
+  if (solids != nullptr && !solids->SegmentClear(viewer, point)) return false;
   const Vec3 ray = point - viewer;
   const double length = ray.norm();
   const auto hit = index.FirstHit(viewer, ray, length);
@@ -51,13 +54,13 @@ bool WithinIncidence(const Triangle& t, const Vec3& viewer, double max_incidence
 }
 
 bool TriangleVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
-                     const Vec3& viewer, double pull) {
+                     const Vec3& viewer, double pull, const MeshIndex* solids) {
   const Triangle& t = index.mesh().triangle(id);
   const std::array<Vec3, 4> samples = {t.centroid, t.a + pull * (t.centroid - t.a),
                                        t.b + pull * (t.centroid - t.b),
                                        t.c + pull * (t.centroid - t.c)};
   for (const Vec3& q : samples) {
-    if (!PointVisible(index, obstacles, id, q, viewer)) return false;
+    if (!PointVisible(index, obstacles, id, q, viewer, solids)) return false;
   }
   return true;
 }
@@ -75,7 +78,7 @@ void CheckInputs(const CameraPose& pose, const CoverageOptions& options) {
 }  // namespace
 
 bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
-               const CameraPose& pose, const CoverageOptions& options) {
+               const CameraPose& pose, const CoverageOptions& options, const MeshIndex* solids) {
   CheckInputs(pose, options);
   if (id < 0 || id >= index.mesh().num_triangles()) {
     throw std::invalid_argument("triangle " + std::to_string(id) + " is not in the mesh (" +
@@ -84,11 +87,11 @@ bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int
   const Frustum frustum(options.frustum, pose);
   const Triangle& t = index.mesh().triangle(id);
   return Photographable(t, pose, options, &frustum) &&
-         TriangleVisible(index, obstacles, id, pose.position, options.inward_pull);
+         TriangleVisible(index, obstacles, id, pose.position, options.inward_pull, solids);
 }
 
 Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
-                const CameraPose& pose, const CoverageOptions& options) {
+                const CameraPose& pose, const CoverageOptions& options, const MeshIndex* solids) {
   CheckInputs(pose, options);
   const Frustum frustum(options.frustum, pose);
   Photo photo;
@@ -96,7 +99,8 @@ Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
   for (int id = 0; id < mesh.num_triangles(); ++id) {
     const Triangle& t = mesh.triangle(id);
     if (!Photographable(t, pose, options, &frustum)) continue;
-    if (!TriangleVisible(index, obstacles, id, pose.position, options.inward_pull)) continue;
+    if (!TriangleVisible(index, obstacles, id, pose.position, options.inward_pull, solids))
+      continue;
     photo.triangles.push_back(id);
     photo.area_m2 += t.area;
   }

@@ -161,6 +161,15 @@ SimulatedScan RangeSensor::Scan(const SensorPose& pose, int64_t index, double ti
         truth.obstacle = q;
       }
     }
+    if (w.solids_index) {
+      if (const auto hit = w.solids_index->FirstHit(o, d, std::min(s, r_max));
+          hit && hit->distance < s) {
+        s = hit->distance;
+        truth.source = ReturnTruth::Source::kObstacle;
+        truth.obstacle = static_cast<int>(w.obstacles.size()) +
+                         w.solid_of_triangle[static_cast<size_t>(hit->triangle)];
+      }
+    }
     if (d.z() < 0.0 && o.z() > w.ground_z) {
       const double t = (w.ground_z - o.z()) / d.z();
       if (t < s) {

@@ -227,6 +227,55 @@ TEST(RangeSensor, ExactReturnsMatchAnalyticRayCasts) {
   EXPECT_EQ(scan.scan.origin, pose.position);
 }
 
+// A solid box beside an ellipsoid sphere: its returns are kObstacle numbered after the
+// ellipsoids (obstacles.size() + its index in solids); analytic: the slab test of the box.
+TEST(RangeSensor, SolidsReturnAsObstaclesNumberedAfterTheEllipsoids) {
+  const Vec3 c(7.0, 1.0, 2.0);
+  const double r = 1.0;
+  const Box crate{Vec3(-8.0, -1.0, 0.0), Vec3(-6.0, 2.0, 3.0)};
+  auto w = std::make_shared<World>(MakeBuiltinScene("cube"));
+  w->obstacles = {Sphere(c, r)};
+  SetSolidObstacles(
+      w.get(),
+      {MakeSolidObstacle("crate", MakeBoxMesh(crate.Size(), {crate.Centre(), Mat3::Identity()}))});
+  RangeSensorOptions o = Exact();
+  o.lidar.min_elevation = -40.0 * M_PI / 180.0;
+  RangeSensor sensor(w, o);
+  SensorPose pose;
+  pose.position = Vec3(0.0, -5.0, 2.5);
+  pose.rotation = RotationFromRollPitchYaw(0.0, 0.05, 0.3);
+  const SimulatedScan scan = sensor.Scan(pose, 5);
+  ASSERT_FALSE(scan.dropped);
+  size_t next = 0;
+  int sphere_hits = 0, crate_hits = 0;
+  for (const Vec3& beam : sensor.beam_directions()) {
+    const Vec3 d = pose.rotation * beam;
+    double s = kInfinity;
+    Source source = Source::kStructure;
+    int obstacle = -1;
+    if (auto t = RayBox(kCube, pose.position, d); t && *t < s) s = *t;
+    if (auto t = RaySphere(pose.position, d, c, r); t && *t < s)
+      s = *t, source = Source::kObstacle, obstacle = 0;
+    if (auto t = RayBox(crate, pose.position, d); t && *t < s)
+      s = *t, source = Source::kObstacle, obstacle = 1;
+    if (d.z() < 0.0) {
+      const double t = -pose.position.z() / d.z();
+      if (t < s) s = t, source = Source::kGround, obstacle = -1;
+    }
+    if (s > o.max_range_m || s < o.min_range_m) continue;
+    ASSERT_LT(next, scan.scan.points.size());
+    EXPECT_EQ(scan.truth[next].source, source) << "beam " << beam.transpose();
+    EXPECT_EQ(scan.truth[next].obstacle, obstacle) << "beam " << beam.transpose();
+    EXPECT_NEAR((scan.scan.points[next] - (pose.position + s * d)).norm(), 0.0, 1e-7);
+    sphere_hits += obstacle == 0 ? 1 : 0;
+    crate_hits += obstacle == 1 ? 1 : 0;
+    ++next;
+  }
+  EXPECT_EQ(next, scan.scan.points.size());
+  EXPECT_GT(sphere_hits, 50);
+  EXPECT_GT(crate_hits, 100);
+}
+
 TEST(RangeSensor, DepthCameraSeesTheCubeFace) {
   RangeSensorOptions o = Exact();
   o.kind = RangeSensorKind::kDepthCamera;

@@ -52,8 +52,7 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
     r.time_s = sim.time();
     r.state = sim.state();
     r.photo = std::exchange(taken, std::nullopt);
-    for (int q : sim.NewlySensed())
-      r.obstacles.push_back(sim.truth().obstacles[static_cast<size_t>(q)]);
+    r.obstacles = sim.NewlySensed();
     const DroneCommand cmd = link.Step(r);
     for (const Event& e : cmd.events) {
       if (e.type == Event::Type::kMissionDone) report->end = e.detail;

@@ -42,7 +42,7 @@ Simulator::Simulator(std::shared_ptr<const geometry::World> truth, const State& 
     throw std::invalid_argument("simulator start state [" + s.str() + "] is not finite");
   }
   applied_ = Input(mpc::HoverThrust(options.params.mass, options.params.gravity), 0.0, 0.0);
-  sensed_.assign(truth_->obstacles.size(), 0);
+  sensed_.assign(truth_->obstacles.size() + truth_->solids.size(), 0);
   min_mesh_ = mesh_clearance();
   min_obstacle_ = obstacle_clearance();
   CheckContacts();
@@ -106,6 +106,9 @@ double Simulator::obstacle_clearance() const {
   double c = geometry::kInfinity;
   for (const geometry::Ellipsoid& e : truth_->obstacles)
     c = std::min(c, e.SignedDistance(x_.head<3>()) - options_.params.drone_radius);
+  if (truth_->solids_index)  // the true shapes: negative inside a solid
+    c = std::min(c,
+                 truth_->solids_index->SphereClearance(x_.head<3>(), options_.params.drone_radius));
   return c;
 }
 
@@ -121,13 +124,26 @@ void Simulator::CheckContacts() {
   on_ground_ = ground;
 }
 
-std::vector<int> Simulator::NewlySensed() {
-  std::vector<int> out;
-  for (size_t q = 0; q < truth_->obstacles.size(); ++q) {
+std::vector<geometry::Ellipsoid> Simulator::NewlySensed() {
+  std::vector<geometry::Ellipsoid> out;
+  const geometry::Vec3 p = x_.head<3>();
+  const size_t ellipsoids = truth_->obstacles.size();
+  for (size_t q = 0; q < ellipsoids; ++q) {
     if (sensed_[q]) continue;
-    if (truth_->obstacles[q].SignedDistance(x_.head<3>()) <= options_.sensor_range_m) {
+    if (truth_->obstacles[q].SignedDistance(p) <= options_.sensor_range_m) {
       sensed_[q] = 1;
-      out.push_back(static_cast<int>(q));
+      out.push_back(truth_->obstacles[q]);
+    }
+  }
+  for (size_t s = 0; s < truth_->solids.size(); ++s) {
+    if (sensed_[ellipsoids + s]) continue;
+    const geometry::SolidObstacle& solid = truth_->solids[s];
+    // The enclosing ellipsoid contains the solid, so beyond range of it is beyond range of the
+    // solid: the triangle-by-triangle distance is needed only close by.
+    if (solid.enclosing.SignedDistance(p) > options_.sensor_range_m) continue;
+    if (solid.SurfaceDistance(p) <= options_.sensor_range_m) {
+      sensed_[ellipsoids + s] = 1;
+      out.push_back(solid.enclosing);
     }
   }
   return out;
@@ -135,7 +151,8 @@ std::vector<int> Simulator::NewlySensed() {
 
 geometry::Photo Simulator::TakePhoto(const geometry::CameraPose& pose,
                                      const geometry::CoverageOptions& options) const {
-  return geometry::TakePhoto(*truth_->index, truth_->obstacles, pose, options);
+  return geometry::TakePhoto(*truth_->index, truth_->obstacles, pose, options,
+                             truth_->solids_index.get());
 }
 
 }  // namespace insp::mission

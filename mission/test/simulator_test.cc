@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "insp/geometry/scenes.h"
 
 namespace insp::mission {
@@ -83,13 +85,94 @@ TEST(Simulator, ObstaclesBecomeKnownOnceWithinSensorRange) {
   near.centre = Vector3d(-14, 0, 10);
   near.radii = Vector3d::Constant(1.0);
   SimulatorOptions o;  // 10 m
+  far.name = "far";
+  near.name = "near";
   Simulator sim(Cube({far, near}), At(Vector3d(-20, 0, 10), Vector3d(-2, 0, 0)), o);
-  EXPECT_EQ(sim.NewlySensed(), std::vector<int>{1});  // 5 m to its surface
+  std::vector<geometry::Ellipsoid> sensed = sim.NewlySensed();  // 5 m to its surface
+  ASSERT_EQ(sensed.size(), 1u);
+  EXPECT_EQ(sensed[0].name, "near");
+  EXPECT_TRUE(sensed[0].SameShapeAs(near));
   EXPECT_TRUE(sim.NewlySensed().empty());
   sim.Advance(0.4);  // 10.2 m from `far`'s surface: not yet
   EXPECT_TRUE(sim.NewlySensed().empty());
   sim.Advance(0.2);  // 9.8 m
-  EXPECT_EQ(sim.NewlySensed(), std::vector<int>{0});
+  sensed = sim.NewlySensed();
+  ASSERT_EQ(sensed.size(), 1u);
+  EXPECT_EQ(sensed[0].name, "far");
+}
+
+// A solid box [-15, -13] × [-1, 1] × [9, 11] on the drone's path: the clearance is the box's
+// distance minus the drone radius (hand-worked), negative inside, one collision.
+std::shared_ptr<const geometry::World> CubeWithCrate() {
+  auto w = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+  geometry::SetSolidObstacles(
+      w.get(), {geometry::MakeSolidObstacle(
+                   "crate", geometry::MakeBoxMesh(Vector3d(2, 2, 2), {Vector3d(-14, 0, 10)}))});
+  return w;
+}
+
+TEST(Simulator, SolidsCountInTheClearanceAndTheCollisions) {
+  SimulatorOptions o;
+  const double r = o.params.drone_radius;
+  Simulator sim(CubeWithCrate(), At(Vector3d(-18, 0, 10), Vector3d(2, 0, 0)), o);
+  EXPECT_NEAR(sim.obstacle_clearance(), 3.0 - r, 1e-9);  // 3 m from its −x face
+  sim.Advance(2.0);                                      // at x = −14: the crate's centre
+  EXPECT_NEAR(sim.state().x(), -14.0, 1e-9);
+  EXPECT_NEAR(sim.obstacle_clearance(), -1.0 - r, 1e-6);
+  sim.Advance(2.0);  // out at x = −10: 3 m beyond its +x face
+  EXPECT_NEAR(sim.obstacle_clearance(), 3.0 - r, 1e-6);
+  EXPECT_EQ(sim.collisions(), 1);
+  EXPECT_NEAR(sim.min_obstacle_clearance(), -1.0 - r, 2e-3);
+}
+
+// A solid is sensed once its surface is within range, reported as its enclosing ellipsoid.
+TEST(Simulator, SolidsAreSensedAsTheirEnclosingEllipsoid) {
+  SimulatorOptions o;  // 10 m
+  // 10.5 m from the crate's −x face at x = −15, flying towards it at 2 m/s.
+  Simulator sim(CubeWithCrate(), At(Vector3d(-25.5, 0, 10), Vector3d(2, 0, 0)), o);
+  EXPECT_TRUE(sim.NewlySensed().empty());
+  sim.Advance(0.2);  // 10.1 m
+  EXPECT_TRUE(sim.NewlySensed().empty());
+  sim.Advance(0.1);  // 9.9 m
+  const std::vector<geometry::Ellipsoid> sensed = sim.NewlySensed();
+  ASSERT_EQ(sensed.size(), 1u);
+  EXPECT_EQ(sensed[0].name, "crate");
+  EXPECT_TRUE(sensed[0].SameShapeAs(sim.truth().solids[0].enclosing));
+  EXPECT_TRUE(sim.NewlySensed().empty());
+}
+
+// A crate [−6.5, −5.5] × [−1, 1] × [1.5, 3.5] between the camera at (−7.5, 0, 2.5) and the
+// cube's −x face (x = −2.5, 5 m away). Hand-worked: the sight line to a face point (y, z)
+// crosses x = −6.5 at 1/5 of the way, at (y/5, 2.5 + (z − 2.5)/5) — inside the crate's
+// cross-section for every |y| < 1, |z − 2.5| < 1: those triangles, seen without the crate,
+// are hidden with it.
+TEST(Simulator, SolidsOccludePhotos) {
+  auto with = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+  geometry::SetSolidObstacles(
+      with.get(), {geometry::MakeSolidObstacle(
+                      "crate", geometry::MakeBoxMesh(Vector3d(1, 2, 2), {Vector3d(-6, 0, 2.5)}))});
+  auto without = std::make_shared<geometry::World>(geometry::MakeBuiltinScene("cube"));
+  SimulatorOptions o;
+  Simulator a(with, At(Vector3d(-7.5, 0, 2.5)), o), b(without, At(Vector3d(-7.5, 0, 2.5)), o);
+  geometry::CameraPose pose;
+  pose.position = Vector3d(-7.5, 0, 2.5);
+  const geometry::CoverageOptions co;
+  const geometry::Photo hidden = a.TakePhoto(pose, co), clear = b.TakePhoto(pose, co);
+  int hidden_count = 0, checked = 0;
+  for (int t : clear.triangles) {
+    const geometry::Triangle& tri = without->mesh->triangle(t);
+    if (std::abs(tri.centroid.x() + 2.5) > 1e-9) continue;
+    if (std::abs(tri.centroid.y()) < 1.0 && std::abs(tri.centroid.z() - 2.5) < 1.0) {
+      ++checked;
+      hidden_count +=
+          std::binary_search(hidden.triangles.begin(), hidden.triangles.end(), t) ? 0 : 1;
+    }
+  }
+  // hand-worked: the 1.25 m squares at |y| ≤ 1.25, |z − 2.5| ≤ 1.25 — 4 squares, 8 triangles,
+  // whose centroids (1/3 and 2/3 across) all lie within |y| < 1, |z − 2.5| < 1.
+  EXPECT_EQ(checked, 8);
+  EXPECT_EQ(hidden_count, checked);
+  EXPECT_LT(hidden.triangles.size(), clear.triangles.size());
 }
 
 TEST(Simulator, WindIsSeededAndBadInputIsAnError) {

@@ -1,6 +1,8 @@
 // Coverage truth, "a photo from P" (SPEC §5.1): a triangle is covered when it is observable
 // from the pose under the camera model and its centroid and its vertices (pulled slightly
-// towards the centroid) are seen along rays that hit neither the mesh nor an obstacle.
+// towards the centroid) are seen along rays that hit neither the mesh nor an obstacle: an
+// ellipsoid or, where `solids` is given (World::solids_index, the truth), a solid obstacle's
+// mesh. The executive's predictions know ellipsoids only and leave `solids` null.
 #pragma once
 
 #include <span>
@@ -37,12 +39,14 @@ struct Photo {
 
 /// Whether triangle `id` is covered by a photo from `pose` (see the file comment).
 bool IsCovered(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
-               const CameraPose& pose, const CoverageOptions& options);
+               const CameraPose& pose, const CoverageOptions& options,
+               const MeshIndex* solids = nullptr);
 
 /// Every triangle covered by a photo from `pose`. Throws std::invalid_argument for bad
 /// options or a non-finite pose.
 Photo TakePhoto(const MeshIndex& index, std::span<const Ellipsoid> obstacles,
-                const CameraPose& pose, const CoverageOptions& options);
+                const CameraPose& pose, const CoverageOptions& options,
+                const MeshIndex* solids = nullptr);
 
 /// The orientation half of IsCovered: triangle t within the incidence angle and the frustum
 /// (or observable, for the wide camera) from `pose`; no occlusion test. IsCovered is InView
@@ -53,15 +57,15 @@ bool InView(const Triangle& t, const CameraPose& pose, const CoverageOptions& op
 /// Whether the centroid and the vertices of triangle `id` (pulled `pull` of the way towards
 /// the centroid) are all seen from `viewer` (the occlusion half of IsCovered).
 bool TriangleVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
-                     const Vec3& viewer, double pull);
+                     const Vec3& viewer, double pull, const MeshIndex* solids = nullptr);
 
 /// Whether triangle t faces `viewer` within the incidence angle δ at its centroid (the
 /// frustum camera's incidence test).
 bool WithinIncidence(const Triangle& t, const Vec3& viewer, double max_incidence);
 
 /// Whether `point` on the surface of triangle `id` is seen from `viewer`: no other triangle
-/// before it along the ray and no obstacle on the segment.
+/// before it along the ray and no obstacle (ellipsoid or solid) on the segment.
 bool PointVisible(const MeshIndex& index, std::span<const Ellipsoid> obstacles, int id,
-                  const Vec3& point, const Vec3& viewer);
+                  const Vec3& point, const Vec3& viewer, const MeshIndex* solids = nullptr);
 
 }  // namespace insp::geometry

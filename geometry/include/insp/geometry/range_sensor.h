@@ -1,9 +1,10 @@
 // A simulated range sensor on the drone (issue 16): a multi-beam LiDAR or a depth camera that
 // raycasts the true world — the structure mesh (the CGAL AABB tree of MeshIndex), the ellipsoid
-// obstacles (closed form) and the ground plane — with seeded range noise, spurious returns and
-// dropped scans. It lives in geometry/ beside TakePhoto because it is a truth query on World:
-// the simulator and insp-sim (which link insp_geometry for the truth world, never perception)
-// call it, and perception only ever sees the RangeScan it produces.
+// obstacles (closed form), the solid obstacles (World::solids_index) and the ground plane — with
+// seeded range noise, spurious returns and dropped scans. It lives in geometry/ beside TakePhoto
+// because it is a truth query on World: the simulator and insp-sim (which link insp_geometry for
+// the truth world, never perception) call it, and perception only ever sees the RangeScan it
+// produces.
 #pragma once
 
 #include <cstdint>
@@ -66,7 +67,9 @@ struct RangeSensorOptions {
 struct ReturnTruth {
   enum class Source { kStructure, kObstacle, kGround, kSpurious };
   Source source = Source::kStructure;
-  int obstacle = -1;               // index into World::obstacles for kObstacle
+  /// For kObstacle: the ellipsoids first, then the solids — i < World::obstacles.size() is
+  /// World::obstacles[i], else World::solids[i − obstacles.size()]. −1 otherwise.
+  int obstacle = -1;
   Vec3 true_point = Vec3::Zero();  // the noise-free hit point (for kSpurious: the point)
 };
 

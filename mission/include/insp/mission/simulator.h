@@ -49,15 +49,17 @@ class Simulator {
   const mpc::State& state() const { return x_; }
   const geometry::World& truth() const { return *truth_; }
 
-  /// Indices (into truth().obstacles) of the obstacles that came within sensor range since the
-  /// last call; each obstacle is reported once.
-  std::vector<int> NewlySensed();
-  /// The truth photo from `pose`: every obstacle, the real mesh.
+  /// The obstacles whose surface came within sensor range since the last call, as the
+  /// ellipsoids to report: a true ellipsoid itself, a solid as its `enclosing` one (the
+  /// controller knows ellipsoids only). Ellipsoids first, then solids, each in the truth's
+  /// order; each obstacle is reported once.
+  std::vector<geometry::Ellipsoid> NewlySensed();
+  /// The truth photo from `pose`: every obstacle (ellipsoids and solids), the real mesh.
   geometry::Photo TakePhoto(const geometry::CameraPose& pose,
                             const geometry::CoverageOptions& options) const;
 
-  /// Distance from the drone sphere to the mesh / the nearest true obstacle now (negative:
-  /// penetration), and their minima over the run.
+  /// Distance from the drone sphere to the mesh / the nearest true obstacle — an ellipsoid or a
+  /// solid's mesh — now (negative: penetration), and their minima over the run.
   double mesh_clearance() const;
   double obstacle_clearance() const;
   double min_mesh_clearance() const { return min_mesh_; }
