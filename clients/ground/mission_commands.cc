@@ -190,8 +190,8 @@ bool RunFleet(const MissionArgs& a, const std::string& dir) {
   fo.run = RunOptionsFrom(a);
   fo.swap_time_s = a.fleet.swap_time_s;
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
-  geometry::World model = *truth;
-  if (!a.known_obstacles) model.obstacles.clear();
+  // Solids only as their enclosing ellipsoids, and only when known.
+  const geometry::World model = geometry::KnownWorld(*truth, a.known_obstacles);
   std::filesystem::create_directories(dir);
   planner::Plan plan;
   planner::FleetPlan fleet;
@@ -232,8 +232,8 @@ Outcome RunOne(const MissionArgs& a, const std::string& dir) {
   }
   mission::RunOptions o = RunOptionsFrom(a);
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
-  geometry::World model = *truth;
-  if (!a.known_obstacles) model.obstacles.clear();
+  // Solids only as their enclosing ellipsoids, and only when known.
+  const geometry::World model = geometry::KnownWorld(*truth, a.known_obstacles);
   std::filesystem::create_directories(dir);
   ProgressBar bar(!a.quiet);
   const planner::Plan plan = PlanFor(a, model, dir, &o, bar);

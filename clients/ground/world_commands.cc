@@ -54,6 +54,17 @@ json WorldJson(const geometry::World& w, double load_seconds) {
     obstacles.push_back(
         {{"name", e.name}, {"centre", ToJson(e.centre)}, {"radii", ToJson(e.radii)}});
   }
+  // Solid obstacles: their mesh's size and box, and the enclosing ellipsoid a controller
+  // told the obstacles would get.
+  json solids = json::array();
+  for (const geometry::SolidObstacle& solid : w.solids) {
+    const geometry::Ellipsoid& e = solid.enclosing;
+    solids.push_back({{"name", solid.name},
+                      {"triangles", solid.mesh.num_triangles()},
+                      {"bbox_min", ToJson(solid.mesh.bounding_box().min)},
+                      {"bbox_max", ToJson(solid.mesh.bounding_box().max)},
+                      {"enclosing", {{"centre", ToJson(e.centre)}, {"radii", ToJson(e.radii)}}}});
+  }
   const geometry::Box& box = w.mesh->bounding_box();
   return {
       {"name", w.name},
@@ -70,6 +81,7 @@ json WorldJson(const geometry::World& w, double load_seconds) {
       {"workspace_max", ToJson(w.workspace.max)},
       {"ground_z", w.ground_z},
       {"obstacles", obstacles},
+      {"solids", solids},
       {"report", ReportJson(w.mesh_report)},
       {"load_time_s", load_seconds}};
 }
@@ -99,6 +111,13 @@ void PrintWorld(const geometry::World& w, double load_seconds) {
   for (const geometry::Ellipsoid& e : w.obstacles) {
     std::cout << "    " << std::left << std::setw(14) << e.name << std::right << " centre "
               << fmt(e.centre) << " radii " << fmt(e.radii) << "\n";
+  }
+  std::cout << "  solid obstacles: " << w.solids.size() << "\n";
+  for (const geometry::SolidObstacle& solid : w.solids) {
+    const geometry::Box& b = solid.mesh.bounding_box();
+    std::cout << "    " << std::left << std::setw(14) << solid.name << std::right << " "
+              << solid.mesh.num_triangles() << " triangles, box " << fmt(b.min) << " .. "
+              << fmt(b.max) << "\n";
   }
 }
 

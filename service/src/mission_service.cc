@@ -253,7 +253,7 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         const mission::ResumePoint from{m->progress, m->resume_position, m->resume_time_s};
         Clock::time_point take_off;  // its take-off slot
         if (m->record.simulated) {
-          session->view.truth_obstacles = w->truth->obstacles;
+          session->view.truth_obstacles = geometry::ObstaclesAsEllipsoids(*w->truth);
           session->take_off_at = take_off = TakeOffSlot();
           StartSimulation(session, plan, o, req.speed(), from);
         } else {

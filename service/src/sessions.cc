@@ -213,7 +213,8 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
   std::string why;
   if (!run.IsValid(&why)) throw RpcError(v1::INVALID_ARGUMENT, "mission options: " + why);
   Session* s = session.get();  // the session joins this thread before it goes
-  s->view.truth_obstacles = s->world->truth->obstacles;
+  // The solids as their enclosing ellipsoids: a viewer draws ellipsoids only.
+  s->view.truth_obstacles = geometry::ObstaclesAsEllipsoids(*s->world->truth);
   s->running = true;
   s->runner = std::thread([this, s, plan = std::move(plan), run, speed, t0] {
     while (!s->stop && Clock::now() < s->take_off_at)  // its take-off slot (take_off_spacing_s)

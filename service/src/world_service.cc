@@ -202,8 +202,9 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromScene(const std::stri
   std::shared_ptr<const LoadedWorld> loaded;
   Guard([&] {
     auto truth = std::make_shared<const geometry::World>(geometry::LoadWorld(scene));
-    auto model = std::make_shared<geometry::World>(*truth);  // shares the mesh and its index
-    if (!obstacles_known) model->obstacles.clear();
+    // Shares the mesh and its index; solids only as their enclosing ellipsoids, if known.
+    auto model =
+        std::make_shared<geometry::World>(geometry::KnownWorld(*truth, obstacles_known));
     loaded = Install(std::move(model), std::move(truth), client, shared, key);
   });
   return loaded;
@@ -363,8 +364,9 @@ std::shared_ptr<const LoadedWorld> ServiceState::CreateFromBundle(const v1::Worl
   auto truth = std::make_shared<geometry::World>(LoadConfined(path, o, &sent));
   if (truth->name == path)  // the world file gives no name
     truth->name = b.name().empty() ? "world bundle" : ValidUtf8(b.name());
-  auto model = std::make_shared<geometry::World>(*truth);  // shares the mesh and its index
-  if (!b.obstacles_known()) model->obstacles.clear();
+  // Shares the mesh and its index; solids only as their enclosing ellipsoids, if known.
+  auto model =
+      std::make_shared<geometry::World>(geometry::KnownWorld(*truth, b.obstacles_known()));
   std::shared_ptr<const LoadedWorld> loaded;
   Guard([&] { loaded = Install(std::move(model), std::move(truth), client, shared, key); });
   return loaded;
