@@ -133,8 +133,11 @@ int main(int argc, char** argv) {
     for (const Vec3& p : obstacle_points) real = real || e.Level(p) <= 1.0;
     false_obstacles += real ? 0 : 1;
   }
-  // Per true obstacle: its points seen, and how many the fitted ellipsoids contain.
-  const size_t nq = world->obstacles.size();
+  // Per true obstacle — the ellipsoids, then the solids, as ReturnTruth numbers them: its points
+  // seen, and how many the fitted ellipsoids contain.
+  const std::vector<insp::geometry::Ellipsoid> truth_obstacles =
+      insp::geometry::ObstaclesAsEllipsoids(*world);
+  const size_t nq = truth_obstacles.size();
   std::vector<size_t> seen(nq, 0), contained(nq, 0);
   for (size_t i = 0; i < obstacle_points.size(); ++i) {
     bool in = false;
@@ -147,7 +150,7 @@ int main(int argc, char** argv) {
   size_t fitted_seen = 0, fitted_in = 0, missed = 0, missed_points = 0;
   nlohmann::json per_obstacle = nlohmann::json::array();
   for (size_t q = 0; q < nq; ++q) {
-    per_obstacle.push_back({{"name", world->obstacles[q].name},
+    per_obstacle.push_back({{"name", truth_obstacles[q].name},
                             {"points_seen", seen[q]},
                             {"points_contained", contained[q]}});
     if (seen[q] == 0) continue;
@@ -164,7 +167,7 @@ int main(int argc, char** argv) {
 
   nlohmann::json doc = {{"scene", scene},
                         {"triangles", world->mesh->num_triangles()},
-                        {"true_obstacles", world->obstacles.size()},
+                        {"true_obstacles", nq},
                         {"scene_build_s", scene_s},
                         {"map_build_s", map_build_s},
                         {"structure_filter_cells", map.structure_filter().cells()},

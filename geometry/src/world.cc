@@ -143,15 +143,14 @@ double ReadPositive(const std::string& path, const YAML::Node& node, const std::
   return v;
 }
 
-// The closed mesh, in the world frame, of an obstacle entry or a part of kind `kind` (box,
-// cylinder, mesh or parts), posed in `frame`.
+// The closed mesh, in the world frame, of an obstacle entry or (`is_part`) a part of one, of kind
+// `kind` (box, cylinder, mesh or parts), posed in `frame`.
 TriangleMesh ReadSolidShape(const std::string& path, const YAML::Node& item,
                             const std::string& where, const std::string& kind,
                             const SolidPose& frame, const MeshLoadOptions& load,
-                            const RepairOptions& repair) {
-  const bool part = where.find(".parts[") != std::string::npos;
+                            const RepairOptions& repair, bool is_part) {
   std::set<std::string> keys = {"centre", "center", "rpy_deg", kind};
-  if (!part) keys.insert("name");
+  if (!is_part) keys.insert("name");
   if (kind == "mesh") keys.insert({"units", "up_axis"});
   CheckKeys(path, item, where, keys);
   const SolidPose pose =
@@ -187,7 +186,8 @@ TriangleMesh ReadSolidShape(const std::string& path, const YAML::Node& item,
       const std::string at = where + ".parts[" + std::to_string(j) + "]";
       if (!parts[j].IsMap()) Fail(path, at + " must be a mapping");
       const std::string part_kind = ShapeKind(path, parts[j], at, /*allow_parts=*/false);
-      mesh = Concatenate(mesh, ReadSolidShape(path, parts[j], at, part_kind, pose, load, repair));
+      mesh = Concatenate(mesh,
+                         ReadSolidShape(path, parts[j], at, part_kind, pose, load, repair, true));
     }
     return mesh;
   }
@@ -361,7 +361,8 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
       if (kind != "radii") {
         // A solid's field errors name it here; an ellipsoid's Validate names it itself.
         if (item["name"]) where += " '" + name + "'";
-        TriangleMesh mesh = ReadSolidShape(path, item, where, kind, SolidPose{}, o.load, o.repair);
+        TriangleMesh mesh =
+            ReadSolidShape(path, item, where, kind, SolidPose{}, o.load, o.repair, false);
         try {
           solids.push_back(MakeSolidObstacle(name, std::move(mesh)));
         } catch (const std::invalid_argument& err) {

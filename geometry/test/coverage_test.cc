@@ -5,6 +5,7 @@
 #include <random>
 
 #include "insp/geometry/scenes.h"
+#include "insp/geometry/solid.h"
 #include "test_util.h"
 
 namespace insp::geometry {
@@ -134,6 +135,32 @@ TEST_F(CubeCoverage, AnObstacleHidesWhatItsShadowCovers) {
   EXPECT_EQ(mostly_dark, 4);
   EXPECT_EQ(dark_corner, 10);
   EXPECT_EQ(seen.size(), 16u);  // exactly the lit ones
+}
+
+// A solid box occludes like an ellipsoid: camera 5.5 m out in front of the +x face, a box
+// [4, 4.5] × [−0.5, 0.5] × [2, 3] between. Analytic: the slab test says which sample sight
+// lines cross the box; a triangle is seen iff none of its four does. Without `solids` the
+// same photo sees the whole face.
+TEST_F(CubeCoverage, ASolidHidesTheTrianglesWhoseSightLinesCrossIt) {
+  const Box crate{Vec3(4.0, -0.5, 2.0), Vec3(4.5, 0.5, 3.0)};
+  const MeshIndex solids(std::make_shared<const TriangleMesh>(
+      MakeBoxMesh(crate.Size(), {crate.Centre(), Mat3::Identity()})));
+  CameraPose pose;
+  pose.position = Vec3(5.5, 0.0, 2.5);
+  const CoverageOptions options;
+  const std::vector<int> face = FaceTriangles(Vec3::UnitX());
+  ASSERT_EQ(TakePhoto(index_, {}, pose, options).triangles, face);
+  const std::vector<int> seen = TakePhoto(index_, {}, pose, options, &solids).triangles;
+  std::vector<int> expected;
+  for (int t : face) {
+    bool crossed = false;
+    for (const Vec3& q : Samples(mesh_->triangle(t), options.inward_pull))
+      crossed = crossed || testing::SegmentHitsBox(crate, pose.position, q);
+    if (!crossed) expected.push_back(t);
+  }
+  EXPECT_EQ(seen, expected);
+  EXPECT_LT(expected.size(), face.size());  // the crate hides some
+  EXPECT_GT(expected.size(), 0u);           // and not all
 }
 
 TEST(Coverage, TheMeshOccludesItself) {

@@ -171,13 +171,19 @@ TEST(Scenes, AircraftHasRealisticSizeAndDetail) {
 }
 
 TEST(Scenes, Deterministic) {
-  for (const std::string name : {"cube-clutter", "aircraft-tail", "aircraft"}) {
+  for (const std::string name :
+       {"cube-clutter", "aircraft-tail", "aircraft", "cube-clutter-mesh"}) {
     const World a = MakeBuiltinScene(name), b = MakeBuiltinScene(name);
     EXPECT_EQ(a.mesh->vertices(), b.mesh->vertices()) << name;
     EXPECT_EQ(a.mesh->faces(), b.mesh->faces()) << name;
     ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
     for (size_t i = 0; i < a.obstacles.size(); ++i)
       EXPECT_EQ(a.obstacles[i].centre, b.obstacles[i].centre);
+    ASSERT_EQ(a.solids.size(), b.solids.size());
+    for (size_t i = 0; i < a.solids.size(); ++i) {
+      EXPECT_EQ(a.solids[i].mesh.vertices(), b.solids[i].mesh.vertices());
+      EXPECT_TRUE(a.solids[i].enclosing.SameShapeAs(b.solids[i].enclosing));
+    }
   }
 }
 

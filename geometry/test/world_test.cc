@@ -290,6 +290,30 @@ obstacles:
   EXPECT_NEAR(b.solids[1].mesh.bounding_box().max.y(), 3.2, 1e-6);
 }
 
+// What the planner and the executive may know: the structure (shared), never a solid's mesh;
+// with the obstacles known, the ellipsoids then each solid's enclosing one, in order.
+TEST(KnownWorld, HasNoSolidsAndKnowsThemAsEllipsoidsOnlyWhenTold) {
+  World truth = MakeBuiltinScene("cube-clutter");
+  const std::vector<Ellipsoid> ellipsoids = truth.obstacles;
+  SetSolidObstacles(&truth, MakeBuiltinScene("cube-clutter-mesh").solids);
+  ASSERT_EQ(truth.solids.size(), 4u);
+  const World blind = KnownWorld(truth, false);
+  EXPECT_EQ(blind.mesh, truth.mesh);
+  EXPECT_EQ(blind.index, truth.index);
+  EXPECT_TRUE(blind.obstacles.empty());
+  EXPECT_TRUE(blind.solids.empty());
+  EXPECT_EQ(blind.solids_index, nullptr);
+  EXPECT_TRUE(blind.solid_of_triangle.empty());
+  const World told = KnownWorld(truth, true);
+  EXPECT_TRUE(told.solids.empty());
+  ASSERT_EQ(told.obstacles.size(), 8u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_TRUE(told.obstacles[i].SameShapeAs(ellipsoids[i]));
+    EXPECT_TRUE(told.obstacles[4 + i].SameShapeAs(truth.solids[i].enclosing));
+    EXPECT_EQ(told.obstacles[4 + i].name, truth.solids[i].name);
+  }
+}
+
 TEST(LoadWorld, SceneNamesMeshFilesAndErrors) {
   EXPECT_EQ(LoadWorld("cube").mesh->num_triangles(), 192);
   const std::string path = (fs::path(::testing::TempDir()) / "plain_cube.obj").string();
