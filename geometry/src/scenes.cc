@@ -94,9 +94,10 @@ std::vector<Ellipsoid> AircraftClutter(const TriangleMesh& mesh) {
 
 // The aircraft-clutter layout with true shapes (the same reference points: nose, wing tip, tail):
 // a stair truck (chassis and an inclined flight of stairs above it, apart), a tug, a work
-// platform (a deck on four posts, apart) and three people. Each stands clear of the aircraft by
-// more than the drone's diameter, so it blocks views and tour edges without walling a
-// viewpoint off.
+// platform (a deck on four posts, apart; at 3 m, so that its enclosing ellipsoid stays below the
+// tailplane) and three people. Each stands clear of the aircraft by more than the drone's
+// diameter, and its enclosing ellipsoid clear of it too, so it blocks views and tour edges
+// without walling a viewpoint off, whether the controller knows it exactly or as an ellipsoid.
 std::vector<SolidObstacle> AircraftHangarSolids(const TriangleMesh& mesh) {
   const Box box = mesh.bounding_box();
   Vec3 top = mesh.vertices().front(), wingtip = top;
@@ -117,11 +118,11 @@ std::vector<SolidObstacle> AircraftHangarSolids(const TriangleMesh& mesh) {
   stairs = Concatenate(
       stairs, MakeBoxMesh(Vec3(3.6, 1.0, 0.3), At(Vec3(stairs_x, stairs_y, 2.3), 0.0, -rise)));
   const double deck_x = tail_x + forward * 2.5, deck_y = 3.5;
-  TriangleMesh platform = MakeBoxMesh(Vec3(2.6, 1.8, 0.3), At(Vec3(deck_x, deck_y, 3.85)));
+  TriangleMesh platform = MakeBoxMesh(Vec3(2.6, 1.8, 0.3), At(Vec3(deck_x, deck_y, 3.0)));
   for (const double dx : {-1.1, 1.1}) {
     for (const double dy : {-0.7, 0.7}) {
-      platform = Concatenate(
-          platform, MakeCylinderMesh(0.08, 3.65, At(Vec3(deck_x + dx, deck_y + dy, 1.825))));
+      platform = Concatenate(platform,
+                             MakeCylinderMesh(0.08, 2.8, At(Vec3(deck_x + dx, deck_y + dy, 1.4))));
     }
   }
   return {

@@ -92,6 +92,22 @@ TEST_P(Scene, SolidsAreClosedAndClearOfTheStructure) {
       ++compared;
     }
     EXPECT_GT(nearest, kClear) << s.name << " is " << nearest << " m from the structure";
+    // Its enclosing ellipsoid — what a controller told the obstacles avoids — is clear of the
+    // structure too (the ellipsoid scenes' standard above), so knowing it hides no view that
+    // the solid leaves open for a reason the structure does not give.
+    double enclosing_nearest = kInfinity;
+    const Ellipsoid& e = s.enclosing;
+    for (int i = 0; i <= 20; ++i) {
+      for (int j = 0; j < 40; ++j) {
+        const double theta = M_PI * i / 20, phi = M_PI * j / 20;
+        const Vec3 unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
+                        std::cos(theta));
+        const Vec3 q = e.centre + e.rotation * unit.cwiseProduct(e.radii);
+        enclosing_nearest = std::min(enclosing_nearest, w.index->SignedDistance(q));
+      }
+    }
+    EXPECT_GT(enclosing_nearest, 0.0) << s.name << "'s enclosing ellipsoid touches the structure";
+
     EXPECT_LT(nearest, 8.0) << s.name << " is too far to matter";
   }
   double structure_to_solids = kInfinity;
