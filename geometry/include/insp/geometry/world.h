@@ -29,7 +29,7 @@ struct World {
   /// `enclosing` ellipsoid, in `obstacles` of their model.
   std::vector<SolidObstacle> solids;
   /// One index over the union of the solids' meshes, solid after solid in order; nullptr when
-  /// there are none. Set both with SetSolidObstacles.
+  /// there are none. SetSolidObstacles sets it with `solids` and `solid_of_triangle`.
   std::shared_ptr<const MeshIndex> solids_index;
   /// solids_index triangle → index into `solids`.
   std::vector<int> solid_of_triangle;
