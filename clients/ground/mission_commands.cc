@@ -104,7 +104,7 @@ geometry::RangeSensorOptions SensorFrom(const MissionArgs& a) {
 }
 
 // Whether the world has obstacles with real shapes (nothing to hand over exactly).
-bool HasSolidObstacles(const geometry::World&) { return false; }
+bool HasSolidObstacles(const geometry::World& world) { return !world.solids.empty(); }
 
 // --obstacles for this world: sensed puts the range sensor on the simulated drone and
 // perception in the executive.
@@ -240,8 +240,8 @@ bool RunFleet(const MissionArgs& a, const std::string& dir) {
   fo.swap_time_s = a.fleet.swap_time_s;
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
   ApplyObstacleSource(a, *truth, &fo.run);
-  geometry::World model = *truth;
-  if (!a.known_obstacles) model.obstacles.clear();
+  // Solids only as their enclosing ellipsoids, and only when known.
+  const geometry::World model = geometry::KnownWorld(*truth, a.known_obstacles);
   std::filesystem::create_directories(dir);
   planner::Plan plan;
   planner::FleetPlan fleet;
@@ -283,8 +283,8 @@ Outcome RunOne(const MissionArgs& a, const std::string& dir) {
   mission::RunOptions o = RunOptionsFrom(a);
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(a.scene));
   ApplyObstacleSource(a, *truth, &o);
-  geometry::World model = *truth;
-  if (!a.known_obstacles) model.obstacles.clear();
+  // Solids only as their enclosing ellipsoids, and only when known.
+  const geometry::World model = geometry::KnownWorld(*truth, a.known_obstacles);
   std::filesystem::create_directories(dir);
   ProgressBar bar(!a.quiet);
   const planner::Plan plan = PlanFor(a, model, dir, &o, bar);

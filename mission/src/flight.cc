@@ -75,8 +75,7 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
       }
       report->scans += static_cast<int>(r.scans.size());
     } else {
-      for (int q : sim.NewlySensed())
-        r.obstacles.push_back(sim.truth().obstacles[static_cast<size_t>(q)]);
+      r.obstacles = sim.NewlySensed();
     }
     const DroneCommand cmd = link.Step(r);
     for (const Event& e : cmd.events) {
