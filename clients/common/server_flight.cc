@@ -54,6 +54,24 @@ geometry::Vec3 Point(const v1::Vec3& v) { return wire::FromProto(v, "the server'
 
 }  // namespace
 
+geometry::RangeSensorOptions MakeRangeSensor(const std::string& kind, double noise_sigma_m,
+                                             double outliers, double dropped, uint64_t seed) {
+  geometry::RangeSensorOptions s;
+  if (kind == "depth") {
+    s.kind = geometry::RangeSensorKind::kDepthCamera;
+    s.max_range_m = 10.0;
+  } else if (kind != "lidar") {
+    throw std::invalid_argument("sensor '" + kind + "': use lidar or depth");
+  }
+  s.range_noise_sigma_m = noise_sigma_m;
+  s.spurious_fraction = outliers;
+  s.dropped_scan_fraction = dropped;
+  s.seed = seed;
+  std::string why;
+  if (!s.IsValid(&why)) throw std::invalid_argument("range sensor: " + why);
+  return s;
+}
+
 mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
                                    const mission::FlightProgress& progress) {
   v1::Method method;
@@ -63,6 +81,12 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     throw std::invalid_argument("a scene is required (or a mission to resume)");
   if (!o.resume.empty() && o.mpc_time_budget_s != 0.0)
     throw std::invalid_argument("an MPC budget cannot be given to a resumed mission");
+  if (!o.obstacles.empty() && o.obstacles != "sensed" && o.obstacles != "oracle")
+    throw std::invalid_argument("obstacles '" + o.obstacles + "': use sensed or oracle");
+  if (!o.resume.empty() && !o.obstacles.empty())
+    throw std::invalid_argument("a resumed mission senses its obstacles as it was started");
+  std::string why;
+  if (!o.sensor.IsValid(&why)) throw std::invalid_argument("range sensor: " + why);
   if (!o.resume.empty()) {
     const v1::MissionSummary listed = Listed(rpc, o.resume);
     if (o.scene.empty()) o.scene = listed.scene();
@@ -77,6 +101,8 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   truth_options.load.up_axis = geometry::ParseUpAxis(o.up_axis);
   auto truth = std::make_shared<geometry::World>(geometry::LoadWorld(o.scene, truth_options));
   const uint64_t world_id = CreateWorld(rpc, source).world_id();
+  std::string obstacles = o.obstacles.empty() ? (truth->solids.empty() ? "oracle" : "sensed")
+                                              : o.obstacles;
   std::string session;
   geometry::Vec3 home;
   double t0 = 0.0, period_s = 0.05;
@@ -88,6 +114,11 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     start.set_time_budget_s(o.time_budget_s);
     start.set_mpc_time_budget_s(o.mpc_time_budget_s);
     start.set_world_id(world_id);  // this one, whatever else this client loads meanwhile
+    start.set_obstacles(obstacles);
+    if (obstacles == "sensed") {
+      start.set_sensor_noise_sigma_m(o.sensor.range_noise_sigma_m);
+      start.set_sensor_range_m(o.sensor.max_range_m);
+    }
     v1::StartReply reply;
     rpc.Call("/insp.v1.Mission/Start", start, &reply, 600.0);  // plans the world first
     session = reply.session();
@@ -110,6 +141,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     period_s = reply.period_s();
     segments = reply.segments();
     camera = wire::FromProto(reply.camera());
+    obstacles = reply.obstacles().empty() ? "oracle" : reply.obstacles();
     o.method = v1::Method_Name(reply.method());
     std::transform(o.method.begin(), o.method.end(), o.method.begin(), ::tolower);
     if (!o.quiet)
@@ -122,6 +154,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   mission::SimulatorOptions so;
   so.wind_force_sigma_n = o.wind_force_sigma_n;
   so.seed = o.seed;
+  if (obstacles == "sensed") so.range_sensor = o.sensor;
   mpc::State x0 = mpc::State::Zero();
   x0.head<3>() = home;
   mission::Simulator sim(truth, x0, so, t0);
@@ -134,6 +167,8 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   flight.period_s = period_s;
   flight.latency_s = o.latency_s;
   flight.camera = camera;
+  flight.obstacles =
+      obstacles == "sensed" ? mission::ObstacleSource::kSensed : mission::ObstacleSource::kOracle;
   RpcLink link(&rpc, o.quiet);
   mission::Fly(sim, link, flight, &report, progress);
 

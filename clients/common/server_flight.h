@@ -7,6 +7,7 @@
 
 #include <string>
 
+#include "insp/geometry/range_sensor.h"
 #include "insp/mission/flight.h"
 #include "insp/mission/report.h"
 #include "rpc_client.h"
@@ -27,7 +28,18 @@ struct ServerFlightOptions {
   double latency_s = -1.0;         // < 0: each command after its solve time; else fixed
   double mpc_time_budget_s = 0.0;  // > 0: each MPC solve's wall-clock budget (Start's)
   bool quiet = true;               // no notes on stderr (take-off hold, resume, server events)
+  // "sensed": the range sensor below scans the truth here and the scans go to the server's
+  // perception; "oracle": obstacles handed over as ellipsoids within 10 m; empty: sensed for a
+  // world with solid obstacles, else oracle (a resumed mission keeps its own).
+  std::string obstacles;
+  geometry::RangeSensorOptions sensor;  // its σ and range also tune the server's perception
 };
+
+/// The range sensor a client names: "lidar" (16 × 900 beams, 10 Hz, 30 m) or "depth" (160 ×
+/// 120, 15 Hz, 10 m, looking the way the drone flies), with range noise σ (m), a fraction of
+/// spurious returns and one of dropped scans; std::invalid_argument naming a bad one.
+geometry::RangeSensorOptions MakeRangeSensor(const std::string& kind, double noise_sigma_m,
+                                             double outliers, double dropped, uint64_t seed);
 
 /// Creates the world on the server (world_upload.h), starts (or resumes) a mission, flies it to its end and
 /// fetches the server's report; the mission is stopped on the server when it ends. The report

@@ -84,23 +84,10 @@ struct MissionArgs {
   bool sensor_flags = false;  // one of them was given
 };
 
-// The range sensor of --sensor and its noise flags: a 16 × 900 LiDAR at 10 Hz to 30 m, or a
-// 160 × 120 depth camera at 15 Hz to 10 m.
+// The range sensor of --sensor and its noise flags.
 geometry::RangeSensorOptions SensorFrom(const MissionArgs& a) {
-  geometry::RangeSensorOptions s;
-  if (a.sensor == "depth") {
-    s.kind = geometry::RangeSensorKind::kDepthCamera;
-    s.max_range_m = 10.0;
-  } else if (a.sensor != "lidar") {
-    throw std::invalid_argument("sensor '" + a.sensor + "': use lidar or depth");
-  }
-  s.range_noise_sigma_m = a.sensor_noise_m;
-  s.spurious_fraction = a.sensor_outliers;
-  s.dropped_scan_fraction = a.sensor_dropped;
-  s.seed = a.seed;
-  std::string why;
-  if (!s.IsValid(&why)) throw std::invalid_argument("range sensor: " + why);
-  return s;
+  return client::MakeRangeSensor(a.sensor, a.sensor_noise_m, a.sensor_outliers, a.sensor_dropped,
+                                 a.seed);
 }
 
 // Whether the world has obstacles with real shapes (nothing to hand over exactly).
@@ -155,8 +142,10 @@ Outcome RunOnServer(const MissionArgs& a, const std::string& dir) {
     throw std::invalid_argument("--plan cannot be flown with --server (the server plans)");
   if (a.threads != 0)
     throw std::invalid_argument("--threads cannot be used with --server (the server's own)");
-  if (a.obstacles == "sensed" || a.sensor_flags)
-    throw std::invalid_argument("--obstacles sensed cannot be flown with --server yet");
+  if (a.obstacles == "oracle" && a.sensor_flags)
+    throw std::invalid_argument(
+        "--sensor, --sensor-noise, --sensor-outliers and --sensor-dropped need --obstacles "
+        "sensed");
   client::ServerFlightOptions o;
   o.scene = a.scene;
   o.method = a.method;
@@ -167,6 +156,8 @@ Outcome RunOnServer(const MissionArgs& a, const std::string& dir) {
   o.latency_s = a.latency_s;
   o.mpc_time_budget_s = a.mpc_budget_s;
   o.quiet = a.quiet;
+  o.obstacles = a.obstacles;
+  o.sensor = SensorFrom(a);
   client::RpcClient rpc(a.server, 10.0, 3, CommandLineCurve());
   std::filesystem::create_directories(dir);
   ProgressBar bar(!a.quiet);

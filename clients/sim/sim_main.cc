@@ -56,6 +56,26 @@ int main(int argc, char** argv) {
                  "reproducible")
       ->check(CLI::Range(0.0, 10.0));
   app.add_flag("--known-obstacles", o.known_obstacles, "the server knows the scene's obstacles");
+  std::string sensor = "lidar";
+  double noise = 0.02, outliers = 0.01, dropped = 0.0;
+  app.add_option("--obstacles", o.obstacles,
+                 "sensed: a range sensor on the drone, its scans to the server's perception; "
+                 "oracle: each obstacle handed over as an ellipsoid within 10 m (default: sensed "
+                 "for a world with solid obstacles, else oracle)")
+      ->check(CLI::IsMember({"sensed", "oracle"}));
+  auto* sensor_flag = app.add_option("--sensor", sensor, "range sensor: lidar or depth")
+                          ->check(CLI::IsMember({"lidar", "depth"}))
+                          ->capture_default_str();
+  auto* noise_flag = app.add_option("--sensor-noise", noise, "range noise sigma (m)")
+                         ->check(CLI::Range(0.0, 1.0))
+                         ->capture_default_str();
+  auto* outliers_flag =
+      app.add_option("--sensor-outliers", outliers, "fraction of spurious returns")
+          ->check(CLI::Range(0.0, 1.0))
+          ->capture_default_str();
+  auto* dropped_flag = app.add_option("--sensor-dropped", dropped, "fraction of scans lost")
+                           ->check(CLI::Range(0.0, 1.0))
+                           ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress line");
   app.add_option("--server-key", server_key, "inspectord's public key (Z85 or .pub) for CURVE");
   app.add_option("--key", key_file, "this client's .key file (insp keys new) for CURVE");
@@ -70,6 +90,20 @@ int main(int argc, char** argv) {
     return 2;
   }
   o.quiet = quiet;
+  const bool sensor_flags = sensor_flag->count() + noise_flag->count() + outliers_flag->count() +
+                                dropped_flag->count() >
+                            0;
+  if (o.obstacles == "oracle" && sensor_flags) {
+    std::cerr << "insp-sim: error: --sensor, --sensor-noise, --sensor-outliers and "
+                 "--sensor-dropped need --obstacles sensed\n";
+    return 2;
+  }
+  try {
+    o.sensor = insp::client::MakeRangeSensor(sensor, noise, outliers, dropped, o.seed);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "insp-sim: error: " << e.what() << "\n";
+    return 2;
+  }
   const bool bar = !quiet && ::isatty(STDERR_FILENO);  // the progress line only on a terminal
   try {
     insp::client::RpcClient rpc(server, timeout_s, retries,

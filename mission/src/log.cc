@@ -58,6 +58,9 @@ json RecordJson(const MissionRecord& r) {
           {"simulated", r.simulated},
           {"speed", r.speed},
           {"time_budget_s", r.time_budget_s},
+          {"obstacles", r.obstacles},
+          {"sensor_noise_sigma_m", r.sensor_noise_sigma_m},
+          {"sensor_range_m", r.sensor_range_m},
           {"started_unix", r.started_unix},
           {"home", ToJson(r.home)},
           {"triangles", r.triangles},
@@ -348,6 +351,9 @@ std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {
       r.simulated = j.at("simulated").get<bool>();
       r.speed = j.at("speed").get<double>();
       r.time_budget_s = j.at("time_budget_s").get<double>();
+      r.obstacles = j.value("obstacles", std::string("oracle"));
+      r.sensor_noise_sigma_m = j.value("sensor_noise_sigma_m", 0.0);
+      r.sensor_range_m = j.value("sensor_range_m", 0.0);
       r.started_unix = j.at("started_unix").get<double>();
       r.home = Vec3From(j.at("home"));
       r.triangles = j.at("triangles").get<int>();

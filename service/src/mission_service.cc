@@ -59,6 +59,32 @@ std::string NewToken() {
   return buffer;
 }
 
+// The range sensor of a sensed mission (obstacles "sensed"), nullopt for "oracle" or empty; a
+// 16 × 900-beam LiDAR with the given σ (0: 0.02 m) and range (0: 30 m). INVALID_ARGUMENT for
+// anything else, or sensor fields given to an oracle mission.
+std::optional<geometry::RangeSensorOptions> SensorFor(const std::string& obstacles,
+                                                      double sigma_m, double range_m) {
+  if (obstacles.empty() || obstacles == "oracle") {
+    if (sigma_m != 0.0 || range_m != 0.0)
+      throw RpcError(v1::INVALID_ARGUMENT,
+                     "sensor_noise_sigma_m and sensor_range_m are for obstacles \"sensed\"");
+    return std::nullopt;
+  }
+  if (obstacles != "sensed")
+    throw RpcError(v1::INVALID_ARGUMENT,
+                   "obstacles '" + ValidUtf8(obstacles) + "': use \"oracle\" or \"sensed\"");
+  if (!(sigma_m >= 0.0 && sigma_m <= 1.0))
+    throw RpcError(v1::INVALID_ARGUMENT, "sensor_noise_sigma_m must be in [0, 1] m");
+  if (!(range_m >= 0.0 && range_m <= 1000.0))
+    throw RpcError(v1::INVALID_ARGUMENT, "sensor_range_m must be in [0, 1000] m (0 = 30)");
+  geometry::RangeSensorOptions s;
+  if (sigma_m > 0.0) s.range_noise_sigma_m = sigma_m;
+  if (range_m > 0.0) s.max_range_m = range_m;
+  std::string why;
+  if (!s.IsValid(&why)) throw RpcError(v1::INVALID_ARGUMENT, "range sensor: " + why);
+  return s;
+}
+
 }  // namespace
 
 void ServiceState::RegisterMissionService(Dispatcher* d) {
@@ -88,6 +114,9 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           o.mpc.time_budget_s = b;
           o.mpc.cold_time_budget_s = std::max(o.mpc.cold_time_budget_s, b);
         }
+        const std::optional<geometry::RangeSensorOptions> sensor =
+            SensorFor(req.obstacles(), req.sensor_noise_sigma_m(), req.sensor_range_m());
+        if (sensor) o.sensing = mission::SensingFor(*sensor);
         const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
         if (req.simulate() && !(std::isfinite(req.speed()) && req.speed() >= 0.0))
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
@@ -107,6 +136,7 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         session->world = w;
         session->plan = plan;
         session->client = c.client;
+        session->sensor = sensor;
         session->view.method = mission::ToString(o.method);
         session->view.scene = ValidUtf8(w->world->name);
         session->view.simulated = req.simulate();
@@ -124,6 +154,11 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           r.simulated = req.simulate();
           r.speed = req.speed();
           r.time_budget_s = o.time_budget_s;
+          if (sensor) {
+            r.obstacles = "sensed";
+            r.sensor_noise_sigma_m = sensor->range_noise_sigma_m;
+            r.sensor_range_m = sensor->max_range_m;
+          }
           r.started_unix =
               std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
                   .count();
@@ -168,6 +203,7 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         reply->set_period_s(o.mpc.params.h);
         reply->set_take_off_in_s(SecondsUntil(take_off));  // (the session is published)
         ToProto(mission::PhotoCoverage(o.planner), reply->mutable_camera());
+        reply->set_obstacles(sensor ? "sensed" : "oracle");
       });
   d->Register<v1::ResumeRequest, v1::ResumeReply>(
       "/insp.v1.Mission/Resume", [this](const auto& req, auto* reply, CallContext& c) {
@@ -235,9 +271,18 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         if (!mission::ParseMethod(m->record.method, &o.method))
           damaged("method '" + m->record.method + "'");
         o.time_budget_s = m->record.time_budget_s;
+        std::optional<geometry::RangeSensorOptions> sensor;
+        try {
+          sensor = SensorFor(m->record.obstacles == "oracle" ? "" : m->record.obstacles,
+                             m->record.sensor_noise_sigma_m, m->record.sensor_range_m);
+        } catch (const RpcError& e) {
+          damaged(e.what());
+        }
+        if (sensor) o.sensing = mission::SensingFor(*sensor);
         FlyAsPlanned(*plan, &o);
         auto session = std::make_shared<Session>();
         session->id = id;
+        session->sensor = sensor;
         session->world = w;
         session->plan = plan;
         session->client = c.client;
@@ -278,6 +323,7 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         reply->set_period_s(o.mpc.params.h);
         reply->set_take_off_in_s(SecondsUntil(take_off));  // (the session is published)
         ToProto(mission::PhotoCoverage(o.planner), reply->mutable_camera());
+        reply->set_obstacles(sensor ? "sensed" : "oracle");
         reply->set_segment(m->progress.segment);
         reply->set_photos(m->progress.photos);
         reply->set_coverage_gp_pct(m->totals.coverage_gp_pct);
@@ -305,6 +351,13 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
       // input in the protocol's order, as in process.)
       if (wait_s > 0.0 && !req.has_photo() && req.obstacles_size() == 0 &&
           x.tail<3>().norm() <= kAtRestMps) {
+        // Scans while it waits still build the obstacle map (their events go with the first
+        // step flown).
+        Guard([&] {
+          if (!report.scans.empty() && !e.obstacle_map())
+            throw std::logic_error("range scans, but this mission's obstacles are not sensed");
+          for (const geometry::RangeScan& scan : report.scans) e.ReportScan(scan);
+        });
         reply->set_thrust_n(s->hover_thrust_n);
         reply->set_take_off_in_s(wait_s);
         std::ostringstream why;

@@ -48,6 +48,9 @@ struct Session {
   std::shared_ptr<const LoadedWorld> world;
   std::shared_ptr<const planner::Plan> plan;
   std::unique_ptr<mission::Executive> executive;  // null when the server simulates
+  // Sensed obstacles (StartRequest.obstacles "sensed"): the range sensor the server's simulator
+  // flies (simulate) and the one whose noise and range the perception is tuned to.
+  std::optional<geometry::RangeSensorOptions> sensor;
   Clock::time_point last_used;
   std::string client;             // who started it (max_sessions_per_client)
   std::atomic<int> in_flight{0};  // its requests being served now

@@ -208,6 +208,7 @@ void ServiceState::StartSimulation(const std::shared_ptr<Session>& session,
                                    std::optional<mission::ResumePoint> resume) {
   mission::RunOptions run;
   run.executive = options;
+  run.simulator.range_sensor = session->sensor;  // sensed: its scans feed the perception
   const double t0 = resume ? resume->time_s : 0.0;
   run.resume = std::move(resume);
   std::string why;

@@ -1,6 +1,8 @@
 #include "insp/wire/convert.h"
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <stdexcept>
 
 namespace insp::wire {
@@ -36,6 +38,10 @@ geometry::Ellipsoid FromProto(const v1::Ellipsoid& e, const std::string& what) {
   } catch (const std::invalid_argument& err) {
     throw std::invalid_argument(what + ": " + err.what());
   }
+  if (e.name().size() > 256)
+    throw std::invalid_argument(what + " name has " + std::to_string(e.name().size()) +
+                                " bytes, at most 256");
+  out.name = e.name();
   return out;
 }
 
@@ -45,6 +51,7 @@ void ToProto(const geometry::Ellipsoid& e, v1::Ellipsoid* out) {
   ToProto(geometry::RollPitchYawFromRotation(e.rotation), out->mutable_rpy());
   out->clear_rotation();
   for (int i = 0; i < 9; ++i) out->add_rotation(e.rotation(i / 3, i % 3));
+  out->set_name(ValidUtf8(e.name));
 }
 
 geometry::CameraPose FromProto(const v1::CameraPose& p, const std::string& what) {
@@ -70,6 +77,7 @@ void ToProto(const mission::Event& e, v1::Event* out) {
   for (int t : e.triangles) out->add_triangles(t);
   out->set_detail(e.detail);
   if (e.type == mission::Event::Type::kPhoto) ToProto(e.pose, out->mutable_pose());
+  if (e.type == mission::Event::Type::kObstacleLearned) ToProto(e.obstacle, out->mutable_obstacle());
 }
 
 mission::Event FromProto(const v1::Event& e) {
@@ -81,6 +89,53 @@ mission::Event FromProto(const v1::Event& e) {
   out.triangles.assign(e.triangles().begin(), e.triangles().end());
   out.detail = e.detail();
   if (e.has_pose()) out.pose = FromProto(e.pose(), "event pose");
+  if (e.has_obstacle()) out.obstacle = FromProto(e.obstacle(), "event obstacle");
+  return out;
+}
+
+void ToProto(const geometry::RangeScan& scan, v1::RangeScan* out) {
+  out->set_index(scan.index);
+  out->set_time_s(scan.time_s);
+  ToProto(scan.origin, out->mutable_origin());
+  std::string bytes(12 * scan.points.size(), '\0');
+  char* at = bytes.data();
+  for (const geometry::Vec3& p : scan.points) {
+    for (int i = 0; i < 3; ++i, at += 4) {
+      const float f = static_cast<float>(p[i]);
+      uint32_t bits;
+      std::memcpy(&bits, &f, 4);
+      for (int b = 0; b < 4; ++b) at[b] = static_cast<char>((bits >> (8 * b)) & 0xff);
+    }
+  }
+  out->set_points(std::move(bytes));
+}
+
+geometry::RangeScan FromProto(const v1::RangeScan& scan, const std::string& what) {
+  geometry::RangeScan out;
+  out.index = scan.index();
+  out.time_s = scan.time_s();
+  if (!std::isfinite(out.time_s)) throw std::invalid_argument(what + " time_s is not finite");
+  out.origin = FromProto(scan.origin(), what + " origin");
+  const std::string& bytes = scan.points();
+  if (bytes.size() % 12 != 0)
+    throw std::invalid_argument(what + " points has " + std::to_string(bytes.size()) +
+                                " bytes, not 12 (x, y, z float32) a point");
+  if (bytes.size() / 12 > kMaxScanPoints)
+    throw std::invalid_argument(what + " has " + std::to_string(bytes.size() / 12) +
+                                " points, at most " + std::to_string(kMaxScanPoints));
+  out.points.resize(bytes.size() / 12);
+  const auto* at = reinterpret_cast<const unsigned char*>(bytes.data());
+  for (size_t k = 0; k < out.points.size(); ++k) {
+    for (int i = 0; i < 3; ++i, at += 4) {
+      const uint32_t bits = static_cast<uint32_t>(at[0]) | static_cast<uint32_t>(at[1]) << 8 |
+                            static_cast<uint32_t>(at[2]) << 16 | static_cast<uint32_t>(at[3]) << 24;
+      float f;
+      std::memcpy(&f, &bits, 4);
+      if (!std::isfinite(f))
+        throw std::invalid_argument(what + " point " + std::to_string(k) + " is not finite");
+      out.points[k][i] = f;
+    }
+  }
   return out;
 }
 
@@ -120,6 +175,7 @@ void ToProto(const mission::DroneReport& r, v1::StepRequest* out) {
     for (int t : r.photo->triangles) photo->add_triangles(t);
   }
   for (const geometry::Ellipsoid& e : r.obstacles) ToProto(e, out->add_obstacles());
+  for (const geometry::RangeScan& scan : r.scans) ToProto(scan, out->add_scans());
 }
 
 mission::DroneReport FromProto(const v1::StepRequest& r) {
@@ -135,6 +191,11 @@ mission::DroneReport FromProto(const v1::StepRequest& r) {
   }
   for (int i = 0; i < r.obstacles_size(); ++i)
     out.obstacles.push_back(FromProto(r.obstacles(i), "obstacle " + std::to_string(i)));
+  if (r.scans_size() > kMaxScansPerStep)
+    throw std::invalid_argument(std::to_string(r.scans_size()) + " scans in one step, at most " +
+                                std::to_string(kMaxScansPerStep));
+  for (int i = 0; i < r.scans_size(); ++i)
+    out.scans.push_back(FromProto(r.scans(i), "scan " + std::to_string(i)));
   return out;
 }
 

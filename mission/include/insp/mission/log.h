@@ -35,6 +35,10 @@ struct MissionRecord {
   std::string scene, method, client;
   bool simulated = false;
   double speed = 0.0, time_budget_s = 0.0;
+  // How it learns obstacles ("oracle" or "sensed") and, sensed, its range sensor's σ and range
+  // (a record without them, from before sensing, is "oracle").
+  std::string obstacles = "oracle";
+  double sensor_noise_sigma_m = 0.0, sensor_range_m = 0.0;
   double started_unix = 0.0;
   std::string world_hash, plan_hash;  // ContentHash of the world and of the plan's JSON
   std::string plan_json;

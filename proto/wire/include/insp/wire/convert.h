@@ -4,6 +4,8 @@
 // INVALID_ARGUMENT with that message).
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
 
 #include "insp/geometry/camera.h"
@@ -14,6 +16,40 @@
 #include "insp/v1/mission.pb.h"
 
 namespace insp::wire {
+
+// `text` with every byte that does not start a well-formed UTF-8 sequence (no overlongs, no
+// surrogates, at most U+10FFFF) replaced by '?': proto3 string fields must be UTF-8, and a
+// client cannot parse a reply whose message echoes a user's raw bytes otherwise.
+inline std::string ValidUtf8(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  const auto* b = reinterpret_cast<const unsigned char*>(text.data());
+  const size_t n = text.size();
+  for (size_t i = 0; i < n;) {
+    const unsigned char c = b[i];
+    size_t len = c < 0x80           ? 1
+                 : (c >> 5) == 0x6  ? 2
+                 : (c >> 4) == 0xe  ? 3
+                 : (c >> 3) == 0x1e ? 4
+                                    : 0;
+    bool ok = len > 0 && i + len <= n;
+    for (size_t k = 1; ok && k < len; ++k) ok = (b[i + k] & 0xc0) == 0x80;
+    if (ok && len > 1) {
+      uint32_t cp = c & (0xff >> (len + 1));
+      for (size_t k = 1; k < len; ++k) cp = (cp << 6) | (b[i + k] & 0x3f);
+      const uint32_t min[] = {0, 0, 0x80, 0x800, 0x10000};
+      ok = cp >= min[len] && cp <= 0x10ffff && !(cp >= 0xd800 && cp <= 0xdfff);
+    }
+    if (ok) {
+      out.append(text, i, len);
+      i += len;
+    } else {
+      out += '?';
+      ++i;
+    }
+  }
+  return out;
+}
 
 /// `what` names the field in errors ("obstacle 2 centre").
 geometry::Vec3 FromProto(const v1::Vec3& v, const std::string& what);
@@ -36,9 +72,18 @@ mission::Event FromProto(const v1::Event& e);
 void ToProto(const geometry::CoverageOptions& c, v1::PhotoCamera* out);
 geometry::CoverageOptions FromProto(const v1::PhotoCamera& c);
 
+/// A range scan: the points as packed little-endian float32 (12 bytes a point). FromProto
+/// refuses a byte count that is not a whole number of points, more than kMaxScanPoints points
+/// and non-finite values, naming the point.
+inline constexpr size_t kMaxScanPoints = 262144;
+inline constexpr int kMaxScansPerStep = 16;
+void ToProto(const geometry::RangeScan& scan, v1::RangeScan* out);
+geometry::RangeScan FromProto(const v1::RangeScan& scan, const std::string& what);
+
 /// One control period of a drone (the Step protocol, flight.h).
 void ToProto(const mission::DroneReport& r, v1::StepRequest* out);
-/// Validated: finite time and state, finite photo triangles ids >= 0, valid obstacles.
+/// Validated: finite time and state, finite photo triangles ids >= 0, valid obstacles, at most
+/// kMaxScansPerStep valid scans.
 mission::DroneReport FromProto(const v1::StepRequest& r);
 void ToProto(const mission::DroneCommand& c, v1::StepReply* out);
 mission::DroneCommand FromProto(const v1::StepReply& r);
