@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <Eigen/Dense>
+#include <functional>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -83,6 +84,17 @@ TEST(Inspectord, TwoConcurrentCubeMissionsViaInspSimBothComplete) {
 }
 
 // A session of our own for the bad-input and retry tests.
+template <typename Request, typename Reply = v1::StartReply>
+v1::Code CodeOf(RpcClient& rpc, const std::string& method, const Request& request) {
+  try {
+    Reply reply;
+    rpc.Call(method, request, &reply);
+    return v1::OK;
+  } catch (const RpcFailure& e) {
+    return e.code();
+  }
+}
+
 std::string StartMission(RpcClient& rpc, v1::StartReply* started) {
   insp::client::LoadScene(rpc, "cube");
   v1::StartRequest start;
@@ -161,6 +173,49 @@ TEST(Inspectord, EveryBadInputGetsTheRightCodeAndTheMissionKeepsRunning) {
     ADD_FAILURE() << "/dev/zero was read as a mesh";
   } catch (const RpcFailure& e) {
     EXPECT_EQ(e.code(), v1::PERMISSION_DENIED) << e.what();
+  }
+  // Scans to a mission that does not sense, and bad sensing options at Start.
+  auto with_scan = [&](const std::string& to, const std::string& id, const v1::StartReply& of,
+                       double t) {
+    v1::RequestEnvelope step = StepEnvelope(to, id, of, t);
+    v1::StepRequest body;
+    EXPECT_TRUE(body.ParseFromString(step.payload()));
+    const float point[3] = {1.0f, 2.0f, 3.0f};
+    body.add_scans()->set_points(std::string(reinterpret_cast<const char*>(point), 12));
+    step.set_payload(body.SerializeAsString());
+    return step;
+  };
+  const v1::ReplyEnvelope unsensed = rpc.Exchange(with_scan(session, "scan", started, 0.05));
+  EXPECT_EQ(unsensed.code(), v1::FAILED_PRECONDITION) << unsensed.message();
+  EXPECT_NE(unsensed.message().find("not sensed"), std::string::npos) << unsensed.message();
+  for (auto set : std::vector<std::function<void(v1::StartRequest*)>>{
+           [](v1::StartRequest* r) { r->set_obstacles("telepathy"); },
+           [](v1::StartRequest* r) { r->set_sensor_noise_sigma_m(0.05); },  // oracle
+           [](v1::StartRequest* r) {
+             r->set_obstacles("sensed");
+             r->set_sensor_range_m(5000.0);
+           },
+           [](v1::StartRequest* r) {
+             r->set_obstacles("sensed");
+             r->set_sensor_noise_sigma_m(NAN);
+           }}) {
+    v1::StartRequest bad;
+    set(&bad);
+    EXPECT_EQ((CodeOf<v1::StartRequest, v1::StartReply>(rpc, "/insp.v1.Mission/Start", bad)),
+              v1::INVALID_ARGUMENT);
+  }
+  {
+    RpcClient sensing(Server().endpoint(), 20.0, 0);
+    insp::client::LoadScene(sensing, "cube");
+    v1::StartRequest start;
+    start.set_obstacles("sensed");
+    start.set_sensor_noise_sigma_m(0.05);
+    v1::StartReply sensed;
+    sensing.Call("/insp.v1.Mission/Start", start, &sensed, 120.0);
+    EXPECT_EQ(sensed.obstacles(), "sensed");
+    const v1::ReplyEnvelope scanned =
+        sensing.Exchange(with_scan(sensed.session(), "scan-ok", sensed, 0.0));
+    EXPECT_EQ(scanned.code(), v1::OK) << scanned.message();
   }
   // The mission is still served.
   const v1::ReplyEnvelope after = rpc.Exchange(StepEnvelope(session, "ok-2", started, 0.05));
@@ -328,16 +383,6 @@ v1::WatchReply Watch(RpcClient& rpc, const v1::WatchRequest& request = {}) {
   return w;
 }
 
-template <typename Request, typename Reply = v1::StartReply>
-v1::Code CodeOf(RpcClient& rpc, const std::string& method, const Request& request) {
-  try {
-    Reply reply;
-    rpc.Call(method, request, &reply);
-    return v1::OK;
-  } catch (const RpcFailure& e) {
-    return e.code();
-  }
-}
 
 }  // namespace
 

@@ -47,6 +47,82 @@ TEST(Convert, AnObstacleRoundTripsExactly) {
   EXPECT_LT((from_angles.rotation - e.rotation).cwiseAbs().maxCoeff(), 1e-12);
 }
 
+// Scans travel as little-endian float32 triples: the bytes are checked against a hand-packed
+// point (1.5 = 0x3FC00000, -2 = 0xC0000000, 0.25 = 0x3E800000), the points come back to float
+// precision, and a sensed obstacle's event keeps its name and shape.
+TEST(Convert, AScanTravelsAsPackedFloat32AndAnObstacleEventKeepsItsName) {
+  mission::DroneReport r;
+  geometry::RangeScan scan;
+  scan.index = 41;
+  scan.time_s = 2.05;
+  scan.origin = geometry::Vec3(1, 2, 3);
+  scan.points = {geometry::Vec3(1.5, -2.0, 0.25), geometry::Vec3(10.1, -0.3, 7.77)};
+  r.scans = {scan};
+  v1::StepRequest request;
+  ToProto(r, &request);
+  const std::string& bytes = request.scans(0).points();
+  ASSERT_EQ(bytes.size(), 24u);
+  const unsigned char first[12] = {0x00, 0x00, 0xc0, 0x3f, 0x00, 0x00,
+                                   0x00, 0xc0, 0x00, 0x00, 0x80, 0x3e};
+  for (int i = 0; i < 12; ++i) EXPECT_EQ(static_cast<unsigned char>(bytes[i]), first[i]) << i;
+  v1::StepRequest read;
+  ASSERT_TRUE(read.ParseFromString(request.SerializeAsString()));
+  const mission::DroneReport back = FromProto(read);
+  ASSERT_EQ(back.scans.size(), 1u);
+  EXPECT_EQ(back.scans[0].index, 41);
+  EXPECT_EQ(back.scans[0].time_s, 2.05);
+  EXPECT_EQ(back.scans[0].origin, scan.origin);
+  ASSERT_EQ(back.scans[0].points.size(), 2u);
+  for (size_t k = 0; k < 2; ++k)
+    EXPECT_LT((back.scans[0].points[k] - scan.points[k]).norm(), 1e-5);
+
+  mission::Event learned;
+  learned.type = mission::Event::Type::kObstacleLearned;
+  learned.obstacle.centre = geometry::Vec3(4, 5, 1);
+  learned.obstacle.radii = geometry::Vec3(0.5, 0.6, 0.9);
+  learned.obstacle.name = "sensed-7";
+  v1::Event m;
+  ToProto(learned, &m);
+  const mission::Event event = FromProto(m);
+  EXPECT_EQ(event.obstacle.name, "sensed-7");
+  EXPECT_TRUE(event.obstacle.SameShapeAs(learned.obstacle));
+}
+
+TEST(Convert, BadScansAreRefusedByName) {
+  v1::StepRequest r;
+  v1::RangeScan* scan = r.add_scans();
+  scan->set_points(std::string(13, '\0'));
+  try {
+    FromProto(r);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("scan 0 points has 13 bytes"), std::string::npos)
+        << e.what();
+  }
+  std::string nan_point(24, '\0');
+  nan_point[12 + 4 + 3] = 0x7f;  // point 1's y: 0x7FC00000, a quiet NaN
+  nan_point[12 + 4 + 2] = static_cast<char>(0xc0);
+  scan->set_points(nan_point);
+  try {
+    FromProto(r);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("scan 0 point 1 is not finite"), std::string::npos)
+        << e.what();
+  }
+  scan->set_points(std::string(12 * (kMaxScanPoints + 1), '\0'));
+  EXPECT_THROW(FromProto(r), std::invalid_argument);
+  scan->set_points({});
+  for (int i = 0; i < kMaxScansPerStep; ++i) r.add_scans();
+  try {
+    FromProto(r);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("17 scans in one step, at most 16"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Convert, BadFieldsAreRefusedByName) {
   v1::Ellipsoid m;
   m.mutable_radii()->set_x(1);
