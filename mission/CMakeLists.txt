@@ -2,7 +2,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 # What simulator clients link (SPEC §3: never the solvers): events, reports, the simulator and
 # the drone side of the Step protocol.
-add_library(insp_mission_core STATIC src/events.cc src/flight.cc src/report.cc src/simulator.cc)
+add_library(insp_mission_core STATIC src/events.cc src/fleet_report.cc src/flight.cc src/report.cc src/simulator.cc)
 add_library(insp::mission_core ALIAS insp_mission_core)
 target_include_directories(insp_mission_core PUBLIC include)
 target_link_libraries(insp_mission_core PUBLIC insp::geometry insp::mpc_model Eigen3::Eigen
@@ -19,7 +19,8 @@ target_link_libraries(insp_mission_log PUBLIC insp::mission_core PRIVATE SQLite:
 insp_project_target(insp_mission_log)
 
 # The executive of Algorithm 1 and the in-process runner (MPC, planner).
-add_library(insp_mission STATIC src/executive.cc src/fleet_run.cc src/run.cc)
+add_library(insp_mission STATIC src/executive.cc src/fleet_run.cc src/fleet_traffic.cc
+                          src/run.cc)
 add_library(insp::mission ALIAS insp_mission)
 target_include_directories(insp_mission PUBLIC include PRIVATE src)
 target_link_libraries(insp_mission PUBLIC insp::mission_core insp::planner insp::mpc

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "insp/mission/fleet_report.h"
 #include "insp/mission/report.h"
 #include "insp/mission/run.h"
 #include "insp/planner/fleet.h"
@@ -25,26 +26,6 @@ struct FleetRunOptions {
   bool IsValid(std::string* why) const;
 };
 
-struct FleetDroneReport {
-  std::vector<MissionReport> sorties;
-  std::vector<double> sortie_flight_s;  // take-off to landing, each sortie (the battery's use)
-  double duration_s = 0.0;  // when its last sortie ended (the fleet's clock starts at 0)
-  int photos = 0;
-  double energy_fraction = 0.0;  // the fleet plan's estimate of the batteries it used
-};
-
-struct FleetReport {
-  std::string scene;
-  int drones = 0, sorties = 0;
-  double fleet_duration_s = 0.0;       // the last drone's end
-  double min_separation_m = 0.0;       // centre to centre, between any two drones, at every period
-  int collisions = 0;                  // with the mesh or true obstacles, all sorties
-  bool complete = false;               // every sortie complete and M_gp's feasible part covered
-  double coverage_gp_pct = 0.0;        // area of the union of photos' triangles ∩ M_gp / M_gp
-  double coverage_feasible_pct = 0.0;  // the same without the triangles declared infeasible
-  std::vector<FleetDroneReport> per_drone;
-};
-
 /// Flies `fleet` (with the sortie plans SortiePlans made of `plan`). `truth`: the real world;
 /// `model`: what every executive knows at the start. Throws std::invalid_argument for bad
 /// options or sortie plans that do not match the fleet.
@@ -53,9 +34,5 @@ FleetReport RunSimulatedFleet(std::shared_ptr<const geometry::World> truth,
                               const planner::FleetPlan& fleet,
                               const std::vector<std::vector<planner::Plan>>& sortie_plans,
                               const FleetRunOptions& options);
-
-/// The fleet's report.json: the fields above, per drone its duration, energy, photos and each
-/// sortie's report fields (not its timeline).
-std::string FleetReportToJson(const FleetReport& report);
 
 }  // namespace insp::mission
