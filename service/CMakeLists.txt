@@ -6,6 +6,7 @@ find_package(CLI11 REQUIRED)
 
 add_library(insp_service STATIC
   src/dispatcher.cc
+  src/fleet_service.cc
   src/handlers.cc
   src/health_service.cc
   src/mission_service.cc

@@ -81,3 +81,9 @@ insp_add_process_test(NAME worlds_test TIMEOUT 300 LIBS insp::planner insp::keys
                       TOOLS inspectord insp)
 # Worlds are freed: 50 created from uploaded meshes and deleted, resident memory back within 10 %.
 insp_add_process_test(NAME worlds_memory_test TIMEOUT 120 TOOLS inspectord)
+# A fleet through inspectord (issue 17): two drones on the cube, deconflicted by the server
+# (separation by brute force over the timelines), a lost drone's viewpoints flown by the other,
+# bad fleet requests.
+insp_add_process_test(NAME fleet_server_test TIMEOUT 600
+                      LIBS insp::fleet_flight insp::planner nlohmann_json::nlohmann_json
+                      TOOLS inspectord)

@@ -24,3 +24,11 @@ target_include_directories(insp_server_flight PUBLIC .)
 target_link_libraries(insp_server_flight PUBLIC insp::client insp::world_upload insp::mission_core
                                          PRIVATE insp::wire nlohmann_json::nlohmann_json)
 insp_project_target(insp_server_flight)
+
+# A fleet of simulated drones flying one inspection of inspectord, a thread per drone.
+add_library(insp_fleet_flight STATIC fleet_flight.cc)
+add_library(insp::fleet_flight ALIAS insp_fleet_flight)
+target_include_directories(insp_fleet_flight PUBLIC .)
+target_link_libraries(insp_fleet_flight PUBLIC insp::server_flight PRIVATE insp::wire
+                                        Threads::Threads)
+insp_project_target(insp_fleet_flight)

@@ -11,29 +11,25 @@
 #include "insp/wire/convert.h"
 
 namespace insp::client {
-namespace {
 
-// The executive on inspectord: one Mission/Step per control period.
-class RpcLink : public mission::ControlLink {
- public:
-  RpcLink(RpcClient* rpc, bool quiet) : rpc_(rpc), quiet_(quiet) {}
-  mission::DroneCommand Step(const mission::DroneReport& report) override {
-    v1::StepRequest request;
-    wire::ToProto(report, &request);
-    v1::StepReply reply;
+mission::DroneCommand RpcLink::Step(const mission::DroneReport& report) {
+  v1::StepRequest request;
+  wire::ToProto(report, &request);
+  v1::StepReply reply;
+  // A fleet's drone whose turn has not come sends the same period again (nothing was
+  // applied); the server waits a little for it each time.
+  do {
     rpc_->Call("/insp.v1.Mission/Step", request, &reply);
-    for (const v1::Event& e : reply.events()) {
-      mission::Event::Type type;
-      if (!quiet_ && !mission::ParseEventType(e.type(), &type))  // e.g. log_error
-        std::cerr << "\nserver: " << e.type() << ": " << e.detail() << "\n";
-    }
-    return wire::FromProto(reply);
+  } while (reply.fleet_wait());
+  for (const v1::Event& e : reply.events()) {
+    mission::Event::Type type;
+    if (!quiet_ && !mission::ParseEventType(e.type(), &type))  // e.g. log_error
+      std::cerr << "\nserver: " << e.type() << ": " << e.detail() << "\n";
   }
+  return wire::FromProto(reply);
+}
 
- private:
-  RpcClient* rpc_;
-  bool quiet_;
-};
+namespace {
 
 // A mission to resume, from the server's list: one a client flew.
 v1::MissionSummary Listed(RpcClient& rpc, const std::string& mission) {
@@ -137,24 +133,29 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   RpcLink link(&rpc, o.quiet);
   mission::Fly(sim, link, flight, &report, progress);
 
+  FinishOnServer(rpc, &report);
+  return report;
+}
+
+void FinishOnServer(RpcClient& rpc, mission::MissionReport* report) {
   v1::ReportReply r;
   rpc.Call("/insp.v1.Mission/Report", v1::ReportRequest{}, &r);
   v1::StopReply stopped;
   rpc.Call("/insp.v1.Mission/Stop", v1::StopRequest{}, &stopped);
-  report.coverage_gp_pct = r.coverage_gp_pct();
-  report.coverage_feasible_pct = r.coverage_feasible_pct();
-  report.coverage_mesh_pct = r.coverage_mesh_pct();
-  report.infeasible_triangles = r.infeasible_triangles();
-  report.score = r.score();
-  report.photos = r.photos();
+  report->coverage_gp_pct = r.coverage_gp_pct();
+  report->coverage_feasible_pct = r.coverage_feasible_pct();
+  report->coverage_mesh_pct = r.coverage_mesh_pct();
+  report->infeasible_triangles = r.infeasible_triangles();
+  report->score = r.score();
+  report->photos = r.photos();
   try {
     for (const nlohmann::json& f : nlohmann::json::parse(r.infeasible_json()))
-      report.infeasible.push_back({f.at("triangle").get<int>(), f.at("reason").get<std::string>()});
+      report->infeasible.push_back(
+          {f.at("triangle").get<int>(), f.at("reason").get<std::string>()});
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(std::string("the server's infeasible_json: ") + e.what());
   }
-  report.complete = report.end == "complete" && report.coverage_feasible_pct >= 100.0 - 1e-9;
-  return report;
+  report->complete = report->end == "complete" && report->coverage_feasible_pct >= 100.0 - 1e-9;
 }
 
 }  // namespace insp::client

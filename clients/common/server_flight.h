@@ -29,10 +29,26 @@ struct ServerFlightOptions {
   bool quiet = true;               // no notes on stderr (take-off hold, resume, server events)
 };
 
-/// Creates the world on the server (world_upload.h), starts (or resumes) a mission, flies it to its end and
-/// fetches the server's report; the mission is stopped on the server when it ends. The report
-/// is what `insp mission run` writes for the same mission flown in process. Throws
+/// Creates the world on the server (world_upload.h), starts (or resumes) a mission, flies it to its
+/// end and fetches the server's report; the mission is stopped on the server when it ends. The
+/// report is what `insp mission run` writes for the same mission flown in process. Throws
 /// std::invalid_argument for bad options, RpcFailure for what the server refused.
+/// The executive on inspectord: one Mission/Step per control period (the session set on `rpc`);
+/// a fleet's drone sends a period again while the server answers fleet_wait.
+class RpcLink : public mission::ControlLink {
+ public:
+  RpcLink(RpcClient* rpc, bool quiet) : rpc_(rpc), quiet_(quiet) {}
+  mission::DroneCommand Step(const mission::DroneReport& report) override;
+
+ private:
+  RpcClient* rpc_;
+  bool quiet_;
+};
+
+/// After a flight of the session set on `rpc`: the server's report of it (coverage, score,
+/// photos, infeasible triangles) into `report`, `complete` set, and the session stopped.
+void FinishOnServer(RpcClient& rpc, mission::MissionReport* report);
+
 mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions options,
                                    const mission::FlightProgress& progress = {});
 

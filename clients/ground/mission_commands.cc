@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "cli_util.h"
+#include "fleet_flight.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/fleet_run.h"
 #include "insp/mission/log.h"
@@ -175,17 +176,61 @@ planner::Plan PlanFor(const MissionArgs& a, const geometry::World& model, const 
   return plan;
 }
 
+// `insp mission run SCENE --drones K --server ADDR`: the same fleet planned, deconflicted and
+// stepped by inspectord, a thread per drone here (client::FlyFleetOnServer, what insp-sim
+// --drones runs); fleet.json and the fleet's report.json into `dir`.
+bool RunFleetOnServer(const MissionArgs& a, const std::string& dir) {
+  if (!a.plan_file.empty())  // what the server cannot be told is refused, never dropped
+    throw std::invalid_argument("--plan cannot be flown with --server (the server plans)");
+  if (a.threads != 0)
+    throw std::invalid_argument("--threads cannot be used with --server (the server's own)");
+  RunOptionsFrom(a);  // the method named, the options valid
+  client::FleetFlightOptions o;
+  o.flight.scene = a.scene;
+  o.flight.method = a.method;
+  o.flight.known_obstacles = a.known_obstacles;
+  o.flight.time_budget_s = a.time_budget_s;
+  o.flight.wind_force_sigma_n = a.wind_n;
+  o.flight.seed = a.seed;
+  o.flight.latency_s = a.latency_s;
+  o.flight.mpc_time_budget_s = a.mpc_budget_s;
+  o.flight.quiet = a.quiet;
+  o.drones = a.fleet.drones;
+  o.battery_min = a.fleet.battery_min;
+  o.reserve = a.fleet.reserve;
+  o.swap_time_s = a.fleet.swap_time_s;
+  o.curve = CommandLineCurve();
+  std::filesystem::create_directories(dir);
+  if (!a.quiet)
+    std::cerr << a.scene << " " << a.method << ": " << o.drones << " drones flying through "
+              << a.server << "\n";
+  const client::FleetFlight f = client::FlyFleetOnServer(a.server, o);
+  const mission::FleetReport& r = f.report;
+  WriteFile(dir + "/fleet.json", f.fleet_json);
+  WriteFile(dir + "/report.json", mission::FleetReportToJson(r));
+  const double separation = 2 * mpc::MpcParameters{}.drone_radius + o.separation_margin;
+  std::cout << std::fixed << std::setprecision(1) << r.scene << " " << a.method << ", " << r.drones
+            << " drones in " << r.sorties
+            << " sorties (server): " << (r.complete ? "complete" : "NOT complete") << ", coverage "
+            << r.coverage_gp_pct << " % of M_gp (" << r.coverage_feasible_pct
+            << " % of the feasible set), " << r.fleet_duration_s << " s, " << r.collisions
+            << " collisions, closest two drones " << std::setprecision(2)
+            << (std::isfinite(r.min_separation_m) ? std::to_string(r.min_separation_m) + " m"
+                                                  : std::string("(one drone)"))
+            << " (at least " << separation << " m), lost drones " << r.lost_drones.size()
+            << ", report " << dir << "/report.json\n";
+  if (!f.status.notes().empty()) std::cerr << f.status.notes();
+  return r.complete && r.collisions == 0 && r.min_separation_m >= separation;
+}
+
 // `insp mission run SCENE --drones K`: the plan shared among K drones in battery sorties
 // (planner::PlanFleet) and flown in process together (mission::RunSimulatedFleet); writes
 // plan.json, fleet.json and report.json (the fleet's) into `dir`; true when it succeeded:
 // complete, no collision, the drones always 2 r_drone + the margin apart.
 bool RunFleet(const MissionArgs& a, const std::string& dir) {
-  if (!a.server.empty())
-    throw std::invalid_argument(
-        "--drones, --battery-min and --reserve fly a fleet in process; the server does not fly "
-        "fleets yet");
   std::string why;
   if (!a.fleet.IsValid(&why)) throw std::invalid_argument(why);
+  if (!a.server.empty()) return RunFleetOnServer(a, dir);
   mission::FleetRunOptions fo;
   fo.run = RunOptionsFrom(a);
   fo.swap_time_s = a.fleet.swap_time_s;
@@ -302,7 +347,8 @@ void AddMissionCommands(CLI::App& app) {
   run->add_flag("--quiet", a->quiet, "no progress line");
   run->add_option("--drones", a->fleet.drones,
                   "share the plan among this many drones in battery sorties and fly them "
-                  "together (in process); report.json is the fleet's")
+                  "together (in process, or with --server through it); report.json is the "
+                  "fleet's")
       ->check(CLI::Range(1, 64));
   run->add_option("--battery-min", a->fleet.battery_min,
                   "minutes a full battery hovers (with --drones)")

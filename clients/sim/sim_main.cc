@@ -7,14 +7,19 @@
 // Mission/Step per period (server_flight.h).
 //   insp-sim --server tcp://127.0.0.1:5555 --world cube-clutter|MESH|WORLD.yaml --method online
 //            [--report DIR]
+// With --drones K it flies a fleet (issue 17): the server shares the plan among K drones in
+// battery sorties and keeps them apart; here a thread per drone (fleet_flight.h), and the
+// fleet's report.json.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
 
+#include "fleet_flight.h"
 #include "server_flight.h"
 
 int main(int argc, char** argv) {
@@ -59,6 +64,23 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no progress line");
   app.add_option("--server-key", server_key, "inspectord's public key (Z85 or .pub) for CURVE");
   app.add_option("--key", key_file, "this client's .key file (insp keys new) for CURVE");
+  insp::client::FleetFlightOptions fleet;
+  fleet.drones = 0;
+  app.add_option("--drones", fleet.drones,
+                 "fly a fleet of this many drones, one thread each (the server plans their "
+                 "battery sorties and deconflicts them)")
+      ->check(CLI::Range(1, 16));
+  app.add_option("--battery-min", fleet.battery_min, "minutes a full battery hovers (--drones)")
+      ->capture_default_str();
+  app.add_option("--reserve", fleet.reserve, "fraction of a battery a sortie leaves (--drones)")
+      ->capture_default_str();
+  app.add_option("--swap-time", fleet.swap_time_s, "seconds on the pad between two sorties")
+      ->capture_default_str();
+  app.add_option("--lose-drone", fleet.lose_drone,
+                 "drone that stops stepping at --lose-at (as if killed): the server declares it "
+                 "lost and shares its viewpoints among the others")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--lose-at", fleet.lose_at_s, "fleet time, s, the --lose-drone stops at");
   CLI11_PARSE(app, argc, argv);
   if (o.scene.empty() && o.resume.empty()) {
     std::cerr << "insp-sim: error: --world is required (or --resume MISSION)\n";
@@ -72,6 +94,32 @@ int main(int argc, char** argv) {
   o.quiet = quiet;
   const bool bar = !quiet && ::isatty(STDERR_FILENO);  // the progress line only on a terminal
   try {
+    if (fleet.drones > 0) {  // a fleet: each drone's thread has its own connection
+      if (!o.resume.empty()) throw std::invalid_argument("--resume flies one drone, not --drones");
+      fleet.flight = o;
+      fleet.timeout_s = timeout_s;
+      fleet.retries = retries;
+      fleet.curve = insp::client::LoadCurveKeys(server_key, key_file);
+      if (!bar) fleet.flight.quiet = true;
+      const insp::client::FleetFlight f = insp::client::FlyFleetOnServer(server, fleet);
+      const insp::mission::FleetReport& r = f.report;
+      if (!report_dir.empty()) {
+        std::filesystem::create_directories(report_dir);
+        std::ofstream(report_dir + "/report.json") << insp::mission::FleetReportToJson(r);
+        std::ofstream(report_dir + "/fleet.json") << f.fleet_json;
+      }
+      std::cout << std::fixed << std::setprecision(1) << r.scene << " " << o.method << ", "
+                << r.drones << " drones in " << r.sorties << " sorties (fleet " << f.fleet
+                << "): " << (r.complete ? "complete" : "NOT complete") << ", coverage "
+                << r.coverage_gp_pct << " % of M_gp (" << r.coverage_feasible_pct
+                << " % of the feasible set), " << r.fleet_duration_s << " s, " << r.collisions
+                << " collisions, closest two drones " << std::setprecision(2)
+                << (std::isfinite(r.min_separation_m) ? std::to_string(r.min_separation_m) + " m"
+                                                      : std::string("(one drone)"))
+                << ", lost drones " << r.lost_drones.size() << "\n";
+      if (!f.status.notes().empty()) std::cerr << f.status.notes();
+      return r.complete && r.collisions == 0 ? 0 : 1;
+    }
     insp::client::RpcClient rpc(server, timeout_s, retries,
                                 insp::client::LoadCurveKeys(server_key, key_file));
     const auto progress = [&](const insp::mission::MissionReport& r) {

@@ -109,6 +109,7 @@ void ServiceState::Register(Dispatcher* d) {
   RegisterWorldService(d);
   RegisterPlannerService(d);
   RegisterMissionService(d);
+  RegisterFleetService(d);
   d->CheckComplete({"insp.v1.Health", "insp.v1.World", "insp.v1.Planner", "insp.v1.Mission"});
 }
 

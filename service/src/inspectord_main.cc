@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
   CLI::App app{"inspectord: the inspection planning server"};
   std::string config_file, endpoint, ws_endpoint, pub_endpoint, scene, mission_log;
   int workers = 0;
-  double idle = 0.0;
+  double idle = 0.0, fleet_lost = 0.0;
   app.add_option("--config", config_file, "YAML config file (every setting below, and more)");
   app.add_option("--endpoint", endpoint, "tcp://HOST:PORT (default tcp://127.0.0.1:5555)");
   app.add_option("--ws-endpoint", ws_endpoint, "ws://127.0.0.1:PORT for browsers (ZWS2.0)");
@@ -38,6 +38,8 @@ int main(int argc, char** argv) {
   app.add_option("--workers", workers, "worker threads (default 4)");
   app.add_option("--scene", scene, "built-in scene to load at start");
   app.add_option("--session-idle", idle, "seconds before an idle session is dropped");
+  app.add_option("--fleet-lost-after", fleet_lost,
+                 "seconds without a request after which a fleet's drone is lost (default 10)");
   app.add_option("--mission-log", mission_log,
                  "the durable mission log (SQLite file; created if absent) for resume");
   std::vector<std::string> data_dirs;
@@ -53,6 +55,7 @@ int main(int argc, char** argv) {
     if (workers > 0) c.workers = workers;
     if (!scene.empty()) c.scene = scene;
     if (idle > 0.0) c.session_idle_s = idle;
+    if (fleet_lost > 0.0) c.fleet_lost_after_s = fleet_lost;
     if (!mission_log.empty()) c.mission_log = mission_log;
     if (!data_dirs.empty()) c.data_dirs = data_dirs;
     std::signal(SIGTERM, OnSignal);

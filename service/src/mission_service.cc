@@ -93,15 +93,38 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           throw RpcError(v1::INVALID_ARGUMENT, "speed must be finite and >= 0 (0 = flat out)");
         if (!req.simulate() && req.speed() != 0.0)
           throw RpcError(v1::INVALID_ARGUMENT, "speed is for simulated missions (simulate: true)");
-        const uint64_t world_id =
-            req.plan_id() != 0 ? WorldOfPlan(c.client, req.plan_id()) : req.world_id();
-        if (req.world_id() != 0 && req.world_id() != world_id)  // never silently another
+        // A fleet's drone flies its next sortie: the fleet's plan for it, on the fleet's world.
+        std::shared_ptr<Fleet> fleet;
+        SortieSlot slot;
+        if (!req.fleet().empty()) {
+          if (req.plan_id() != 0 || req.world_id() != 0 || req.simulate())
+            throw RpcError(v1::INVALID_ARGUMENT,
+                           "a fleet's sortie flies the fleet's plan on its world, stepped by its "
+                           "client: plan_id, world_id and simulate must be unset");
+          fleet = FleetFor(c.client, req.fleet());
+          slot = NextSortie(*fleet, req.drone());
+          if (!slot.plan) {  // nothing for it now
+            if (slot.done)
+              reply->set_fleet_done(true);
+            else
+              reply->set_fleet_wait_s(0.2);
+            return;
+          }
+          o.time_budget_s += slot.start_s;  // its own budget, on the fleet's clock
+        } else if (req.drone() != 0) {
+          throw RpcError(v1::INVALID_ARGUMENT,
+                         "drone " + std::to_string(req.drone()) + " without a fleet (set fleet)");
+        }
+        const uint64_t world_id = fleet                ? fleet->world->id
+                                  : req.plan_id() != 0 ? WorldOfPlan(c.client, req.plan_id())
+                                                       : req.world_id();
+        if (!fleet && req.world_id() != 0 && req.world_id() != world_id)  // never another
           throw RpcError(v1::INVALID_ARGUMENT, "plan " + std::to_string(req.plan_id()) +
                                                    " is of world " + std::to_string(world_id) +
                                                    ", not world " + std::to_string(req.world_id()));
         std::shared_ptr<void> pin;  // not evicted before the session holds it
-        const auto w = WorldFor(c.client, world_id, false, &pin);
-        const auto plan = PlanFor(w, req.plan_id());
+        const auto w = fleet ? fleet->world : WorldFor(c.client, world_id, false, &pin);
+        const auto plan = fleet ? slot.plan : PlanFor(w, req.plan_id());
         FlyAsPlanned(*plan, &o);
         auto session = std::make_shared<Session>();
         session->world = w;
@@ -152,9 +175,14 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           Guard([&] {
             session->executive = std::make_unique<mission::Executive>(*w->world, *plan, o);
           });
+          if (fleet) {  // the fleet's clock spaces its drones' Steps: no take-off slot
+            BeginSortie(*fleet, req.drone(), token, slot.start_s);
+            session->fleet = fleet;
+            session->drone = req.drone();
+          }
           record();
           Refresh(*session->executive, &session->view);
-          session->take_off_at = take_off = TakeOffSlot();
+          if (!fleet) session->take_off_at = take_off = TakeOffSlot();
         }
         session->hover_thrust_n = mpc::HoverThrust(o.mpc.params.mass, o.mpc.params.gravity);
         session->last_used = Clock::now();
@@ -166,8 +194,10 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         ToProto(plan->home, reply->mutable_home());
         reply->set_segments(static_cast<int>(plan->viewpoints.size()));
         reply->set_period_s(o.mpc.params.h);
-        reply->set_take_off_in_s(SecondsUntil(take_off));  // (the session is published)
+        reply->set_take_off_in_s(fleet ? 0.0 : SecondsUntil(take_off));  // (it is published)
         ToProto(mission::PhotoCoverage(o.planner), reply->mutable_camera());
+        reply->set_time_s(slot.start_s);
+        reply->set_sortie(slot.sortie);
       });
   d->Register<v1::ResumeRequest, v1::ResumeReply>(
       "/insp.v1.Mission/Resume", [this](const auto& req, auto* reply, CallContext& c) {
@@ -297,6 +327,8 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
     mission::DroneReport report;  // read and checked once (INVALID_ARGUMENT naming the field)
     Guard([&] { report = wire::FromProto(req); });
     const mpc::State& x = report.state;
+    // A fleet's drone steps in its turn, clear of the drones before it (or waits for it).
+    if (s->fleet && !FleetTurn(*s, report.time_s, e, reply)) return;
     // Before its take-off slot a drone at rest hovers where it is, without a solve; one that
     // moves flies at once, and from then on always.
     if (s->take_off_at != Clock::time_point{}) {
@@ -324,6 +356,7 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
     // Committed to the log first, then shown (view, telemetry, reply): whatever a viewer or
     // the drone saw survives a kill.
     const std::string log_error = LogEvents(*s, answer.events, e);
+    if (s->fleet) FleetFlew(*s, report.time_s, x, e, answer.events, answer.done);
     double coverage;  // the view's, computed only when a photo changed it
     {
       std::lock_guard<std::mutex> view_lock(s->view_mutex);
@@ -520,6 +553,7 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           std::lock_guard<std::mutex> lock(s->mutex);
           s->executive.reset();
         }
+        if (s->fleet) FleetSessionStopped(*s);  // its viewpoints go to the others
         LogEnd(*s, "stopped");  // after any mission_done, before viewers see it
         {
           std::lock_guard<std::mutex> lock(s->view_mutex);

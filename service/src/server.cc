@@ -102,6 +102,10 @@ bool ServerConfig::IsValid(std::string* why) const {
     *why = "session_idle_s must be > 0";
     return false;
   }
+  if (!(std::isfinite(fleet_lost_after_s) && fleet_lost_after_s > 0.0)) {
+    *why = "fleet_lost_after_s must be finite and > 0";
+    return false;
+  }
   if (max_message_bytes < 1024) {
     *why = "max_message_bytes must be >= 1024";
     return false;
@@ -189,6 +193,8 @@ ServerConfig ReadServerConfig(const std::string& path) {
         c.take_off_spacing_s = kv.second.as<double>();
       } else if (key == "solver_hosts") {
         c.solver_hosts = kv.second.as<int>();
+      } else if (key == "fleet_lost_after_s") {
+        c.fleet_lost_after_s = kv.second.as<double>();
       } else if (key == "mission_log") {
         c.mission_log = kv.second.as<std::string>();
       } else if (key == "ws_viewers_see_all_worlds") {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dispatcher.h"
+#include "fleets.h"
 #include "sent_files.h"
 #include "insp/geometry/world.h"
 #include "insp/mission/executive.h"
@@ -25,6 +26,7 @@
 #include "insp/mission/run.h"
 #include "insp/planner/plan.h"
 #include "insp/service/server.h"
+#include "insp/v1/mission.pb.h"
 #include "insp/v1/world.pb.h"
 #include "mission_view.h"
 
@@ -73,6 +75,10 @@ struct Session {
   // Take-off spacing (take_off_spacing_s): until then Steps from rest hover (epoch: none).
   Clock::time_point take_off_at{};
   double hover_thrust_n = 0.0;
+  // A sortie of a fleet's drone (null: a mission of its own): its Steps take their turn on the
+  // fleet's clock (fleet_service.cc).
+  std::shared_ptr<Fleet> fleet;
+  int drone = -1;
 };
 
 class ServiceState {
@@ -121,6 +127,35 @@ class ServiceState {
   void RegisterWorldService(Dispatcher* d);
   void RegisterPlannerService(Dispatcher* d);
   void RegisterMissionService(Dispatcher* d);
+  void RegisterFleetService(Dispatcher* d);  // Mission/StartFleet, FleetStatus
+
+  // Fleets (fleet_service.cc).
+  /// A fleet of `client` (NOT_FOUND naming it otherwise: another client's is not there to it).
+  std::shared_ptr<Fleet> FleetFor(const std::string& client, const std::string& id);
+  /// A drone's next sortie: its plan and start time; no plan: none now (`done`: nor later).
+  struct SortieSlot {
+    std::shared_ptr<const planner::Plan> plan;
+    double start_s = 0.0;
+    int sortie = 0;
+    bool done = false;
+  };
+  /// INVALID_ARGUMENT for a drone not in the fleet, FAILED_PRECONDITION for a lost one,
+  /// ALREADY_EXISTS while it flies a sortie.
+  SortieSlot NextSortie(Fleet& fleet, int drone);
+  /// The sortie NextSortie gave is flown by `session` from now (ALREADY_EXISTS if another
+  /// request took it meanwhile).
+  void BeginSortie(Fleet& fleet, int drone, const std::string& session, double start_s);
+  /// Before a fleet session's Step at time t: its turn, and the moving spheres set on its
+  /// executive (true); false with `reply` a fleet_wait when the turn did not come. Declares the
+  /// drones it waits for lost when they have been silent for fleet_lost_after_s.
+  bool FleetTurn(Session& s, double t, mission::Executive& e, v1::StepReply* reply);
+  /// After a fleet session's Step: its state and prediction in the traffic, its photos in the
+  /// fleet's coverage, and when `done` its landing (the swap, then its next sortie).
+  void FleetFlew(Session& s, double t, const mpc::State& x, const mission::Executive& e,
+                 const std::vector<mission::Event>& events, bool done);
+  /// A fleet session stopped by its client before its sortie ended: the drone is lost.
+  void FleetSessionStopped(Session& s);
+  void DeclareLostDrones(Fleet& fleet, const std::vector<int>& drones);
 
   // Worlds, data_dirs and uploads (world_service.cc).
   /// A world a client may use: `world_id`, or with 0 its current world (the last it created,
@@ -218,6 +253,7 @@ class ServiceState {
   uint64_t next_world_id_ = 1, next_plan_id_ = 1;
   std::map<uint64_t, std::pair<uint64_t, std::shared_ptr<const planner::Plan>>> plans_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::map<std::string, std::shared_ptr<Fleet>> fleets_;  // by id
   // Stopped missions, read-only for viewers (Watch, Status, Report, List): the most recent
   // kStoppedKept, each until it has been idle for the session timeout.
   std::list<std::pair<std::string, std::shared_ptr<Session>>> stopped_;

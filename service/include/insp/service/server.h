@@ -73,6 +73,9 @@ struct ServerConfig {
   // mission's events, committed before the reply that follows them. Empty = no log (and no
   // Resume).
   std::string mission_log;
+  // A fleet's drone (Mission/StartFleet) that sends no request this long (wall clock) while
+  // the others wait for its turn is declared lost: its remaining viewpoints go to the others.
+  double fleet_lost_after_s = 10.0;
 
   bool IsValid(std::string* why) const;
 };

@@ -1,0 +1,190 @@
+#include "fleet_flight.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "insp/geometry/world.h"
+#include "insp/mission/flight.h"
+#include "insp/mission/simulator.h"
+#include "insp/wire/convert.h"
+#include "world_upload.h"
+
+namespace insp::client {
+
+bool FleetFlightOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& text) {
+    *why = text;
+    return false;
+  };
+  if (drones < 1 || drones > 16) return fail("drones must be in 1 … 16");
+  if (!flight.resume.empty()) return fail("a fleet is started afresh (no resume)");
+  if (!(std::isfinite(battery_min) && battery_min > 0.0)) return fail("battery_min must be > 0");
+  if (!(std::isfinite(reserve) && reserve >= 0.0 && reserve < 1.0))
+    return fail("reserve must be in [0, 1)");
+  if (!(std::isfinite(swap_time_s) && swap_time_s > 0.0)) return fail("swap_time_s must be > 0");
+  if (!(std::isfinite(separation_margin) && separation_margin > 0.0))
+    return fail("separation_margin must be > 0");
+  if (lose_drone < -1 || lose_drone >= drones)
+    return fail("lose_drone must be -1 (none) or a drone of the fleet");
+  if (!std::isfinite(lose_at_s)) return fail("lose_at_s must be finite");
+  return true;
+}
+
+namespace {
+
+struct DroneOutcome {
+  mission::FleetDroneReport report;
+  std::vector<std::pair<double, geometry::Vec3>> path;
+  bool lost = false;  // lost on purpose (lose_drone)
+};
+
+// One drone: its sorties one after the other, until the fleet says it is done.
+void FlyDrone(const std::string& endpoint, const FleetFlightOptions& o, const std::string& fleet,
+              int drone, std::shared_ptr<const geometry::World> truth, v1::Method method,
+              DroneOutcome* out) {
+  RpcClient rpc(endpoint, o.timeout_s, o.retries, o.curve);
+  while (true) {
+    v1::StartRequest start;
+    start.set_fleet(fleet);
+    start.set_drone(drone);
+    start.set_method(method);
+    start.set_time_budget_s(o.flight.time_budget_s);
+    start.set_mpc_time_budget_s(o.flight.mpc_time_budget_s);
+    v1::StartReply started;
+    rpc.set_session("");
+    rpc.Call("/insp.v1.Mission/Start", start, &started, 600.0);
+    if (started.fleet_done()) return;
+    if (started.session().empty()) {  // nothing now; a lost drone's viewpoints may come
+      std::this_thread::sleep_for(std::chrono::duration<double>(started.fleet_wait_s()));
+      continue;
+    }
+    rpc.set_session(started.session());
+    mission::SimulatorOptions so;
+    so.wind_force_sigma_n = o.flight.wind_force_sigma_n;
+    so.seed = o.flight.seed + static_cast<unsigned>(drone);  // each drone its own gusts
+    mpc::State x0 = mpc::State::Zero();
+    x0.head<3>() = wire::FromProto(started.home(), "the server's home");
+    const double t0 = started.time_s();
+    mission::Simulator sim(truth, x0, so, t0);
+    mission::MissionReport report;
+    report.scene = o.flight.scene;
+    report.method = o.flight.method;
+    report.segments = started.segments();
+    mission::FlightOptions flight;
+    flight.period_s = started.period_s();
+    flight.latency_s = o.flight.latency_s;
+    flight.camera = wire::FromProto(started.camera());
+    RpcLink link(&rpc, o.flight.quiet);
+    bool lost = false;
+    const auto observe = [&](const mission::Simulator& s, const mission::DroneCommand&) {
+      if (drone == o.lose_drone && s.time() >= o.lose_at_s) return !(lost = true);
+      if (o.record_paths) out->path.emplace_back(s.time(), s.state().head<3>());
+      return true;
+    };
+    mission::Fly(sim, link, flight, &report, {}, observe);
+    if (lost) {  // gone without a word: no Report, no Stop
+      out->lost = true;
+      out->report.duration_s = sim.time();
+      return;
+    }
+    FinishOnServer(rpc, &report);
+    out->report.sortie_flight_s.push_back(sim.time() - t0);
+    out->report.duration_s = sim.time();
+    out->report.photos += report.photos;
+    out->report.sorties.push_back(std::move(report));
+  }
+}
+
+}  // namespace
+
+FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("fleet flight options: " + why);
+  v1::Method method;
+  if (!ParseMethod(o.flight.method, &method))
+    throw std::invalid_argument("method '" + o.flight.method + "': use p2p, offline or online");
+  RpcClient rpc(endpoint, o.timeout_s, o.retries, o.curve);
+  WorldSource source;
+  source.scene_or_file = o.flight.scene;
+  source.units = o.flight.units;
+  source.up_axis = o.flight.up_axis;
+  source.obstacles_known = o.flight.known_obstacles;
+  geometry::WorldOptions truth_options;  // the world loaded here as the server loads it
+  truth_options.load.unit_scale = geometry::ParseUnitScale(o.flight.units);
+  truth_options.load.up_axis = geometry::ParseUpAxis(o.flight.up_axis);
+  auto truth =
+      std::make_shared<const geometry::World>(geometry::LoadWorld(o.flight.scene, truth_options));
+  v1::StartFleetRequest request;
+  request.set_world_id(CreateWorld(rpc, source).world_id());
+  request.set_drones(o.drones);
+  request.set_battery_min(o.battery_min);
+  request.set_reserve(o.reserve);
+  request.set_swap_time_s(o.swap_time_s);
+  request.set_separation_margin(o.separation_margin);
+  v1::StartFleetReply fleet;
+  rpc.Call("/insp.v1.Mission/StartFleet", request, &fleet, 600.0);  // plans the world first
+
+  std::vector<DroneOutcome> outcomes(static_cast<size_t>(o.drones));
+  std::vector<std::exception_ptr> errors(outcomes.size());
+  std::vector<std::thread> threads;
+  for (int d = 0; d < o.drones; ++d) {
+    threads.emplace_back([&, d] {
+      try {
+        FlyDrone(endpoint, o, fleet.fleet(), d, truth, method, &outcomes[static_cast<size_t>(d)]);
+      } catch (...) {
+        errors[static_cast<size_t>(d)] = std::current_exception();
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (size_t d = 0; d < errors.size(); ++d) {
+    if (!errors[d]) continue;
+    try {
+      std::rethrow_exception(errors[d]);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("drone " + std::to_string(d) + ": " + e.what());
+    }
+  }
+
+  FleetFlight out;
+  out.fleet = fleet.fleet();
+  out.fleet_json = fleet.fleet_json();
+  v1::FleetStatusRequest status;
+  status.set_fleet(fleet.fleet());
+  rpc.Call("/insp.v1.Mission/FleetStatus", status, &out.status);
+  mission::FleetReport& r = out.report;
+  r.scene = o.flight.scene;
+  r.drones = o.drones;
+  r.min_separation_m = out.status.has_min_separation() ? out.status.min_separation_m()
+                                                       : std::numeric_limits<double>::infinity();
+  r.coverage_gp_pct = out.status.coverage_gp_pct();
+  r.coverage_feasible_pct = out.status.coverage_feasible_pct();
+  bool all_complete = true;
+  for (size_t d = 0; d < outcomes.size(); ++d) {
+    DroneOutcome& res = outcomes[d];
+    if (res.lost || out.status.drones(static_cast<int>(d)).lost())
+      r.lost_drones.push_back(static_cast<int>(d));
+    for (const mission::MissionReport& s : res.report.sorties) {
+      r.collisions += s.collisions;
+      all_complete = all_complete && s.end == "complete";
+      ++r.sorties;
+    }
+    res.report.energy_fraction = fleet.drones(static_cast<int>(d)).energy_fraction();  // planned
+    r.fleet_duration_s = std::max(r.fleet_duration_s, res.report.duration_s);
+    r.per_drone.push_back(std::move(res.report));
+    out.paths.push_back(std::move(res.path));
+  }
+  // Complete: the fleet ended with every sortie flown complete and the feasible part of M_gp
+  // covered by its photos (a lost drone's sortie is not one flown).
+  r.complete = out.status.done() && all_complete && out.status.lost_viewpoints() == 0 &&
+               r.coverage_feasible_pct >= 100.0 - 1e-9;
+  return out;
+}
+
+}  // namespace insp::client

@@ -1,0 +1,51 @@
+// A fleet of simulated drones flying one inspection through inspectord (issue 17): the server
+// plans the fleet (Mission/StartFleet) and deconflicts it; here each drone has a thread with a
+// connection, a simulator on the true world and its sorties, one session each (Mission/Start
+// with the fleet and the drone), the battery swap on the pad between them on the fleet's clock.
+// `insp-sim --drones K` and `insp mission run SCENE --drones K --server` are this.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "insp/mission/fleet_report.h"
+#include "insp/v1/mission.pb.h"
+#include "rpc_client.h"
+#include "server_flight.h"
+
+namespace insp::client {
+
+struct FleetFlightOptions {
+  ServerFlightOptions flight;  // the scene and how every sortie flies (no resume)
+  int drones = 2;
+  double battery_min = 20.0, reserve = 0.2;  // planner::FleetOptions
+  double swap_time_s = 120.0;                // on the pad between two sorties
+  double separation_margin = 0.5;            // kept between two drone spheres, m
+  // A drone lost on purpose (tests, demonstrations): drone `lose_drone` stops stepping at fleet
+  // time `lose_at_s` and its thread ends without a word — what the server sees of a killed
+  // insp-sim or a drone out of radio range. −1: none.
+  int lose_drone = -1;
+  double lose_at_s = 0.0;
+  bool record_paths = false;  // FleetFlight::paths: every drone's position at every period
+  double timeout_s = 10.0;    // each request's, before a retry
+  int retries = 3;
+  CurveKeys curve;
+  bool IsValid(std::string* why) const;
+};
+
+struct FleetFlight {
+  mission::FleetReport report;  // as the in-process fleet's (report.json: FleetReportToJson)
+  std::string fleet;            // its id on the server
+  std::string fleet_json;       // the fleet plan (planner::FleetToJson)
+  v1::FleetStatusReply status;  // the server's account at the end
+  // With record_paths: per drone, (fleet time, position) at every period it flew.
+  std::vector<std::vector<std::pair<double, geometry::Vec3>>> paths;
+};
+
+/// Creates the world on the server at `endpoint`, starts the fleet, flies every drone's sorties
+/// to the fleet's end and assembles its report. Throws std::invalid_argument for bad options,
+/// RpcFailure for what the server refused, std::runtime_error when a drone's thread failed.
+FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptions& options);
+
+}  // namespace insp::client

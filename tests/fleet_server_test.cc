@@ -1,0 +1,270 @@
+// A fleet through a real inspectord (issue 17): the server plans the cube for two drones in
+// battery sorties (Mission/StartFleet), each drone's client thread flies its sorties as
+// sessions of their own, and the server keeps each MPC clear of the drones before it. Checked
+// against references computed here, not the server's numbers: the drones' separation by brute
+// force over both timelines (every period), the coverage from the triangles the photos covered
+// and the plan's M_gp planned in this process. A drone that stops stepping mid-mission is
+// declared lost and the other flies its viewpoints: the feasible set is still covered whole.
+// Bad fleet requests get clear errors and the server goes on serving.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "fleet_flight.h"
+#include "insp/geometry/scenes.h"
+#include "insp/planner/planner.h"
+#include "insp/v1/health.pb.h"
+#include "insp/v1/mission.pb.h"
+#include "rpc_client.h"
+#include "support.h"
+
+namespace {
+
+namespace v1 = insp::v1;
+using insp::client::RpcClient;
+using insp::client::RpcFailure;
+using insp::test::Daemon;
+
+constexpr double kH = 0.05;
+constexpr double kSeparation = 2 * 0.375 + 0.5;  // 2 r_drone + the default margin
+
+std::string Config(double lost_after_s) {
+  // Four workers: each waiting drone may hold one for up to 50 ms.
+  return "endpoint: tcp://127.0.0.1:*\nws_endpoint: ws://127.0.0.1:*\n"
+         "pub_endpoint: tcp://127.0.0.1:*\nworkers: 4\nscene: cube\nfleet_lost_after_s: " +
+         std::to_string(lost_after_s) + "\n";
+}
+
+// Two drones on the cube with a 48 s battery (several sorties, swaps on the pads); commands
+// after a fixed latency and an MPC budget no solve reaches, so that the flight does not depend
+// on the machine's load.
+insp::client::FleetFlightOptions CubeForTwo() {
+  insp::client::FleetFlightOptions o;
+  o.flight.scene = "cube";
+  o.flight.latency_s = 0.003;
+  o.flight.mpc_time_budget_s = 5.0;
+  o.drones = 2;
+  o.battery_min = 0.8;
+  o.record_paths = true;
+  return o;
+}
+
+// The cube's plan as the server plans its default one (every default option, deterministic).
+const insp::planner::Plan& CubePlan() {
+  static const insp::planner::Plan plan = insp::planner::PlanInspection(
+      insp::geometry::MakeBuiltinScene("cube"), insp::planner::PlannerOptions{});
+  return plan;
+}
+
+// Hand-summed: the area of M_gp's triangles some photo covered over the area of M_gp without
+// those declared infeasible (and not covered), in %; `compared`: the triangles counted.
+double FeasibleCoveragePct(const v1::FleetStatusReply& s, int* compared) {
+  const insp::geometry::World cube = insp::geometry::MakeBuiltinScene("cube");
+  const std::set<int> covered(s.covered().begin(), s.covered().end());
+  const std::set<int> infeasible(s.infeasible().begin(), s.infeasible().end());
+  double feasible = 0.0, seen = 0.0;
+  *compared = 0;
+  for (int t : CubePlan().m_gp) {
+    const double a = cube.mesh->triangle(t).area;
+    if (covered.count(t)) {
+      seen += a;
+      feasible += a;
+    } else if (!infeasible.count(t)) {
+      feasible += a;
+    }
+    ++*compared;
+  }
+  return 100.0 * seen / feasible;
+}
+
+// Brute force: at every period a drone flew, its distance to the other there then — or, while
+// the other stands on its pad (before, between or after its sorties), to that pad. A lost
+// drone is nowhere after its last period (`lost`).
+double ClosestApproach(const insp::client::FleetFlight& f, const std::set<int>& lost,
+                       int* compared) {
+  const nlohmann::json plan = nlohmann::json::parse(f.fleet_json);
+  std::vector<Eigen::Vector3d> pads;
+  for (const auto& d : plan.at("drones"))
+    pads.emplace_back(d.at("pad")[0].get<double>(), d.at("pad")[1].get<double>(),
+                      d.at("pad")[2].get<double>());
+  std::vector<std::map<long, Eigen::Vector3d>> at(f.paths.size());
+  for (size_t d = 0; d < f.paths.size(); ++d)
+    for (const auto& [t, p] : f.paths[d]) at[d][std::lround(t / kH)] = p;
+  double closest = std::numeric_limits<double>::infinity();
+  *compared = 0;
+  for (size_t d = 0; d < at.size(); ++d) {
+    for (size_t o = 0; o < at.size(); ++o) {
+      if (o == d) continue;
+      const long gone = lost.count(static_cast<int>(o)) && !at[o].empty()
+                            ? at[o].rbegin()->first
+                            : std::numeric_limits<long>::max();
+      for (const auto& [step, p] : at[d]) {
+        if (step > gone) continue;
+        const auto it = at[o].find(step);
+        const Eigen::Vector3d q = it != at[o].end() ? it->second : pads[o];
+        closest = std::min(closest, (p - q).norm());
+        ++*compared;
+      }
+    }
+  }
+  return closest;
+}
+
+TEST(FleetServer, TwoDronesShareTheCubeThroughInspectordApartAndComplete) {
+  Daemon server(Config(30.0));  // nobody is lost on a slow machine
+  const insp::client::FleetFlight f =
+      insp::client::FlyFleetOnServer(server.endpoint(), CubeForTwo());
+  const insp::mission::FleetReport& r = f.report;
+  EXPECT_EQ(r.drones, 2);
+  EXPECT_GT(r.sorties, 2);  // a battery swap happened
+  EXPECT_TRUE(r.complete);
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_TRUE(r.lost_drones.empty());
+  EXPECT_TRUE(f.status.done());
+  for (const insp::mission::FleetDroneReport& d : r.per_drone) {
+    EXPECT_GE(d.sorties.size(), 1u);
+    for (const insp::mission::MissionReport& s : d.sorties) EXPECT_EQ(s.end, "complete");
+    for (double s : d.sortie_flight_s) EXPECT_LE(s, 0.8 * 60.0 * 0.8) << "a sortie's battery";
+  }
+  int triangles = 0;
+  EXPECT_DOUBLE_EQ(FeasibleCoveragePct(f.status, &triangles), 100.0);
+  EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
+  EXPECT_GT(triangles, 100);
+  int compared = 0;
+  const double closest = ClosestApproach(f, {}, &compared);
+  EXPECT_GT(compared, 500);
+  EXPECT_GE(closest, kSeparation);
+  ASSERT_TRUE(f.status.has_min_separation());
+  EXPECT_GE(closest, f.status.min_separation_m() - 1e-9);  // the server saw as close a moment
+  EXPECT_GE(r.min_separation_m, kSeparation);
+}
+
+// Drone 1 goes silent 15 s into the mission (its thread ends without a word, as a killed
+// insp-sim would); after fleet_lost_after_s the server declares it lost and drone 0 flies the
+// viewpoints it had left.
+TEST(FleetServer, ALostDronesViewpointsAreFlownByTheOtherAndTheFeasibleSetIsCovered) {
+  Daemon server(Config(1.5));
+  insp::client::FleetFlightOptions o = CubeForTwo();
+  o.lose_drone = 1;
+  o.lose_at_s = 15.0;
+  const insp::client::FleetFlight f = insp::client::FlyFleetOnServer(server.endpoint(), o);
+  const insp::mission::FleetReport& r = f.report;
+  EXPECT_EQ(r.lost_drones, std::vector<int>{1});
+  ASSERT_EQ(f.status.drones_size(), 2);
+  EXPECT_TRUE(f.status.drones(1).lost());
+  EXPECT_FALSE(f.status.drones(0).lost());
+  EXPECT_GT(f.status.drones(0).viewpoints_taken_over(), 0) << f.status.notes();
+  EXPECT_EQ(f.status.lost_viewpoints(), 0) << f.status.notes();
+  EXPECT_NE(f.status.notes().find("drone 1 lost"), std::string::npos) << f.status.notes();
+  EXPECT_TRUE(f.status.done());
+  EXPECT_TRUE(r.complete) << f.status.notes();
+  EXPECT_EQ(r.collisions, 0);
+  // Drone 0 flew more sorties than it was planned: its own and drone 1's rest.
+  const nlohmann::json plan = nlohmann::json::parse(f.fleet_json);
+  EXPECT_GT(r.per_drone[0].sorties.size(), plan.at("drones")[0].at("sorties").size());
+  for (const insp::mission::MissionReport& s : r.per_drone[0].sorties) EXPECT_EQ(s.end, "complete");
+  int triangles = 0;
+  EXPECT_DOUBLE_EQ(FeasibleCoveragePct(f.status, &triangles), 100.0);
+  EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
+  int compared = 0;
+  EXPECT_GE(ClosestApproach(f, {1}, &compared), kSeparation);
+  EXPECT_GT(compared, 300);
+}
+
+// Every bad fleet input gets a clear error naming the problem; the server keeps serving.
+TEST(FleetServer, BadFleetRequestsGetClearErrors) {
+  Daemon server(Config(30.0));
+  RpcClient rpc(server.endpoint(), 60.0, 1);
+  const auto refused = [&](const std::string& method, const google::protobuf::Message& request,
+                           google::protobuf::Message* reply, v1::Code code,
+                           const std::string& text) {
+    try {
+      rpc.Call(method, request, reply, 120.0);
+      ADD_FAILURE() << method << " accepted; expected: " << text;
+    } catch (const RpcFailure& e) {
+      EXPECT_EQ(e.code(), code) << e.what();
+      EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
+    }
+  };
+  v1::StartFleetReply fleet;
+  v1::StartFleetRequest bad;
+  bad.set_drones(0);
+  refused("/insp.v1.Mission/StartFleet", bad, &fleet, v1::INVALID_ARGUMENT,
+          "drones 0 must be in 1");
+  bad.set_drones(17);
+  refused("/insp.v1.Mission/StartFleet", bad, &fleet, v1::INVALID_ARGUMENT, "drones 17");
+  bad.set_drones(2);
+  bad.set_battery_min(std::nan(""));
+  refused("/insp.v1.Mission/StartFleet", bad, &fleet, v1::INVALID_ARGUMENT, "battery_min");
+  bad.set_battery_min(0.8);
+  bad.add_pads()->set_x(std::nan(""));
+  refused("/insp.v1.Mission/StartFleet", bad, &fleet, v1::INVALID_ARGUMENT, "1 pads for 2");
+  bad.add_pads();
+  refused("/insp.v1.Mission/StartFleet", bad, &fleet, v1::INVALID_ARGUMENT, "pad 0");
+
+  v1::StartFleetRequest good;
+  good.set_drones(2);
+  good.set_battery_min(0.8);
+  rpc.Call("/insp.v1.Mission/StartFleet", good, &fleet, 300.0);
+  ASSERT_FALSE(fleet.fleet().empty());
+  ASSERT_EQ(fleet.drones_size(), 2);
+  v1::StartReply started;
+  v1::StartRequest start;
+  start.set_fleet("fleet-nonesuch");
+  refused("/insp.v1.Mission/Start", start, &started, v1::NOT_FOUND, "fleet 'fleet-nonesuch'");
+  start.set_fleet(fleet.fleet());
+  start.set_drone(2);
+  refused("/insp.v1.Mission/Start", start, &started, v1::INVALID_ARGUMENT,
+          "drone 2 is not in fleet");
+  start.set_drone(-1);
+  refused("/insp.v1.Mission/Start", start, &started, v1::INVALID_ARGUMENT, "drone -1");
+  start.set_drone(0);
+  start.set_plan_id(1);
+  refused("/insp.v1.Mission/Start", start, &started, v1::INVALID_ARGUMENT, "plan_id");
+  start.set_plan_id(0);
+  rpc.Call("/insp.v1.Mission/Start", start, &started, 60.0);
+  ASSERT_FALSE(started.session().empty());
+  EXPECT_EQ(started.sortie(), 0);
+  EXPECT_DOUBLE_EQ(started.time_s(), 0.0);
+  refused("/insp.v1.Mission/Start", start, &started, v1::ALREADY_EXISTS, "is flying its sortie");
+  // Its Steps: a time away from the fleet's clock, NaN, are refused; the session goes on.
+  v1::StepRequest step;
+  *step.mutable_state()->mutable_position() = fleet.drones(0).pad();
+  step.mutable_state()->mutable_velocity();
+  v1::StepReply stepped;
+  rpc.set_session(started.session());
+  step.set_time_s(7.0);
+  refused("/insp.v1.Mission/Step", step, &stepped, v1::INVALID_ARGUMENT, "time_s 7");
+  step.set_time_s(std::nan(""));
+  refused("/insp.v1.Mission/Step", step, &stepped, v1::INVALID_ARGUMENT, "time");
+  // At t 0 every drone is there (drone 1 on its pad): drone 0 flies the period. At the next
+  // it waits for drone 1 to reach it (no session of drone 1 yet): fleet_wait, nothing applied.
+  step.set_time_s(0.0);
+  rpc.Call("/insp.v1.Mission/Step", step, &stepped);
+  EXPECT_FALSE(stepped.fleet_wait()) << stepped.solve_status();
+  EXPECT_GT(stepped.thrust_n(), 0.0);
+  step.set_time_s(kH);
+  rpc.Call("/insp.v1.Mission/Step", step, &stepped);
+  EXPECT_TRUE(stepped.fleet_wait());
+  EXPECT_EQ(stepped.thrust_n(), 0.0);  // no command
+  EXPECT_NE(stepped.solve_status().find("waiting for drone 1"), std::string::npos)
+      << stepped.solve_status();
+  rpc.set_session("");
+  v1::FleetStatusRequest status;
+  status.set_fleet("fleet-nonesuch");
+  v1::FleetStatusReply s;
+  refused("/insp.v1.Mission/FleetStatus", status, &s, v1::NOT_FOUND, "fleet 'fleet-nonesuch'");
+  status.set_fleet(fleet.fleet());
+  rpc.Call("/insp.v1.Mission/FleetStatus", status, &s);
+  EXPECT_TRUE(s.drones(0).flying());
+  EXPECT_FALSE(s.done());
+  v1::HealthCheckReply h;
+  rpc.Call("/insp.v1.Health/Check", v1::HealthCheckRequest{}, &h);  // still serving
+}
+
+}  // namespace
