@@ -4,6 +4,7 @@ ws_endpoint: ws://127.0.0.1:5556   # browsers (ZWS2.0); loopback unless allow_re
 pub_endpoint: tcp://127.0.0.1:5557 # telemetry for viewers, topic "telemetry.SESSION"
 workers: 4
 session_idle_s: 300
+fleet_lost_after_s: 10         # a fleet's drone silent this long while others wait for it is lost
 max_message_bytes: 67108864
 max_sessions: 64
 max_sessions_per_client: 16    # a client: its CURVE key, else its address (one for all of loopback)

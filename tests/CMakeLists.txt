@@ -85,5 +85,5 @@ insp_add_process_test(NAME worlds_memory_test TIMEOUT 120 TOOLS inspectord)
 # (separation by brute force over the timelines), a lost drone's viewpoints flown by the other,
 # bad fleet requests.
 insp_add_process_test(NAME fleet_server_test TIMEOUT 600
-                      LIBS insp::fleet_flight insp::planner nlohmann_json::nlohmann_json
+                      LIBS insp::fleet_flight insp::mission nlohmann_json::nlohmann_json
                       TOOLS inspectord)

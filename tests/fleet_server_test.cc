@@ -3,7 +3,8 @@
 // sessions of their own, and the server keeps each MPC clear of the drones before it. Checked
 // against references computed here, not the server's numbers: the drones' separation by brute
 // force over both timelines (every period), the coverage from the triangles the photos covered
-// and the plan's M_gp planned in this process. A drone that stops stepping mid-mission is
+// and the plan's M_gp planned in this process; and the flight is the in-process fleet's, event
+// for event. A drone that stops stepping mid-mission is
 // declared lost and the other flies its viewpoints: the feasible set is still covered whole.
 // Bad fleet requests get clear errors and the server goes on serving.
 #include <gtest/gtest.h>
@@ -17,6 +18,8 @@
 
 #include "fleet_flight.h"
 #include "insp/geometry/scenes.h"
+#include "insp/mission/fleet_run.h"
+#include "insp/planner/fleet.h"
 #include "insp/planner/planner.h"
 #include "insp/v1/health.pb.h"
 #include "insp/v1/mission.pb.h"
@@ -142,6 +145,37 @@ TEST(FleetServer, TwoDronesShareTheCubeThroughInspectordApartAndComplete) {
   ASSERT_TRUE(f.status.has_min_separation());
   EXPECT_GE(closest, f.status.min_separation_m() - 1e-9);  // the server saw as close a moment
   EXPECT_GE(r.min_separation_m, kSeparation);
+  // The same fleet flown in process (RunSimulatedFleet, the same rule in FleetTraffic) flies
+  // the same flight, event for event: the server gives each drone the same inputs in the same
+  // order (each drone sees the earlier drones' predictions from the same period).
+  insp::mission::FleetRunOptions ro;
+  ro.run.latency_s = 0.003;
+  ro.run.executive.mpc.time_budget_s = 5.0;
+  ro.run.executive.mpc.cold_time_budget_s = 5.0;
+  insp::planner::FleetOptions fo;
+  fo.drones = 2;
+  fo.battery_min = 0.8;
+  auto cube = std::make_shared<insp::geometry::World>(insp::geometry::MakeBuiltinScene("cube"));
+  const insp::planner::FleetPlan fleet = insp::planner::PlanFleet(*cube, CubePlan(), fo);
+  const insp::mission::FleetReport here = insp::mission::RunSimulatedFleet(
+      cube, *cube, CubePlan(), fleet, insp::planner::SortiePlans(*cube, CubePlan(), fleet), ro);
+  ASSERT_EQ(here.per_drone.size(), r.per_drone.size());
+  int events = 0;
+  for (size_t d = 0; d < r.per_drone.size(); ++d) {
+    ASSERT_EQ(here.per_drone[d].sorties.size(), r.per_drone[d].sorties.size()) << "drone " << d;
+    for (size_t q = 0; q < r.per_drone[d].sorties.size(); ++q) {
+      const auto& a = here.per_drone[d].sorties[q].events;
+      const auto& b = r.per_drone[d].sorties[q].events;
+      ASSERT_EQ(a.size(), b.size()) << "drone " << d << " sortie " << q;
+      for (size_t e = 0; e < a.size(); ++e, ++events) {
+        EXPECT_EQ(a[e].type, b[e].type);
+        EXPECT_DOUBLE_EQ(a[e].time_s, b[e].time_s);
+        EXPECT_EQ(a[e].triangles, b[e].triangles);
+      }
+    }
+  }
+  EXPECT_GT(events, 10);
+  EXPECT_DOUBLE_EQ(here.fleet_duration_s, r.fleet_duration_s);
 }
 
 // Drone 1 goes silent 15 s into the mission (its thread ends without a word, as a killed

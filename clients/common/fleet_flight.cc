@@ -87,7 +87,18 @@ void FlyDrone(const std::string& endpoint, const FleetFlightOptions& o, const st
       if (o.record_paths) out->path.emplace_back(s.time(), s.state().head<3>());
       return true;
     };
-    mission::Fly(sim, link, flight, &report, {}, observe);
+    try {
+      mission::Fly(sim, link, flight, &report, {}, observe);
+    } catch (const RpcFailure& e) {
+      // Declared lost by the server (too slow a link, a stall): the others fly its viewpoints;
+      // the fleet's flight goes on without it.
+      if (e.code() != v1::FAILED_PRECONDITION ||
+          std::string(e.what()).find("declared lost") == std::string::npos)
+        throw;
+      out->lost = true;
+      out->report.duration_s = sim.time();
+      return;
+    }
     if (lost) {  // gone without a word: no Report, no Stop
       out->lost = true;
       out->report.duration_s = sim.time();

@@ -18,6 +18,7 @@ namespace insp::service {
 namespace {
 
 constexpr int kMaxDrones = 16;
+constexpr size_t kFleetsKept = 64;
 // A Step waits this long on its worker thread for its turn before it is answered with
 // fleet_wait (and sent again): short, so that k waiting drones never hold the pool for long.
 constexpr std::chrono::milliseconds kTurnWait{50};
@@ -368,6 +369,18 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
         }
         {
           std::lock_guard<std::mutex> lock(mutex_);
+          // Fleets are kept for FleetStatus after they end; past kFleetsKept the ended ones go
+          // (a session of one still holds it).
+          if (fleets_.size() >= kFleetsKept) {
+            for (auto it = fleets_.begin(); it != fleets_.end();) {
+              std::lock_guard<std::mutex> fleet_lock(it->second->mutex);
+              it = it->second->Done() ? fleets_.erase(it) : std::next(it);
+            }
+          }
+          if (fleets_.size() >= kFleetsKept)
+            throw RpcError(v1::RESOURCE_EXHAUSTED,
+                           "the server holds " + std::to_string(kFleetsKept) +
+                               " fleets still flying: start this one when one has ended");
           fleets_[fleet->id] = fleet;
         }
         reply->set_fleet(fleet->id);
