@@ -82,8 +82,9 @@ insp_add_process_test(NAME worlds_test TIMEOUT 300 LIBS insp::planner insp::keys
 # Worlds are freed: 50 created from uploaded meshes and deleted, resident memory back within 10 %.
 insp_add_process_test(NAME worlds_memory_test TIMEOUT 120 TOOLS inspectord)
 # A fleet through inspectord (issue 17): two drones on the cube, deconflicted by the server
-# (separation by brute force over the timelines), a lost drone's viewpoints flown by the other,
-# bad fleet requests.
+# (separation by brute force over the timelines; the same events as in process), a lost drone's
+# viewpoints flown by the other (a client thread stopped; an insp-sim process killed), bad fleet
+# requests.
 insp_add_process_test(NAME fleet_server_test TIMEOUT 600
                       LIBS insp::fleet_flight insp::mission nlohmann_json::nlohmann_json
-                      TOOLS inspectord)
+                      TOOLS inspectord insp-sim)

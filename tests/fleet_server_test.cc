@@ -10,11 +10,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <thread>
 
 #include "fleet_flight.h"
 #include "insp/geometry/scenes.h"
@@ -208,6 +210,59 @@ TEST(FleetServer, ALostDronesViewpointsAreFlownByTheOtherAndTheFeasibleSetIsCove
   int compared = 0;
   EXPECT_GE(ClosestApproach(f, {1}, &compared), kSeparation);
   EXPECT_GT(compared, 300);
+}
+
+// The case: each drone an insp-sim process of its own, drone 1's killed with SIGKILL
+// mid-mission. The server declares it lost after fleet_lost_after_s and drone 0's insp-sim flies
+// its viewpoints to the end: the fleet's photos cover the feasible set whole.
+TEST(FleetServer, AKilledInspSimsViewpointsAreFlownByTheOtherDronesProcess) {
+  Daemon server(Config(1.5));
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t starter =
+      insp::test::Spawn({INSP_SIM, "--server", server.endpoint(), "--world", "cube", "--drones",
+                         "2", "--battery-min", "0.8", "--start-fleet"},
+                        fds[1]);
+  close(fds[1]);
+  FILE* out = fdopen(fds[0], "r");
+  char line[256] = {0};
+  ASSERT_NE(fgets(line, sizeof line, out), nullptr);
+  fclose(out);
+  ASSERT_EQ(insp::test::Wait(starter), 0);
+  std::string fleet(line);
+  ASSERT_EQ(fleet.rfind("fleet ", 0), 0u) << fleet;
+  fleet = fleet.substr(6, fleet.find_last_not_of("\n") - 5);
+  std::vector<pid_t> drones;
+  for (const char* d : {"0", "1"})
+    drones.push_back(
+        insp::test::Spawn({INSP_SIM, "--server", server.endpoint(), "--world", "cube", "--fleet",
+                           fleet, "--drone", d, "--latency", "0.003", "--mpc-budget", "5"}));
+  RpcClient rpc(server.endpoint(), 30.0, 1);
+  v1::FleetStatusRequest request;
+  request.set_fleet(fleet);
+  v1::FleetStatusReply status;
+  // Drone 1 killed once it has flown 10 s of its first sortie.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
+  } while (!(status.drones(1).flying() && status.drones(1).time_s() >= 10.0) &&
+           std::chrono::steady_clock::now() < until);
+  ASSERT_GE(status.drones(1).time_s(), 10.0);
+  kill(drones[1], SIGKILL);
+  EXPECT_EQ(insp::test::Wait(drones[1]), 128 + SIGKILL);
+  EXPECT_EQ(insp::test::Wait(drones[0]), 0);  // complete, no collision
+  rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
+  EXPECT_TRUE(status.done());
+  EXPECT_TRUE(status.drones(1).lost());
+  EXPECT_FALSE(status.drones(0).lost());
+  EXPECT_GT(status.drones(0).viewpoints_taken_over(), 0) << status.notes();
+  EXPECT_EQ(status.lost_viewpoints(), 0) << status.notes();
+  int triangles = 0;
+  EXPECT_DOUBLE_EQ(FeasibleCoveragePct(status, &triangles), 100.0);
+  EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
+  ASSERT_TRUE(status.has_min_separation());
+  EXPECT_GE(status.min_separation_m(), kSeparation);
 }
 
 // Every bad fleet input gets a clear error naming the problem; the server keeps serving.

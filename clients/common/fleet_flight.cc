@@ -36,18 +36,15 @@ bool FleetFlightOptions::IsValid(std::string* why) const {
   return true;
 }
 
-namespace {
-
-struct DroneOutcome {
-  mission::FleetDroneReport report;
-  std::vector<std::pair<double, geometry::Vec3>> path;
-  bool lost = false;  // lost on purpose (lose_drone)
-};
-
 // One drone: its sorties one after the other, until the fleet says it is done.
-void FlyDrone(const std::string& endpoint, const FleetFlightOptions& o, const std::string& fleet,
-              int drone, std::shared_ptr<const geometry::World> truth, v1::Method method,
-              DroneOutcome* out) {
+FleetDroneFlight FlyFleetDrone(const std::string& endpoint, const FleetFlightOptions& o,
+                               const std::string& fleet, int drone,
+                               std::shared_ptr<const geometry::World> truth) {
+  v1::Method method;
+  if (!ParseMethod(o.flight.method, &method))
+    throw std::invalid_argument("method '" + o.flight.method + "': use p2p, offline or online");
+  FleetDroneFlight result;
+  FleetDroneFlight* out = &result;
   RpcClient rpc(endpoint, o.timeout_s, o.retries, o.curve);
   while (true) {
     v1::StartRequest start;
@@ -59,7 +56,7 @@ void FlyDrone(const std::string& endpoint, const FleetFlightOptions& o, const st
     v1::StartReply started;
     rpc.set_session("");
     rpc.Call("/insp.v1.Mission/Start", start, &started, 600.0);
-    if (started.fleet_done()) return;
+    if (started.fleet_done()) return result;
     if (started.session().empty()) {  // nothing now; a lost drone's viewpoints may come
       std::this_thread::sleep_for(std::chrono::duration<double>(started.fleet_wait_s()));
       continue;
@@ -97,12 +94,12 @@ void FlyDrone(const std::string& endpoint, const FleetFlightOptions& o, const st
         throw;
       out->lost = true;
       out->report.duration_s = sim.time();
-      return;
+      return result;
     }
     if (lost) {  // gone without a word: no Report, no Stop
       out->lost = true;
       out->report.duration_s = sim.time();
-      return;
+      return result;
     }
     FinishOnServer(rpc, &report);
     out->report.sortie_flight_s.push_back(sim.time() - t0);
@@ -112,25 +109,14 @@ void FlyDrone(const std::string& endpoint, const FleetFlightOptions& o, const st
   }
 }
 
-}  // namespace
-
-FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptions& o) {
+v1::StartFleetReply StartFleetOnServer(RpcClient& rpc, const FleetFlightOptions& o) {
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("fleet flight options: " + why);
-  v1::Method method;
-  if (!ParseMethod(o.flight.method, &method))
-    throw std::invalid_argument("method '" + o.flight.method + "': use p2p, offline or online");
-  RpcClient rpc(endpoint, o.timeout_s, o.retries, o.curve);
   WorldSource source;
   source.scene_or_file = o.flight.scene;
   source.units = o.flight.units;
   source.up_axis = o.flight.up_axis;
   source.obstacles_known = o.flight.known_obstacles;
-  geometry::WorldOptions truth_options;  // the world loaded here as the server loads it
-  truth_options.load.unit_scale = geometry::ParseUnitScale(o.flight.units);
-  truth_options.load.up_axis = geometry::ParseUpAxis(o.flight.up_axis);
-  auto truth =
-      std::make_shared<const geometry::World>(geometry::LoadWorld(o.flight.scene, truth_options));
   v1::StartFleetRequest request;
   request.set_world_id(CreateWorld(rpc, source).world_id());
   request.set_drones(o.drones);
@@ -140,14 +126,30 @@ FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptio
   request.set_separation_margin(o.separation_margin);
   v1::StartFleetReply fleet;
   rpc.Call("/insp.v1.Mission/StartFleet", request, &fleet, 600.0);  // plans the world first
+  return fleet;
+}
 
-  std::vector<DroneOutcome> outcomes(static_cast<size_t>(o.drones));
+FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("fleet flight options: " + why);
+  v1::Method method;
+  if (!ParseMethod(o.flight.method, &method))
+    throw std::invalid_argument("method '" + o.flight.method + "': use p2p, offline or online");
+  RpcClient rpc(endpoint, o.timeout_s, o.retries, o.curve);
+  geometry::WorldOptions truth_options;  // the world loaded here as the server loads it
+  truth_options.load.unit_scale = geometry::ParseUnitScale(o.flight.units);
+  truth_options.load.up_axis = geometry::ParseUpAxis(o.flight.up_axis);
+  auto truth =
+      std::make_shared<const geometry::World>(geometry::LoadWorld(o.flight.scene, truth_options));
+  const v1::StartFleetReply fleet = StartFleetOnServer(rpc, o);
+
+  std::vector<FleetDroneFlight> outcomes(static_cast<size_t>(o.drones));
   std::vector<std::exception_ptr> errors(outcomes.size());
   std::vector<std::thread> threads;
   for (int d = 0; d < o.drones; ++d) {
     threads.emplace_back([&, d] {
       try {
-        FlyDrone(endpoint, o, fleet.fleet(), d, truth, method, &outcomes[static_cast<size_t>(d)]);
+        outcomes[static_cast<size_t>(d)] = FlyFleetDrone(endpoint, o, fleet.fleet(), d, truth);
       } catch (...) {
         errors[static_cast<size_t>(d)] = std::current_exception();
       }
@@ -178,7 +180,7 @@ FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptio
   r.coverage_feasible_pct = out.status.coverage_feasible_pct();
   bool all_complete = true;
   for (size_t d = 0; d < outcomes.size(); ++d) {
-    DroneOutcome& res = outcomes[d];
+    FleetDroneFlight& res = outcomes[d];
     if (res.lost || out.status.drones(static_cast<int>(d)).lost())
       r.lost_drones.push_back(static_cast<int>(d));
     for (const mission::MissionReport& s : res.report.sorties) {

@@ -5,10 +5,12 @@
 // `insp-sim --drones K` and `insp mission run SCENE --drones K --server` are this.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "insp/geometry/world.h"
 #include "insp/mission/fleet_report.h"
 #include "insp/v1/mission.pb.h"
 #include "rpc_client.h"
@@ -42,6 +44,24 @@ struct FleetFlight {
   // With record_paths: per drone, (fleet time, position) at every period it flew.
   std::vector<std::vector<std::pair<double, geometry::Vec3>>> paths;
 };
+
+/// One drone's flight: its sorties' reports, and whether it was lost.
+struct FleetDroneFlight {
+  mission::FleetDroneReport report;
+  std::vector<std::pair<double, geometry::Vec3>> path;  // with record_paths
+  bool lost = false;  // lost on purpose (lose_drone) or declared lost by the server
+};
+
+/// Creates the world on the server (options.flight's scene) and starts the fleet there.
+v1::StartFleetReply StartFleetOnServer(RpcClient& rpc, const FleetFlightOptions& options);
+
+/// Flies drone `drone` of fleet `fleet` (this client's: its connection identity) on `endpoint`
+/// to the fleet's end: its sorties one after the other, each a session; `truth` the true world
+/// (the fleet's scene with all its obstacles). A process of its own per drone can do this
+/// (`insp-sim --fleet ID --drone D`).
+FleetDroneFlight FlyFleetDrone(const std::string& endpoint, const FleetFlightOptions& options,
+                               const std::string& fleet, int drone,
+                               std::shared_ptr<const geometry::World> truth);
 
 /// Creates the world on the server at `endpoint`, starts the fleet, flies every drone's sorties
 /// to the fleet's end and assembles its report. Throws std::invalid_argument for bad options,

@@ -20,6 +20,7 @@
 #include <iostream>
 
 #include "fleet_flight.h"
+#include "insp/geometry/world.h"
 #include "server_flight.h"
 
 int main(int argc, char** argv) {
@@ -81,6 +82,18 @@ int main(int argc, char** argv) {
                  "lost and shares its viewpoints among the others")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--lose-at", fleet.lose_at_s, "fleet time, s, the --lose-drone stops at");
+  bool start_fleet = false;
+  std::string join_fleet;
+  int join_drone = -1;
+  app.add_flag("--start-fleet", start_fleet,
+               "with --drones: only start the fleet on the server, print its id and fleet.json "
+               "(to --report) and exit; each drone then flies in a process of its own with "
+               "--fleet ID --drone D");
+  app.add_option("--fleet", join_fleet,
+                 "fly one drone of this fleet (started with --start-fleet by this client); "
+                 "--world must be the fleet's scene");
+  app.add_option("--drone", join_drone, "the drone of --fleet to fly (0 …)")
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   if (o.scene.empty() && o.resume.empty()) {
     std::cerr << "insp-sim: error: --world is required (or --resume MISSION)\n";
@@ -94,6 +107,48 @@ int main(int argc, char** argv) {
   o.quiet = quiet;
   const bool bar = !quiet && ::isatty(STDERR_FILENO);  // the progress line only on a terminal
   try {
+    if (!join_fleet.empty()) {  // one drone of a fleet, in this process
+      if (join_drone < 0 || fleet.drones > 0 || !o.resume.empty() || !report_dir.empty())
+        throw std::invalid_argument(
+            "--fleet needs --drone D, and takes neither --drones, --resume nor --report");
+      fleet.drones = join_drone + 1;  // (only its own index is used)
+      fleet.flight = o;
+      fleet.flight.quiet = true;
+      fleet.timeout_s = timeout_s;
+      fleet.retries = retries;
+      fleet.curve = insp::client::LoadCurveKeys(server_key, key_file);
+      insp::geometry::WorldOptions truth_options;
+      truth_options.load.unit_scale = insp::geometry::ParseUnitScale(o.units);
+      truth_options.load.up_axis = insp::geometry::ParseUpAxis(o.up_axis);
+      const auto truth = std::make_shared<const insp::geometry::World>(
+          insp::geometry::LoadWorld(o.scene, truth_options));
+      const insp::client::FleetDroneFlight f =
+          insp::client::FlyFleetDrone(server, fleet, join_fleet, join_drone, truth);
+      int collisions = 0;
+      bool complete = !f.lost;
+      for (const insp::mission::MissionReport& s : f.report.sorties) {
+        collisions += s.collisions;
+        complete = complete && s.end == "complete";
+      }
+      std::cout << std::fixed << std::setprecision(1) << "drone " << join_drone << " of "
+                << join_fleet << ": " << f.report.sorties.size() << " sorties, "
+                << f.report.photos << " photos, until t " << f.report.duration_s << " s, "
+                << collisions << " collisions" << (f.lost ? ", lost" : "") << "\n";
+      return complete && collisions == 0 ? 0 : 1;
+    }
+    if (start_fleet) {
+      if (fleet.drones <= 0) throw std::invalid_argument("--start-fleet needs --drones K");
+      fleet.flight = o;
+      insp::client::RpcClient rpc(server, timeout_s, retries,
+                                  insp::client::LoadCurveKeys(server_key, key_file));
+      const insp::v1::StartFleetReply started = insp::client::StartFleetOnServer(rpc, fleet);
+      if (!report_dir.empty()) {
+        std::filesystem::create_directories(report_dir);
+        std::ofstream(report_dir + "/fleet.json") << started.fleet_json();
+      }
+      std::cout << "fleet " << started.fleet() << "\n";
+      return 0;
+    }
     if (fleet.drones > 0) {  // a fleet: each drone's thread has its own connection
       if (!o.resume.empty()) throw std::invalid_argument("--resume flies one drone, not --drones");
       fleet.flight = o;
