@@ -33,6 +33,8 @@ if(INSP_BUILD_TESTS)
   insp_add_test(NAME mission_executive_test SOURCES test/executive_test.cc LIBS insp::mission)
   target_link_libraries(mission_executive_test PRIVATE nlohmann_json::nlohmann_json)
   insp_add_test(NAME mission_fleet_run_test SOURCES test/fleet_run_test.cc LIBS insp::mission)
+  insp_add_test(NAME mission_fleet_traffic_test SOURCES test/fleet_traffic_test.cc
+                LIBS insp::mission)
   insp_add_test(NAME mission_log_test SOURCES test/log_test.cc LIBS insp::mission_log
                 insp::mission)
   target_link_libraries(mission_log_test PRIVATE SQLite::SQLite3)
