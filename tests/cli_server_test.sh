@@ -49,6 +49,20 @@ same_plan cube-camera cube --fov 75 --aspect 1.5 --d-min 1.5 --d-max 5 --inciden
   --yaw-step 45 --pitch-max 60 --min-views 1 --home -9 0 1.5
 cp /usr/share/assimp/models/STL/sphereWithHole.stl "$work/site.stl"
 same_plan mesh "$work/site.stl" --units cm --cell 0.75 --select-box -20 -20 0 20 20 40
+# A fleet (issue 17): the fleet, every sortie's plan and its QGC mission the same planned here
+# and on the server (Planner/Plan with drones), and the same summary.
+fleet_run() {  # fleet_run WHERE [--server EP]
+  local where=$1; shift
+  "$insp" plan cube --drones 2 --battery-min 0.8 --quiet --fleet-out "$work/fleet-$where.json" \
+    --sortie-dir "$work/sorties-$where" --sortie-qgc "$@" |
+    sed -e "s/ (on [^)]*)//; s/planned in .*//; s/-$where//g" >"$work/fleet-$where.txt"
+}
+fleet_run here
+fleet_run there --server "$ep"
+cmp "$work/fleet-here.json" "$work/fleet-there.json" || fail "the fleets differ"
+diff -r "$work/sorties-here" "$work/sorties-there" || fail "the sortie plans differ"
+diff "$work/fleet-here.txt" "$work/fleet-there.txt" || fail "the fleet summaries differ"
+[ "$(ls "$work/sorties-there" | grep -c '\.plan$')" -gt 2 ] || fail "no QGC plan per sortie"
 # An option out of range: the same message, with the code, from the server.
 if "$insp" plan cube --server "$ep" --d-min 3 --d-max 2 2>"$work/err-range.txt"; then
   fail "d_min above d_max was planned"

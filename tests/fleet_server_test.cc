@@ -21,10 +21,12 @@
 #include "fleet_flight.h"
 #include "insp/geometry/scenes.h"
 #include "insp/mission/fleet_run.h"
+#include "insp/planner/export.h"
 #include "insp/planner/fleet.h"
 #include "insp/planner/planner.h"
 #include "insp/v1/health.pb.h"
 #include "insp/v1/mission.pb.h"
+#include "insp/v1/planner.pb.h"
 #include "rpc_client.h"
 #include "support.h"
 
@@ -263,6 +265,44 @@ TEST(FleetServer, AKilledInspSimsViewpointsAreFlownByTheOtherDronesProcess) {
   EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
   ASSERT_TRUE(status.has_min_separation());
   EXPECT_GE(status.min_separation_m(), kSeparation);
+}
+
+// Planner/Plan with drones: the fleet and its sortie plans the server sends are the ones
+// planned here (PlanFleet, SortiePlans on the same plan), byte for byte.
+TEST(FleetServer, AFleetPlannedThroughTheServerIsTheFleetPlannedHere) {
+  Daemon server(Config(30.0));
+  RpcClient rpc(server.endpoint(), 120.0, 1);
+  v1::PlanRequest request;
+  request.set_drones(2);
+  request.set_battery_min(0.8);
+  v1::PlanReply reply;
+  rpc.Call("/insp.v1.Planner/Plan", request, &reply, 300.0);
+  const insp::geometry::World cube = insp::geometry::MakeBuiltinScene("cube");
+  insp::planner::FleetOptions fo;
+  fo.drones = 2;
+  fo.battery_min = 0.8;
+  const insp::planner::FleetPlan fleet = insp::planner::PlanFleet(cube, CubePlan(), fo);
+  EXPECT_EQ(reply.fleet_json(), insp::planner::FleetToJson(fleet));
+  const auto sorties = insp::planner::SortiePlans(cube, CubePlan(), fleet);
+  int compared = 0;
+  for (const v1::SortiePlan& s : reply.sorties()) {
+    ASSERT_LT(static_cast<size_t>(s.drone()), sorties.size());
+    ASSERT_LT(static_cast<size_t>(s.sortie()), sorties[static_cast<size_t>(s.drone())].size());
+    EXPECT_EQ(s.plan_json(),
+              insp::planner::PlanToJson(
+                  sorties[static_cast<size_t>(s.drone())][static_cast<size_t>(s.sortie())]));
+    ++compared;
+  }
+  EXPECT_EQ(compared, static_cast<int>(sorties[0].size() + sorties[1].size()));
+  EXPECT_GT(compared, 2);
+  request.set_drones(0);  // a fleet option without drones: refused before planning
+  try {
+    rpc.Call("/insp.v1.Planner/Plan", request, &reply, 300.0);
+    ADD_FAILURE() << "drones 0 with battery_min accepted";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::INVALID_ARGUMENT);
+    EXPECT_NE(std::string(e.what()).find("drones 0 must be in 1"), std::string::npos) << e.what();
+  }
 }
 
 // Every bad fleet input gets a clear error naming the problem; the server keeps serving.

@@ -8,9 +8,11 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <tuple>
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/scenes.h"
@@ -40,6 +42,8 @@ struct PlanArgs {
   std::string server;
   planner::FleetOptions fleet;
   std::string fleet_out, sortie_dir;
+  bool sortie_qgc = false;   // a QGroundControl .plan beside each sortie's JSON
+  planner::GeoHome geo;      // their WGS84 origin
   bool fleet_asked = false;  // any fleet option given
 };
 
@@ -76,40 +80,61 @@ void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
             << (out.empty() ? "" : ", written to " + out) << "\n";
 }
 
-// `insp plan … --drones K`: the plan's viewpoints shared among K drones in battery sorties.
+// `insp plan … --drones K`: the fleet (planner::FleetToJson) and its sorties as plans of their
+// own, however they were planned (here or by the server): written to --fleet-out and
+// --sortie-dir, and printed.
+void WriteAndPrintFleet(const PlanArgs& a, const planner::Plan& p, const std::string& json,
+                        const std::vector<std::tuple<int, int, std::string>>& sorties) {
+  if (!a.fleet_out.empty()) WriteFile(a.fleet_out, json);
+  if (!a.sortie_dir.empty()) {  // each sortie a plan of its own (insp export, insp mission run)
+    std::filesystem::create_directories(a.sortie_dir);
+    for (const auto& [d, s, plan_json] : sorties) {
+      const std::string name =
+          a.sortie_dir + "/drone-" + std::to_string(d) + "-sortie-" + std::to_string(s);
+      WriteFile(name + ".json", plan_json);
+      // One ground-station mission per drone and sortie, from the JSON as written.
+      if (a.sortie_qgc)
+        WriteFile(name + ".plan", planner::ExportQgcPlan(planner::PlanFromJson(plan_json), a.geo));
+    }
+  }
+  const nlohmann::json fleet = nlohmann::json::parse(json);
+  if (a.json) {  // one document: the plan's summary and the fleet
+    std::cout << nlohmann::json{{"plan", PlanSummaryJson(p, a.out)}, {"fleet", fleet}}.dump(2)
+              << "\n";
+    return;
+  }
+  const nlohmann::json& single = fleet.at("single_duration_s");  // null: no one drone can
+  std::cout << std::fixed << std::setprecision(1) << "fleet of " << fleet.at("drones").size()
+            << ": " << fleet.at("fleet_duration_s").get<double>() << " s (one drone: "
+            << (single.is_null() ? std::numeric_limits<double>::infinity() : single.get<double>())
+            << " s), a sortie may use " << std::setprecision(0)
+            << 100.0 * fleet.at("battery_budget").get<double>() << " % of a battery (planned to "
+            << 100.0 * fleet.at("planned_budget").get<double>() << " %)"
+            << (a.fleet_out.empty() ? "" : ", written to " + a.fleet_out) << "\n";
+  for (size_t d = 0; d < fleet.at("drones").size(); ++d) {
+    const nlohmann::json& r = fleet.at("drones")[d];
+    const geometry::Vec3 pad(r.at("pad")[0].get<double>(), r.at("pad")[1].get<double>(),
+                             r.at("pad")[2].get<double>());
+    std::cout << std::setprecision(1) << "  drone " << d << " from " << geometry::ToString(pad)
+              << ": " << r.at("views").get<int>() << " views in " << r.at("sorties").size()
+              << " sorties, " << r.at("duration_s").get<double>() << " s, " << std::setprecision(2)
+              << r.at("energy_fraction").get<double>() << " batteries\n";
+  }
+}
+
 void PlanAndPrintFleet(const PlanArgs& a, const geometry::World& world, const planner::Plan& p,
                        const planner::PlannerOptions& o) {
   const planner::FleetPlan fleet =
       planner::PlanFleet(world, p, a.fleet, o.drone_radius, o.clearance_margin);
-  const std::string json = planner::FleetToJson(fleet);
-  if (!a.fleet_out.empty()) WriteFile(a.fleet_out, json);
-  if (!a.sortie_dir.empty()) {  // each sortie a plan of its own (insp export, insp mission run)
-    std::filesystem::create_directories(a.sortie_dir);
-    const auto sorties = planner::SortiePlans(world, p, fleet, o.drone_radius, o.clearance_margin);
-    for (size_t d = 0; d < sorties.size(); ++d)
-      for (size_t s = 0; s < sorties[d].size(); ++s)
-        WriteFile(
-            a.sortie_dir + "/drone-" + std::to_string(d) + "-sortie-" + std::to_string(s) + ".json",
-            planner::PlanToJson(sorties[d][s]));
+  std::vector<std::tuple<int, int, std::string>> sorties;
+  if (!a.sortie_dir.empty()) {
+    const auto plans = planner::SortiePlans(world, p, fleet, o.drone_radius, o.clearance_margin);
+    for (size_t d = 0; d < plans.size(); ++d)
+      for (size_t s = 0; s < plans[d].size(); ++s)
+        sorties.emplace_back(static_cast<int>(d), static_cast<int>(s),
+                             planner::PlanToJson(plans[d][s]));
   }
-  if (a.json) {  // one document: the plan's summary and the fleet
-    std::cout << nlohmann::json{{"plan", PlanSummaryJson(p, a.out)},
-                                {"fleet", nlohmann::json::parse(json)}}
-                     .dump(2)
-              << "\n";
-    return;
-  }
-  std::cout << std::fixed << std::setprecision(1) << "fleet of " << fleet.drones.size() << ": "
-            << fleet.fleet_duration_s << " s (one drone: " << fleet.single_duration_s
-            << " s), a sortie may use " << std::setprecision(0) << 100.0 * fleet.battery_budget
-            << " % of a battery (planned to " << 100.0 * fleet.planned_budget << " %)"
-            << (a.fleet_out.empty() ? "" : ", written to " + a.fleet_out) << "\n";
-  for (size_t d = 0; d < fleet.drones.size(); ++d) {
-    const planner::DroneRoute& r = fleet.drones[d];
-    std::cout << std::setprecision(1) << "  drone " << d << " from " << geometry::ToString(r.pad)
-              << ": " << r.views << " views in " << r.sorties.size() << " sorties, " << r.duration_s
-              << " s, " << std::setprecision(2) << r.energy_fraction << " batteries\n";
-  }
+  WriteAndPrintFleet(a, p, planner::FleetToJson(fleet), sorties);
 }
 
 // `insp plan X --server EP`: the world on the server (a built-in scene by name, a mesh file or
@@ -127,6 +152,11 @@ void PlanRemotely(const PlanArgs& a, const planner::PlannerOptions& o) {
   v1::PlanRequest request;
   request.set_world_id(world_id);
   wire::ToProto(o, request.mutable_options());
+  if (a.fleet_asked) {  // the fleet planned there too (Planner/Plan with drones)
+    request.set_drones(a.fleet.drones);
+    request.set_battery_min(a.fleet.battery_min);
+    request.set_reserve(a.fleet.reserve);
+  }
   v1::PlanReply reply;
   {
     ProgressBar bar(!a.quiet);
@@ -135,8 +165,16 @@ void PlanRemotely(const PlanArgs& a, const planner::PlannerOptions& o) {
   }
   const planner::Plan p = planner::PlanFromJson(reply.plan_json());
   if (!a.out.empty()) WriteFile(a.out, reply.plan_json());
-  PrintPlan(p, a.json, a.out,
-            a.json ? "" : " (on " + a.server + ", plan " + std::to_string(reply.plan_id()) + ")");
+  const std::string where = " (on " + a.server + ", plan " + std::to_string(reply.plan_id()) + ")";
+  if (a.fleet_asked) {
+    if (!a.json) PrintPlan(p, false, a.out, where);
+    std::vector<std::tuple<int, int, std::string>> sorties;
+    for (const v1::SortiePlan& s : reply.sorties())
+      sorties.emplace_back(s.drone(), s.sortie(), s.plan_json());
+    WriteAndPrintFleet(a, p, reply.fleet_json(), sorties);
+    return;
+  }
+  PrintPlan(p, a.json, a.out, a.json ? "" : where);
 }
 
 }  // namespace
@@ -197,15 +235,21 @@ void AddPlanCommands(CLI::App& app) {
   plan->add_option("--sortie-dir", a->sortie_dir,
                    "write each sortie as a plan of its own, DIR/drone-D-sortie-S.json (with "
                    "--drones; `insp export` makes a ground-station mission of each)");
+  plan->add_flag("--sortie-qgc", a->sortie_qgc,
+                 "with --sortie-dir: also DIR/drone-D-sortie-S.plan, a QGroundControl mission of "
+                 "each sortie (WGS84 from --home-lat/--home-lon/--home-alt)");
+  plan->add_option("--home-lat", a->geo.latitude_deg, "latitude of the local origin (deg)")
+      ->capture_default_str();
+  plan->add_option("--home-lon", a->geo.longitude_deg, "longitude of the local origin (deg)")
+      ->capture_default_str();
+  plan->add_option("--home-alt", a->geo.altitude_m, "ellipsoidal height of the local origin (m)")
+      ->capture_default_str();
   plan->callback([a, plan] {
+    if (a->sortie_qgc && a->sortie_dir.empty())
+      throw std::invalid_argument("--sortie-qgc writes into --sortie-dir: give it");
     for (const char* flag :
          {"--drones", "--battery-min", "--reserve", "--fleet-out", "--sortie-dir"})
       a->fleet_asked = a->fleet_asked || plan->count(flag) > 0;
-    if (a->fleet_asked && !a->server.empty())
-      throw std::invalid_argument(
-          "--drones, --battery-min, --reserve, --fleet-out and --sortie-dir plan a fleet here; the "
-          "server "
-          "does not plan fleets yet");
     if (a->fleet_asked) {
       std::string why;
       if (!a->fleet.IsValid(&why)) throw std::invalid_argument(why);

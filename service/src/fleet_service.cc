@@ -44,6 +44,33 @@ std::string Names(const std::vector<int>& drones) {
 
 }  // namespace
 
+planner::FleetOptions FleetOptionsOf(int drones, double battery_min, double reserve,
+                                     double swap_time_s) {
+  if (drones < 1 || drones > kMaxDrones)
+    throw RpcError(v1::INVALID_ARGUMENT, "drones " + std::to_string(drones) + " must be in 1 … " +
+                                             std::to_string(kMaxDrones));
+  planner::FleetOptions o;
+  o.drones = drones;
+  const auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
+  if (battery_min != 0.0) {
+    if (!positive(battery_min))
+      throw RpcError(v1::INVALID_ARGUMENT, "battery_min must be finite and > 0 minutes");
+    o.battery_min = battery_min;
+  }
+  if (reserve != 0.0) {
+    if (!(std::isfinite(reserve) && reserve > 0.0 && reserve < 1.0))
+      throw RpcError(v1::INVALID_ARGUMENT, "reserve must be in (0, 1) (0: the default 0.2)");
+    o.reserve = reserve;
+  }
+  if (swap_time_s != 0.0) {
+    if (!positive(swap_time_s))
+      throw RpcError(v1::INVALID_ARGUMENT,
+                     "swap_time_s must be finite and > 0 s (0: the default 120)");
+    o.swap_time_s = swap_time_s;
+  }
+  return o;
+}
+
 bool Fleet::Done() const {
   for (const Drone& d : drones)
     if (!d.lost && (d.flying || !d.pending.empty())) return false;
@@ -275,28 +302,9 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
   d->Register<v1::StartFleetRequest, v1::StartFleetReply>(
       "/insp.v1.Mission/StartFleet", [this](const auto& req, auto* reply, CallContext& c) {
         const int k = req.drones();
-        if (k < 1 || k > kMaxDrones)
-          throw RpcError(v1::INVALID_ARGUMENT, "drones " + std::to_string(k) + " must be in 1 … " +
-                                                   std::to_string(kMaxDrones));
-        planner::FleetOptions o;
-        o.drones = k;
+        planner::FleetOptions o =
+            FleetOptionsOf(k, req.battery_min(), req.reserve(), req.swap_time_s());
         const auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
-        if (req.battery_min() != 0.0) {
-          if (!positive(req.battery_min()))
-            throw RpcError(v1::INVALID_ARGUMENT, "battery_min must be finite and > 0 minutes");
-          o.battery_min = req.battery_min();
-        }
-        if (req.reserve() != 0.0) {
-          if (!(std::isfinite(req.reserve()) && req.reserve() > 0.0 && req.reserve() < 1.0))
-            throw RpcError(v1::INVALID_ARGUMENT, "reserve must be in (0, 1) (0: the default 0.2)");
-          o.reserve = req.reserve();
-        }
-        if (req.swap_time_s() != 0.0) {
-          if (!positive(req.swap_time_s()))
-            throw RpcError(v1::INVALID_ARGUMENT,
-                           "swap_time_s must be finite and > 0 s (0: the default 120)");
-          o.swap_time_s = req.swap_time_s();
-        }
         double margin = 0.5;
         if (req.separation_margin() != 0.0) {
           if (!positive(req.separation_margin()))

@@ -64,4 +64,9 @@ struct Fleet {
   bool Done() const;
 };
 
+/// A fleet's options from a request (0: the default), INVALID_ARGUMENT naming a bad one:
+/// drones in 1 … 16, a finite battery_min > 0, reserve in (0, 1), swap_time_s > 0.
+planner::FleetOptions FleetOptionsOf(int drones, double battery_min, double reserve,
+                                     double swap_time_s);
+
 }  // namespace insp::service

@@ -1,11 +1,13 @@
 // Planner/*: plans as resources (each of a world, seen by whoever may see its world) and the
 // default plan of a world.
 #include <algorithm>
+#include <optional>
 #include <thread>
 #include <utility>
 
 #include "handlers_internal.h"
 #include "insp/planner/export.h"
+#include "insp/planner/fleet.h"
 #include "insp/planner/planner.h"
 #include "insp/v1/planner.pb.h"
 #include "insp/wire/planner_convert.h"
@@ -112,10 +114,31 @@ void ServiceState::RegisterPlannerService(Dispatcher* d) {
           throw RpcError(v1::INVALID_ARGUMENT, "threads (" + std::to_string(o.threads) +
                                                    ") must be at most the server's " +
                                                    std::to_string(cores) + " cores (0: all)");
+        // A fleet too: its options checked before the (long) planning.
+        std::optional<planner::FleetOptions> fleet_options;
+        if (req.drones() != 0 || req.battery_min() != 0.0 || req.reserve() != 0.0)
+          fleet_options = FleetOptionsOf(req.drones(), req.battery_min(), req.reserve(), 0.0);
         std::shared_ptr<const planner::Plan> plan;
         Guard([&] {
           plan = std::make_shared<const planner::Plan>(planner::PlanInspection(*w->world, o));
         });
+        if (fleet_options) {  // as `insp plan --drones` plans it in process
+          Guard([&] {
+            const planner::FleetPlan fleet = planner::PlanFleet(*w->world, *plan, *fleet_options,
+                                                                o.drone_radius, o.clearance_margin);
+            reply->set_fleet_json(planner::FleetToJson(fleet));
+            const auto sorties =
+                planner::SortiePlans(*w->world, *plan, fleet, o.drone_radius, o.clearance_margin);
+            for (size_t k = 0; k < sorties.size(); ++k) {
+              for (size_t q = 0; q < sorties[k].size(); ++q) {
+                v1::SortiePlan* out = reply->add_sorties();
+                out->set_drone(static_cast<int>(k));
+                out->set_sortie(static_cast<int>(q));
+                out->set_plan_json(planner::PlanToJson(sorties[k][q]));
+              }
+            }
+          });
+        }
         uint64_t id;
         {
           std::lock_guard<std::mutex> lock(mutex_);
