@@ -212,6 +212,16 @@ TEST(FleetServer, ALostDronesViewpointsAreFlownByTheOtherAndTheFeasibleSetIsCove
   int compared = 0;
   EXPECT_GE(ClosestApproach(f, {1}, &compared), kSeparation);
   EXPECT_GT(compared, 300);
+  // The lost drone's session ended with it ("lost"): no mission of the fleet is left flying.
+  RpcClient rpc(server.endpoint(), 30.0, 1);
+  v1::ListReply list;
+  rpc.Call("/insp.v1.Mission/List", v1::ListRequest{}, &list);
+  int sessions = 0;
+  for (const v1::MissionSummary& m : list.missions()) {
+    EXPECT_NE(m.state(), "flying") << m.session();
+    ++sessions;
+  }
+  EXPECT_GE(sessions, 3);  // drone 0's sorties and drone 1's first
 }
 
 // The case: each drone an insp-sim process of its own, drone 1's killed with SIGKILL

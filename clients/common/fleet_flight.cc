@@ -86,12 +86,16 @@ FleetDroneFlight FlyFleetDrone(const std::string& endpoint, const FleetFlightOpt
     };
     try {
       mission::Fly(sim, link, flight, &report, {}, observe);
-    } catch (const RpcFailure& e) {
-      // Declared lost by the server (too slow a link, a stall): the others fly its viewpoints;
-      // the fleet's flight goes on without it.
-      if (e.code() != v1::FAILED_PRECONDITION ||
-          std::string(e.what()).find("declared lost") == std::string::npos)
-        throw;
+    } catch (const RpcFailure&) {
+      // Declared lost by the server (too slow a link, a stall: its session has ended), the
+      // others fly its viewpoints and the fleet's flight goes on without it; anything else is
+      // an error.
+      v1::FleetStatusRequest request;
+      request.set_fleet(fleet);
+      v1::FleetStatusReply status;
+      rpc.set_session("");
+      rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
+      if (drone >= status.drones_size() || !status.drones(drone).lost()) throw;
       out->lost = true;
       out->report.duration_s = sim.time();
       return result;

@@ -19,6 +19,7 @@ namespace {
 
 constexpr int kMaxDrones = 16;
 constexpr size_t kFleetsKept = 64;
+constexpr size_t kStoppedKeptOfFleets = 32;  // as mission_service.cc keeps stopped missions
 // A Step waits this long on its worker thread for its turn before it is answered with
 // fleet_wait (and sent again): short, so that k waiting drones never hold the pool for long.
 constexpr std::chrono::milliseconds kTurnWait{50};
@@ -165,17 +166,43 @@ std::shared_ptr<Fleet> ServiceState::FleetFor(const std::string& client, const s
 
 void ServiceState::DeclareLostDrones(Fleet& fleet, const std::vector<int>& drones) {
   const auto now = Clock::now();
-  std::lock_guard<std::mutex> lock(fleet.mutex);
-  for (int j : drones) {
-    const Fleet::Drone& o = fleet.drones[static_cast<size_t>(j)];
-    const double silent_s = std::chrono::duration<double>(now - o.last_seen).count();
-    if (!o.lost && silent_s > config_.fleet_lost_after_s) {
-      std::ostringstream why;
-      why << "no request for " << std::fixed;
-      why.precision(1);
-      why << silent_s << " s, fleet_lost_after_s " << config_.fleet_lost_after_s;
-      fleet.DeclareLost(j, why.str());
+  std::vector<std::string> ended;  // the lost drones' sessions
+  {
+    std::lock_guard<std::mutex> lock(fleet.mutex);
+    for (int j : drones) {
+      const Fleet::Drone& o = fleet.drones[static_cast<size_t>(j)];
+      const double silent_s = std::chrono::duration<double>(now - o.last_seen).count();
+      if (!o.lost && silent_s > config_.fleet_lost_after_s) {
+        std::ostringstream why;
+        why << "no request for " << std::fixed;
+        why.precision(1);
+        why << silent_s << " s, fleet_lost_after_s " << config_.fleet_lost_after_s;
+        if (o.flying) ended.push_back(o.session);
+        fleet.DeclareLost(j, why.str());
+      }
     }
+  }
+  // A lost drone's session ends ("lost"): it no longer counts among the missions flying, and
+  // viewers see it done. Its own mutex is not taken (its Step may be the one waiting), so its
+  // executive goes with the session's last holder.
+  for (const std::string& id : ended) {
+    std::shared_ptr<Session> s;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const auto it = sessions_.find(id);
+      if (it == sessions_.end()) continue;
+      s = it->second;
+      sessions_.erase(it);
+    }
+    LogEnd(*s, "lost");
+    {
+      std::lock_guard<std::mutex> view_lock(s->view_mutex);
+      if (!s->view.done) s->view.end = "lost";
+      s->view.done = true;
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopped_.emplace_front(id, std::move(s));
+    if (stopped_.size() > kStoppedKeptOfFleets) stopped_.pop_back();
   }
 }
 
