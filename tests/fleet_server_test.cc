@@ -224,6 +224,26 @@ TEST(FleetServer, ALostDronesViewpointsAreFlownByTheOtherAndTheFeasibleSetIsCove
   EXPECT_GE(sessions, 3);  // drone 0's sorties and drone 1's first
 }
 
+// Drone 0 (first in the priority) goes silent at t 165 s in its last sortie, after drone 1 has
+// flown all of its own (done at 162.5 s in this plan): nobody waits for drone 0's turn, yet drone
+// 1, asking for a sortie, has it declared lost and flies the rest of its viewpoints.
+TEST(FleetServer, ADroneLostWhenTheOthersAreDoneIsFoundByTheirAskingForSorties) {
+  Daemon server(Config(1.5));
+  insp::client::FleetFlightOptions o = CubeForTwo();
+  o.lose_drone = 0;
+  o.lose_at_s = 165.0;
+  const insp::client::FleetFlight f = insp::client::FlyFleetOnServer(server.endpoint(), o);
+  EXPECT_EQ(f.report.lost_drones, std::vector<int>{0});
+  ASSERT_EQ(f.status.drones_size(), 2);
+  EXPECT_TRUE(f.status.drones(0).lost());
+  EXPECT_GT(f.status.drones(1).viewpoints_taken_over(), 0) << f.status.notes();
+  EXPECT_TRUE(f.status.done());
+  EXPECT_TRUE(f.report.complete) << f.status.notes();
+  int triangles = 0;
+  EXPECT_DOUBLE_EQ(FeasibleCoveragePct(f.status, &triangles), 100.0);
+  EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
+}
+
 // The case: each drone an insp-sim process of its own, drone 1's killed with SIGKILL
 // mid-mission. The server declares it lost after fleet_lost_after_s and drone 0's insp-sim flies
 // its viewpoints to the end: the fleet's photos cover the feasible set whole.

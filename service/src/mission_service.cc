@@ -102,6 +102,12 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
                            "a fleet's sortie flies the fleet's plan on its world, stepped by its "
                            "client: plan_id, world_id and simulate must be unset");
           fleet = FleetFor(c.client, req.fleet());
+          // A drone silent for fleet_lost_after_s is lost also when no one waits for its turn
+          // (the others done, asking here for a sortie): its viewpoints may be this drone's.
+          std::vector<int> others;
+          for (int j = 0; j < static_cast<int>(fleet->drones.size()); ++j)
+            if (j != req.drone()) others.push_back(j);
+          DeclareLostDrones(*fleet, others);
           slot = NextSortie(*fleet, req.drone());
           if (!slot.plan) {  // nothing for it now
             if (slot.done)
