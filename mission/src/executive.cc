@@ -599,6 +599,11 @@ class Executive::Impl {
   std::vector<geometry::Ellipsoid> fixed_obstacles, sensed;
   std::unique_ptr<perception::ObstacleMap> map;  // options.sensing only
   int sensed_id_offset = 0;  // a restored mission's sensed ids are not reused
+  geometry::RangeScan last_scan = [] {
+    geometry::RangeScan none;
+    none.index = -1;
+    return none;
+  }();
   int obstacle_revision = 0;
   std::unique_ptr<mpc::MpcController> controller;
   geometry::CoverageOptions coverage;
@@ -774,11 +779,13 @@ perception::ScanUpdate Executive::ReportScan(const geometry::RangeScan& scan) {
     throw std::logic_error("a range scan, but this mission's obstacles are not sensed "
                            "(it was started with oracle obstacles)");
   const perception::ScanUpdate update = s.map->Update(scan);
+  s.last_scan = scan;
   if (update.obstacles_changed && s.ReplaceSensed(s.map->Obstacles())) s.ObstaclesChanged();
   return update;
 }
 
 const perception::ObstacleMap* Executive::obstacle_map() const { return impl_->map.get(); }
+const geometry::RangeScan& Executive::last_scan() const { return impl_->last_scan; }
 
 void Executive::SetMovingSpheres(std::vector<mpc::MovingSphere> spheres) {
   impl_->controller->SetMovingSpheres(std::move(spheres));

@@ -542,6 +542,14 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           }
           reply->set_timeline(static_cast<int>(v.timeline.size()));
           for (const auto& o : v.known_obstacles) ToProto(o, reply->add_known_obstacles());
+          if (!v.scan.empty()) {
+            geometry::RangeScan scan;
+            scan.points = v.scan;
+            v1::RangeScan packed;
+            ToProto(scan, &packed);
+            reply->set_scan_points(packed.points());
+            ToProto(v.scan_origin, reply->mutable_scan_origin());
+          }
           for (const auto& o : v.truth_obstacles) ToProto(o, reply->add_truth_obstacles());
         });
       });

@@ -2,6 +2,7 @@
 // mission log.
 #include "mission_view.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "insp/v1/mission.pb.h"
@@ -11,8 +12,21 @@ namespace insp::service {
 void Refresh(const mission::Executive& e, MissionView* v) {
   v->segment = e.segment();
   v->segments = e.segments();
-  if (e.known_obstacles().size() != v->known_obstacles.size())
-    v->known_obstacles = e.known_obstacles();
+  // A sensed obstacle's refit changes a shape, not the count.
+  const std::vector<geometry::Ellipsoid>& known = e.known_obstacles();
+  if (!std::equal(known.begin(), known.end(), v->known_obstacles.begin(),
+                  v->known_obstacles.end(),
+                  [](const auto& a, const auto& b) { return a.SameShapeAs(b); }))
+    v->known_obstacles = known;
+  const geometry::RangeScan& scan = e.last_scan();
+  if (scan.index != v->scan_index) {
+    v->scan_index = scan.index;
+    v->scan_origin = scan.origin;
+    const size_t step = (scan.points.size() + kViewScanPoints - 1) / kViewScanPoints;
+    v->scan.clear();
+    for (size_t k = 0; k < scan.points.size(); k += std::max<size_t>(step, 1))
+      v->scan.push_back(scan.points[k]);
+  }
   if (v->triangles_version != 0 && e.photos() == v->photos &&
       e.infeasible().size() == v->infeasible.size())
     return;  // coverage and score move only with these (each sum is over every triangle)

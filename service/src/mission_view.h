@@ -34,7 +34,13 @@ struct MissionView {
   std::vector<mission::InfeasibleTriangle> infeasible;
   std::vector<std::pair<double, double>> timeline;  // (time, coverage of M_gp) every 0.5 s
   std::vector<geometry::Ellipsoid> known_obstacles, truth_obstacles;
+  // Sensed missions: the executive's last range scan, every k-th return so that at most
+  // kViewScanPoints remain (a viewer draws it, it need not be whole).
+  int64_t scan_index = -1;
+  geometry::Vec3 scan_origin = geometry::Vec3::Zero();
+  std::vector<geometry::Vec3> scan;
 };
+inline constexpr size_t kViewScanPoints = 4096;
 
 // The coverage part of a view, from the executive; coverage, score and triangle states are
 // recomputed (and the version moves) only when a photo or an infeasible declaration may have

@@ -359,12 +359,15 @@ function show(w, r) {
   w.photos += r.new_photos.length;
   plot.add(r.new_timeline);
   w.timeline = r.timeline;
-  const obstacles = `${r.known_obstacles.length}/${r.truth_obstacles.length}`;
-  if (obstacles !== w.obstacles) {  // learned obstacles only ever add
+  // Learned obstacles add up, and a sensed one's refit changes its shape: redrawn on either.
+  const obstacles = JSON.stringify([r.known_obstacles.map((e) => [e.centre, e.radii, e.rpy]),
+                                    r.truth_obstacles.length]);
+  if (obstacles !== w.obstacles) {
     view.setObstacles(r.known_obstacles, r.truth_obstacles);
     w.obstacles = obstacles;
   }
   if (r.time_s > 0 || r.photos > 0) view.setDrone(r.state, r.predicted);
+  if (r.scan_points.length || view.scanPoints) view.setScan(r.scan_points);
   $('coverage').textContent = `${r.coverage_gp_pct.toFixed(1)} %`;
   $('coverage-feasible').textContent = `${r.coverage_feasible_pct.toFixed(1)} %`;
   $('segment').textContent = `${Math.min(r.segment + 1, r.segments)} of ${r.segments}`;
@@ -372,6 +375,7 @@ function show(w, r) {
   $('solve').textContent = `${(1000 * r.solve_time_s).toFixed(1)} ms`;
   $('photos').textContent = String(r.photos);
   $('obstacles').textContent = `${view.knownObstacles} / ${view.unknownObstacles}`;
+  $('scan').textContent = view.scanPoints ? `${view.scanPoints} returns shown` : '—';
   $('mission-state').textContent = r.done ? `done: ${r.end}` : `flying (${r.method})`;
 }
 

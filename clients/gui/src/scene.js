@@ -56,7 +56,7 @@ export class MissionScene {
     this.grid.rotation.x = Math.PI / 2;  // the ground plane z = 0
     this.scene.add(this.grid);
     this.groups = {};
-    for (const name of ['mesh', 'tour', 'obstacles', 'photos', 'drone']) {
+    for (const name of ['mesh', 'tour', 'obstacles', 'photos', 'drone', 'scan']) {
       this.groups[name] = new THREE.Group();
       this.scene.add(this.groups[name]);
     }
@@ -239,7 +239,27 @@ export class MissionScene {
     this.unknownObstacles = this.groups.obstacles.children.length - known.length;
   }
 
+  /**
+   * The latest range scan of a sensed mission: its returns (little-endian float32 x, y, z, as
+   * RangeScan.points) as small dots; none clears it. Its count is `scanPoints`.
+   */
+  setScan(bytes) {
+    MissionScene.clear(this.groups.scan);
+    const n = bytes ? Math.floor(bytes.length / 12) : 0;
+    this.scanPoints = n;
+    if (n === 0) return;
+    const data = new DataView(bytes.buffer, bytes.byteOffset, 12 * n);
+    const xyz = new Float32Array(3 * n);
+    for (let i = 0; i < 3 * n; ++i) xyz[i] = data.getFloat32(4 * i, true);
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
+    this.groups.scan.add(new THREE.Points(
+        g, new THREE.PointsMaterial({color: 0x3ad0c0, size: 3, sizeAttenuation: false})));
+  }
+
   resetMission() {
+    MissionScene.clear(this.groups.scan);
+    this.scanPoints = 0;
     MissionScene.clear(this.groups.photos);
     this.photoDots = [];
     this.photoRays = [];

@@ -164,8 +164,9 @@ async function main() {
   await page.screenshot({path: join(out, 'cube-covered.png')});
   console.log(`screenshot: ${join(out, 'cube-covered.png')}`);
 
-  // Attach to a mission a client flies: insp-sim on cube-clutter over tcp.
-  const sim = spawn(join(bin, 'insp-sim'), ['--server', endpoint, '--scene', 'cube-clutter',
+  // Attach to a mission a client flies: insp-sim on cube-clutter-mesh over tcp, its obstacles
+  // sensed (the world's solids): the page shows the last range scan and the fitted obstacles.
+  const sim = spawn(join(bin, 'insp-sim'), ['--server', endpoint, '--scene', 'cube-clutter-mesh',
                                             '--method', 'online', '--quiet'], {stdio: 'inherit'});
   const simDone = new Promise((res) => sim.on('exit', res));
   const attached = await (async () => {
@@ -174,7 +175,7 @@ async function main() {
       await page.waitForSelector('#refresh:not([disabled])');
       const value = await page.evaluate(() => {
         const o = [...document.querySelectorAll('#missions option')]
-                      .find((x) => x.textContent.startsWith('cube-clutter online '));
+                      .find((x) => x.textContent.startsWith('cube-clutter-mesh online '));
         return o ? o.value : '';
       });
       if (value) return value;
@@ -190,6 +191,16 @@ async function main() {
   check(await simDone === 0, 'insp-sim completed its mission');
   check(await page.textContent('#coverage') === '100.0 %',
         `the attached mission shows ${await page.textContent('#coverage')}`);
+  const sensed = await page.evaluate(() => ({
+    bytes: window.inspGui.last.scan_points.length,
+    names: window.inspGui.last.known_obstacles.map((e) => e.name),
+    text: document.querySelector('#scan').textContent,
+  }));
+  check(sensed.bytes > 0 && sensed.bytes % 12 === 0 && sensed.bytes <= 12 * 4096 &&
+            sensed.text === `${sensed.bytes / 12} returns shown`,
+        `the page shows the last range scan (${sensed.text}, ${sensed.bytes} bytes)`);
+  check(sensed.names.length >= 1 && sensed.names.every((n) => /^sensed-[1-9][0-9]*$/.test(n)),
+        `the fitted obstacles are drawn (${sensed.names.join(', ')})`);
   await checkColoursAgainstReport(page, endpoint,
                                   await page.evaluate(() => window.inspGui.world.triangles));
   await page.screenshot({path: join(out, 'cube-clutter-attached.png')});

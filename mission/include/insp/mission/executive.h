@@ -127,6 +127,8 @@ class Executive {
   perception::ScanUpdate ReportScan(const geometry::RangeScan& scan);
   /// The obstacle map (options.sensing only, nullptr otherwise).
   const perception::ObstacleMap* obstacle_map() const;
+  /// The last scan ReportScan took (index −1 and no points before the first), for viewers.
+  const geometry::RangeScan& last_scan() const;
   /// Other drones near it for the next Steps, as their predicted paths (the MPC's moving
   /// spheres, mpc::MovingSphere; validated).
   void SetMovingSpheres(std::vector<mpc::MovingSphere> spheres);
