@@ -66,9 +66,14 @@ std::vector<SolidObstacle> CubeClutterSolids() {
   };
 }
 
-// Ground equipment and people around the aircraft, placed from its own extent so that the
-// layout follows the model: nose (the end away from the fin), wings (the widest section).
-std::vector<Ellipsoid> AircraftClutter(const TriangleMesh& mesh) {
+// Where ground equipment and people go, from the aircraft's own extent so that the layout
+// follows the model: nose (the end away from the fin), wings (the widest section), tail.
+struct AircraftLandmarks {
+  double nose_x, tail_x, wing_x;
+  double forward;  // unit step towards the nose
+};
+
+AircraftLandmarks LandmarksOf(const TriangleMesh& mesh) {
   const Box box = mesh.bounding_box();
   Vec3 top = mesh.vertices().front(), wingtip = top;
   for (const Vec3& v : mesh.vertices()) {
@@ -76,10 +81,13 @@ std::vector<Ellipsoid> AircraftClutter(const TriangleMesh& mesh) {
     if (v.y() > wingtip.y()) wingtip = v;
   }
   const bool nose_at_min_x = top.x() > box.Centre().x();
-  const double nose_x = nose_at_min_x ? box.min.x() : box.max.x();
-  const double tail_x = nose_at_min_x ? box.max.x() : box.min.x();
-  const double forward = nose_at_min_x ? -1.0 : 1.0;  // unit step towards the nose
-  const double wing_x = wingtip.x();
+  return {nose_at_min_x ? box.min.x() : box.max.x(), nose_at_min_x ? box.max.x() : box.min.x(),
+          wingtip.x(), nose_at_min_x ? -1.0 : 1.0};
+}
+
+// Ground equipment and people around the aircraft.
+std::vector<Ellipsoid> AircraftClutter(const TriangleMesh& mesh) {
+  const auto [nose_x, tail_x, wing_x, forward] = LandmarksOf(mesh);
   return {
       Obstacle("tug", Vec3(nose_x + forward * 3.5, 0.0, 0.8), Vec3(1.8, 1.0, 0.8)),
       Obstacle("stairs", Vec3(nose_x - forward * 6.0, 4.5, 1.8), Vec3(2.2, 1.0, 1.8)),
@@ -99,17 +107,7 @@ std::vector<Ellipsoid> AircraftClutter(const TriangleMesh& mesh) {
 // diameter, and its enclosing ellipsoid clear of it too, so it blocks views and tour edges
 // without walling a viewpoint off, whether the controller knows it exactly or as an ellipsoid.
 std::vector<SolidObstacle> AircraftHangarSolids(const TriangleMesh& mesh) {
-  const Box box = mesh.bounding_box();
-  Vec3 top = mesh.vertices().front(), wingtip = top;
-  for (const Vec3& v : mesh.vertices()) {
-    if (v.z() > top.z()) top = v;
-    if (v.y() > wingtip.y()) wingtip = v;
-  }
-  const bool nose_at_min_x = top.x() > box.Centre().x();
-  const double nose_x = nose_at_min_x ? box.min.x() : box.max.x();
-  const double tail_x = nose_at_min_x ? box.max.x() : box.min.x();
-  const double forward = nose_at_min_x ? -1.0 : 1.0;  // unit step towards the nose
-  const double wing_x = wingtip.x();
+  const auto [nose_x, tail_x, wing_x, forward] = LandmarksOf(mesh);
   // The flight rises towards the nose, 30° up; pitch about y turns local +x down for a
   // positive angle, so the sign follows `forward`.
   const double stairs_x = nose_x - forward * 6.0, stairs_y = 4.5;
