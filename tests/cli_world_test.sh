@@ -128,14 +128,13 @@ assert r["complete"] and r["collisions"] == 0 and r["drones"] == 2, r
 assert r["min_separation_m"] >= 2 * 0.375 + 0.5, r["min_separation_m"]
 assert abs(r["fleet_duration_s"] - max(d["duration_s"] for d in r["per_drone"])) < 1e-9
 PY
-if "$insp" mission run cube --drones 2 --server tcp://127.0.0.1:1 --quiet 2> "$dir/err"; then
-  fail "a fleet through a server accepted"
+# (Fleets through a server: cli_server and fleet_server_test.)
+# Sensor flags are for sensed obstacles: refused with oracle ones, not ignored.
+if "$insp" mission run cube --obstacles oracle --sensor-noise 0.05 --quiet --no-plots \
+    --out "$dir/oracle-noise" 2> "$dir/err"; then
+  fail "--sensor-noise with --obstacles oracle accepted"
 fi
-grep -q "the server does not fly fleets yet" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
-if "$insp" plan cube --quiet --drones 2 --server tcp://127.0.0.1:1 2> "$dir/err"; then
-  fail "a fleet plan on a server accepted"
-fi
-grep -q "server does not plan fleets yet" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
+grep -q "need --obstacles sensed" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
 if "$insp" plan cube --quiet --drones 2 --reserve 1.5 2> "$dir/err"; then fail "reserve 1.5"; fi
 grep -q "reserve (1.500000) must be in \[0, 1)" "$dir/err" || fail "unclear error: $(cat "$dir/err")"
 echo "cli plan tests passed"
