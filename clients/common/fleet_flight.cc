@@ -24,6 +24,10 @@ bool FleetFlightOptions::IsValid(std::string* why) const {
   };
   if (drones < 1 || drones > 16) return fail("drones must be in 1 … 16");
   if (!flight.resume.empty()) return fail("a fleet is started afresh (no resume)");
+  // A fleet's drones hand their obstacles over as ellipsoids; sensing is not wired into its
+  // sorties yet, and an option asked for is refused rather than dropped.
+  if (flight.obstacles == "sensed")
+    return fail("a fleet through the server flies oracle obstacles only (not yet sensed)");
   if (!(std::isfinite(battery_min) && battery_min > 0.0)) return fail("battery_min must be > 0");
   if (!(std::isfinite(reserve) && reserve >= 0.0 && reserve < 1.0))
     return fail("reserve must be in [0, 1)");

@@ -225,6 +225,10 @@ bool RunFleetOnServer(const MissionArgs& a, const std::string& dir) {
   if (a.threads != 0)
     throw std::invalid_argument("--threads cannot be used with --server (the server's own)");
   RunOptionsFrom(a);  // the method named, the options valid
+  if (a.obstacles == "sensed" || a.sensor_flags)
+    throw std::invalid_argument(
+        "--obstacles sensed and the sensor flags are not flown by a fleet through the server "
+        "yet (its drones hand over oracle obstacles)");
   client::FleetFlightOptions o;
   o.flight.scene = a.scene;
   o.flight.method = a.method;

@@ -139,6 +139,10 @@ int main(int argc, char** argv) {
     std::cerr << "insp-sim: error: " << e.what() << "\n";
     return 2;
   }
+  if ((fleet.drones > 0 || !join_fleet.empty() || start_fleet) && sensor_flags) {
+    std::cerr << "insp-sim: error: a fleet flies oracle obstacles only: no --sensor flags\n";
+    return 2;
+  }
   const bool bar = !quiet && ::isatty(STDERR_FILENO);  // the progress line only on a terminal
   try {
     if (!join_fleet.empty()) {  // one drone of a fleet, in this process

@@ -391,9 +391,8 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           x.tail<3>().norm() <= kAtRestMps) {
         // Scans while it waits still build the obstacle map (their events go with the first
         // step flown).
+        // (ReportScan refuses scans to a mission that does not sense: FAILED_PRECONDITION.)
         Guard([&] {
-          if (!report.scans.empty() && !e.obstacle_map())
-            throw std::logic_error("range scans, but this mission's obstacles are not sensed");
           for (const geometry::RangeScan& scan : report.scans) e.ReportScan(scan);
         });
         reply->set_thrust_n(s->hover_thrust_n);
