@@ -49,6 +49,7 @@ async function checkColoursAgainstReport(page, endpoint, triangles) {
         `${infeasible.size} infeasible, ${mismatches} mismatches of ${colours.length}`);
   check(!colours.includes(TO_DO) && report.coverage_feasible_pct >= 100 - 1e-9,
         `no triangle is left "to do" (server: ${report.coverage_feasible_pct} % of the feasible set)`);
+  return report;
 }
 
 // Clicks `button` expecting the page to refuse: returns the error it shows, and takes the
@@ -189,8 +190,6 @@ async function main() {
   await page.waitForFunction((s) => window.inspGui.session === s && window.inspGui.last &&
                                         window.inspGui.last.done, attached, {timeout: 300000});
   check(await simDone === 0, 'insp-sim completed its mission');
-  check(await page.textContent('#coverage') === '100.0 %',
-        `the attached mission shows ${await page.textContent('#coverage')}`);
   const sensed = await page.evaluate(() => ({
     bytes: window.inspGui.last.scan_points.length,
     names: window.inspGui.last.known_obstacles.map((e) => e.name),
@@ -201,8 +200,15 @@ async function main() {
         `the page shows the last range scan (${sensed.text}, ${sensed.bytes} bytes)`);
   check(sensed.names.length >= 1 && sensed.names.every((n) => /^sensed-[1-9][0-9]*$/.test(n)),
         `the fitted obstacles are drawn (${sensed.names.join(', ')})`);
-  await checkColoursAgainstReport(page, endpoint,
-                                  await page.evaluate(() => window.inspGui.world.triangles));
+  // A sensed obstacle may make a triangle infeasible (it shadows every view of it), so the
+  // coverage of M_gp is the server's, whatever it is; of the feasible set it is all.
+  const simReport = await checkColoursAgainstReport(
+      page, endpoint, await page.evaluate(() => window.inspGui.world.triangles));
+  const shown = {gp: await page.textContent('#coverage'),
+                 feasible: await page.textContent('#coverage-feasible')};
+  check(shown.gp === `${simReport.coverage_gp_pct.toFixed(1)} %` && shown.feasible === '100.0 %',
+        `the attached mission shows ${shown.gp} of M_gp, ${shown.feasible} of the feasible set ` +
+        `(server: ${simReport.coverage_gp_pct.toFixed(1)} %, 100.0 %)`);
   await page.screenshot({path: join(out, 'cube-clutter-attached.png')});
   const simWorld = await page.evaluate(() => window.inspGui.world);
   check(await page.inputValue('#worlds') === String(simWorld.world_id),
