@@ -2,14 +2,17 @@
 // (default: aircraft-clutter). Writes JSON:
 //   build/bin/insp-bench-perception [--scene aircraft-clutter] [--json FILE] [--scans N]
 //       [--sensor lidar|camera] [--sigma 0.02] [--dropped 0] [--channels 16] [--azimuth-steps 1800]
-// The drone flies a loop around the structure (6 m beyond its box, 3 m up, --scans scans);
-// each scan is raycast (RangeSensor::Scan) and given to one ObstacleMap (ObstacleMap::Update),
-// both timed separately, single thread. Figures are medians (and p90, max) over the scans in
-// ms; the machine is shared and noisy, so compare runs made together. The quality fields say
-// what the map made of it: fitted obstacles, those containing no true obstacle return (false),
-// and, over the true obstacles that were fitted, the fraction of their surface points seen
-// (those perception can tell from the ground and the structure) that the fitted ellipsoids
-// contain; true obstacles seen but not fitted (e.g. glimpsed in one scan) are counted apart.
+//       [--stand-off 6] [--hover-scans 1] [--min-hit-ratio 0.1]
+// The drone flies a loop around the structure (--stand-off m beyond its box, 3 m up, --scans
+// poses; at each it hovers for --hover-scans scans, as it does at a viewpoint: the spurious
+// returns of a sensor that stays put must not add up to an obstacle); each scan is raycast
+// (RangeSensor::Scan) and given to one ObstacleMap (ObstacleMap::Update), both timed separately,
+// single thread. Figures are medians (and p90, max) over the scans in ms; the machine is shared and
+// noisy, so compare runs made together. The quality fields say what the map made of it: fitted
+// obstacles, those containing no true obstacle return (false), and, over the true obstacles that
+// were fitted, the fraction of their surface points seen (those perception can tell from the ground
+// and the structure) that the fitted ellipsoids contain; true obstacles seen but not fitted (e.g.
+// glimpsed in one scan) are counted apart.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -40,8 +43,8 @@ nlohmann::json Summary(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   std::string scene = "aircraft-clutter", out, kind = "lidar";
-  int scans = 80, channels = 16, azimuth_steps = 1800;
-  double sigma = 0.02, dropped = 0.0;
+  int scans = 80, channels = 16, azimuth_steps = 1800, hover_scans = 1;
+  double sigma = 0.02, dropped = 0.0, stand_off = 6.0, min_hit_ratio = 0.1;
   CLI::App app{"Perception and range-sensor time per scan on a built-in scene (JSON)"};
   app.add_option("--scene", scene, "built-in scene")->capture_default_str();
   app.add_option("--json", out, "write the results to this file");
@@ -63,6 +66,16 @@ int main(int argc, char** argv) {
   app.add_option("--azimuth-steps", azimuth_steps, "LiDAR beams per turn")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
+  app.add_option("--stand-off", stand_off, "distance of the loop beyond the structure's box (m)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.5, 100.0));
+  app.add_option("--hover-scans", hover_scans, "scans taken at each pose of the loop")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--min-hit-ratio", min_hit_ratio,
+                 "the map's ObstacleMapOptions::min_hit_ratio (0: voxels seen through are kept)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   CLI11_PARSE(app, argc, argv);
 
   auto t = Clock::now();
@@ -86,6 +99,7 @@ int main(int argc, char** argv) {
   t = Clock::now();
   insp::perception::ObstacleMapOptions mo;
   mo.range_noise_sigma_m = sigma;
+  mo.min_hit_ratio = min_hit_ratio;
   insp::perception::ObstacleMap map(*world->mesh, world->ground_z, mo);
   const double map_build_s = Ms(t) / 1e3;
 
@@ -95,14 +109,16 @@ int main(int argc, char** argv) {
   std::vector<Vec3> obstacle_points;  // true surface points of the obstacles, all scans
   std::vector<int> obstacle_of;       // whose
   double sink = 0.0;
-  for (int k = 0; k < scans; ++k) {
+  int64_t seen_through = 0, isolated = 0;  // voxels dropped, all scans
+  for (int n = 0; n < scans * hover_scans; ++n) {
+    const int k = n / hover_scans;
     const double a = 2.0 * M_PI * k / scans;
     insp::geometry::SensorPose pose;
-    pose.position = Vec3(centre.x() + (half.x() + 6.0) * std::cos(a),
-                         centre.y() + (half.y() + 6.0) * std::sin(a), world->ground_z + 3.0);
+    pose.position = Vec3(centre.x() + (half.x() + stand_off) * std::cos(a),
+                         centre.y() + (half.y() + stand_off) * std::sin(a), world->ground_z + 3.0);
     pose.rotation = insp::geometry::RotationFromRollPitchYaw(0.0, 0.0, a + M_PI / 2);
     t = Clock::now();
-    const insp::geometry::SimulatedScan scan = sensor.Scan(pose, k, 0.1 * k);
+    const insp::geometry::SimulatedScan scan = sensor.Scan(pose, n, 0.1 * n);
     sensor_ms.push_back(Ms(t));
     if (scan.dropped) continue;
     points.push_back(static_cast<double>(scan.scan.points.size()));
@@ -124,14 +140,21 @@ int main(int argc, char** argv) {
     const insp::perception::ScanUpdate u = map.Update(scan.scan);
     perception_ms.push_back(Ms(t));
     sink += u.voxels;
+    seen_through += u.seen_through;
+    isolated += u.isolated;
   }
 
   const auto fitted = map.Obstacles();
   int false_obstacles = 0;
+  nlohmann::json false_list = nlohmann::json::array();  // where they are, and how big
   for (const auto& e : fitted) {
     bool real = false;
     for (const Vec3& p : obstacle_points) real = real || e.Level(p) <= 1.0;
     false_obstacles += real ? 0 : 1;
+    if (!real)
+      false_list.push_back({{"name", e.name},
+                            {"centre", {e.centre.x(), e.centre.y(), e.centre.z()}},
+                            {"radii", {e.radii.x(), e.radii.y(), e.radii.z()}}});
   }
   // Per true obstacle — the ellipsoids, then the solids, as ReturnTruth numbers them: its points
   // seen, and how many the fitted ellipsoids contain.
@@ -179,14 +202,20 @@ int main(int argc, char** argv) {
                           {"spurious_fraction", so.spurious_fraction},
                           {"dropped_scan_fraction", so.dropped_scan_fraction}}},
                         {"scans_perceived", perception_ms.size()},
-                        {"scans", scans},
+                        {"poses", scans},
+                        {"hover_scans", hover_scans},
+                        {"min_hit_ratio", min_hit_ratio},
+                        {"stand_off_m", stand_off},
                         {"points_per_scan", Summary(points)},
                         {"sensor_raycast_ms", Summary(sensor_ms)},
                         {"structure_filter_ms", Summary(filter_ms)},
                         {"perception_ms", Summary(perception_ms)},
                         {"threads", 1},
                         {"obstacles_fitted", fitted.size()},
+                        {"voxels_isolated", isolated},
+                        {"voxels_seen_through", seen_through},
                         {"false_obstacles", false_obstacles},
+                        {"false_obstacle_shapes", false_list},
                         {"obstacle_points_seen", obstacle_points.size()},
                         {"obstacle_points_contained_fraction", contained_fraction},
                         {"obstacles_missed", missed},

@@ -45,6 +45,14 @@ void AddSensingMetrics(const Simulator& sim, MissionReport* r) {
   r->false_obstacles = 0;
   for (const auto& [name, holds] : holds_truth) r->false_obstacles += holds ? 0 : 1;
   r->sensed_containment_pct = 100.0;
+  r->sensed_by_obstacle.clear();
+  const size_t ellipsoids = truth.obstacles.size();
+  for (const auto& [q, counts] : per_obstacle) {
+    const size_t i = static_cast<size_t>(q);
+    r->sensed_by_obstacle.push_back(
+        {i < ellipsoids ? truth.obstacles[i].name : truth.solids[i - ellipsoids].name,
+         counts.second, counts.first});
+  }
   for (const auto& [q, counts] : per_obstacle) {
     if (counts.first > 0)
       r->sensed_containment_pct =
@@ -99,6 +107,11 @@ std::string ReportToJson(const MissionReport& r) {
   json infeasible = json::array();
   for (const InfeasibleTriangle& t : r.infeasible)
     infeasible.push_back({{"triangle", t.triangle}, {"reason", t.reason}});
+  json sensed_by_obstacle = json::array();
+  for (const MissionReport::SensedTruth& t : r.sensed_by_obstacle)
+    sensed_by_obstacle.push_back({{"name", t.name},
+                                  {"points_seen", t.points_seen},
+                                  {"points_contained", t.points_contained}});
   const json out = {{"scene", r.scene},
                     {"method", r.method},
                     {"end", r.end},
@@ -130,6 +143,7 @@ std::string ReportToJson(const MissionReport& r) {
                     {"obstacles_fitted", r.obstacles_fitted},
                     {"false_obstacles", r.false_obstacles},
                     {"sensed_containment_pct", r.sensed_containment_pct},
+                    {"sensed_by_obstacle", sensed_by_obstacle},
                     {"settling_rmse_m", r.settling_rmse_m},
                     {"wall_time_s", r.wall_time_s},
                     {"timeline", timeline},

@@ -29,6 +29,8 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
   if (min_neighbour_returns < 1) return fail("min_neighbour_returns must be >= 1");
   if (!(support_angle_rad >= 0.0) || !(support_angle_rad <= 0.1))
     return fail("support_angle_rad must be in [0, 0.1]");
+  if (!(min_hit_ratio >= 0.0 && min_hit_ratio <= 1.0))
+    return fail("min_hit_ratio must be in [0, 1]");
   if (min_cluster_points < 1) return fail("min_cluster_points must be >= 1");
   if (confirm_scans < 1) return fail("confirm_scans must be >= 1");
   if (confirm_voxels < 1) return fail("confirm_voxels must be >= 1");
@@ -124,6 +126,101 @@ class RangeImage {
   std::vector<double> nearest_;
 };
 
+// The returns of one scan by direction bin (azimuth × elevation, world frame), to count the
+// beams that enter a voxel and how many of them stop in it.
+class ReturnBins {
+ public:
+  ReturnBins(const geometry::RangeScan& scan, double bin)
+      : origin_(scan.origin),
+        bin_(bin),
+        columns_(static_cast<int>(std::ceil(2.0 * M_PI / bin))),
+        rows_(static_cast<int>(std::ceil(M_PI / bin)) + 1),
+        start_(static_cast<size_t>(columns_) * static_cast<size_t>(rows_) + 1, 0) {
+    // Counting sort of the returns by bin: start_[b] … start_[b + 1] are bin b's.
+    std::vector<size_t> bin_of(scan.points.size());
+    for (size_t i = 0; i < scan.points.size(); ++i) {
+      const Vec3 d = scan.points[i] - origin_;
+      const double r = d.norm();
+      bin_of[i] = r > 0.0 ? Index(d / r) : kNone;
+      if (bin_of[i] != kNone) ++start_[bin_of[i] + 1];
+    }
+    for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
+    points_.resize(start_.back());
+    std::vector<size_t> fill(start_.begin(), start_.end() - 1);
+    for (size_t i = 0; i < scan.points.size(); ++i)
+      if (bin_of[i] != kNone) points_[fill[bin_of[i]]++] = scan.points[i];
+  }
+
+  // Of the returns whose beam enters the axis-aligned box [lo, hi]: how many lie in it (hits)
+  // and how many lie beyond its far side by more than `margin` (the beam went through). A box
+  // around the origin counts as all hits.
+  void Count(const Vec3& lo, const Vec3& hi, double margin, int* hits, int* through) const {
+    *hits = *through = 0;
+    const Vec3 centre = 0.5 * (lo + hi);
+    const Vec3 d = centre - origin_;
+    const double r = d.norm(), radius = 0.5 * (hi - lo).norm();
+    if (!(r > radius)) return;
+    // The bins of the box's bounding cone: elevation ± α, azimuth ± α / cos(elevation).
+    const double alpha = std::asin(radius / r);
+    const double elevation = std::asin(std::clamp(d.z() / r, -1.0, 1.0));
+    const int row_lo = Row(elevation - alpha), row_hi = Row(elevation + alpha);
+    const double widest = std::max(std::abs(elevation - alpha), std::abs(elevation + alpha));
+    const double half_azimuth = widest + bin_ >= M_PI / 2 ? M_PI : alpha / std::cos(widest);
+    const int span = static_cast<int>(std::ceil(half_azimuth / bin_)) + 1;
+    const int column = Column(std::atan2(d.y(), d.x()));
+    const bool all_columns = 2 * span + 1 >= columns_;
+    for (int row = row_lo; row <= row_hi; ++row) {
+      for (int k = all_columns ? 0 : -span; k <= (all_columns ? columns_ - 1 : span); ++k) {
+        const int c = all_columns ? k : (column + k + columns_) % columns_;
+        const size_t b =
+            static_cast<size_t>(row) * static_cast<size_t>(columns_) + static_cast<size_t>(c);
+        for (size_t i = start_[b]; i < start_[b + 1]; ++i) {
+          const Vec3 ray = points_[i] - origin_;
+          const double range = ray.norm();
+          double enter = 0.0, leave = geometry::kInfinity;  // slab test, in units of range
+          for (int axis = 0; axis < 3 && enter <= leave; ++axis) {
+            const double o = origin_[axis], v = ray[axis] / range;
+            if (v == 0.0) {
+              if (o < lo[axis] || o > hi[axis]) leave = -1.0;
+              continue;
+            }
+            double t0 = (lo[axis] - o) / v, t1 = (hi[axis] - o) / v;
+            if (t0 > t1) std::swap(t0, t1);
+            enter = std::max(enter, t0);
+            leave = std::min(leave, t1);
+          }
+          if (enter > leave) continue;  // the beam misses the box
+          if (range >= enter && range <= leave) {
+            ++*hits;
+          } else if (range > leave + margin) {
+            ++*through;
+          }
+        }
+      }
+    }
+  }
+
+ private:
+  static constexpr size_t kNone = static_cast<size_t>(-1);
+  int Column(double azimuth) const {  // azimuth in [−π, π]
+    return std::clamp(static_cast<int>((azimuth + M_PI) / bin_), 0, columns_ - 1);
+  }
+  int Row(double elevation) const {  // clamped to [−π/2, π/2]
+    return std::clamp(static_cast<int>((elevation + M_PI / 2) / bin_), 0, rows_ - 1);
+  }
+  size_t Index(const Vec3& unit) const {
+    const int row = Row(std::asin(std::clamp(unit.z(), -1.0, 1.0)));
+    return static_cast<size_t>(row) * static_cast<size_t>(columns_) +
+           static_cast<size_t>(Column(std::atan2(unit.y(), unit.x())));
+  }
+
+  Vec3 origin_;
+  double bin_;
+  int columns_, rows_;
+  std::vector<size_t> start_;
+  std::vector<Vec3> points_;
+};
+
 }  // namespace
 
 class ObstacleMap::Impl {
@@ -159,8 +256,9 @@ class ObstacleMap::Impl {
           break;
       }
     }
-    // 2. Voxels and their clusters.
-    const std::vector<Voxel> voxels = SupportedVoxels(rest, scan.origin, &out);
+    // 2. Voxels (supported, not seen through) and their clusters.
+    const std::vector<Voxel> voxels =
+        StoppingVoxels(scan, SupportedVoxels(rest, scan.origin, &out), &out);
     std::vector<Vec3> centres;
     centres.reserve(voxels.size());
     for (const Voxel& v : voxels) centres.push_back(v.centre);
@@ -290,6 +388,28 @@ class ObstacleMap::Impl {
         kept.push_back(v);
       } else {
         ++out->isolated;
+      }
+    }
+    return kept;
+  }
+
+  // The voxels of `candidates` that stop at least min_hit_ratio of the scan's beams entering
+  // them (all the scan's returns count, the structure's and the ground's too: a beam through a
+  // voxel may end on either).
+  std::vector<Voxel> StoppingVoxels(const geometry::RangeScan& scan, std::vector<Voxel> candidates,
+                                    ScanUpdate* out) const {
+    if (options_.min_hit_ratio <= 0.0 || candidates.empty()) return candidates;
+    const ReturnBins bins(scan, options_.free_space_bin_rad);
+    const Vec3 half = Vec3::Constant(0.5 * options_.voxel_size_m);
+    std::vector<Voxel> kept;
+    kept.reserve(candidates.size());
+    for (const Voxel& v : candidates) {
+      int hits = 0, through = 0;
+      bins.Count(v.centre - half, v.centre + half, options_.inflation_m(), &hits, &through);
+      if (through > 0 && hits < options_.min_hit_ratio * (hits + through)) {
+        ++out->seen_through;
+      } else {
+        kept.push_back(v);
       }
     }
     return kept;

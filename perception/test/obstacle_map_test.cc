@@ -174,6 +174,69 @@ TEST(ObstacleMap, VoxelsSeenThroughAreCarved) {
   EXPECT_EQ(kept.Tracks().size(), 2u);
 }
 
+// One scan as a sensor makes it: a beam every 0.5° over ±12° in azimuth and elevation from
+// (0, 0, 1); each beam returns at the first of `hit(direction)` (a range, or +∞ for none) and
+// the wall x = 3 (the known structure).
+template <typename Hit>
+RangeScan FanTowardsWall(Hit hit, int64_t index) {
+  RangeScan s;
+  s.index = index;
+  s.origin = Vec3(0, 0, 1);
+  const double step = 0.5 * M_PI / 180.0;
+  for (int i = -24; i <= 24; ++i) {
+    for (int j = -24; j <= 24; ++j) {
+      const Vec3 d(std::cos(j * step) * std::cos(i * step), std::cos(j * step) * std::sin(i * step),
+                   std::sin(j * step));
+      const double range = std::min(hit(d), 3.0 / d.x());
+      s.points.push_back(s.origin + range * d);
+    }
+  }
+  return s;
+}
+
+// Dust near the sensor: 9 beams in a 1.5° cone return 0.6 m out, where their neighbours go on
+// to the wall — a supported cluster (a hovering drone's spurious returns land so, scan after
+// scan); its voxels are seen through and dropped. A pole 2 cm thick 1 m out stops a fifth of
+// the beams through its voxels and is kept.
+TEST(ObstacleMap, VoxelsTheBeamsPassThroughAreNotObstacles) {
+  const geometry::TriangleMesh wall = geometry::MakeCubeMesh(Vec3(3, -5, -4), 10.0, 2);
+  auto dust = [](const Vec3& d) {
+    const double az = std::atan2(d.y(), d.x()), el = std::asin(d.z());
+    const double step = 0.5 * M_PI / 180.0;
+    return std::abs(az - 4 * step) < 1.1 * step && std::abs(el + 2 * step) < 1.1 * step
+               ? 0.6
+               : geometry::kInfinity;
+  };
+  auto pole = [](const Vec3& d) {  // the vertical pole |y| ≤ 0.01 at x = 1 (hit on its face)
+    const double y = d.y() / d.x();
+    return std::abs(y) <= 0.01 ? 1.0 / d.x() : geometry::kInfinity;
+  };
+  for (const double ratio : {0.0, 0.1}) {
+    ObstacleMapOptions o;
+    o.min_hit_ratio = ratio;
+    ObstacleMap map(wall, -100.0, o);
+    const ScanUpdate u = map.Update(FanTowardsWall(dust, 0));
+    EXPECT_GT(u.points, 0);
+    EXPECT_EQ(u.structure, u.points - 9);  // all but the dust is the wall's
+    if (ratio == 0.0) {  // the control: without the test the dust starts an obstacle
+      EXPECT_EQ(u.seen_through, 0);
+      EXPECT_EQ(u.created, 1);
+    } else {
+      EXPECT_GE(u.seen_through, 1);
+      EXPECT_EQ(u.created, 0);
+      EXPECT_TRUE(map.Tracks().empty());
+    }
+    ObstacleMap poles(wall, -100.0, o);
+    const ScanUpdate p = poles.Update(FanTowardsWall(pole, 0));
+    EXPECT_EQ(p.created, 1) << "ratio " << ratio;
+    poles.Update(FanTowardsWall(pole, 1));
+    const auto obstacles = poles.Obstacles();
+    ASSERT_EQ(obstacles.size(), 1u) << "ratio " << ratio;
+    // The pole's returns from the beam at 0° (y = 0, 1 m out) are inside what is fitted.
+    EXPECT_LE(obstacles[0].Level(Vec3(1.0, 0.0, 1.0)), 1.0);
+  }
+}
+
 TEST(ObstacleMap, ClustersBridgingTwoObstaclesMergeThem) {
   ObstacleMap map = EmptyWorldMap();
   RangeScan all;

@@ -48,6 +48,14 @@ struct MissionReport {
   // Over the true obstacles a fitted one contains returns of: the smallest share (%) of such an
   // obstacle's returns inside the fitted obstacles (100 when there is none).
   double sensed_containment_pct = 100.0;
+  /// Per true obstacle the sensor returned points of (World::obstacles, then World::solids):
+  /// its name, its returns (5 cm voxels, those perception can tell from the known world) and
+  /// how many of them the fitted obstacles contain.
+  struct SensedTruth {
+    std::string name;
+    int points_seen = 0, points_contained = 0;
+  };
+  std::vector<SensedTruth> sensed_by_obstacle;
   double settling_rmse_m = 0.0;  // RMS distance from the photo position over the window before
   double wall_time_s = 0.0;
   std::vector<MissionSample> timeline;

@@ -40,6 +40,14 @@ struct ObstacleMapOptions {
   /// camera's pixels: 0.2 m at 20 m).
   int min_neighbour_returns = 3;
   double support_angle_rad = 1.0 * M_PI / 180.0;
+  /// A voxel of the scan is kept only when at least this fraction of the scan's beams that
+  /// reach it stop in it (the others leave it and return more than inflation_m() beyond): a
+  /// surface stops most beams that enter its voxel, even a pole a tenth of the voxel across;
+  /// spurious returns (dust, multipath) stop one beam of the many that pass through the same
+  /// voxel. This is what keeps the returns close to the sensor — where the beams are dense and
+  /// a hovering drone's spurious returns land in the same few voxels scan after scan — from
+  /// adding up to an obstacle around the drone. 0 turns the test off.
+  double min_hit_ratio = 0.1;
   int min_cluster_points = 5;  // returns one scan must have of a new obstacle
   int confirm_scans = 2;       // scans an obstacle must be seen in before it is reported
   /// …and voxels of it hit in at least two scans: a surface is hit again where it is, spurious
@@ -82,6 +90,7 @@ struct ScanUpdate {
   int structure = 0;       // dropped as structure
   int voxels = 0;          // occupied voxels of the remaining returns
   int isolated = 0;        // of them, dropped by min_neighbour_returns
+  int seen_through = 0;    // of them, dropped by min_hit_ratio
   int clusters = 0;        // clusters of those voxels
   int noise_clusters = 0;  // too small to start an obstacle, touching none: discarded
   int carved = 0;          // voxels of unconfirmed obstacles seen through (free space)
