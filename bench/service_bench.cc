@@ -143,7 +143,7 @@ MissionStats Fly(const std::string& endpoint, double seconds, bool paced, double
     if (s.latency_ms.size() == 1) s.first_ms.push_back(ms);
     const std::string& status = reply.solve_status();
     if (status.find("shifted previous plan") != std::string::npos ||
-        status.find("hovering") != std::string::npos)
+        status.find(": braking") != std::string::npos)
       ++s.fallbacks;
     if (status.rfind("time budget hit", 0) == 0) ++s.budget_hits;
     if (reply.take_photo()) ++s.photos;

@@ -574,7 +574,7 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
     impl_->plan = inputs;
     s.message = ToString(s.status);
   } else {
-    // Fallback: the last accepted plan shifted by one step (it was feasible then), else hover.
+    // Fallback: the last accepted plan shifted by one step (it was feasible then), else brake.
     s.fallback = true;
     if (impl_->plan.size() > 1) {
       impl_->plan.erase(impl_->plan.begin());
@@ -584,8 +584,9 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
     } else {
       impl_->plan.clear();
       inputs.assign(static_cast<size_t>(o.horizon),
-                    Input(HoverThrust(o.params.mass, o.params.gravity), 0, 0));
-      s.message = std::string(ToString(s.status)) + ": hovering";
+                    BrakingInput(x, o.yaw, o.params.mass, o.params.gravity, o.params.max_thrust,
+                                 o.params.max_tilt));
+      s.message = std::string(ToString(s.status)) + ": braking";
     }
     if (s.status == SolveStatus::kFailed) {  // which failure, for the log
       s.message += " (Ipopt status " + std::to_string(static_cast<int>(rc));

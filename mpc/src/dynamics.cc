@@ -1,5 +1,6 @@
 #include "insp/mpc/dynamics.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace insp::mpc {
@@ -38,6 +39,25 @@ State Step(const State& x, const Input& u, double yaw, double h, double mass, do
   next.head<3>() = x.head<3>() + h * x.tail<3>() + 0.5 * h * h * a;
   next.tail<3>() = x.tail<3>() + h * a;
   return next;
+}
+
+Input BrakingInput(const State& x, double yaw, double mass, double gravity, double max_thrust,
+                   double max_tilt, double time_constant_s) {
+  Eigen::Vector3d a = -x.tail<3>() / time_constant_s;
+  const double horizontal = a.head<2>().norm(), reach = gravity * std::tan(max_tilt);
+  if (horizontal > reach) a.head<2>() *= reach / horizontal;
+  // The thrust vector m (a + g e_z), its vertical part within [0, max_thrust].
+  Eigen::Vector3d f = mass * (a + Eigen::Vector3d(0, 0, gravity));
+  f.z() = std::clamp(f.z(), 0.0, max_thrust);
+  const double norm = f.norm();
+  if (!(norm > 0.0)) return Input(0.0, 0.0, 0.0);
+  // d = R e_z in the yawed frame is (sθ cφ, −sφ, cφ cθ): φ = −asin(d_y), θ = atan2(d_x, d_z).
+  const double cy = std::cos(yaw), sy = std::sin(yaw);
+  const Eigen::Vector3d d(cy * f.x() / norm + sy * f.y() / norm,
+                          -sy * f.x() / norm + cy * f.y() / norm, f.z() / norm);
+  const double phi = std::clamp(-std::asin(std::clamp(d.y(), -1.0, 1.0)), -max_tilt, max_tilt);
+  const double theta = std::clamp(std::atan2(d.x(), d.z()), -max_tilt, max_tilt);
+  return Input(std::min(norm, max_thrust), phi, theta);
 }
 
 }  // namespace insp::mpc

@@ -798,11 +798,12 @@ Input RemoteController::Solve(const State& x, MpcSummary* summary, std::vector<S
     MpcSummary s;
     s.status = SolveStatus::kFailed;
     s.fallback = true;
-    s.message = std::string(e.what()) + ": hovering";
+    s.message = std::string(e.what()) + ": braking";
     s.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
     if (summary) *summary = s;
     predicted->assign(1, x);
-    return Input(HoverThrust(options_.params.mass, options_.params.gravity), 0.0, 0.0);
+    const MpcParameters& p = options_.params;
+    return BrakingInput(x, options_.yaw, p.mass, p.gravity, p.max_thrust, p.max_tilt);
   }
 }
 

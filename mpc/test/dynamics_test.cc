@@ -29,6 +29,30 @@ TEST(Dynamics, HoverThrustHoldsStill) {
   EXPECT_LT(a.value.norm(), 1e-12);
 }
 
+// The fallback input brakes: at rest it is the hover input; moving, the acceleration it gives
+// (computed by ComputeAcceleration, checked here against −v / τ by hand) opposes the velocity,
+// and one too fast to stop in τ is braked at the tilt limit.
+TEST(Dynamics, BrakingInputDeceleratesAndHoversAtRest) {
+  State x = State::Zero();
+  const Input rest = BrakingInput(x, 0.7, kMass, kG, 50.0, 0.6);
+  EXPECT_NEAR(rest[0], HoverThrust(kMass, kG), 1e-12);
+  EXPECT_NEAR(rest[1], 0.0, 1e-12);
+  EXPECT_NEAR(rest[2], 0.0, 1e-12);
+  x.tail<3>() = Eigen::Vector3d(2.0, -1.0, 0.5);
+  for (const double yaw : {0.0, 0.7, -2.5}) {
+    const Input u = BrakingInput(x, yaw, kMass, kG, 50.0, 0.6);
+    const Eigen::Vector3d a = ComputeAcceleration(u, yaw, kMass, kG).value;
+    // hand-worked: −v / 0.5 s = (−4, 2, −1) m/s², horizontally 4.47 < g tan 0.6 = 6.73.
+    EXPECT_NEAR((a - Eigen::Vector3d(-4.0, 2.0, -1.0)).norm(), 0.0, 1e-9) << "yaw " << yaw;
+  }
+  x.tail<3>() = Eigen::Vector3d(0.0, 15.0, 0.0);  // −30 m/s² wanted: beyond the tilt
+  const Input fast = BrakingInput(x, 0.3, kMass, kG, 50.0, 0.6);
+  const Eigen::Vector3d a = ComputeAcceleration(fast, 0.3, kMass, kG).value;
+  EXPECT_LT(a.y(), -0.9 * kG * std::tan(0.6));
+  EXPECT_LE(std::max(std::abs(fast[1]), std::abs(fast[2])), 0.6 + 1e-12);
+  EXPECT_NEAR(a.x(), 0.0, 0.05 * std::abs(a.y()));
+}
+
 TEST(Dynamics, ZyxConventionOfSpecSection7) {
   // Yaw 0: positive pitch tilts the thrust towards +x, positive roll towards −y.
   const double F = 30.0;

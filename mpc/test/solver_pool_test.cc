@@ -151,7 +151,7 @@ TEST(SolverHosts, AHostKilledMidFlightIsStartedAgainAndTheControllerGoesOn) {
   ASSERT_FALSE(s.fallback) << s.message;
   const int killed = SolverHostPids().at(0);
   ASSERT_EQ(::kill(killed, SIGKILL), 0);
-  const Input hover = c.Solve(x, &s);
+  const Input hover = c.Solve(x, &s);  // at rest: braking is hovering
   EXPECT_TRUE(s.fallback);
   EXPECT_EQ(s.status, SolveStatus::kFailed);
   EXPECT_NE(s.message.find("signal 9"), std::string::npos) << s.message;

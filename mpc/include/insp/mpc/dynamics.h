@@ -28,4 +28,11 @@ State Step(const State& x, const Input& u, double yaw, double h, double mass, do
 /// The thrust that hovers with zero roll and pitch: m g.
 inline double HoverThrust(double mass, double gravity) { return mass * gravity; }
 
+/// What to fly when there is no plan (a failed solve, a lost solver host): the input that
+/// brakes — acceleration −v / time_constant_s, its horizontal part cut to what max_tilt gives at
+/// hover thrust and its thrust to [0, max_thrust] — with zero velocity it is the hover input.
+/// Holding the last attitude instead keeps the drone going at its speed.
+Input BrakingInput(const State& x, double yaw, double mass, double gravity, double max_thrust,
+                   double max_tilt, double time_constant_s = 0.5);
+
 }  // namespace insp::mpc
