@@ -310,6 +310,45 @@ TEST(Resume, BadRequestsAreRefusedWithTheReason) {
   }
 }
 
+// A fleet's sortie in the log of a killed server is not resumed alone (it would fly blind to
+// the fleet's other drones): Resume refuses it naming the fleet and the drone.
+TEST(Resume, AFleetsSortieIsNotResumedAlone) {
+  const fs::path db = Dir() / "fleet.db";
+  std::string fleet, sortie;
+  {
+    insp::test::Daemon first(Config(db));
+    RpcClient rpc(first.endpoint(), 30.0, 0);
+    v1::StartFleetRequest request;  // the client's current world: the cube
+    request.set_drones(2);
+    v1::StartFleetReply started_fleet;
+    rpc.Call("/insp.v1.Mission/StartFleet", request, &started_fleet, 300.0);
+    fleet = started_fleet.fleet();
+    v1::StartRequest start;
+    start.set_fleet(fleet);
+    start.set_drone(1);
+    v1::StartReply started;
+    rpc.Call("/insp.v1.Mission/Start", start, &started, 120.0);
+    sortie = started.session();
+    ASSERT_FALSE(sortie.empty());
+    first.Kill();  // the sortie never stepped: interrupted on its pad
+  }
+  insp::test::Daemon second(Config(db));
+  RpcClient rpc(second.endpoint(), 30.0, 0);
+  EXPECT_EQ(Listed(rpc, sortie).session(), sortie);  // the log lists it
+  v1::ResumeRequest request;
+  request.set_mission(sortie);
+  v1::ResumeReply reply;
+  try {
+    rpc.Call("/insp.v1.Mission/Resume", request, &reply);
+    ADD_FAILURE() << "a sortie was resumed alone";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION);
+    EXPECT_NE(std::string(e.what()).find("drone 1's sortie of fleet " + fleet),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // The order the tests above rely on, seen from outside: a Step's events are committed before a
 // viewer sees the Step. Another connection holds the log's write lock (BEGIN IMMEDIATE) while a
 // Step reporting an obstacle (an obstacle_learned event, a row) is served: while its commit

@@ -61,6 +61,8 @@ json RecordJson(const MissionRecord& r) {
           {"obstacles", r.obstacles},
           {"sensor_noise_sigma_m", r.sensor_noise_sigma_m},
           {"sensor_range_m", r.sensor_range_m},
+          {"fleet", r.fleet},
+          {"drone", r.drone},
           {"started_unix", r.started_unix},
           {"home", ToJson(r.home)},
           {"triangles", r.triangles},
@@ -354,6 +356,8 @@ std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {
       r.obstacles = j.value("obstacles", std::string("oracle"));
       r.sensor_noise_sigma_m = j.value("sensor_noise_sigma_m", 0.0);
       r.sensor_range_m = j.value("sensor_range_m", 0.0);
+      r.fleet = j.value("fleet", std::string());
+      r.drone = j.value("drone", -1);
       r.started_unix = j.at("started_unix").get<double>();
       r.home = Vec3From(j.at("home"));
       r.triangles = j.at("triangles").get<int>();

@@ -183,6 +183,10 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           r.simulated = req.simulate();
           r.speed = req.speed();
           r.time_budget_s = o.time_budget_s;
+          if (fleet) {
+            r.fleet = fleet->id;
+            r.drone = req.drone();
+          }
           if (sensor) {
             r.obstacles = "sensed";
             r.sensor_noise_sigma_m = sensor->range_noise_sigma_m;
@@ -270,6 +274,13 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         if (m->done)
           throw RpcError(v1::FAILED_PRECONDITION,
                          "mission " + id + " ended (" + m->end + "): nothing to resume");
+        if (!m->record.fleet.empty())  // alone it would fly blind to the fleet's other drones
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "mission " + id + " is drone " + std::to_string(m->record.drone) +
+                             "'s sortie of fleet " + m->record.fleet +
+                             ": a sortie is not resumed alone (it would fly without the others' "
+                             "paths); its fleet gives its viewpoints to the drones still flying "
+                             "once it is lost, or start a new fleet (Mission/StartFleet)");
         const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
         std::shared_ptr<void> pin;  // not evicted before the session holds it
         const auto w = WorldFor(c.client, req.world_id(), false, &pin);

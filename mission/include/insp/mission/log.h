@@ -39,6 +39,9 @@ struct MissionRecord {
   // (a record without them, from before sensing, is "oracle").
   std::string obstacles = "oracle";
   double sensor_noise_sigma_m = 0.0, sensor_range_m = 0.0;
+  // A fleet's sortie: the fleet's id and the drone (empty, -1: a mission of its own).
+  std::string fleet;
+  int drone = -1;
   double started_unix = 0.0;
   std::string world_hash, plan_hash;  // ContentHash of the world and of the plan's JSON
   std::string plan_json;
