@@ -120,6 +120,18 @@ double FleetTraffic::min_separation() const {
   return min_separation_;
 }
 
+FleetTraffic::View FleetTraffic::Where(int d) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const Drone& me = drones_[static_cast<size_t>(d)];
+  View v;
+  v.known = !me.removed;
+  v.flying = me.flying && !me.recent.empty();
+  v.position = v.flying ? me.recent.back().second : pads_[static_cast<size_t>(d)];
+  if (v.flying)
+    for (const mpc::State& x : me.predicted) v.predicted.push_back(x.head<3>());
+  return v;
+}
+
 double FleetTraffic::time(int d) const {
   std::lock_guard<std::mutex> lock(mutex_);
   const Drone& me = drones_[static_cast<size_t>(d)];

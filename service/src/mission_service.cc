@@ -562,6 +562,25 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           }
           for (const auto& o : v.truth_obstacles) ToProto(o, reply->add_truth_obstacles());
         });
+        if (s->fleet) {  // every drone of its fleet, for the viewer to draw
+          Fleet& f = *s->fleet;
+          reply->set_fleet(f.id);
+          reply->set_drone(s->drone);
+          std::lock_guard<std::mutex> lock(f.mutex);  // before traffic's own lock, as everywhere
+          for (size_t j = 0; j < f.drones.size(); ++j) {
+            const Fleet::Drone& dr = f.drones[j];
+            const mission::FleetTraffic::View at = f.traffic.Where(static_cast<int>(j));
+            v1::FleetDroneView* out = reply->add_fleet_drones();
+            out->set_drone(static_cast<int>(j));
+            out->set_known(at.known && !dr.lost);
+            out->set_flying(at.flying);
+            ToProto(at.position, out->mutable_position());
+            for (const geometry::Vec3& p : at.predicted) ToProto(p, out->add_predicted());
+            ToProto(dr.pad, out->mutable_pad());
+            out->set_sorties_flown(dr.sorties_started);
+            out->set_sorties_left(static_cast<int>(dr.pending.size()));
+          }
+        }
       });
   d->Register<v1::ListRequest, v1::ListReply>(
       "/insp.v1.Mission/List", [this](const auto&, auto* reply, CallContext& c) {

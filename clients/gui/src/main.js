@@ -351,6 +351,16 @@ async function watch(session, planned = null) {
   poll();
 }
 
+// "drone 1 of 2 (fleet 3f2a…): drone 0 flying, sortie 2 of 3 · …" for a fleet's sortie.
+function fleetText(r) {
+  const others = r.fleet_drones.map((d) => {
+    const what = !d.known ? 'lost' : d.flying ? 'flying' : 'on its pad';
+    return `drone ${d.drone} ${what}, ${d.sorties_flown} of ${d.sorties_flown + d.sorties_left} sorties`;
+  });
+  return `drone ${r.drone} of ${r.fleet_drones.length} (fleet ${r.fleet.slice(0, 8)}): ` +
+      others.join(' · ');
+}
+
 function show(w, r) {
   window.inspGui.last = r;
   if (r.triangle_states.length) view.setTriangleStates(r.triangle_states);
@@ -368,6 +378,8 @@ function show(w, r) {
   }
   if (r.time_s > 0 || r.photos > 0) view.setDrone(r.state, r.predicted);
   if (r.scan_points.length || view.scanPoints) view.setScan(r.scan_points);
+  if (r.fleet_drones.length) view.setFleet(r.fleet_drones, r.drone);
+  $('fleet').textContent = r.fleet ? fleetText(r) : '—';
   $('coverage').textContent = `${r.coverage_gp_pct.toFixed(1)} %`;
   $('coverage-feasible').textContent = `${r.coverage_feasible_pct.toFixed(1)} %`;
   $('segment').textContent = `${Math.min(r.segment + 1, r.segments)} of ${r.segments}`;

@@ -56,7 +56,7 @@ export class MissionScene {
     this.grid.rotation.x = Math.PI / 2;  // the ground plane z = 0
     this.scene.add(this.grid);
     this.groups = {};
-    for (const name of ['mesh', 'tour', 'obstacles', 'photos', 'drone', 'scan']) {
+    for (const name of ['mesh', 'tour', 'obstacles', 'photos', 'drone', 'scan', 'fleet']) {
       this.groups[name] = new THREE.Group();
       this.scene.add(this.groups[name]);
     }
@@ -257,7 +257,45 @@ export class MissionScene {
         g, new THREE.PointsMaterial({color: 0x3ad0c0, size: 3, sizeAttenuation: false})));
   }
 
+  /**
+   * A fleet's other drones (WatchReply.fleet_drones, but `self`, which setDrone draws): each one
+   * flying as a sphere with its predicted path, its pad as a square; a lost one only its pad.
+   * `fleetDrones` counts the spheres, `fleetPads` the pads.
+   */
+  setFleet(drones, self) {
+    MissionScene.clear(this.groups.fleet);
+    this.fleetDrones = 0;
+    this.fleetPads = 0;
+    for (const d of drones) {
+      const pad = new THREE.Mesh(new THREE.PlaneGeometry(0.8, 0.8),
+                                 new THREE.MeshBasicMaterial({color: 0x8a7cff, side: THREE.DoubleSide}));
+      pad.position.copy(vec(d.pad)).setZ(0.01);
+      this.groups.fleet.add(pad);
+      ++this.fleetPads;
+      if (d.drone === self || !d.known) continue;
+      const sphere = new THREE.Mesh(new THREE.SphereGeometry(0.375, 16, 10),
+                                    new THREE.MeshLambertMaterial({color: 0xb48cff}));
+      sphere.position.copy(vec(d.position));
+      sphere.userData = {drone: d.drone, flying: d.flying};
+      this.groups.fleet.add(sphere);
+      ++this.fleetDrones;
+      if (d.predicted.length > 1) {
+        this.groups.fleet.add(new THREE.Line(new THREE.BufferGeometry().setFromPoints(d.predicted.map(vec)),
+                                             new THREE.LineBasicMaterial({color: 0xd2bcff})));
+      }
+    }
+  }
+
+  /** The other drones' spheres as drawn: {drone, flying, position}. */
+  fleetShown() {
+    return this.groups.fleet.children.filter((o) => o.userData && o.userData.drone !== undefined)
+        .map((o) => ({...o.userData, position: {x: o.position.x, y: o.position.y, z: o.position.z}}));
+  }
+
   resetMission() {
+    MissionScene.clear(this.groups.fleet);
+    this.fleetDrones = 0;
+    this.fleetPads = 0;
     MissionScene.clear(this.groups.scan);
     this.scanPoints = 0;
     MissionScene.clear(this.groups.photos);

@@ -217,6 +217,61 @@ async function main() {
   check(foreign.includes('NOT_FOUND') && foreign.includes('another client\'s private world'),
         `planning another client's private world is refused and explained: "${foreign}"`);
 
+  // A fleet: insp-sim flies two drones on the cube (short batteries: several sorties each). The
+  // page attached to one drone's sortie draws the other drone where the server says it is, with
+  // its predicted path, and both pads.
+  const fleetSim = spawn(join(bin, 'insp-sim'), ['--server', endpoint, '--scene', 'cube',
+                                                 '--drones', '2', '--battery-min', '0.8',
+                                                 '--latency', '0.003', '--mpc-budget', '5',
+                                                 '--quiet'], {stdio: 'inherit'});
+  const fleetDone = new Promise((res) => fleetSim.on('exit', res));
+  let fleetSeen = null;
+  for (let attempt = 0; attempt < 20 && !fleetSeen; ++attempt) {
+    await page.click('#refresh');
+    await page.waitForSelector('#refresh:not([disabled])');
+    const sortie = await page.evaluate(() => {
+      const o = [...document.querySelectorAll('#missions option')]
+                    .find((x) => x.textContent.startsWith('cube online ') &&
+                                 x.textContent.endsWith('flying'));
+      return o ? o.value : '';
+    });
+    if (!sortie) {
+      await new Promise((res) => setTimeout(res, 500));
+      continue;
+    }
+    await page.selectOption('#missions', sortie);
+    await page.click('#attach');
+    // The other drone flying with a prediction, or this sortie over (then the next one).
+    await page.waitForFunction((s) => {
+      const r = window.inspGui.last;
+      if (!r || window.inspGui.session !== s) return false;
+      const o = r.fleet_drones.find((d) => d.drone !== r.drone);
+      return r.done || (o && o.known && o.flying && o.predicted.length > 1);
+    }, sortie, {timeout: 120000});
+    await page.screenshot({path: join(out, 'cube-fleet.png')});
+    fleetSeen = await page.evaluate(() => {
+      const r = window.inspGui.last;
+      const o = r.fleet_drones.find((d) => d.drone !== r.drone);
+      if (r.done || !o || !o.flying) return null;
+      return {reply: {fleet: r.fleet, drone: r.drone, drones: r.fleet_drones.length, other: o},
+              shown: window.inspGui.view.fleetShown(), pads: window.inspGui.view.fleetPads,
+              text: document.querySelector('#fleet').textContent};
+    });
+  }
+  check(fleetSeen !== null, 'the page attached to a fleet sortie while the other drone flew');
+  if (fleetSeen) {
+    const {reply, shown, pads, text} = fleetSeen;
+    const near = (a, b) => Math.hypot(a.x - b.x, a.y - b.y, a.z - b.z) < 1e-4;
+    check(reply.drones === 2 && pads === 2 && shown.length === 1 &&
+              shown[0].drone === reply.other.drone && near(shown[0].position, reply.other.position),
+          `the other drone of the fleet is drawn where the server says (drone ${reply.other.drone} ` +
+              `at ${JSON.stringify(shown[0] && shown[0].position)}, 2 pads)`);
+    check(text.startsWith(`drone ${reply.drone} of 2 (fleet ${reply.fleet.slice(0, 8)})`) &&
+              text.includes(`drone ${reply.other.drone} flying`),
+          `the page names the fleet and its drones: "${text}"`);
+  }
+  check(await fleetDone === 0, 'insp-sim flew the fleet to the end');
+
   // Upload a mesh file from the page: what the server loaded is what `insp world info` reads.
   const file = process.env.UPLOAD || '/usr/share/assimp/models/PLY/Wuson.ply';
   const local = JSON.parse(execFileSync(join(bin, 'insp'), ['world', 'info', file, '--json']));

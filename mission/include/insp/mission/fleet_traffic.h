@@ -56,6 +56,16 @@ class FleetTraffic {
   /// on its pad) taken into the minimum.
   void Flew(int d, double t, const mpc::State& state, std::vector<mpc::State> predicted);
 
+  /// Where drone d is for a viewer: its latest reported position and prediction while it flies,
+  /// its pad when it stands there (`flying` false, `predicted` empty); nothing known of a
+  /// removed one (`known` false).
+  struct View {
+    bool known = true, flying = false;
+    Vec3 position = Vec3::Zero();
+    std::vector<Vec3> predicted;
+  };
+  View Where(int d) const;
+
   /// The smallest centre distance between two drones seen by Flew (+∞ before any pair).
   double min_separation() const;
   /// The latest time drone d reached (kForever when done; −∞ when removed).
