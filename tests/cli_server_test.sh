@@ -128,6 +128,19 @@ if "$insp" mission start --world-id "$world" --server "$ep" 2>"$work/err-gone.tx
 fi
 grep -q "NOT_FOUND" "$work/err-gone.txt" || fail "deleted world: $(cat "$work/err-gone.txt")"
 
+# A server-simulated mission with sensed obstacles: the server says so; sensor flags without
+# --obstacles sensed are refused before anything is sent.
+sensed=$("$insp" mission start cube-clutter-mesh --server "$ep" --simulate --speed 1 \
+  --obstacles sensed --sensor-noise 0.05 2>"$work/sensed.txt")
+[[ "$sensed" =~ ^[0-9a-f]{32}$ ]] || fail "mission start --obstacles sensed printed '$sensed'"
+grep -q "obstacles sensed, flown by the server" "$work/sensed.txt" ||
+  fail "sensed start: $(cat "$work/sensed.txt")"
+if "$insp" mission start cube --server "$ep" --sensor-noise 0.05 2>"$work/err-sensor.txt"; then
+  fail "--sensor-noise was taken without --obstacles sensed"
+fi
+grep -q "need --obstacles sensed" "$work/err-sensor.txt" ||
+  fail "sensor flag: $(cat "$work/err-sensor.txt")"
+
 session=$("$insp" mission start cube --server "$ep" --method p2p 2>/dev/null)
 [[ "$session" =~ ^[0-9a-f]{32}$ ]] || fail "mission start printed '$session', not a session token"
 report=$("$insp" mission report "$session" --server "$ep" --json)

@@ -449,6 +449,8 @@ void AddMissionCommands(CLI::App& app) {
     uint64_t plan_id = 0, world_id = 0;
     bool simulate = false, known_obstacles = false;
     double speed = 0.0, time_budget_s = 0.0, mpc_budget_s = 0.0;
+    std::string obstacles = "oracle";
+    double sensor_noise_m = 0.0, sensor_range_m = 0.0;  // 0: the server's (0.02 m, 30 m)
   };
   auto st = std::make_shared<StartArgs>();
   CLI::App* start = mission->add_subcommand(
@@ -479,8 +481,24 @@ void AddMissionCommands(CLI::App& app) {
       ->add_option("--speed", st->speed,
                    "with --simulate: simulated seconds per wall second (0: as fast as it goes)")
       ->check(CLI::NonNegativeNumber);
+  start
+      ->add_option("--obstacles", st->obstacles,
+                   "oracle: the drone reports each obstacle as an ellipsoid; sensed: it sends range "
+                   "scans and the server fits the obstacles (with --simulate: its LiDAR)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"oracle", "sensed"}));
+  start
+      ->add_option("--sensor-noise", st->sensor_noise_m,
+                   "with --obstacles sensed: the range sensor's noise sigma, m (0: 0.02)")
+      ->check(CLI::Range(0.0, 1.0));
+  start
+      ->add_option("--sensor-range", st->sensor_range_m,
+                   "with --obstacles sensed: the range sensor's range, m (0: 30)")
+      ->check(CLI::Range(0.0, 1000.0));
   start->callback([st] {
     const StartArgs& s = *st;
+    if (s.obstacles != "sensed" && (s.sensor_noise_m != 0.0 || s.sensor_range_m != 0.0))
+      throw std::invalid_argument("--sensor-noise and --sensor-range need --obstacles sensed");
     v1::Method m;
     if (!client::ParseMethod(s.method, &m))
       throw std::invalid_argument("method '" + s.method + "': use p2p, offline or online");
@@ -497,6 +515,11 @@ void AddMissionCommands(CLI::App& app) {
     request.set_mpc_time_budget_s(s.mpc_budget_s);
     request.set_simulate(s.simulate);
     request.set_speed(s.speed);
+    if (s.obstacles == "sensed") {
+      request.set_obstacles("sensed");
+      request.set_sensor_noise_sigma_m(s.sensor_noise_m);
+      request.set_sensor_range_m(s.sensor_range_m);
+    }
     client::RpcClient rpc(s.server, 10.0, 2, CommandLineCurve());
     if (!s.scene.empty()) {
       client::WorldSource source;
@@ -511,7 +534,8 @@ void AddMissionCommands(CLI::App& app) {
     v1::StartReply started;
     rpc.Call("/insp.v1.Mission/Start", request, &started, 600.0);
     std::cout << started.session() << "\n";
-    std::cerr << "mission started on " << s.server << ": " << started.segments() << " segments"
+    std::cerr << "mission started on " << s.server << ": " << started.segments() << " segments, "
+              << "obstacles " << (started.obstacles().empty() ? "oracle" : started.obstacles())
               << (s.simulate ? ", flown by the server"
                              : "; fly it from home (" + std::to_string(started.home().x()) + ", " +
                                    std::to_string(started.home().y()) + ", " +
