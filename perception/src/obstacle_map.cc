@@ -66,21 +66,45 @@ struct VoxelState {
   int64_t last_hit = 0;  // the update of the latest
 };
 
-// Per direction bin (world frame, azimuth × elevation), the nearest return of one scan: a
-// voxel whose bin holds returns only beyond it was seen through.
+// Square bins of directions from a scan's origin (world frame): `bin` rad of azimuth (columns,
+// wrapping around) by `bin` rad of elevation (rows, from −π/2 to π/2).
+struct DirectionBins {
+  DirectionBins(const Vec3& origin_in, double bin_in)
+      : origin(origin_in),
+        bin(bin_in),
+        columns(static_cast<int>(std::ceil(2.0 * M_PI / bin_in))),
+        rows(static_cast<int>(std::ceil(M_PI / bin_in)) + 1) {}
+
+  size_t cells() const { return static_cast<size_t>(columns) * static_cast<size_t>(rows); }
+  int Column(double azimuth) const {  // azimuth in [−π, π]
+    return std::clamp(static_cast<int>((azimuth + M_PI) / bin), 0, columns - 1);
+  }
+  int Row(double elevation) const {  // clamped to [−π/2, π/2]
+    return std::clamp(static_cast<int>((elevation + M_PI / 2) / bin), 0, rows - 1);
+  }
+  int Column(const Vec3& unit) const { return Column(std::atan2(unit.y(), unit.x())); }
+  int Row(const Vec3& unit) const { return Row(std::asin(std::clamp(unit.z(), -1.0, 1.0))); }
+  size_t Cell(int row, int column) const {
+    return static_cast<size_t>(row) * static_cast<size_t>(columns) + static_cast<size_t>(column);
+  }
+  size_t Index(const Vec3& unit) const { return Cell(Row(unit), Column(unit)); }
+
+  Vec3 origin;
+  double bin;
+  int columns, rows;
+};
+
+// Per direction bin, the nearest return of one scan: a voxel whose bin holds returns only
+// beyond it was seen through.
 class RangeImage {
  public:
   RangeImage(const geometry::RangeScan& scan, double bin)
-      : origin_(scan.origin),
-        bin_(bin),
-        columns_(static_cast<int>(std::ceil(2.0 * M_PI / bin))),
-        rows_(static_cast<int>(std::ceil(M_PI / bin)) + 1),
-        nearest_(static_cast<size_t>(columns_) * static_cast<size_t>(rows_), geometry::kInfinity) {
+      : bins_(scan.origin, bin), nearest_(bins_.cells(), geometry::kInfinity) {
     for (const Vec3& p : scan.points) {
-      const Vec3 d = p - origin_;
+      const Vec3 d = p - bins_.origin;
       const double r = d.norm();
       if (!(r > 0.0)) continue;
-      double& cell = nearest_[Index(d / r)];
+      double& cell = nearest_[bins_.Index(d / r)];
       cell = std::min(cell, r);
     }
   }
@@ -88,41 +112,24 @@ class RangeImage {
   // obstacle's silhouette, seen from the side, is not taken for seen through), +∞ when they
   // hold none.
   double Nearest(const Vec3& p, double* range) const {
-    const Vec3 d = p - origin_;
+    const Vec3 d = p - bins_.origin;
     *range = d.norm();
     if (!(*range > 0.0)) return 0.0;
     const Vec3 unit = d / *range;
-    const int c = Column(unit), r = Row(unit);
+    const int c = bins_.Column(unit), r = bins_.Row(unit);
     double nearest = geometry::kInfinity;
     for (int dr = -1; dr <= 1; ++dr) {
-      const int rr = std::clamp(r + dr, 0, rows_ - 1);
+      const int rr = std::clamp(r + dr, 0, bins_.rows - 1);
       for (int dc = -1; dc <= 1; ++dc) {
-        const int cc = (c + dc + columns_) % columns_;  // the azimuth wraps around
-        nearest =
-            std::min(nearest, nearest_[static_cast<size_t>(rr) * static_cast<size_t>(columns_) +
-                                       static_cast<size_t>(cc)]);
+        const int cc = (c + dc + bins_.columns) % bins_.columns;  // the azimuth wraps around
+        nearest = std::min(nearest, nearest_[bins_.Cell(rr, cc)]);
       }
     }
     return nearest;
   }
 
  private:
-  int Column(const Vec3& unit) const {
-    const double azimuth = std::atan2(unit.y(), unit.x()) + M_PI;  // [0, 2π]
-    return std::min(columns_ - 1, static_cast<int>(azimuth / bin_));
-  }
-  int Row(const Vec3& unit) const {
-    const double elevation = std::asin(std::clamp(unit.z(), -1.0, 1.0)) + M_PI / 2;  // [0, π]
-    return std::min(rows_ - 1, static_cast<int>(elevation / bin_));
-  }
-  size_t Index(const Vec3& unit) const {
-    return static_cast<size_t>(Row(unit)) * static_cast<size_t>(columns_) +
-           static_cast<size_t>(Column(unit));
-  }
-
-  Vec3 origin_;
-  double bin_;
-  int columns_, rows_;
+  DirectionBins bins_;
   std::vector<double> nearest_;
 };
 
@@ -131,17 +138,13 @@ class RangeImage {
 class ReturnBins {
  public:
   ReturnBins(const geometry::RangeScan& scan, double bin)
-      : origin_(scan.origin),
-        bin_(bin),
-        columns_(static_cast<int>(std::ceil(2.0 * M_PI / bin))),
-        rows_(static_cast<int>(std::ceil(M_PI / bin)) + 1),
-        start_(static_cast<size_t>(columns_) * static_cast<size_t>(rows_) + 1, 0) {
+      : bins_(scan.origin, bin), start_(bins_.cells() + 1, 0) {
     // Counting sort of the returns by bin: start_[b] … start_[b + 1] are bin b's.
     std::vector<size_t> bin_of(scan.points.size());
     for (size_t i = 0; i < scan.points.size(); ++i) {
-      const Vec3 d = scan.points[i] - origin_;
+      const Vec3 d = scan.points[i] - bins_.origin;
       const double r = d.norm();
-      bin_of[i] = r > 0.0 ? Index(d / r) : kNone;
+      bin_of[i] = r > 0.0 ? bins_.Index(d / r) : kNone;
       if (bin_of[i] != kNone) ++start_[bin_of[i] + 1];
     }
     for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
@@ -156,30 +159,29 @@ class ReturnBins {
   // around the origin counts as all hits.
   void Count(const Vec3& lo, const Vec3& hi, double margin, int* hits, int* through) const {
     *hits = *through = 0;
-    const Vec3 centre = 0.5 * (lo + hi);
-    const Vec3 d = centre - origin_;
+    const Vec3& origin = bins_.origin;
+    const Vec3 d = 0.5 * (lo + hi) - origin;
     const double r = d.norm(), radius = 0.5 * (hi - lo).norm();
     if (!(r > radius)) return;
     // The bins of the box's bounding cone: elevation ± α, azimuth ± α / cos(elevation).
     const double alpha = std::asin(radius / r);
     const double elevation = std::asin(std::clamp(d.z() / r, -1.0, 1.0));
-    const int row_lo = Row(elevation - alpha), row_hi = Row(elevation + alpha);
+    const int row_lo = bins_.Row(elevation - alpha), row_hi = bins_.Row(elevation + alpha);
     const double widest = std::max(std::abs(elevation - alpha), std::abs(elevation + alpha));
-    const double half_azimuth = widest + bin_ >= M_PI / 2 ? M_PI : alpha / std::cos(widest);
-    const int span = static_cast<int>(std::ceil(half_azimuth / bin_)) + 1;
-    const int column = Column(std::atan2(d.y(), d.x()));
-    const bool all_columns = 2 * span + 1 >= columns_;
+    const double half_azimuth = widest + bins_.bin >= M_PI / 2 ? M_PI : alpha / std::cos(widest);
+    const int span = static_cast<int>(std::ceil(half_azimuth / bins_.bin)) + 1;
+    const int column = bins_.Column(std::atan2(d.y(), d.x()));
+    const bool all_columns = 2 * span + 1 >= bins_.columns;
     for (int row = row_lo; row <= row_hi; ++row) {
-      for (int k = all_columns ? 0 : -span; k <= (all_columns ? columns_ - 1 : span); ++k) {
-        const int c = all_columns ? k : (column + k + columns_) % columns_;
-        const size_t b =
-            static_cast<size_t>(row) * static_cast<size_t>(columns_) + static_cast<size_t>(c);
+      for (int k = all_columns ? 0 : -span; k <= (all_columns ? bins_.columns - 1 : span); ++k) {
+        const int c = all_columns ? k : (column + k + bins_.columns) % bins_.columns;
+        const size_t b = bins_.Cell(row, c);
         for (size_t i = start_[b]; i < start_[b + 1]; ++i) {
-          const Vec3 ray = points_[i] - origin_;
+          const Vec3 ray = points_[i] - origin;
           const double range = ray.norm();
           double enter = 0.0, leave = geometry::kInfinity;  // slab test, in units of range
           for (int axis = 0; axis < 3 && enter <= leave; ++axis) {
-            const double o = origin_[axis], v = ray[axis] / range;
+            const double o = origin[axis], v = ray[axis] / range;
             if (v == 0.0) {
               if (o < lo[axis] || o > hi[axis]) leave = -1.0;
               continue;
@@ -202,21 +204,7 @@ class ReturnBins {
 
  private:
   static constexpr size_t kNone = static_cast<size_t>(-1);
-  int Column(double azimuth) const {  // azimuth in [−π, π]
-    return std::clamp(static_cast<int>((azimuth + M_PI) / bin_), 0, columns_ - 1);
-  }
-  int Row(double elevation) const {  // clamped to [−π/2, π/2]
-    return std::clamp(static_cast<int>((elevation + M_PI / 2) / bin_), 0, rows_ - 1);
-  }
-  size_t Index(const Vec3& unit) const {
-    const int row = Row(std::asin(std::clamp(unit.z(), -1.0, 1.0)));
-    return static_cast<size_t>(row) * static_cast<size_t>(columns_) +
-           static_cast<size_t>(Column(std::atan2(unit.y(), unit.x())));
-  }
-
-  Vec3 origin_;
-  double bin_;
-  int columns_, rows_;
+  DirectionBins bins_;
   std::vector<size_t> start_;
   std::vector<Vec3> points_;
 };
