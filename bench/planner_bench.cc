@@ -1,8 +1,11 @@
 // Global planner figures per scene: planning time, candidates, viewpoints, tour length,
 // coverage. Writes JSON:
 //   build/bin/insp-bench-planner [--json FILE] [--scenes cube,aircraft-tail,aircraft] [--cell 1.0]
+// Each row has the wall time per planner stage (stage_s, from the progress callback).
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <fstream>
+#include <map>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -22,13 +25,28 @@ int main(int argc, char** argv) {
   std::stringstream list(scenes);
   for (std::string name; std::getline(list, name, ',');) {
     const insp::geometry::World world = insp::geometry::MakeBuiltinScene(name);
-    const insp::planner::Plan p = insp::planner::PlanInspection(world, options);
+    // Wall time per stage, from the progress callback's stage changes.
+    std::map<std::string, double> stage_s;
+    std::string stage;
+    auto since = std::chrono::steady_clock::now();
+    const auto progress = [&](const std::string& now_in, double) {
+      if (now_in == stage) return;
+      const auto now = std::chrono::steady_clock::now();
+      if (!stage.empty()) stage_s[stage] += std::chrono::duration<double>(now - since).count();
+      stage = now_in;
+      since = now;
+    };
+    const insp::planner::Plan p = insp::planner::PlanInspection(world, options, progress);
+    if (!stage.empty())
+      stage_s[stage] +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
     int detours = 0;
     for (const auto& e : p.edges) detours += e.detour ? 1 : 0;
     const nlohmann::json row = {{"scene", name},
                                 {"triangles", world.mesh->num_triangles()},
                                 {"cell_m", options.cell},
                                 {"planning_time_s", p.planning_time_s},
+                                {"stage_s", stage_s},
                                 {"candidates", p.candidates},
                                 {"candidate_views", p.candidate_views},
                                 {"viewpoints", p.viewpoints.size()},
