@@ -2,7 +2,7 @@
 // (default: aircraft-clutter). Writes JSON:
 //   build/bin/insp-bench-perception [--scene aircraft-clutter] [--json FILE] [--scans N]
 //       [--sensor lidar|camera] [--sigma 0.02] [--dropped 0] [--channels 16] [--azimuth-steps 1800]
-//       [--stand-off 6] [--hover-scans 1] [--min-hit-ratio 0.1]
+//       [--stand-off 6] [--hover-scans 1] [--min-hit-ratio 0.05]
 // The drone flies a loop around the structure (--stand-off m beyond its box, 3 m up, --scans
 // poses; at each it hovers for --hover-scans scans, as it does at a viewpoint: the spurious
 // returns of a sensor that stays put must not add up to an obstacle); each scan is raycast
@@ -44,7 +44,7 @@ nlohmann::json Summary(std::vector<double> v) {
 int main(int argc, char** argv) {
   std::string scene = "aircraft-clutter", out, kind = "lidar";
   int scans = 80, channels = 16, azimuth_steps = 1800, hover_scans = 1;
-  double sigma = 0.02, dropped = 0.0, stand_off = 6.0, min_hit_ratio = 0.1;
+  double sigma = 0.02, dropped = 0.0, stand_off = 6.0, min_hit_ratio = 0.05;
   CLI::App app{"Perception and range-sensor time per scan on a built-in scene (JSON)"};
   app.add_option("--scene", scene, "built-in scene")->capture_default_str();
   app.add_option("--json", out, "write the results to this file");

@@ -31,6 +31,8 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
     return fail("support_angle_rad must be in [0, 0.1]");
   if (!(min_hit_ratio >= 0.0 && min_hit_ratio <= 1.0))
     return fail("min_hit_ratio must be in [0, 1]");
+  if (!(min_new_track_range_m >= 0.0) || !std::isfinite(min_new_track_range_m))
+    return fail("min_new_track_range_m must be finite and >= 0");
   if (min_cluster_points < 1) return fail("min_cluster_points must be >= 1");
   if (confirm_scans < 1) return fail("confirm_scans must be >= 1");
   if (confirm_voxels < 1) return fail("confirm_voxels must be >= 1");
@@ -154,9 +156,10 @@ class ReturnBins {
       if (bin_of[i] != kNone) points_[fill[bin_of[i]]++] = scan.points[i];
   }
 
-  // Of the returns whose beam enters the axis-aligned box [lo, hi]: how many lie in it (hits)
-  // and how many lie beyond its far side by more than `margin` (the beam went through). A box
-  // around the origin counts as all hits.
+  // Of the returns whose beam enters the axis-aligned box [lo, hi]: how many stop in it or
+  // within `margin` beyond its far side (hits: the noise of a return on a surface in the box
+  // may carry it that far), and how many lie further (the beam went through). A box around the
+  // origin counts as all hits.
   void Count(const Vec3& lo, const Vec3& hi, double margin, int* hits, int* through) const {
     *hits = *through = 0;
     const Vec3& origin = bins_.origin;
@@ -192,10 +195,10 @@ class ReturnBins {
             leave = std::min(leave, t1);
           }
           if (enter > leave) continue;  // the beam misses the box
-          if (range >= enter && range <= leave) {
-            ++*hits;
-          } else if (range > leave + margin) {
+          if (range > leave + margin) {
             ++*through;
+          } else if (range >= enter) {
+            ++*hits;
           }
         }
       }
@@ -257,15 +260,18 @@ class ObstacleMap::Impl {
     // 3. Associate every cluster with the tracks it comes within the tolerance of.
     for (const std::vector<int>& cluster : clusters) {
       int returns = 0;
+      double farthest = 0.0;
       std::vector<int> touched;
       for (int i : cluster) {
-        returns += voxels[static_cast<size_t>(i)].points;
-        Touching(voxels[static_cast<size_t>(i)], &touched);
+        const Voxel& v = voxels[static_cast<size_t>(i)];
+        returns += v.points;
+        farthest = std::max(farthest, (v.centre - scan.origin).norm());
+        Touching(v, &touched);
       }
       std::sort(touched.begin(), touched.end());
       touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
       const bool sighting = returns >= options_.min_cluster_points;
-      if (touched.empty() && !sighting) {
+      if (touched.empty() && (!sighting || farthest < options_.min_new_track_range_m)) {
         ++out.noise_clusters;
         continue;
       }

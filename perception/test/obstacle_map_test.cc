@@ -176,42 +176,45 @@ TEST(ObstacleMap, VoxelsSeenThroughAreCarved) {
 
 // One scan as a sensor makes it: a beam every 0.5° over ±12° in azimuth and elevation from
 // (0, 0, 1); each beam returns at the first of `hit(direction)` (a range, or +∞ for none) and
-// the wall x = 3 (the known structure).
+// the wall x = 3 (the known structure), plus Gaussian noise of σ `sigma` along the beam.
 template <typename Hit>
-RangeScan FanTowardsWall(Hit hit, int64_t index) {
+RangeScan FanTowardsWall(Hit hit, int64_t index, double sigma = 0.0) {
   RangeScan s;
   s.index = index;
   s.origin = Vec3(0, 0, 1);
+  std::mt19937_64 rng(static_cast<uint64_t>(index) + 7);
+  std::normal_distribution<double> noise(0.0, sigma);
   const double step = 0.5 * M_PI / 180.0;
   for (int i = -24; i <= 24; ++i) {
     for (int j = -24; j <= 24; ++j) {
       const Vec3 d(std::cos(j * step) * std::cos(i * step), std::cos(j * step) * std::sin(i * step),
                    std::sin(j * step));
-      const double range = std::min(hit(d), 3.0 / d.x());
+      const double range = std::min(hit(d), 3.0 / d.x()) + (sigma > 0.0 ? noise(rng) : 0.0);
       s.points.push_back(s.origin + range * d);
     }
   }
   return s;
 }
 
-// Dust near the sensor: 9 beams in a 1.5° cone return 0.6 m out, where their neighbours go on
-// to the wall — a supported cluster (a hovering drone's spurious returns land so, scan after
-// scan); its voxels are seen through and dropped. A pole 2 cm thick 1 m out stops a fifth of
-// the beams through its voxels and is kept.
+// Dust: 9 beams 4° apart return 1.2 m out, where their neighbours go on to the wall — a
+// supported cluster (a hovering drone's spurious returns land so, scan after scan); its voxels
+// are seen through and dropped. A pole 1 cm thick 1.23 m out (off the voxel planes), its
+// returns spread by σ = 2 cm, stops about a tenth of the beams through its voxels and is kept:
+// its axis inside the fitted obstacle.
 TEST(ObstacleMap, VoxelsTheBeamsPassThroughAreNotObstacles) {
   const geometry::TriangleMesh wall = geometry::MakeCubeMesh(Vec3(3, -5, -4), 10.0, 2);
-  auto dust = [](const Vec3& d) {
-    const double az = std::atan2(d.y(), d.x()), el = std::asin(d.z());
+  auto dust = [](const Vec3& d) {  // beams (i, j) with i, j in {−8, 0, 8} (0.5° steps)
     const double step = 0.5 * M_PI / 180.0;
-    return std::abs(az - 4 * step) < 1.1 * step && std::abs(el + 2 * step) < 1.1 * step
-               ? 0.6
-               : geometry::kInfinity;
+    const double i = std::atan2(d.y(), d.x()) / step, j = std::asin(d.z()) / step;
+    const bool on = std::abs(i - 8 * std::round(i / 8)) < 0.1 && std::abs(i) < 8.1 &&
+                    std::abs(j - 8 * std::round(j / 8)) < 0.1 && std::abs(j) < 8.1;
+    return on ? 1.2 : geometry::kInfinity;
   };
-  auto pole = [](const Vec3& d) {  // the vertical pole |y| ≤ 0.01 at x = 1 (hit on its face)
-    const double y = d.y() / d.x();
-    return std::abs(y) <= 0.01 ? 1.0 / d.x() : geometry::kInfinity;
+  auto pole = [](const Vec3& d) {  // the vertical pole 0.013 ≤ y ≤ 0.023 at x = 1.233
+    const double y = 1.233 * d.y() / d.x();
+    return y >= 0.013 && y <= 0.023 ? 1.233 / d.x() : geometry::kInfinity;
   };
-  for (const double ratio : {0.0, 0.1}) {
+  for (const double ratio : {0.0, 0.05}) {
     ObstacleMapOptions o;
     o.min_hit_ratio = ratio;
     ObstacleMap map(wall, -100.0, o);
@@ -227,13 +230,36 @@ TEST(ObstacleMap, VoxelsTheBeamsPassThroughAreNotObstacles) {
       EXPECT_TRUE(map.Tracks().empty());
     }
     ObstacleMap poles(wall, -100.0, o);
-    const ScanUpdate p = poles.Update(FanTowardsWall(pole, 0));
+    const ScanUpdate p = poles.Update(FanTowardsWall(pole, 0, 0.02));
     EXPECT_EQ(p.created, 1) << "ratio " << ratio;
-    poles.Update(FanTowardsWall(pole, 1));
+    // Of its 5 or 6 voxels (0.42 m of pole) at most one, that a noisy return put where the pole
+    // only clips it, is dropped.
+    EXPECT_GE(p.voxels, 5);
+    EXPECT_LE(p.seen_through, 1) << "ratio " << ratio;
+    EXPECT_LE(poles.Update(FanTowardsWall(pole, 1, 0.02)).seen_through, 1) << "ratio " << ratio;
     const auto obstacles = poles.Obstacles();
     ASSERT_EQ(obstacles.size(), 1u) << "ratio " << ratio;
-    // The pole's returns from the beam at 0° (y = 0, 1 m out) are inside what is fitted.
-    EXPECT_LE(obstacles[0].Level(Vec3(1.0, 0.0, 1.0)), 1.0);
+    // The pole's axis, from 0.8 m to 1.2 m up (the fan's ±12° at 1.23 m: ±0.26 m), is inside.
+    for (double z = 0.8; z <= 1.2001; z += 0.1)
+      EXPECT_LE(obstacles[0].Level(Vec3(1.238, 0.018, z)), 1.0) << "z " << z << " ratio " << ratio;
+  }
+}
+
+// Nothing starts an obstacle within min_new_track_range_m of the sensor: the pole 0.73 m out
+// is no obstacle at 1 m (the default), and is one with the rule off.
+TEST(ObstacleMap, NoObstacleStartsRightAroundTheSensor) {
+  const geometry::TriangleMesh wall = geometry::MakeCubeMesh(Vec3(3, -5, -4), 10.0, 2);
+  auto pole = [](const Vec3& d) {  // a pole 5 cm thick 0.73 m out
+    const double y = 0.73 * d.y() / d.x();
+    return y >= -0.025 && y <= 0.025 ? 0.73 / d.x() : geometry::kInfinity;
+  };
+  for (const double near : {1.0, 0.0}) {
+    ObstacleMapOptions o;
+    o.min_new_track_range_m = near;
+    ObstacleMap map(wall, -100.0, o);
+    const ScanUpdate u = map.Update(FanTowardsWall(pole, 0));
+    EXPECT_EQ(u.created, near > 0.0 ? 0 : 1) << near;
+    EXPECT_EQ(u.noise_clusters, near > 0.0 ? 1 : 0) << near;
   }
 }
 

@@ -41,13 +41,20 @@ struct ObstacleMapOptions {
   int min_neighbour_returns = 3;
   double support_angle_rad = 1.0 * M_PI / 180.0;
   /// A voxel of the scan is kept only when at least this fraction of the scan's beams that
-  /// reach it stop in it (the others leave it and return more than inflation_m() beyond): a
-  /// surface stops most beams that enter its voxel, even a pole a tenth of the voxel across;
-  /// spurious returns (dust, multipath) stop one beam of the many that pass through the same
-  /// voxel. This is what keeps the returns close to the sensor — where the beams are dense and
-  /// a hovering drone's spurious returns land in the same few voxels scan after scan — from
-  /// adding up to an obstacle around the drone. 0 turns the test off.
-  double min_hit_ratio = 0.1;
+  /// enter it stop in it or within inflation_m() beyond it (the others go on and return
+  /// further): a surface stops most beams that enter its voxel, a pole 1 cm thick in a 10 cm
+  /// voxel about a tenth of them; a spurious return (dust, multipath) is one beam of the
+  /// hundreds that pass through a voxel close to the sensor. This is what keeps the returns
+  /// close to the sensor — where the beams are dense and a hovering drone's spurious returns
+  /// land in the same few voxels scan after scan — from adding up to an obstacle around the
+  /// drone. 0 turns the test off.
+  double min_hit_ratio = 0.05;
+  /// A cluster whose returns all lie closer to the sensor than this starts no obstacle (it
+  /// still grows one it touches): spurious returns are densest around the sensor, most of all
+  /// where its beams reach the sky and return nothing to see through, and an obstacle is first
+  /// seen from further away (the drone flies no faster than it can stop within the sensor's
+  /// range). 0 turns the rule off.
+  double min_new_track_range_m = 1.0;
   int min_cluster_points = 5;  // returns one scan must have of a new obstacle
   int confirm_scans = 2;       // scans an obstacle must be seen in before it is reported
   /// …and voxels of it hit in at least two scans: a surface is hit again where it is, spurious
@@ -92,7 +99,7 @@ struct ScanUpdate {
   int isolated = 0;        // of them, dropped by min_neighbour_returns
   int seen_through = 0;    // of them, dropped by min_hit_ratio
   int clusters = 0;        // clusters of those voxels
-  int noise_clusters = 0;  // too small to start an obstacle, touching none: discarded
+  int noise_clusters = 0;  // too small or too close to start an obstacle, touching none
   int carved = 0;          // voxels of unconfirmed obstacles seen through (free space)
   int created = 0, merged = 0, refitted = 0, confirmed = 0, forgotten = 0;
   /// The confirmed obstacle set differs from before this update (re-plan).
