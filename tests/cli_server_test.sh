@@ -130,8 +130,8 @@ grep -q "NOT_FOUND" "$work/err-gone.txt" || fail "deleted world: $(cat "$work/er
 
 # A server-simulated mission with sensed obstacles: the server says so; sensor flags without
 # --obstacles sensed are refused before anything is sent.
-sensed=$("$insp" mission start cube-clutter-mesh --server "$ep" --simulate --speed 1 \
-  --obstacles sensed --sensor-noise 0.05 2>"$work/sensed.txt")
+sensed=$("$insp" mission start cube-clutter-mesh --server "$ep" --simulate --time-budget 2 \
+  --obstacles sensed --sensor-noise 0.05 2>"$work/sensed.txt")  # 2 simulated s: it ends soon
 [[ "$sensed" =~ ^[0-9a-f]{32}$ ]] || fail "mission start --obstacles sensed printed '$sensed'"
 grep -q "obstacles sensed, flown by the server" "$work/sensed.txt" ||
   fail "sensed start: $(cat "$work/sensed.txt")"

@@ -583,9 +583,8 @@ Input MpcController::Solve(const State& x, MpcSummary* summary) {
       s.message = std::string(ToString(s.status)) + ": using the shifted previous plan";
     } else {
       impl_->plan.clear();
-      inputs.assign(static_cast<size_t>(o.horizon),
-                    BrakingInput(x, o.yaw, o.params.mass, o.params.gravity, o.params.max_thrust,
-                                 o.params.max_tilt));
+      inputs = BrakingInputs(x, o.horizon, o.yaw, o.params.h, o.params.mass, o.params.gravity,
+                             o.params.max_thrust, o.params.max_tilt);
       s.message = std::string(ToString(s.status)) + ": braking";
     }
     if (s.status == SolveStatus::kFailed) {  // which failure, for the log

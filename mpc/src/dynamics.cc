@@ -43,21 +43,35 @@ State Step(const State& x, const Input& u, double yaw, double h, double mass, do
 
 Input BrakingInput(const State& x, double yaw, double mass, double gravity, double max_thrust,
                    double max_tilt, double time_constant_s) {
-  Eigen::Vector3d a = -x.tail<3>() / time_constant_s;
-  const double horizontal = a.head<2>().norm(), reach = gravity * std::tan(max_tilt);
-  if (horizontal > reach) a.head<2>() *= reach / horizontal;
-  // The thrust vector m (a + g e_z), its vertical part within [0, max_thrust].
+  const double hover = HoverThrust(mass, gravity);
+  if (!x.allFinite()) return Input(hover, 0.0, 0.0);
+  const Eigen::Vector3d a = -x.tail<3>() / time_constant_s;
+  // The thrust vector m (a + g e_z): its vertical part within [m g / 2, max_thrust] (never
+  // falling out of the sky to stop a climb), its horizontal part within f_z tan(max_tilt).
   Eigen::Vector3d f = mass * (a + Eigen::Vector3d(0, 0, gravity));
-  f.z() = std::clamp(f.z(), 0.0, max_thrust);
+  f.z() = std::clamp(f.z(), 0.5 * hover, std::max(0.5 * hover, max_thrust));
+  const double horizontal = f.head<2>().norm(), reach = f.z() * std::tan(max_tilt);
+  if (horizontal > reach) f.head<2>() *= reach / horizontal;
+  if (f.norm() > max_thrust) f *= max_thrust / f.norm();
   const double norm = f.norm();
-  if (!(norm > 0.0)) return Input(0.0, 0.0, 0.0);
   // d = R e_z in the yawed frame is (sθ cφ, −sφ, cφ cθ): φ = −asin(d_y), θ = atan2(d_x, d_z).
   const double cy = std::cos(yaw), sy = std::sin(yaw);
   const Eigen::Vector3d d(cy * f.x() / norm + sy * f.y() / norm,
                           -sy * f.x() / norm + cy * f.y() / norm, f.z() / norm);
   const double phi = std::clamp(-std::asin(std::clamp(d.y(), -1.0, 1.0)), -max_tilt, max_tilt);
   const double theta = std::clamp(std::atan2(d.x(), d.z()), -max_tilt, max_tilt);
-  return Input(std::min(norm, max_thrust), phi, theta);
+  return Input(norm, phi, theta);
+}
+
+std::vector<Input> BrakingInputs(const State& x, int steps, double yaw, double h, double mass,
+                                 double gravity, double max_thrust, double max_tilt) {
+  std::vector<Input> out;
+  State at = x;
+  for (int k = 0; k < steps; ++k) {
+    out.push_back(BrakingInput(at, yaw, mass, gravity, max_thrust, max_tilt));
+    at = Step(at, out.back(), yaw, h, mass, gravity);
+  }
+  return out;
 }
 
 }  // namespace insp::mpc

@@ -801,9 +801,13 @@ Input RemoteController::Solve(const State& x, MpcSummary* summary, std::vector<S
     s.message = std::string(e.what()) + ": braking";
     s.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
     if (summary) *summary = s;
-    predicted->assign(1, x);
     const MpcParameters& p = options_.params;
-    return BrakingInput(x, options_.yaw, p.mass, p.gravity, p.max_thrust, p.max_tilt);
+    const std::vector<Input> brake = BrakingInputs(x, options_.horizon, options_.yaw, p.h, p.mass,
+                                                   p.gravity, p.max_thrust, p.max_tilt);
+    predicted->assign(1, x);  // the braking it flies until a host is back
+    for (const Input& u : brake)
+      predicted->push_back(Step(predicted->back(), u, options_.yaw, p.h, p.mass, p.gravity));
+    return brake.front();
   }
 }
 

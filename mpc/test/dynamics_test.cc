@@ -51,6 +51,34 @@ TEST(Dynamics, BrakingInputDeceleratesAndHoversAtRest) {
   EXPECT_LT(a.y(), -0.9 * kG * std::tan(0.6));
   EXPECT_LE(std::max(std::abs(fast[1]), std::abs(fast[2])), 0.6 + 1e-12);
   EXPECT_NEAR(a.x(), 0.0, 0.05 * std::abs(a.y()));
+  // Climbing at 6 m/s (−12 m/s² would need negative thrust): it keeps half the hover thrust,
+  // upright, and slows the climb; a NaN state gets the hover input.
+  x.tail<3>() = Eigen::Vector3d(1.0, 0.0, 6.0);
+  const Input climb = BrakingInput(x, 0.0, kMass, kG, 50.0, 0.6);
+  const Eigen::Vector3d ac = ComputeAcceleration(climb, 0.0, kMass, kG).value;
+  EXPECT_GE(climb[0] * std::cos(climb[1]) * std::cos(climb[2]), 0.5 * kMass * kG - 1e-9);
+  EXPECT_LE(std::max(std::abs(climb[1]), std::abs(climb[2])), 0.6 + 1e-12);
+  EXPECT_LT(ac.z(), -0.4 * kG);
+  EXPECT_LT(ac.x(), 0.0);
+  x(0) = std::nan("");
+  EXPECT_EQ(BrakingInput(x, 0.0, kMass, kG, 50.0, 0.6), Input(HoverThrust(kMass, kG), 0, 0));
+}
+
+// The braking plan and so its prediction slow the drone down and stop it; they never reverse
+// it (as one input held over the horizon would): simulated step by step with Step.
+TEST(Dynamics, BrakingInputsStopWithoutReversing) {
+  State x = State::Zero();
+  x.tail<3>() = Eigen::Vector3d(3.0, -1.0, 0.0);
+  const std::vector<Input> plan = BrakingInputs(x, 40, 0.3, 0.05, kMass, kG, 50.0, 0.6);
+  ASSERT_EQ(plan.size(), 40u);
+  State at = x;
+  for (const Input& u : plan) {
+    const State next = Step(at, u, 0.3, 0.05, kMass, kG);
+    EXPECT_GE(next.tail<3>().dot(x.tail<3>()), -1e-9);  // never moving backwards
+    EXPECT_LE(next.tail<3>().norm(), at.tail<3>().norm() + 1e-9);
+    at = next;
+  }
+  EXPECT_LT(at.tail<3>().norm(), 0.1 * x.tail<3>().norm());  // 2 s: five time constants
 }
 
 TEST(Dynamics, ZyxConventionOfSpecSection7) {

@@ -566,8 +566,11 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           Fleet& f = *s->fleet;
           reply->set_fleet(f.id);
           reply->set_drone(s->drone);
-          std::lock_guard<std::mutex> lock(f.mutex);  // before traffic's own lock, as everywhere
-          for (size_t j = 0; j < f.drones.size(); ++j) {
+          // Before traffic's own lock, as everywhere. Not waited for: a lost drone's viewpoints
+          // are re-planned under it (seconds), and a viewer must not hold a worker that long —
+          // this reply then has no fleet_drones, the next one will.
+          std::unique_lock<std::mutex> lock(f.mutex, std::try_to_lock);
+          for (size_t j = 0; lock.owns_lock() && j < f.drones.size(); ++j) {
             const Fleet::Drone& dr = f.drones[j];
             const mission::FleetTraffic::View at = f.traffic.Where(static_cast<int>(j));
             v1::FleetDroneView* out = reply->add_fleet_drones();

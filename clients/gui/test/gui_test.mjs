@@ -225,13 +225,20 @@ async function main() {
                                                  '--latency', '0.003', '--mpc-budget', '5',
                                                  '--quiet'], {stdio: 'inherit'});
   const fleetDone = new Promise((res) => fleetSim.on('exit', res));
+  // Until insp-sim has planned the fleet and flies (on a loaded machine planning takes a
+  // while), then while the fleet flies: attach to a flying sortie and wait for the other drone
+  // to fly, or for the sortie to end (then the next one).
   let fleetSeen = null;
-  for (let attempt = 0; attempt < 20 && !fleetSeen; ++attempt) {
+  let fleetExited = false;
+  fleetDone.then(() => { fleetExited = true; });
+  const fleetDeadline = Date.now() + 300000;
+  while (!fleetSeen && !fleetExited && Date.now() < fleetDeadline) {
     await page.click('#refresh');
     await page.waitForSelector('#refresh:not([disabled])');
     const sortie = await page.evaluate(() => {
       const o = [...document.querySelectorAll('#missions option')]
                     .find((x) => x.textContent.startsWith('cube online ') &&
+                                 !x.textContent.includes('(server)') &&
                                  x.textContent.endsWith('flying'));
       return o ? o.value : '';
     });
@@ -241,13 +248,16 @@ async function main() {
     }
     await page.selectOption('#missions', sortie);
     await page.click('#attach');
-    // The other drone flying with a prediction, or this sortie over (then the next one).
-    await page.waitForFunction((s) => {
-      const r = window.inspGui.last;
-      if (!r || window.inspGui.session !== s) return false;
-      const o = r.fleet_drones.find((d) => d.drone !== r.drone);
-      return r.done || (o && o.known && o.flying && o.predicted.length > 1);
-    }, sortie, {timeout: 120000});
+    try {
+      await page.waitForFunction((s) => {
+        const r = window.inspGui.last;
+        if (!r || window.inspGui.session !== s) return false;
+        const o = r.fleet_drones.find((d) => d.drone !== r.drone);
+        return r.done || (o && o.known && o.flying && o.predicted.length > 1);
+      }, sortie, {timeout: 60000});
+    } catch (err) {
+      continue;  // not within a minute: look again
+    }
     await page.screenshot({path: join(out, 'cube-fleet.png')});
     fleetSeen = await page.evaluate(() => {
       const r = window.inspGui.last;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -29,10 +30,17 @@ State Step(const State& x, const Input& u, double yaw, double h, double mass, do
 inline double HoverThrust(double mass, double gravity) { return mass * gravity; }
 
 /// What to fly when there is no plan (a failed solve, a lost solver host): the input that
-/// brakes — acceleration −v / time_constant_s, its horizontal part cut to what max_tilt gives at
-/// hover thrust and its thrust to [0, max_thrust] — with zero velocity it is the hover input.
-/// Holding the last attitude instead keeps the drone going at its speed.
+/// brakes — acceleration −v / time_constant_s, the vertical thrust kept within [m g / 2,
+/// max_thrust] and the horizontal force within what max_tilt gives at it, the total within
+/// max_thrust — with zero velocity (or a non-finite state) it is the hover input. Holding the
+/// last attitude instead keeps the drone going at its speed.
 Input BrakingInput(const State& x, double yaw, double mass, double gravity, double max_thrust,
                    double max_tilt, double time_constant_s = 0.5);
+
+/// `steps` braking inputs from x, each BrakingInput of the state the ones before lead to
+/// (Step with period h): what the drone flies while it has no plan, and so the prediction to
+/// publish (the fleet's other drones keep clear of it).
+std::vector<Input> BrakingInputs(const State& x, int steps, double yaw, double h, double mass,
+                                 double gravity, double max_thrust, double max_tilt);
 
 }  // namespace insp::mpc
