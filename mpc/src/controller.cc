@@ -281,6 +281,10 @@ bool MpcOptions::IsValid(std::string* why) const {
     *why = "acceptable_tolerance must be >= 0 and acceptable_violation > 0";
     return false;
   }
+  if (!(mesh_margin_m >= 0.0) || !std::isfinite(mesh_margin_m)) {
+    *why = "mesh_margin_m must be finite and >= 0";
+    return false;
+  }
   if (!std::isfinite(yaw)) {
     *why = "yaw must be finite";
     return false;

@@ -196,7 +196,7 @@ void MpcProblem::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) cons
   }
   for (int i = 0; i < 6 * N_; ++i) g_l[i] = g_u[i] = 0.0;
   // Tightened by the violation an accepted iterate may have, so that it still keeps the
-  // drone sphere outside (level ≥ 1) and r_drone from the mesh.
+  // drone sphere outside (level ≥ 1) and r_drone + mesh_margin_m from the mesh.
   const double slack = options_.acceptable_violation;
   // An obstacle that appears around the drone (a sensed obstacle's refit grows towards it, or
   // one is reported late) has it inside its inflated level set already: level ≥ 1 would make
@@ -218,7 +218,7 @@ void MpcProblem::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) cons
       g_l[r + c] = inside ? ramp * start_level[q] : 1.0 + slack, g_u[r + c] = kInf;
     }
     for (size_t j = 0; j < movers_.size(); ++j, ++c) g_l[r + c] = 1.0 + slack, g_u[r + c] = kInf;
-    if (mesh_) g_l[r + c] = p.drone_radius + slack, g_u[r + c] = kInf, ++c;
+    if (mesh_) g_l[r + c] = p.drone_radius + options_.mesh_margin_m + slack, g_u[r + c] = kInf, ++c;
     g_l[r + c] = -kInf, g_u[r + c] = p.max_speed * p.max_speed;
   }
 }

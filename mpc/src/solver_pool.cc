@@ -56,7 +56,7 @@ using Clock = std::chrono::steady_clock;
 // options goes over field by field; these catch a field added without its line below.
 static_assert(sizeof(MpcParameters) == 26 * sizeof(double),
               "MpcParameters changed: update PutParams/GetParams");
-static_assert(sizeof(MpcOptions) == sizeof(MpcParameters) + 128,
+static_assert(sizeof(MpcOptions) == sizeof(MpcParameters) + 136,
               "MpcOptions changed: update PutOptions/GetOptions");
 
 constexpr double kMinBudgetS = 0.005;   // the least a solve gets after waiting for its host
@@ -183,7 +183,7 @@ void PutOptions(Writer& w, const MpcOptions& o) {
   w.Put(o.information_all_stages);
   w.Put(o.exclude_lock_wait);
   for (double v : {o.time_budget_s, o.cold_time_budget_s, o.tolerance, o.velocity_weight,
-                   o.acceptable_tolerance, o.acceptable_violation, o.yaw})
+                   o.acceptable_tolerance, o.acceptable_violation, o.mesh_margin_m, o.yaw})
     w.Put(v);
   w.Put(o.workspace.min);
   w.Put(o.workspace.max);
@@ -197,7 +197,7 @@ MpcOptions GetOptions(Reader& r) {
   o.information_all_stages = r.Get<bool>();
   o.exclude_lock_wait = r.Get<bool>();
   for (double* v : {&o.time_budget_s, &o.cold_time_budget_s, &o.tolerance, &o.velocity_weight,
-                    &o.acceptable_tolerance, &o.acceptable_violation, &o.yaw})
+                    &o.acceptable_tolerance, &o.acceptable_violation, &o.mesh_margin_m, &o.yaw})
     *v = r.Get<double>();
   o.workspace.min = r.Vec();
   o.workspace.max = r.Vec();

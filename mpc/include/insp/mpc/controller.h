@@ -39,6 +39,11 @@ struct MpcOptions {
   // accepted iterate still keeps the drone sphere clear.
   double acceptable_tolerance = 5e-3;
   double acceptable_violation = 1e-3;
+  // The mesh constraint keeps the drone sphere this much further from the mesh (m): a command
+  // applied a latency late and the model's mismatch carry the real drone a few millimetres past
+  // a predicted path that rides the constraint (a sensed aircraft-hangar mission touched the
+  // aircraft by 5 mm without it).
+  double mesh_margin_m = 0.05;
   // Drones simulated together in one process each have a computer of their own: the wait for
   // the process's Ipopt lock (another drone's solve) then counts neither against the budget nor
   // in the solve time (a fleet flown in process). Off: it counts (one server, shared cores).
