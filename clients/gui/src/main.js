@@ -378,8 +378,13 @@ function show(w, r) {
   }
   if (r.time_s > 0 || r.photos > 0) view.setDrone(r.state, r.predicted);
   if (r.scan_points.length || view.scanPoints) view.setScan(r.scan_points);
-  if (r.fleet_drones.length) view.setFleet(r.fleet_drones, r.drone);
-  $('fleet').textContent = r.fleet ? fleetText(r) : '—';
+  // A reply made while the fleet re-plans has no fleet_drones: the last ones stay shown.
+  if (r.fleet_drones.length) {
+    view.setFleet(r.fleet_drones, r.drone);
+    $('fleet').textContent = fleetText(r);
+  } else if (!r.fleet) {
+    $('fleet').textContent = '—';
+  }
   $('coverage').textContent = `${r.coverage_gp_pct.toFixed(1)} %`;
   $('coverage-feasible').textContent = `${r.coverage_feasible_pct.toFixed(1)} %`;
   $('segment').textContent = `${Math.min(r.segment + 1, r.segments)} of ${r.segments}`;
