@@ -61,7 +61,6 @@ def main():
     runs = []
     for k in ks:
         r = fly(args, k, os.path.join(args.out, f"k{k}"))
-        sorties = [s for d in r["per_drone"] for s in d["sorties"]]
         runs.append({
             "drones": k,
             "fleet_duration_s": r["fleet_duration_s"],
@@ -70,8 +69,7 @@ def main():
             "coverage_feasible_pct": r["coverage_feasible_pct"],
             "collisions": r["collisions"],
             "min_separation_m": r["min_separation_m"],
-            "max_sortie_energy_fraction": max(d["energy_fraction"] for d in r["per_drone"]),
-            "max_sortie_collisions": max((s.get("collisions", 0) for s in sorties), default=0),
+            "max_drone_energy_fraction": max(d["energy_fraction"] for d in r["per_drone"]),
             "per_drone_duration_s": [d["duration_s"] for d in r["per_drone"]],
         })
     t1 = runs[0]["fleet_duration_s"]

@@ -96,23 +96,34 @@ struct DirectionBins {
   int columns, rows;
 };
 
-// Per direction bin, the nearest return of one scan: a voxel whose bin holds returns only
-// beyond it was seen through.
-class RangeImage {
+// The returns of one scan by direction bin (azimuth × elevation, world frame), to count the
+// beams that enter a voxel and how many of them stop in it.
+class ReturnBins {
  public:
-  RangeImage(const geometry::RangeScan& scan, double bin)
-      : bins_(scan.origin, bin), nearest_(bins_.cells(), geometry::kInfinity) {
-    for (const Vec3& p : scan.points) {
-      const Vec3 d = p - bins_.origin;
+  ReturnBins(const geometry::RangeScan& scan, double bin)
+      : bins_(scan.origin, bin),
+        start_(bins_.cells() + 1, 0),
+        nearest_(bins_.cells(), geometry::kInfinity) {
+    // Counting sort of the returns by bin: start_[b] … start_[b + 1] are bin b's.
+    std::vector<size_t> bin_of(scan.points.size());
+    for (size_t i = 0; i < scan.points.size(); ++i) {
+      const Vec3 d = scan.points[i] - bins_.origin;
       const double r = d.norm();
-      if (!(r > 0.0)) continue;
-      double& cell = nearest_[bins_.Index(d / r)];
-      cell = std::min(cell, r);
+      bin_of[i] = r > 0.0 ? bins_.Index(d / r) : kNone;
+      if (bin_of[i] == kNone) continue;
+      ++start_[bin_of[i] + 1];
+      nearest_[bin_of[i]] = std::min(nearest_[bin_of[i]], r);
     }
+    for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
+    points_.resize(start_.back());
+    std::vector<size_t> fill(start_.begin(), start_.end() - 1);
+    for (size_t i = 0; i < scan.points.size(); ++i)
+      if (bin_of[i] != kNone) points_[fill[bin_of[i]]++] = scan.points[i];
   }
+
   // The nearest return in the direction of p and the 8 bins around it (so that a voxel on an
   // obstacle's silhouette, seen from the side, is not taken for seen through), +∞ when they
-  // hold none.
+  // hold none: a voxel whose bins hold returns only beyond it was seen through.
   double Nearest(const Vec3& p, double* range) const {
     const Vec3 d = p - bins_.origin;
     *range = d.norm();
@@ -128,32 +139,6 @@ class RangeImage {
       }
     }
     return nearest;
-  }
-
- private:
-  DirectionBins bins_;
-  std::vector<double> nearest_;
-};
-
-// The returns of one scan by direction bin (azimuth × elevation, world frame), to count the
-// beams that enter a voxel and how many of them stop in it.
-class ReturnBins {
- public:
-  ReturnBins(const geometry::RangeScan& scan, double bin)
-      : bins_(scan.origin, bin), start_(bins_.cells() + 1, 0) {
-    // Counting sort of the returns by bin: start_[b] … start_[b + 1] are bin b's.
-    std::vector<size_t> bin_of(scan.points.size());
-    for (size_t i = 0; i < scan.points.size(); ++i) {
-      const Vec3 d = scan.points[i] - bins_.origin;
-      const double r = d.norm();
-      bin_of[i] = r > 0.0 ? bins_.Index(d / r) : kNone;
-      if (bin_of[i] != kNone) ++start_[bin_of[i] + 1];
-    }
-    for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
-    points_.resize(start_.back());
-    std::vector<size_t> fill(start_.begin(), start_.end() - 1);
-    for (size_t i = 0; i < scan.points.size(); ++i)
-      if (bin_of[i] != kNone) points_[fill[bin_of[i]]++] = scan.points[i];
   }
 
   // Of the returns whose beam enters the axis-aligned box [lo, hi]: how many stop in it or
@@ -210,6 +195,7 @@ class ReturnBins {
   DirectionBins bins_;
   std::vector<size_t> start_;
   std::vector<Vec3> points_;
+  std::vector<double> nearest_;  // per bin, the nearest return's range
 };
 
 }  // namespace
@@ -247,9 +233,12 @@ class ObstacleMap::Impl {
           break;
       }
     }
+    // The scan's returns by direction, made once when the seen-through test or carving needs
+    // them.
+    std::optional<ReturnBins> bins;
     // 2. Voxels (supported, not seen through) and their clusters.
     const std::vector<Voxel> voxels =
-        StoppingVoxels(scan, SupportedVoxels(rest, scan.origin, &out), &out);
+        StoppingVoxels(scan, SupportedVoxels(rest, scan.origin, &out), &bins, &out);
     std::vector<Vec3> centres;
     centres.reserve(voxels.size());
     for (const Voxel& v : voxels) centres.push_back(v.centre);
@@ -297,7 +286,7 @@ class ObstacleMap::Impl {
     }
 
     // 4. Free space: voxels of unconfirmed obstacles that this scan's beams went through.
-    if (options_.carve_free_space) out.carved = Carve(scan);
+    if (options_.carve_free_space) out.carved = Carve(scan, &bins);
 
     // 5. Confirm, forget, refit.
     for (auto it = tracks_.begin(); it != tracks_.end();) {
@@ -391,9 +380,10 @@ class ObstacleMap::Impl {
   // them (all the scan's returns count, the structure's and the ground's too: a beam through a
   // voxel may end on either).
   std::vector<Voxel> StoppingVoxels(const geometry::RangeScan& scan, std::vector<Voxel> candidates,
-                                    ScanUpdate* out) const {
+                                    std::optional<ReturnBins>* binned, ScanUpdate* out) const {
     if (options_.min_hit_ratio <= 0.0 || candidates.empty()) return candidates;
-    const ReturnBins bins(scan, options_.free_space_bin_rad);
+    if (!*binned) binned->emplace(scan, options_.free_space_bin_rad);
+    const ReturnBins& bins = **binned;
     const Vec3 half = Vec3::Constant(0.5 * options_.voxel_size_m);
     std::vector<Voxel> kept;
     kept.reserve(candidates.size());
@@ -482,8 +472,7 @@ class ObstacleMap::Impl {
   // Removes from the unconfirmed tracks the voxels not hit by this scan whose direction holds
   // returns only farther than the voxel by more than the inflation margin: the beams passed
   // through them (a spurious return there never repeats). Confirmed obstacles are kept.
-  int Carve(const geometry::RangeScan& scan) {
-    std::optional<RangeImage> image;
+  int Carve(const geometry::RangeScan& scan, std::optional<ReturnBins>* image) {
     const double margin = options_.inflation_m();
     int carved = 0;
     for (auto& [id, t] : tracks_) {
@@ -493,9 +482,9 @@ class ObstacleMap::Impl {
       for (uint64_t key : t.voxels) {
         const VoxelState& state = owner_.at(key);
         if (state.last_hit != updates_) {
-          if (!image) image.emplace(scan, options_.free_space_bin_rad);
+          if (!*image) image->emplace(scan, options_.free_space_bin_rad);
           double range;
-          const double nearest = image->Nearest(VoxelCentre(key, options_.voxel_size_m), &range);
+          const double nearest = (*image)->Nearest(VoxelCentre(key, options_.voxel_size_m), &range);
           if (std::isfinite(nearest) && nearest > range + margin) {
             if (state.scans_hit >= 2) --t.revisited;
             Unindex(key);
