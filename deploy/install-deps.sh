@@ -9,6 +9,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git clang-format python3
   # geometry core
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev libeigen3-dev libfcl-dev libccd-dev
+  libembree-dev
   libassimp-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libtbb-dev
   # optimisation, planning, transport (later modules)
   coinor-libipopt-dev libompl-dev libgeographiclib-dev libzmq3-dev cppzmq-dev

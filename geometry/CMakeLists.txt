@@ -2,6 +2,7 @@ find_package(CGAL 5.5 REQUIRED)
 find_package(fcl 0.7 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(embree 3 REQUIRED)
 
 add_library(insp_geometry STATIC
   src/aircraft_mesh.cc
@@ -15,6 +16,7 @@ add_library(insp_geometry STATIC
   src/mvee.cc
   src/observability.cc
   src/range_sensor.cc
+  src/ray_caster.cc
   src/scenes.cc
   src/solid.cc
   src/world.cc)
@@ -22,11 +24,11 @@ add_library(insp::geometry ALIAS insp_geometry)
 target_include_directories(insp_geometry PUBLIC include PRIVATE src)
 target_link_libraries(insp_geometry
   PUBLIC Eigen3::Eigen
-  PRIVATE CGAL::CGAL fcl assimp::assimp yaml-cpp Threads::Threads)
+  PRIVATE CGAL::CGAL fcl assimp::assimp yaml-cpp embree Threads::Threads)
 insp_project_target(insp_geometry)
 
 if(INSP_BUILD_TESTS)
-  foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair mvee observability range_sensor scenes solid world)
+  foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair mvee observability range_sensor ray_caster scenes solid world)
     insp_add_test(NAME geometry_${name}_test SOURCES test/${name}_test.cc LIBS insp::geometry)
   endforeach()
   target_compile_definitions(geometry_mesh_io_test PRIVATE
