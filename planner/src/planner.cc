@@ -12,8 +12,10 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <tuple>
 
 #include "insp/geometry/coverage.h"
+#include "insp/geometry/ray_caster.h"
 #include "insp/planner/set_cover.h"
 #include "insp/planner/tsp.h"
 #include "path_internal.h"
@@ -133,10 +135,234 @@ std::vector<Orientation> Orientations(const PlannerOptions& o) {
 // What a candidate position contributes: its best orientations' supports, and how far each
 // triangle got through the tests (for the reasons of unobservable triangles).
 struct CandidateResult {
-  std::vector<std::pair<int, std::vector<int>>> views;  // (orientation, support)
+  std::vector<std::tuple<double, double, std::vector<int>>> views;  // (yaw, pitch, support)
 };
 
+// A candidate position, and the gimbal orientation facing its surface patch (a surface
+// candidate) in addition to the gimbal grid's.
+struct CandidatePosition {
+  Vec3 position;
+  std::optional<Orientation> facing;
+};
+
+// The orientation whose optical axis points along `f` (unit), clamped to the gimbal's limits.
+Orientation Facing(const Vec3& f, const PlannerOptions& o) {
+  double pitch = std::clamp(std::asin(std::clamp(-f.z(), -1.0, 1.0)), o.pitch_min, o.pitch_max);
+  double yaw = std::atan2(f.y(), f.x());
+  if (o.yaw_max - o.yaw_min < 2.0 * M_PI - 1e-9) {
+    // The nearest angle of [yaw_min, yaw_max] on the circle.
+    const double span = o.yaw_max - o.yaw_min;
+    const double rel = std::remainder(yaw - o.yaw_min - 0.5 * span, 2.0 * M_PI) + 0.5 * span;
+    yaw = o.yaw_min + std::clamp(rel, 0.0, span);
+  }
+  return {yaw, pitch, geometry::RotationFromRollPitchYaw(0.0, pitch, yaw)};
+}
+
+// Whether a drone at p is a candidate: inside the workspace, d_min..d_max from the mesh, clear of
+// the mesh, the obstacles and the ground by the drone's radius.
+bool FreeCandidate(const World& world, const PlannerOptions& o, const Vec3& p) {
+  if (!world.workspace.Contains(p)) return false;
+  const double d = world.index->ObstacleDistance(p);
+  if (d < o.d_min || d > o.d_max) return false;
+  return std::min(Clearance(world, p), p.z() - world.ground_z) > o.drone_radius;
+}
+
+// Candidate positions with no two within half a cell of each other.
+class CandidateList {
+ public:
+  CandidateList(double cell, std::vector<CandidatePosition>* out) : merge_(0.5 * cell), out_(out) {
+    for (const CandidatePosition& c : *out) taken_.insert(Key(c.position));
+  }
+  bool Add(const CandidatePosition& c) {
+    if (!taken_.insert(Key(c.position)).second) return false;
+    out_->push_back(c);
+    return true;
+  }
+
+ private:
+  std::array<int64_t, 3> Key(const Vec3& p) const {
+    std::array<int64_t, 3> key;
+    for (int k = 0; k < 3; ++k) key[k] = static_cast<int64_t>(std::floor(p[k] / merge_));
+    return key;
+  }
+
+  double merge_;
+  std::vector<CandidatePosition>* out_;
+  std::set<std::array<int64_t, 3>> taken_;
+};
+
+// Directions about the unit normal n: n itself, then n tilted by each of `tilts` towards
+// `azimuths` directions evenly around it.
+std::vector<Vec3> DirectionsAbout(const Vec3& n, std::initializer_list<double> tilts,
+                                  int azimuths) {
+  const Vec3 u = n.unitOrthogonal(), v = n.cross(u);
+  std::vector<Vec3> dirs = {n};
+  for (const double tilt : tilts) {
+    for (int k = 0; k < azimuths; ++k) {
+      const double a = 2.0 * M_PI * k / azimuths;
+      dirs.push_back(std::cos(tilt) * n + std::sin(tilt) * (std::cos(a) * u + std::sin(a) * v));
+    }
+  }
+  return dirs;
+}
+
+// Candidates from the surface: the selected triangles grouped into patches (a voxel of
+// kPatchCells cells of their centroids and the sign of their normal's largest component, so the
+// two skins of a thin wing are two patches), each patch viewed from its area-weighted centroid
+// along its mean normal at four stand-offs, 20, 50, 80 and 100 % of the way from d_min to d_max.
+// Where that point is not free (another part of the structure, an obstacle, the ground or the
+// workspace's edge in the way), the normal is tilted by 30° and 60° towards four directions
+// around it until one is. Their number grows with the surface area, not the workspace's volume.
+// (Measured on the aircraft, insp-bench-planner: patches of 1, 1.5, 2 and 3 cells and two to
+// four stand-offs plan tours within 726–790 m; 2 cells and four stand-offs the shortest.)
+constexpr double kPatchCells = 2.0;
+std::vector<CandidatePosition> SurfaceCandidates(const World& world, const PlannerOptions& o,
+                                                 const std::vector<int>& selection) {
+  const geometry::TriangleMesh& mesh = *world.mesh;
+  struct Patch {
+    Vec3 centroid = Vec3::Zero(), normal = Vec3::Zero();
+    double area = 0.0;
+  };
+  std::map<std::array<int64_t, 4>, Patch> patches;
+  for (int t : selection) {
+    const Triangle& tri = mesh.triangle(t);
+    if (!(tri.area > 0.0)) continue;
+    int axis = 0;
+    tri.normal.cwiseAbs().maxCoeff(&axis);
+    std::array<int64_t, 4> key;
+    for (int k = 0; k < 3; ++k)
+      key[k] = static_cast<int64_t>(std::floor(tri.centroid[k] / (kPatchCells * o.cell)));
+    key[3] = 2 * axis + (tri.normal[axis] < 0.0 ? 1 : 0);
+    Patch& p = patches[key];
+    p.centroid += tri.area * tri.centroid;
+    p.normal += tri.area * tri.normal;
+    p.area += tri.area;
+  }
+  std::vector<CandidatePosition> out;
+  CandidateList list(o.cell, &out);
+  for (const auto& [key, patch] : patches) {
+    const double norm = patch.normal.norm();
+    if (!(norm > 1e-9 * patch.area)) continue;
+    const Vec3 c = patch.centroid / patch.area;
+    const std::vector<Vec3> dirs = DirectionsAbout(patch.normal / norm, {M_PI / 6, M_PI / 3}, 4);
+    for (const double f : {0.2, 0.5, 0.8, 1.0}) {
+      const double d = o.d_min + f * (o.d_max - o.d_min);
+      for (const Vec3& dir : dirs) {
+        const Vec3 p = c + d * dir;
+        if (!FreeCandidate(world, o, p)) continue;
+        list.Add({p, Facing(-dir, o)});
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+// Whether the camera at p with rotation `r` frames the triangle (its vertices between the near
+// and far planes and inside the image).
+bool Frames(const PlannerOptions& o, const Triangle& tri, const Vec3& p, const geometry::Mat3& r) {
+  const double tan_v = std::tan(0.5 * o.camera.vertical_fov);
+  const double tan_h = o.camera.aspect * tan_v;
+  for (const Vec3* q : {&tri.a, &tri.b, &tri.c}) {
+    const Vec3 l = r.transpose() * (*q - p);
+    if (!(l.x() >= o.camera.near && l.x() <= o.camera.far && std::abs(l.y()) <= l.x() * tan_h &&
+          std::abs(l.z()) <= l.x() * tan_v))
+      return false;
+  }
+  return true;
+}
+
+// Views aimed at single triangles (those the patches' views missed): for each, at three
+// stand-offs, the first point along its normal or tilted from it (25°, 50° and up to the
+// incidence limit, twelve directions around) from which some orientation of the gimbal grid or
+// the one facing the triangle frames it, it is in sight and the drone is free. Appended to
+// `positions` (none within half a cell of another).
+void AddViewsOfTriangles(const World& world, const PlannerOptions& o,
+                         const std::vector<Orientation>& orientations,
+                         const geometry::RayCaster& caster, const std::vector<int>& triangles,
+                         std::vector<CandidatePosition>* positions) {
+  const geometry::TriangleMesh& mesh = *world.mesh;
+  CandidateList list(o.cell, positions);
+  const double steep = o.max_incidence - M_PI / 180.0;
+  for (int t : triangles) {
+    const Triangle& tri = mesh.triangle(t);
+    if (!(tri.area > 0.0)) continue;
+    const std::vector<Vec3> dirs =
+        DirectionsAbout(tri.normal, {std::min(steep, M_PI * 25 / 180), std::min(steep, M_PI * 50 / 180), steep}, 12);
+    for (const double f : {0.15, 0.4, 0.8}) {
+      const double d = o.d_min + f * (o.d_max - o.d_min);
+      for (const Vec3& dir : dirs) {
+        const Vec3 p = tri.centroid + d * dir;
+        if (!geometry::WithinIncidence(tri, p, o.max_incidence)) continue;
+        const Orientation facing = Facing(-dir, o);
+        bool framed = Frames(o, tri, p, facing.rotation);
+        for (size_t k = 0; k < orientations.size() && !framed; ++k)
+          framed = Frames(o, tri, p, orientations[k].rotation);
+        if (!framed) continue;
+        std::vector<uint8_t> visible;
+        const std::array<int, 1> id = {t};
+        caster.TrianglesVisible(world.obstacles, id, p, o.inward_pull, &visible);
+        if (!visible[0] || !FreeCandidate(world, o, p)) continue;
+        list.Add({p, facing});
+        break;
+      }
+    }
+  }
+}
+
 constexpr int kMaxViewsPerPosition = 6;
+
+// The selected triangles bucketed by centroid on a uniform grid: those within a radius of a
+// point, in increasing id order (the supports are sorted, as the set cover expects).
+class TriangleBuckets {
+ public:
+  TriangleBuckets(const geometry::TriangleMesh& mesh, const std::vector<int>& selection,
+                  double cell)
+      : mesh_(mesh), cell_(cell) {
+    Box box;
+    for (int t : selection) box.Extend(mesh.triangle(t).centroid);
+    origin_ = box.min;
+    for (int k = 0; k < 3; ++k)
+      n_[k] = std::max(1, static_cast<int>(std::floor((box.max[k] - box.min[k]) / cell)) + 1);
+    bucket_.assign(static_cast<size_t>(n_[0]) * n_[1] * n_[2], {});
+    for (int t : selection) bucket_[Bucket(mesh.triangle(t).centroid)].push_back(t);
+  }
+
+  std::vector<int> Near(const Vec3& p, double radius) const {
+    std::array<int, 3> lo, hi;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::max(0, static_cast<int>(std::floor((p[k] - radius - origin_[k]) / cell_)));
+      hi[k] = std::min(n_[k] - 1, static_cast<int>(std::floor((p[k] + radius - origin_[k]) / cell_)));
+    }
+    std::vector<int> out;
+    for (int z = lo[2]; z <= hi[2]; ++z) {
+      for (int y = lo[1]; y <= hi[1]; ++y) {
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          for (int t : bucket_[(static_cast<size_t>(z) * n_[1] + y) * n_[0] + x]) {
+            if ((mesh_.triangle(t).centroid - p).squaredNorm() <= radius * radius)
+              out.push_back(t);
+          }
+        }
+      }
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+
+ private:
+  size_t Bucket(const Vec3& c) const {
+    std::array<int, 3> i;
+    for (int k = 0; k < 3; ++k)
+      i[k] = std::clamp(static_cast<int>(std::floor((c[k] - origin_[k]) / cell_)), 0, n_[k] - 1);
+    return (static_cast<size_t>(i[2]) * n_[1] + i[1]) * n_[0] + i[0];
+  }
+
+  const geometry::TriangleMesh& mesh_;
+  double cell_;
+  Vec3 origin_;
+  std::array<int, 3> n_;
+  std::vector<std::vector<int>> bucket_;
+};
 
 // The candidate evaluation on a precomputed clearance grid (shared with the detour search).
 CandidateSet Evaluate(const World& world, const PlannerOptions& options,
@@ -150,42 +376,72 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   const MeshIndex& index = *world.index;
   const int n_tri = mesh.num_triangles();
   CandidateSet out;
-  // Candidate positions: grid points in free space at d_min..d_max from the mesh.
-  std::vector<Vec3> positions;
-  for (int i = 0; i < grid.size(); ++i) {
-    const Vec3 p = grid.Point(i);
-    const double d = index.ObstacleDistance(p);
-    if (d < options.d_min || d > options.d_max) continue;
-    if (clearance[static_cast<size_t>(i)] <= options.drone_radius) continue;
-    positions.push_back(p);
+  // Candidate positions: on the offset surface (each facing its patch), or the grid points
+  // in free space at d_min..d_max from the mesh.
+  std::vector<CandidatePosition> positions;
+  if (options.sampling == CandidateSampling::kSurface) {
+    positions = SurfaceCandidates(world, options, selection);
+    report("candidates", 1.0);
+  } else {
+    for (int i = 0; i < grid.size(); ++i) {
+      const Vec3 p = grid.Point(i);
+      const double d = index.ObstacleDistance(p);
+      if (d < options.d_min || d > options.d_max) continue;
+      if (clearance[static_cast<size_t>(i)] <= options.drone_radius) continue;
+      positions.push_back({p, std::nullopt});
+    }
   }
   out.positions = static_cast<int>(positions.size());
 
   // Support of every (position, orientation): exact coverage truth of the frustum camera.
   const std::vector<Orientation> orientations = Orientations(options);
   std::vector<double> reach(static_cast<size_t>(n_tri));
+  double max_reach = 0.0;
   for (int t = 0; t < n_tri; ++t) {
     const Triangle& tri = mesh.triangle(t);
     reach[static_cast<size_t>(t)] =
         std::max({(tri.a - tri.centroid).norm(), (tri.b - tri.centroid).norm(),
                   (tri.c - tri.centroid).norm()});
+    max_reach = std::max(max_reach, reach[static_cast<size_t>(t)]);
   }
+  const TriangleBuckets buckets(mesh, selection, 0.5 * options.camera.far);
   const double tan_v = std::tan(0.5 * options.camera.vertical_fov);
   const double tan_h = options.camera.aspect * tan_v;
-  std::vector<CandidateResult> results(positions.size());
+  // A triangle whose bounding cone from the viewer (axis to its centroid, half-angle
+  // asin(reach / distance)) lies outside the cone about the optical axis through the frustum's
+  // corners is framed by no orientation of that axis: most orientations are refused by one dot
+  // product before the exact test of the three vertices.
+  const double frustum_half_angle = std::atan(std::hypot(tan_h, tan_v));
+  const double cos_incidence = std::cos(options.max_incidence);
+  // Sight lines through Embree: coverage.h's TriangleVisible up to RayCaster's tolerance.
+  const geometry::RayCaster caster(mesh);
   std::vector<uint8_t>& stage = out.stage;
   stage.assign(static_cast<size_t>(n_tri), 0);
   std::mutex stage_mutex;
   std::atomic<int> done{0};
-  const bool finished =
-      ParallelFor(static_cast<int>(positions.size()), threads, deadline, [&](int pi) {
-        const Vec3& p = positions[static_cast<size_t>(pi)];
-        std::vector<std::vector<int>> support(orientations.size());
+  std::atomic<int> total{static_cast<int>(positions.size())};
+  std::vector<CandidateResult> results;
+  // Evaluates positions[first ..] into results[first ..]; false when the deadline stopped it.
+  const auto evaluate = [&](size_t first) {
+    results.resize(positions.size());
+    return ParallelFor(static_cast<int>(positions.size() - first), threads, deadline, [&](int i) {
+        const size_t pi = first + static_cast<size_t>(i);
+        const Vec3& p = positions[pi].position;
+        // The gimbal grid, and the orientation facing the candidate's patch.
+        std::vector<Orientation> local = orientations;
+        if (positions[pi].facing) local.push_back(*positions[pi].facing);
+        std::vector<std::vector<int>> support(local.size());
         std::vector<std::pair<int, uint8_t>> local_stage;
-        for (int t : selection) {
+        // Triangles framed by some orientation, with their orientations (framing[begin[i] ..
+        // begin[i + 1]) for framed[i]), for one batch of sight lines.
+        std::vector<int> framed, framing, begin = {0};
+        std::vector<int> near = buckets.Near(p, options.camera.far + max_reach);
+        for (int t : near) {
           const Triangle& tri = mesh.triangle(t);
-          const double dc = (tri.centroid - p).norm();
-          if (dc > options.camera.far + reach[static_cast<size_t>(t)]) continue;
+          const Vec3 to_centroid = tri.centroid - p;
+          const double dc = to_centroid.norm();
+          const double r = reach[static_cast<size_t>(t)];
+          if (dc > options.camera.far + r) continue;
           const std::array<const Vec3*, 3> v = {&tri.a, &tri.b, &tri.c};
           bool in_range = true;
           for (const Vec3* q : v) {
@@ -194,42 +450,59 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
           }
           if (!in_range) continue;
           uint8_t s = 1;
-          if (geometry::WithinIncidence(tri, p, options.max_incidence)) {
+          // WithinIncidence (coverage.h), its cosine computed once.
+          if (dc > 0.0 && -to_centroid.dot(tri.normal) >= dc * cos_incidence) {
             s = 2;
-            std::vector<int> framing;
-            for (size_t o = 0; o < orientations.size(); ++o) {
-              const geometry::Mat3& r = orientations[o].rotation;
+            const Vec3 u = to_centroid / dc;
+            const double cone = frustum_half_angle + std::asin(std::min(1.0, r / dc));
+            const double cos_cone = cone >= M_PI ? -1.0 : std::cos(cone);
+            const size_t framing_before = framing.size();
+            for (size_t o = 0; o < local.size(); ++o) {
+              const geometry::Mat3& rot = local[o].rotation;
+              if (u.dot(rot.col(0)) < cos_cone) continue;
               bool inside = true;
               for (const Vec3* q : v) {
-                const Vec3 l = r.transpose() * (*q - p);
+                const Vec3 l = rot.transpose() * (*q - p);
                 inside = inside && l.x() >= options.camera.near && l.x() <= options.camera.far &&
                          std::abs(l.y()) <= l.x() * tan_h && std::abs(l.z()) <= l.x() * tan_v;
               }
               if (inside) framing.push_back(static_cast<int>(o));
             }
-            if (!framing.empty()) {
+            if (framing.size() > framing_before) {
               s = 3;
-              if (geometry::TriangleVisible(index, world.obstacles, t, p, options.inward_pull)) {
-                s = 4;
-                for (int o : framing) support[static_cast<size_t>(o)].push_back(t);
-              }
+              framed.push_back(t);
+              begin.push_back(static_cast<int>(framing.size()));
             }
           }
           local_stage.push_back({t, s});
         }
+        std::vector<uint8_t> visible;
+        caster.TrianglesVisible(world.obstacles, framed, p, options.inward_pull, &visible);
+        for (size_t f = 0; f < framed.size(); ++f) {
+          if (!visible[f]) continue;
+          for (int k = begin[f]; k < begin[f + 1]; ++k)
+            support[static_cast<size_t>(framing[static_cast<size_t>(k)])].push_back(framed[f]);
+        }
+        size_t next_framed = 0;
+        for (auto& [t, s] : local_stage) {
+          if (s != 3) continue;
+          if (visible[next_framed++]) s = 4;
+        }
         // Keep the orientations with the largest supports (distinct ones).
-        std::vector<int> order(orientations.size());
+        std::vector<int> order(local.size());
         for (size_t o = 0; o < order.size(); ++o) order[o] = static_cast<int>(o);
         std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
           return support[static_cast<size_t>(x)].size() > support[static_cast<size_t>(y)].size();
         });
-        CandidateResult& kept_views = results[static_cast<size_t>(pi)];
+        CandidateResult& kept_views = results[pi];
         for (int o : order) {
           auto& s = support[static_cast<size_t>(o)];
           if (s.empty() || static_cast<int>(kept_views.views.size()) >= kMaxViewsPerPosition) break;
           bool duplicate = false;
-          for (const auto& kept : kept_views.views) duplicate = duplicate || kept.second == s;
-          if (!duplicate) kept_views.views.push_back({o, std::move(s)});
+          for (const auto& kept : kept_views.views) duplicate = duplicate || std::get<2>(kept) == s;
+          if (!duplicate) kept_views.views.push_back({local[static_cast<size_t>(o)].yaw,
+                                                      local[static_cast<size_t>(o)].pitch,
+                                                      std::move(s)});
         }
         {
           std::lock_guard<std::mutex> lock(stage_mutex);
@@ -239,16 +512,28 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
           }
         }
         const int k = ++done;
-        if (k % 64 == 0)
-          report("support", static_cast<double>(k) / static_cast<double>(positions.size()));
+        if (k % 64 == 0) report("support", static_cast<double>(k) / total.load());
       });
+  };
+  bool finished = evaluate(0);
+  if (finished && options.sampling == CandidateSampling::kSurface) {
+    // Where the patches' views left selected triangles unseen (a recess, a part shadowing
+    // another), views aimed at each of them.
+    std::vector<int> unseen;
+    for (int t : selection) {
+      if (stage[static_cast<size_t>(t)] < 4) unseen.push_back(t);
+    }
+    const size_t first = positions.size();
+    AddViewsOfTriangles(world, options, orientations, caster, unseen, &positions);
+    total = static_cast<int>(positions.size());
+    finished = evaluate(first);
+  }
   report("support", 1.0);
+  out.positions = static_cast<int>(positions.size());
 
   for (size_t pi = 0; pi < results.size(); ++pi) {
-    for (auto& [o, s] : results[pi].views) {
-      const Orientation& orientation = orientations[static_cast<size_t>(o)];
-      out.views.push_back({positions[pi], orientation.yaw, orientation.pitch, std::move(s)});
-    }
+    for (auto& [yaw, pitch, s] : results[pi].views)
+      out.views.push_back({positions[pi].position, yaw, pitch, std::move(s)});
   }
   out.complete = finished;
   return out;

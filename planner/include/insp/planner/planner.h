@@ -15,12 +15,19 @@
 
 namespace insp::planner {
 
+/// Where the candidate viewpoints come from.
+enum class CandidateSampling {
+  kSurface,  // the surface's patches, each seen along its normal at two stand-offs (default)
+  kGrid,     // every node of the workspace grid at d_min..d_max from the mesh
+};
+
 struct PlannerOptions {
   geometry::FrustumCamera camera;              // 60° vertical FOV, 16:9, near 1 m, far 10 m
   double max_incidence = 60.0 * M_PI / 180.0;  // rad
   double d_min = 1.0;                          // m, candidate distance to the mesh
   double d_max = 6.0;                          // m
-  double cell = 1.0;                           // m, candidate grid spacing
+  CandidateSampling sampling = CandidateSampling::kSurface;
+  double cell = 1.0;  // m: the surface patches' size, the candidate grid's spacing
   double yaw_min = 0.0, yaw_max = 2.0 * M_PI, yaw_step = M_PI / 6.0;        // rad
   double pitch_min = 0.0, pitch_max = M_PI / 2.0, pitch_step = M_PI / 6.0;  // rad, down > 0
   int min_views = 1;              // distinct views per triangle
