@@ -224,14 +224,16 @@ TEST(FleetServer, ALostDronesViewpointsAreFlownByTheOtherAndTheFeasibleSetIsCove
   EXPECT_GE(sessions, 3);  // drone 0's sorties and drone 1's first
 }
 
-// Drone 0 (first in the priority) goes silent at t 165 s in its last sortie, after drone 1 has
-// flown all of its own (done at 162.5 s in this plan): nobody waits for drone 0's turn, yet drone
-// 1, asking for a sortie, has it declared lost and flies the rest of its viewpoints.
+// Drone 0 (first in the priority) goes silent at t 147 s in its last sortie (which ends at
+// 149.65 s with 0.9 min batteries in this plan), after drone 1 has flown all of its own (done at
+// 146.25 s): nobody waits for drone 0's turn, yet drone 1, asking for a sortie, has it declared
+// lost and flies the rest of its viewpoints.
 TEST(FleetServer, ADroneLostWhenTheOthersAreDoneIsFoundByTheirAskingForSorties) {
   Daemon server(Config(1.5));
   insp::client::FleetFlightOptions o = CubeForTwo();
+  o.battery_min = 0.9;
   o.lose_drone = 0;
-  o.lose_at_s = 165.0;
+  o.lose_at_s = 147.0;
   const insp::client::FleetFlight f = insp::client::FlyFleetOnServer(server.endpoint(), o);
   EXPECT_EQ(f.report.lost_drones, std::vector<int>{0});
   ASSERT_EQ(f.status.drones_size(), 2);

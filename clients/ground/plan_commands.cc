@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <iostream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -189,7 +190,17 @@ void AddPlanCommands(CLI::App& app) {
   plan->add_flag("--quiet", a->quiet, "no progress bar");
   plan->add_option("--units", a->units, "units of a mesh file");
   plan->add_option("--up-axis", a->up_axis, "up axis of a mesh file: auto, x, y, z");
-  plan->add_option("--cell", a->o.cell, "candidate grid spacing (m)")->capture_default_str();
+  plan->add_option("--cell", a->o.cell,
+                   "candidate grid spacing; surface patches are two cells (m)")
+      ->capture_default_str();
+  plan->add_option("--candidates", a->o.sampling,
+                   "candidate viewpoints: surface (patches of the surface) or grid (the workspace)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, insp::planner::CandidateSampling>{
+              {"surface", insp::planner::CandidateSampling::kSurface},
+              {"grid", insp::planner::CandidateSampling::kGrid}},
+          CLI::ignore_case))
+      ->default_str("surface");
   plan->add_option("--d-min", a->o.d_min, "minimum distance to the mesh (m)")
       ->capture_default_str();
   plan->add_option("--d-max", a->o.d_max, "maximum distance to the mesh (m)")

@@ -185,6 +185,9 @@ def planner_options(args):
             setattr(o, field, getattr(args, arg))
     if args.min_views is not None:
         o.min_views = args.min_views
+    if args.candidates is not None:
+        o.candidates = {"surface": planner_pb2.CANDIDATES_SURFACE,
+                        "grid": planner_pb2.CANDIDATES_GRID}[args.candidates]
     return o
 
 
@@ -203,7 +206,10 @@ def main(argv=None):
     camera.add_argument("--incidence", type=float, help="largest incidence angle, deg [60]")
     camera.add_argument("--d-min", type=float, help="closest view to the mesh, m [1]")
     camera.add_argument("--d-max", type=float, help="furthest view from the mesh, m [6]")
-    camera.add_argument("--cell", type=float, help="candidate grid spacing, m [1]")
+    camera.add_argument("--cell", type=float,
+                        help="candidate grid spacing; surface patches are two cells, m [1]")
+    camera.add_argument("--candidates", choices=["surface", "grid"],
+                        help="candidate viewpoints from the surface or the workspace grid [surface]")
     camera.add_argument("--min-views", type=int, help="distinct views per triangle [1]")
     camera.add_argument("--time-budget", type=float, help="planning time budget, s [600]")
     p.add_argument("--home-lat", type=float,

@@ -134,11 +134,21 @@ TEST(Executive, ATriangleHiddenInAnObstacleIsInfeasibleWithItsReasonAndTheMissio
   EXPECT_EQ(missing, r.infeasible_triangles);
 }
 
+// Halfway along the first straight tour leg at least 4 m long (a post of radius 0.6 m there
+// leaves both ends clear of it), unknown to the planner.
+Vector3d OnTheWay(const planner::Plan& plan) {
+  for (const planner::Edge& e : plan.edges) {
+    if (e.path.size() == 2 && (e.path[1] - e.path[0]).norm() >= 4.0)
+      return 0.5 * (e.path[0] + e.path[1]);
+  }
+  ADD_FAILURE() << "no straight leg of 4 m in the plan";
+  return plan.home;
+}
+
 TEST(Executive, AnObstacleOnTheWayIsLearnedAndAvoided) {
-  // On the straight line from home to the first viewpoint, unknown to the planner.
   const planner::Plan& plan = CubePlan().plan;
   geometry::Ellipsoid post;
-  post.centre = 0.5 * (plan.home + plan.viewpoints.front().position);
+  post.centre = OnTheWay(plan);
   post.radii = Vector3d(0.6, 0.6, 3.0);
   const MissionReport r = Fly(TruthWith({post}), Method::kOnline);
   EXPECT_TRUE(r.complete) << r.end;
@@ -152,7 +162,7 @@ TEST(Executive, AnObstacleOnTheWayIsLearnedAndAvoided) {
 TEST(Executive, AnObstacleOnTheWayIsSensedFittedAndAvoided) {
   const planner::Plan& plan = CubePlan().plan;
   geometry::Ellipsoid post;
-  post.centre = 0.5 * (plan.home + plan.viewpoints.front().position);
+  post.centre = OnTheWay(plan);
   post.radii = Vector3d(0.6, 0.6, 3.0);
   RunOptions o;
   o.executive.time_budget_s = 600.0;

@@ -54,6 +54,7 @@ std::string PlannerOptionsToJson(const PlannerOptions& o) {
               {"aspect", o.camera.aspect},
               {"near_m", o.camera.near},
               {"far_m", o.camera.far}}},
+            {"candidates", o.sampling == CandidateSampling::kGrid ? "grid" : "surface"},
             {"min_views", o.min_views},
             {"selection", o.selection}};
   for (const Field& f : Scalars()) j[f.key] = o.*(f.member) * f.factor;
@@ -88,6 +89,15 @@ PlannerOptions PlannerOptionsFromJson(const std::string& text) {
           else
             throw std::invalid_argument("planner options JSON: unknown camera key '" + ck + "'");
         }
+      } else if (key == "candidates") {
+        const std::string v = value.get<std::string>();
+        if (v == "surface")
+          o.sampling = CandidateSampling::kSurface;
+        else if (v == "grid")
+          o.sampling = CandidateSampling::kGrid;
+        else
+          throw std::invalid_argument("planner options JSON: candidates must be \"surface\" or "
+                                      "\"grid\", not '" + v + "'");
       } else if (key == "min_views") {
         o.min_views = value.get<int>();
       } else if (key == "selection") {

@@ -216,13 +216,14 @@ std::vector<Vec3> DirectionsAbout(const Vec3& n, std::initializer_list<double> t
 // (Measured on the aircraft, insp-bench-planner: patches of 1, 1.5, 2 and 3 cells and two to
 // four stand-offs plan tours within 726–790 m; 2 cells and four stand-offs the shortest.)
 constexpr double kPatchCells = 2.0;
-std::vector<CandidatePosition> SurfaceCandidates(const World& world, const PlannerOptions& o,
-                                                 const std::vector<int>& selection) {
-  const geometry::TriangleMesh& mesh = *world.mesh;
-  struct Patch {
-    Vec3 centroid = Vec3::Zero(), normal = Vec3::Zero();
-    double area = 0.0;
-  };
+struct Patch {
+  Vec3 centroid = Vec3::Zero(), normal = Vec3::Zero();  // area-weighted sums
+  double area = 0.0;
+};
+
+std::map<std::array<int64_t, 4>, Patch> SurfacePatches(const geometry::TriangleMesh& mesh,
+                                                       const PlannerOptions& o,
+                                                       const std::vector<int>& selection) {
   std::map<std::array<int64_t, 4>, Patch> patches;
   for (int t : selection) {
     const Triangle& tri = mesh.triangle(t);
@@ -238,6 +239,15 @@ std::vector<CandidatePosition> SurfaceCandidates(const World& world, const Plann
     p.normal += tri.area * tri.normal;
     p.area += tri.area;
   }
+  return patches;
+}
+
+constexpr std::array<double, 4> kStandoffs = {0.2, 0.5, 0.8, 1.0};  // of d_min..d_max
+
+std::vector<CandidatePosition> SurfaceCandidates(const World& world, const PlannerOptions& o,
+                                                 const std::vector<int>& selection) {
+  const std::map<std::array<int64_t, 4>, Patch> patches =
+      SurfacePatches(*world.mesh, o, selection);
   std::vector<CandidatePosition> out;
   CandidateList list(o.cell, &out);
   for (const auto& [key, patch] : patches) {
@@ -245,7 +255,7 @@ std::vector<CandidatePosition> SurfaceCandidates(const World& world, const Plann
     if (!(norm > 1e-9 * patch.area)) continue;
     const Vec3 c = patch.centroid / patch.area;
     const std::vector<Vec3> dirs = DirectionsAbout(patch.normal / norm, {M_PI / 6, M_PI / 3}, 4);
-    for (const double f : {0.2, 0.5, 0.8, 1.0}) {
+    for (const double f : kStandoffs) {
       const double d = o.d_min + f * (o.d_max - o.d_min);
       for (const Vec3& dir : dirs) {
         const Vec3 p = c + d * dir;
@@ -412,6 +422,8 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   // corners is framed by no orientation of that axis: most orientations are refused by one dot
   // product before the exact test of the three vertices.
   const double frustum_half_angle = std::atan(std::hypot(tan_h, tan_v));
+  // The distance of the far plane's corners: the furthest a framed point can be.
+  const double far_corner = options.camera.far / std::cos(frustum_half_angle);
   const double cos_incidence = std::cos(options.max_incidence);
   // Sight lines through Embree: coverage.h's TriangleVisible up to RayCaster's tolerance.
   const geometry::RayCaster caster(mesh);
@@ -435,18 +447,20 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
         // Triangles framed by some orientation, with their orientations (framing[begin[i] ..
         // begin[i + 1]) for framed[i]), for one batch of sight lines.
         std::vector<int> framed, framing, begin = {0};
-        std::vector<int> near = buckets.Near(p, options.camera.far + max_reach);
+        std::vector<int> near = buckets.Near(p, far_corner + max_reach);
         for (int t : near) {
           const Triangle& tri = mesh.triangle(t);
           const Vec3 to_centroid = tri.centroid - p;
           const double dc = to_centroid.norm();
           const double r = reach[static_cast<size_t>(t)];
-          if (dc > options.camera.far + r) continue;
+          if (dc > far_corner + r) continue;
           const std::array<const Vec3*, 3> v = {&tri.a, &tri.b, &tri.c};
+          // In range: every vertex between the near plane and the far plane's corners (a depth
+          // of near..far, what the frustum test asks, is within those distances).
           bool in_range = true;
           for (const Vec3* q : v) {
             const double d = (*q - p).norm();
-            in_range = in_range && d >= options.camera.near && d <= options.camera.far;
+            in_range = in_range && d >= options.camera.near && d <= far_corner;
           }
           if (!in_range) continue;
           uint8_t s = 1;
@@ -578,7 +592,13 @@ WorkEstimate EstimateWork(const World& world, const PlannerOptions& options) {
   const Box& box = world.workspace;
   w.grid_nodes = internal::GridNodes(box, options.cell);
   w.orientations = OrientationCount(options);
-  if (w.grid_nodes <= kMaxGridNodes) {
+  if (options.sampling == CandidateSampling::kSurface) {
+    // The first pass's candidates: at most one per patch and stand-off (the views aimed at the
+    // triangles it misses come on top, a few per such triangle), each with one more orientation.
+    w.candidates = static_cast<double>(kStandoffs.size()) *
+                   static_cast<double>(SurfacePatches(*world.mesh, options, selection).size());
+    w.candidate_views = w.candidates * (w.orientations + 1);
+  } else if (w.grid_nodes <= kMaxGridNodes) {
     // Candidates: the grid nodes at d_min..d_max from the mesh with the drone's clearance,
     // counted on every node of a small grid, else on a regular sample of the workspace.
     const Grid grid = MakeGrid(box, options.cell);
@@ -595,10 +615,11 @@ WorkEstimate EstimateWork(const World& world, const PlannerOptions& options) {
       ++in_shell;  // the planner's test of a candidate position
     }
     w.candidates = w.grid_nodes * in_shell / samples;
+    w.candidate_views = w.candidates * w.orientations;
   } else {
     w.candidates = w.grid_nodes;  // an upper bound; the grid is refused anyway
+    w.candidate_views = w.candidates * w.orientations;
   }
-  w.candidate_views = w.candidates * w.orientations;
   // Memory at the peak (bytes): per grid node the clearance (float) and a detour search's cost,
   // parent and goal mark; the orientation list and a support list per orientation per thread;
   // per candidate its position and result and up to kMaxViewsPerPosition kept views, each a

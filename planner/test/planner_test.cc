@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <iterator>
 
 #include "insp/geometry/coverage.h"
 #include "insp/geometry/scenes.h"
@@ -81,15 +83,30 @@ TEST(PlannerWork, ATinyCellIsRefusedAtOnceNamingTheOptionAndTheLimit) {
 
 TEST(PlannerWork, TheEstimateCountsTheCandidatesAndTheDefaultIsWithinTheLimits) {
   PlannerOptions o;
+  o.sampling = CandidateSampling::kGrid;
   const WorkEstimate w = EstimateWork(Cube(), o);
   // hand-worked: 12 yaws at pitch 0°, 30°, 60° and one straight down.
   EXPECT_EQ(w.orientations, 37.0);
   // hand-worked: 18 x 18 x 12 nodes at 1 m over 17 x 17 x 11 m; few enough to count them all,
   // so the estimate is the planner's own count of candidates.
   EXPECT_EQ(w.grid_nodes, 18.0 * 18 * 12);
-  EXPECT_EQ(w.candidates, CubePlan().candidates);
-  EXPECT_EQ(w.candidate_views, 37.0 * CubePlan().candidates);
+  const Plan grid_plan = PlanInspection(Cube(), o);
+  EXPECT_EQ(w.candidates, grid_plan.candidates);
+  EXPECT_EQ(w.candidate_views, 37.0 * grid_plan.candidates);
   EXPECT_LT(w.memory_bytes, kMaxMemoryBytes);
+  // Surface sampling (the default): 4 stand-offs per patch of 2 x 2 x 2 m and normal side. The
+  // 5 m cube's faces are 4 x 4 squares of 1.25 m, two triangles each, whose centroids sit at
+  // (2/3, 1/3) · 1.25 m or (1/3, 2/3) · 1.25 m from the square's corner, i.e. at offsets
+  // 0.417 and 0.833 m, paired (one coordinate each). Along an edge [-2.5, 2.5] they fall at
+  // -2.083 | -1.667, -0.833, -0.417 | 0.417, 0.833, 1.667 | 2.083 between the voxel walls at
+  // -2, 0, 2: 4 bins, the outer ones holding only offset 0.417 (low) or 0.833 (high). On the
+  // top and bottom faces the low-low and high-high corner bins then hold no triangle: 14 patches
+  // each. Up [0, 5] the walls at 2 and 4 make 3 bins, all reached from either outer column:
+  // 12 patches per side. 4 · 12 + 2 · 14 = 76 patches, 304 candidates at most.
+  const WorkEstimate surface = EstimateWork(Cube(), PlannerOptions{});
+  EXPECT_EQ(surface.candidates, 304.0);
+  EXPECT_EQ(surface.candidate_views, 304.0 * 38);
+  EXPECT_LE(CubePlan().candidates, 304 + 32 * 3);  // and 3 per bottom triangle missed
   // At 0.7 m (25 x 25 x 16 = 10000 nodes) the estimate samples 8000 points.
   o.cell = 0.7;
   const WorkEstimate s = EstimateWork(Cube(), o);
@@ -229,6 +246,64 @@ TEST(Planner, BlockedEdgesGetCollisionFreeDetours) {
   }
   EXPECT_GE(detours, 2);  // leaving home and coming back
   EXPECT_TRUE(plan.all_edges_collision_free);
+}
+
+}  // namespace
+}  // namespace insp::planner
+
+namespace insp::planner {
+namespace {
+
+// Surface candidates against the workspace grid on a third of the aircraft (7,410 triangles):
+// both see all of it; every chosen view's support is what CGAL's exact photo truth (the
+// mission's) covers from there, up to RayCaster's stated tolerance (a sight line within 1e-5
+// of its length of another triangle); the surface plan evaluates a fraction of the candidates.
+TEST(Planner, SurfaceCandidatesSeeWhatTheGridSeesAndSupportsAreThePhotoTruth) {
+  const geometry::World tail = geometry::MakeBuiltinScene("aircraft-tail");
+  PlannerOptions grid_options;
+  grid_options.sampling = CandidateSampling::kGrid;
+  const Plan grid = PlanInspection(tail, grid_options);
+  const Plan surface = PlanInspection(tail, PlannerOptions{});
+  EXPECT_NEAR(grid.coverage_mesh_pct, 100.0, 1e-9);
+  EXPECT_NEAR(surface.coverage_mesh_pct, 100.0, 1e-9);
+  EXPECT_LT(surface.candidates, grid.candidates / 2);
+  EXPECT_TRUE(surface.all_edges_collision_free);
+  geometry::CoverageOptions truth;
+  truth.camera = geometry::CameraModel::kFrustum;
+  truth.frustum = PlannerOptions{}.camera;
+  truth.observability.max_incidence = PlannerOptions{}.max_incidence;
+  size_t differ = 0, supports = 0;
+  for (const Viewpoint& v : surface.viewpoints) {
+    geometry::CameraPose pose;
+    pose.position = v.position;
+    pose.yaw = v.yaw;
+    pose.pitch = v.pitch;
+    const std::vector<int> photo =
+        geometry::TakePhoto(*tail.index, tail.obstacles, pose, truth).triangles;
+    std::vector<int> symmetric;
+    std::set_symmetric_difference(v.support.begin(), v.support.end(), photo.begin(), photo.end(),
+                                  std::back_inserter(symmetric));
+    differ += symmetric.size();
+    supports += photo.size();
+    const double d = tail.index->ObstacleDistance(v.position);
+    EXPECT_GE(d, 1.0);
+    EXPECT_LE(d, 6.0);
+  }
+  EXPECT_GT(supports, 5000u);
+  EXPECT_LE(differ * 10000, supports) << differ << " of " << supports << " differ";
+}
+
+TEST(PlannerOptions, CandidateSamplingRoundTripsThroughJsonAndBadNamesAreRefused) {
+  PlannerOptions o;
+  o.sampling = CandidateSampling::kGrid;
+  EXPECT_EQ(PlannerOptionsFromJson(PlannerOptionsToJson(o)).sampling, CandidateSampling::kGrid);
+  EXPECT_EQ(PlannerOptionsFromJson("{}").sampling, CandidateSampling::kSurface);
+  try {
+    PlannerOptionsFromJson(R"({"candidates": "volume"})");
+    FAIL() << "accepted candidates = volume";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("candidates"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

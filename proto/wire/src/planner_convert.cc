@@ -41,6 +41,20 @@ planner::PlannerOptions FromProto(const v1::PlannerOptions& m) {
   }
   if (m.has_threads()) o.threads = m.threads();
   if (m.has_time_budget_s()) o.time_budget_s = m.time_budget_s();
+  switch (m.candidates()) {
+    case v1::CANDIDATES_DEFAULT:
+      break;
+    case v1::CANDIDATES_SURFACE:
+      o.sampling = planner::CandidateSampling::kSurface;
+      break;
+    case v1::CANDIDATES_GRID:
+      o.sampling = planner::CandidateSampling::kGrid;
+      break;
+    default:
+      throw std::invalid_argument("planner options: candidates " +
+                                  std::to_string(static_cast<int>(m.candidates())) +
+                                  " is not a CandidateSampling");
+  }
   // Every number finite (IsValid's comparisons let some infinities through).
   for (const double v :
        {o.camera.vertical_fov, o.camera.aspect, o.camera.near, o.camera.far, o.yaw_min, o.yaw_max,
@@ -83,6 +97,8 @@ void ToProto(const planner::PlannerOptions& o, v1::PlannerOptions* m) {
   }
   m->set_threads(o.threads);
   m->set_time_budget_s(o.time_budget_s);
+  m->set_candidates(o.sampling == planner::CandidateSampling::kGrid ? v1::CANDIDATES_GRID
+                                                                     : v1::CANDIDATES_SURFACE);
 }
 
 }  // namespace insp::wire

@@ -78,9 +78,11 @@ Unobservable ReasonForStage(uint8_t stage);
 /// What planning `world` with `options` takes, estimated before any of it is done.
 struct WorkEstimate {
   double grid_nodes = 0.0;       // the candidate and clearance grid over the workspace at `cell`
-  double candidates = 0.0;       // grid nodes at d_min..d_max from the mesh (counted on a sample)
+  // Grid sampling: the grid nodes at d_min..d_max from the mesh (counted on a sample); surface
+  // sampling: the surface patches times the stand-offs (before the views aimed at triangles).
+  double candidates = 0.0;
   double orientations = 0.0;     // gimbal yaw/pitch orientations per candidate
-  double candidate_views = 0.0;  // candidates × orientations: the supports to evaluate
+  double candidate_views = 0.0;  // candidates × orientations (+1 facing the patch): supports
   double memory_bytes = 0.0;     // at the peak: the grids, orientations and kept supports
 };
 
