@@ -2,6 +2,9 @@
 // coverage. Writes JSON:
 //   build/bin/insp-bench-planner [--json FILE] [--scenes cube,aircraft-tail,aircraft] [--cell 1.0]
 // Each row has the wall time per planner stage (stage_s, from the progress callback).
+// Scene "statue": a 37 m statue-like scan (statue_scan.h: ~17k points 0.24 m apart, σ 1 cm,
+// written as PCD and loaded as a point cloud, the surface reconstructed) with a 55° × 75°
+// camera at 3–8 m, pitch −70°…85° (FC-Planner's Christ the Redeemer setting).
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <fstream>
@@ -11,6 +14,8 @@
 #include <sstream>
 
 #include "insp/geometry/scenes.h"
+#include "insp/geometry/world.h"
+#include "statue_scan.h"
 #include "insp/planner/planner.h"
 
 int main(int argc, char** argv) {
@@ -23,6 +28,11 @@ int main(int argc, char** argv) {
   app.add_option("--cell", options.cell, "candidate grid spacing (m)")->capture_default_str();
   app.add_option("--candidates", samplings,
                  "comma-separated candidate samplings to compare in the same run: surface, grid")
+      ->capture_default_str();
+  double statue_spacing = 0.24, statue_noise = 0.01;
+  app.add_option("--statue-spacing", statue_spacing, "the statue scan's point spacing (m)")
+      ->capture_default_str();
+  app.add_option("--statue-noise", statue_noise, "the statue scan's noise σ (m)")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   std::vector<insp::planner::CandidateSampling> variants;
@@ -40,9 +50,28 @@ int main(int argc, char** argv) {
   nlohmann::json rows = nlohmann::json::array();
   std::stringstream list(scenes);
   for (std::string name; std::getline(list, name, ',');) {
-    const insp::geometry::World world = insp::geometry::MakeBuiltinScene(name);
+    insp::planner::PlannerOptions scene_options = options;
+    double load_s = 0.0;
+    insp::geometry::World world;
+    if (name == "statue") {
+      const std::string pcd = "/tmp/insp-bench-statue.pcd";
+      insp::bench::WriteStatueScan(pcd, statue_spacing, statue_noise);
+      const auto t0 = std::chrono::steady_clock::now();
+      world = insp::geometry::LoadWorld(pcd);
+      load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      scene_options.camera.vertical_fov = 55.0 * M_PI / 180.0;
+      scene_options.camera.aspect = std::tan(37.5 * M_PI / 180.0) / std::tan(27.5 * M_PI / 180.0);
+      scene_options.camera.far = 12.0;
+      scene_options.d_min = 3.0;
+      scene_options.d_max = 8.0;
+      scene_options.pitch_min = -70.0 * M_PI / 180.0;
+      scene_options.pitch_max = 85.0 * M_PI / 180.0;
+    } else {
+      world = insp::geometry::MakeBuiltinScene(name);
+    }
     for (const insp::planner::CandidateSampling sampling : variants) {
-    options.sampling = sampling;
+    insp::planner::PlannerOptions run = scene_options;
+    run.sampling = sampling;
     // Wall time per stage, from the progress callback's stage changes.
     std::map<std::string, double> stage_s;
     std::string stage;
@@ -54,7 +83,7 @@ int main(int argc, char** argv) {
       stage = now_in;
       since = now;
     };
-    const insp::planner::Plan p = insp::planner::PlanInspection(world, options, progress);
+    const insp::planner::Plan p = insp::planner::PlanInspection(world, run, progress);
     if (!stage.empty())
       stage_s[stage] +=
           std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
@@ -62,11 +91,12 @@ int main(int argc, char** argv) {
     for (const auto& e : p.edges) detours += e.detour ? 1 : 0;
     const nlohmann::json row = {{"scene", name},
                                 {"triangles", world.mesh->num_triangles()},
+                                {"load_s", load_s},
                                 {"candidates_from",
                                  sampling == insp::planner::CandidateSampling::kSurface
                                      ? "surface"
                                      : "grid"},
-                                {"cell_m", options.cell},
+                                {"cell_m", run.cell},
                                 {"planning_time_s", p.planning_time_s},
                                 {"stage_s", stage_s},
                                 {"candidates", p.candidates},
@@ -75,6 +105,7 @@ int main(int argc, char** argv) {
                                 {"tour_length_m", p.tour_length_m},
                                 {"detours", detours},
                                 {"coverage_mesh_pct", p.coverage_mesh_pct},
+                                {"cloud_points_seen_pct", p.cloud_points_seen_pct},
                                 {"unobservable_triangles", p.unobservable.size()},
                                 {"all_edges_collision_free", p.all_edges_collision_free}};
     std::cout << row.dump() << "\n";

@@ -54,6 +54,7 @@ nlohmann::json PlanSummaryJson(const planner::Plan& p, const std::string& out) {
           {"tour_length_m", p.tour_length_m},
           {"coverage_mesh_pct", p.coverage_mesh_pct},
           {"coverage_selection_pct", p.coverage_selection_pct},
+          {"cloud_points_seen_pct", p.cloud_points_seen_pct},
           {"observable_triangles", p.m_gp.size()},
           {"unobservable_triangles", p.unobservable.size()},
           {"candidates", p.candidates},
@@ -74,7 +75,12 @@ void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
   std::cout << std::fixed << std::setprecision(1) << p.scene << where << ": " << p.viewpoints.size()
             << " viewpoints, tour " << p.tour_length_m << " m, coverage " << p.coverage_mesh_pct
             << " % of the mesh (" << p.m_gp.size() << " triangles observable, "
-            << p.unobservable.size() << " not), edges "
+            << p.unobservable.size() << " not), "
+            << (p.cloud_points_seen_pct >= 0.0
+                    ? std::to_string(p.cloud_points_seen_pct).substr(0, 5) +
+                          " % of the point cloud's points seen, "
+                    : std::string())
+            << "edges "
             << (p.all_edges_collision_free ? "all collision-free" : "NOT all collision-free")
             << ", planned in " << std::setprecision(2) << p.planning_time_s << " s"
             << (p.time_budget_hit ? " (time budget hit: partial)" : "")

@@ -1,4 +1,5 @@
 #include "insp/geometry/mesh_io.h"
+#include "insp/geometry/point_cloud.h"
 
 #include "mesh_io_internal.h"
 #include "text_internal.h"
@@ -634,6 +635,30 @@ MeshReadResult Welded(RawSoup raw, const MeshLoadOptions& options) {
   return result;
 }
 
+// A point cloud's points in our frame (units, up axis: +Z unless overridden) and the surface
+// reconstructed through them.
+MeshReadResult ReadCloud(const std::string& path, const MeshLoadOptions& options) {
+  PointCloud cloud = ReadPointCloud(path);
+  const SceneUp up = FromUpAxis(options.up_axis);
+  for (Vec3& p : cloud.points) p = ToZUp(p, up) * options.unit_scale;
+  Reconstruction r;
+  try {
+    r = ReconstructSurface(cloud.points);
+  } catch (const MeshLoadError& e) {
+    throw MeshLoadError(path + ": " + e.what());
+  }
+  MeshReadResult result;
+  result.stats.sub_meshes = 1;
+  result.stats.input_vertices = static_cast<int>(cloud.points.size());
+  result.stats.cloud_points = static_cast<int>(cloud.points.size());
+  result.stats.cloud_invalid_points = cloud.invalid_points;
+  result.stats.cloud_points_used = r.points_used;
+  result.stats.reconstructed_faces = r.mesh.num_triangles();
+  result.soup = std::move(r.mesh);
+  result.cloud_points = std::move(cloud.points);
+  return result;
+}
+
 }  // namespace
 
 MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options) {
@@ -649,6 +674,7 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   }
   if (std::filesystem::file_size(path, ec) == 0) throw MeshLoadError(path + ": the file is empty");
 
+  if (IsPointCloudFile(path)) return ReadCloud(path, options);
   return Welded(
       options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options),
       options);

@@ -165,6 +165,11 @@ bool RepairOptions::IsValid(std::string* why) const {
 
 std::string MeshReport::Summary() const {
   std::ostringstream out;
+  if (cloud_points > 0) {
+    out << "point cloud: " << cloud_points << " points (" << cloud_points_used
+        << " after thinning), a surface of " << input_faces
+        << " faces reconstructed through them (jet normals, MST orientation, advancing front)\n";
+  }
   out << "input: " << input_vertices << " vertices, " << input_faces << " faces; "
       << degenerate_faces << " degenerate, " << duplicate_faces << " duplicate faces, "
       << boundary_edges << " boundary edges, " << non_manifold_edges << " non-manifold edges, "
@@ -374,6 +379,14 @@ RepairedMesh LoadMesh(const std::string& path, const MeshLoadOptions& load_optio
   }
   repaired.report.input_vertices = read.stats.input_vertices;
   repaired.report.duplicate_vertices_merged += read.stats.welded_vertices;
+  repaired.report.cloud_points = read.stats.cloud_points;
+  repaired.cloud_points = std::move(read.cloud_points);
+  repaired.report.cloud_points_used = read.stats.cloud_points_used;
+  if (read.stats.cloud_invalid_points > 0) {
+    repaired.report.warnings.push_back(std::to_string(read.stats.cloud_invalid_points) +
+                                       " points of the cloud with NaN or infinite coordinates "
+                                       "were dropped");
+  }
   if (read.stats.skipped_primitives > 0) {
     repaired.report.warnings.push_back(std::to_string(read.stats.skipped_primitives) +
                                        " points or lines in the file were ignored");

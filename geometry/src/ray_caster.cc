@@ -129,6 +129,18 @@ bool RayCaster::PointVisible(const Vec3& point, const Vec3& viewer, int target) 
   return ray.tfar >= 0.0f;
 }
 
+bool RayCaster::PointVisible(const Vec3& point, const Vec3& viewer, double slack_m) const {
+  const double length = (point - viewer).norm();
+  if (!(length > slack_m)) return true;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay ray;
+  impl_->MakeRay(viewer, point, -1, &ray);
+  ray.tfar = static_cast<float>(1.0 - kTargetTolerance - slack_m / length);
+  rtcOccluded1(impl_->scene, &context, &ray);
+  return ray.tfar >= 0.0f;
+}
+
 void RayCaster::TrianglesVisible(std::span<const Ellipsoid> obstacles, std::span<const int> ids,
                                  const Vec3& viewer, double pull,
                                  std::vector<uint8_t>* visible) const {

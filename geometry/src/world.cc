@@ -400,8 +400,12 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
   }
   const std::string name =
       root["name"] ? ReadScalar<std::string>(path, root["name"], "name") : path;
-  return MakeWorld(name, std::move(repaired.mesh), std::move(repaired.report), std::move(obstacles),
-                   ground_z, workspace, o.workspace_margin, std::move(solids));
+  World world = MakeWorld(name, std::move(repaired.mesh), std::move(repaired.report),
+                          std::move(obstacles), ground_z, workspace, o.workspace_margin,
+                          std::move(solids));
+  if (!repaired.cloud_points.empty())
+    world.cloud = std::make_shared<const std::vector<Vec3>>(std::move(repaired.cloud_points));
+  return world;
 }
 
 std::vector<BundledFile> MeshReferencedFiles(const std::string& mesh_path,
@@ -489,8 +493,11 @@ World LoadWorld(const std::string& scene_or_file, const WorldOptions& options) {
   }
   RepairedMesh repaired = LoadMesh(scene_or_file, options.load, options.repair);
   const double ground_z = repaired.mesh.bounding_box().min.z();
-  return MakeWorld(scene_or_file, std::move(repaired.mesh), std::move(repaired.report), {},
-                   ground_z, Box{}, options.workspace_margin);
+  World world = MakeWorld(scene_or_file, std::move(repaired.mesh), std::move(repaired.report),
+                          {}, ground_z, Box{}, options.workspace_margin);
+  if (!repaired.cloud_points.empty())
+    world.cloud = std::make_shared<const std::vector<Vec3>>(std::move(repaired.cloud_points));
+  return world;
 }
 
 }  // namespace insp::geometry

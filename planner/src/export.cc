@@ -185,6 +185,7 @@ std::string PlanToJson(const Plan& plan) {
             {"selection", plan.selection},
             {"unobservable", unobservable},
             {"coverage_mesh_pct", plan.coverage_mesh_pct},
+            {"cloud_points_seen_pct", plan.cloud_points_seen_pct},
             {"coverage_selection_pct", plan.coverage_selection_pct},
             {"tour_length_m", plan.tour_length_m},
             {"tour_cost", plan.tour_cost},
@@ -268,6 +269,7 @@ Plan PlanFromJson(const std::string& text) {
            static_cast<Unobservable>(ReadInt(u.at("code"), "unobservable[].code"))});
     }
     plan.coverage_mesh_pct = j.value("coverage_mesh_pct", 0.0);
+    plan.cloud_points_seen_pct = j.value("cloud_points_seen_pct", -1.0);
     plan.coverage_selection_pct = j.value("coverage_selection_pct", 0.0);
     plan.tour_length_m = j.value("tour_length_m", 0.0);
     plan.tour_cost = j.value("tour_cost", 0.0);

@@ -751,6 +751,31 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   }
   plan.coverage_mesh_pct = 100.0 * mesh_area_seen / mesh.surface_area();
   plan.coverage_selection_pct = 100.0 * selection_area_seen / selection_area;
+  if (world.cloud && !world.cloud->empty()) {
+    // The cloud's points seen: inside some chosen view's frustum, the sight line clear of the
+    // reconstructed surface up to 2 cm before the point.
+    const geometry::RayCaster caster(mesh);
+    std::vector<geometry::Frustum> frusta;
+    for (const Viewpoint& v : selected_views) {
+      geometry::CameraPose pose;
+      pose.position = v.position;
+      pose.yaw = v.yaw;
+      pose.pitch = v.pitch;
+      frusta.emplace_back(options.camera, pose);
+    }
+    const std::vector<Vec3>& points = *world.cloud;
+    std::atomic<long> seen{0};
+    ParallelFor(static_cast<int>(points.size()), threads, Clock::time_point::max(), [&](int i) {
+      const Vec3& q = points[static_cast<size_t>(i)];
+      for (size_t k = 0; k < frusta.size(); ++k) {
+        if (frusta[k].Contains(q) && caster.PointVisible(q, selected_views[k].position, 0.02)) {
+          ++seen;
+          return;
+        }
+      }
+    });
+    plan.cloud_points_seen_pct = 100.0 * static_cast<double>(seen) / static_cast<double>(points.size());
+  }
 
   // Home: the requested point, or the free grid point nearest the middle of the workspace's
   // west edge at 1.5 m.

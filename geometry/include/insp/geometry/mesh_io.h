@@ -67,6 +67,12 @@ struct MeshReadStats {
   int input_faces = 0;         // triangles after assimp triangulation
   int welded_vertices = 0;     // vertices removed by welding
   int skipped_primitives = 0;  // points and lines, which carry no surface
+  // A point cloud (point_cloud.h): its valid points, the rows dropped as NaN or infinite, the
+  // points left after thinning, and the faces of the surface reconstructed through them.
+  int cloud_points = 0;
+  int cloud_invalid_points = 0;
+  int cloud_points_used = 0;
+  int reconstructed_faces = 0;
 };
 
 struct MeshReadResult {
@@ -75,9 +81,13 @@ struct MeshReadResult {
   /// The other files the importer read (resolved paths, in the order it opened them): what a
   /// mesh needs besides itself, e.g. to send it to a server.
   std::vector<std::string> referenced_files;
+  /// A point cloud's valid points, units and up axis applied (empty for a mesh).
+  std::vector<Vec3> cloud_points;
 };
 
 /// Reads `path`; throws MeshLoadError for unusable input, std::invalid_argument for bad options.
+/// A point cloud (point_cloud.h: .pcd, .xyz, a .ply without faces) is read as its points, with
+/// the units and up axis applied, and the surface reconstructed through them is the soup.
 MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& options = {});
 
 /// Writes the mesh; the format follows the extension (.stl binary, .obj, .ply ASCII, .off).

@@ -30,6 +30,8 @@ struct MeshReport {
   // Found in the input soup.
   int input_vertices = 0;
   int input_faces = 0;
+  int cloud_points = 0;       // a point cloud's valid points (0: the input was a mesh)
+  int cloud_points_used = 0;  // after thinning, those the surface was reconstructed through
   int degenerate_faces = 0;    // zero area or a repeated vertex
   int duplicate_faces = 0;     // same three vertices as another face (either orientation)
   int boundary_edges = 0;      // edges with one face
@@ -63,6 +65,7 @@ struct MeshReport {
 struct RepairedMesh {
   TriangleMesh mesh;
   MeshReport report;
+  std::vector<Vec3> cloud_points;  // a point cloud's valid input points (LoadMesh), else empty
 };
 
 /// Repairs a soup (any TriangleMesh). Throws MeshLoadError when nothing usable remains

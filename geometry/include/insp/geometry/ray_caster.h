@@ -35,6 +35,9 @@ class RayCaster {
   /// True when the segment viewer → point crosses no triangle of the mesh other than
   /// `target` (−1: none) before the point (up to the tolerance). Thread-safe.
   bool PointVisible(const Vec3& point, const Vec3& viewer, int target = -1) const;
+  /// The same, hits within `slack_m` before the point not counted either (a scanned point lies
+  /// near, not on, the surface reconstructed through its cloud).
+  bool PointVisible(const Vec3& point, const Vec3& viewer, double slack_m) const;
 
   /// TriangleVisible of coverage.h (its centroid and its vertices pulled `pull` of the way
   /// to it all visible, no obstacle on the way), for the triangles `ids` of the mesh seen from

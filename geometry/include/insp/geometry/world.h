@@ -33,6 +33,9 @@ struct World {
   std::shared_ptr<const MeshIndex> solids_index;
   /// solids_index triangle → index into `solids`.
   std::vector<int> solid_of_triangle;
+  /// A world whose structure came as a point cloud: its input points (the mesh is the surface
+  /// reconstructed through them); nullptr otherwise. The planner reports the fraction it sees.
+  std::shared_ptr<const std::vector<Vec3>> cloud;
 };
 
 /// Replaces the world's solids and builds their index. Throws std::invalid_argument naming the

@@ -56,6 +56,10 @@ struct Plan {
   std::vector<UnobservableTriangle> unobservable;  // selected triangles not in M_gp
   double coverage_mesh_pct = 0.0;                  // area of M_gp / mesh area
   double coverage_selection_pct = 0.0;             // area of M_gp ∩ selection / selection area
+  // A point-cloud world (World::cloud): its points some viewpoint sees — inside the frustum and
+  // its sight line clear of the reconstructed surface up to 2 cm before it (FC-Planner's
+  // metric), %; −1 for a mesh.
+  double cloud_points_seen_pct = -1.0;
   double tour_length_m = 0.0;
   double tour_cost = 0.0;
   int candidates = 0;       // free-space candidate positions after pre-filtering

@@ -1,0 +1,334 @@
+#include "insp/geometry/point_cloud.h"
+
+#include <CGAL/Advancing_front_surface_reconstruction.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/IO/read_ply_points.h>
+#include <CGAL/compute_average_spacing.h>
+#include <CGAL/grid_simplify_point_set.h>
+#include <CGAL/jet_estimate_normals.h>
+#include <CGAL/mst_orient_normals.h>
+#include <CGAL/property_map.h>
+
+#include <algorithm>
+#include <cctype>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "insp/geometry/mesh_io.h"
+
+namespace insp::geometry {
+
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = K::Point_3;
+using Vector = K::Vector_3;
+using PointWithNormal = std::pair<Point, Vector>;
+
+std::string Extension(const std::string& path) {
+  std::string e = std::filesystem::path(path).extension().string();
+  if (!e.empty() && e[0] == '.') e.erase(0, 1);
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+  return e;
+}
+
+[[noreturn]] void Fail(const std::string& path, const std::string& why) {
+  throw MeshLoadError(path + ": " + why);
+}
+
+// The PLY header's face count (0 when it declares no face element); -1 when not a PLY header.
+long PlyFaces(std::istream& in) {
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) return -1;
+  long faces = 0;
+  for (int lines = 0; std::getline(in, line) && lines < 10000; ++lines) {
+    std::istringstream s(line);
+    std::string word, name;
+    s >> word;
+    if (word == "end_header") return faces;
+    if (word == "element" && (s >> name) && name == "face") s >> faces;
+  }
+  return -1;
+}
+
+void Keep(double x, double y, double z, PointCloud* cloud) {
+  if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z)) {
+    cloud->points.emplace_back(x, y, z);
+  } else {
+    ++cloud->invalid_points;
+  }
+}
+
+// PCD (PCL's point cloud data), version 0.7 and earlier headers: FIELDS, SIZE, TYPE, COUNT,
+// POINTS (or WIDTH × HEIGHT), DATA ascii | binary.
+PointCloud ReadPcd(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) Fail(path, "cannot be opened");
+  std::vector<std::string> fields, types;
+  std::vector<int> sizes, counts;
+  long width = -1, height = 1, points = -1;
+  std::string data;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream s(line);
+    std::string key;
+    s >> key;
+    std::transform(key.begin(), key.end(), key.begin(), ::toupper);
+    if (key == "FIELDS" || key == "COLUMNS") {
+      for (std::string f; s >> f;) fields.push_back(f);
+    } else if (key == "SIZE") {
+      for (int v; s >> v;) sizes.push_back(v);
+    } else if (key == "TYPE") {
+      for (std::string t; s >> t;) types.push_back(t);
+    } else if (key == "COUNT") {
+      for (int v; s >> v;) counts.push_back(v);
+    } else if (key == "WIDTH") {
+      s >> width;
+    } else if (key == "HEIGHT") {
+      s >> height;
+    } else if (key == "POINTS") {
+      s >> points;
+    } else if (key == "DATA") {
+      s >> data;
+      break;
+    } else if (key != "VERSION" && key != "VIEWPOINT") {
+      Fail(path, "not a PCD header (line '" + line.substr(0, 60) + "')");
+    }
+  }
+  if (data.empty()) Fail(path, "PCD header without a DATA line");
+  if (points < 0) points = width >= 0 ? width * height : -1;
+  if (points < 0) Fail(path, "PCD header gives neither POINTS nor WIDTH");
+  // Every point takes some bytes (ascii: "0 0 0\n"; binary: a record): a header claiming more
+  // points than the file can hold is refused before anything is allocated for them.
+  {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    const long at_most = ec ? 0 : static_cast<long>(size) / 6;
+    if (points > at_most) {
+      Fail(path, "PCD header claims " + std::to_string(points) + " points, the file holds at most " +
+                     std::to_string(at_most));
+    }
+  }
+  if (counts.empty()) counts.assign(fields.size(), 1);
+  if (sizes.size() != fields.size() || types.size() != fields.size() ||
+      counts.size() != fields.size()) {
+    Fail(path, "PCD header's FIELDS, SIZE, TYPE and COUNT do not have one entry each");
+  }
+  std::array<int, 3> column = {-1, -1, -1};  // index of x, y, z among the fields
+  for (size_t f = 0; f < fields.size(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      if (fields[f] == std::string(1, static_cast<char>('x' + k))) column[static_cast<size_t>(k)] = static_cast<int>(f);
+    }
+  }
+  if (*std::min_element(column.begin(), column.end()) < 0)
+    Fail(path, "PCD without x, y and z fields");
+  PointCloud cloud;
+  cloud.points.reserve(static_cast<size_t>(std::min<long>(points, 1'000'000)));
+  if (data == "ascii") {
+    // Per row: every field's COUNT values; x, y, z where their columns are.
+    std::vector<int> value_index(fields.size());
+    int per_row = 0;
+    for (size_t f = 0; f < fields.size(); ++f) {
+      value_index[f] = per_row;
+      per_row += counts[f];
+    }
+    std::vector<double> row(static_cast<size_t>(per_row));
+    for (long i = 0; i < points; ++i) {
+      if (!std::getline(in, line)) {
+        Fail(path, "PCD data ends after " + std::to_string(i) + " of " + std::to_string(points) +
+                       " points");
+      }
+      std::istringstream s(line);
+      for (int v = 0; v < per_row; ++v) {
+        std::string token;
+        if (!(s >> token)) Fail(path, "PCD row " + std::to_string(i) + " has too few values");
+        row[static_cast<size_t>(v)] = std::strtod(token.c_str(), nullptr);  // "nan" → NaN
+      }
+      Keep(row[static_cast<size_t>(value_index[static_cast<size_t>(column[0])])],
+           row[static_cast<size_t>(value_index[static_cast<size_t>(column[1])])],
+           row[static_cast<size_t>(value_index[static_cast<size_t>(column[2])])], &cloud);
+    }
+  } else if (data == "binary") {
+    std::vector<int> offset(fields.size());
+    int stride = 0;
+    for (size_t f = 0; f < fields.size(); ++f) {
+      offset[f] = stride;
+      stride += sizes[f] * counts[f];
+    }
+    for (const int c : column) {
+      const size_t f = static_cast<size_t>(c);
+      if (types[f] != "F" || (sizes[f] != 4 && sizes[f] != 8))
+        Fail(path, "PCD field " + fields[f] + " is not a float (TYPE F, SIZE 4 or 8)");
+    }
+    std::vector<char> record(static_cast<size_t>(stride));
+    for (long i = 0; i < points; ++i) {
+      if (!in.read(record.data(), stride)) {
+        Fail(path, "PCD data ends after " + std::to_string(i) + " of " + std::to_string(points) +
+                       " points");
+      }
+      std::array<double, 3> xyz;
+      for (int k = 0; k < 3; ++k) {
+        const size_t f = static_cast<size_t>(column[static_cast<size_t>(k)]);
+        const char* at = record.data() + offset[f];
+        if (sizes[f] == 4) {
+          float v;
+          std::memcpy(&v, at, 4);
+          xyz[static_cast<size_t>(k)] = v;
+        } else {
+          std::memcpy(&xyz[static_cast<size_t>(k)], at, 8);
+        }
+      }
+      Keep(xyz[0], xyz[1], xyz[2], &cloud);
+    }
+  } else if (data == "binary_compressed") {
+    Fail(path, "PCD DATA binary_compressed is not supported (save it as binary or ascii)");
+  } else {
+    Fail(path, "PCD DATA '" + data + "' is not ascii or binary");
+  }
+  return cloud;
+}
+
+PointCloud ReadXyz(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) Fail(path, "cannot be opened");
+  PointCloud cloud;
+  std::string line;
+  for (long n = 1; std::getline(in, line); ++n) {
+    const size_t start = line.find_first_not_of(" \t\r");
+    if (start == std::string::npos || line[start] == '#') continue;
+    std::istringstream s(line);
+    std::array<std::string, 3> token;
+    if (!(s >> token[0] >> token[1] >> token[2]))
+      Fail(path, "line " + std::to_string(n) + " does not start with x y z");
+    std::array<double, 3> v;
+    for (int k = 0; k < 3; ++k) {
+      char* end = nullptr;
+      v[static_cast<size_t>(k)] = std::strtod(token[static_cast<size_t>(k)].c_str(), &end);
+      if (end == token[static_cast<size_t>(k)].c_str() || *end != '\0')
+        Fail(path, "line " + std::to_string(n) + ": '" + token[static_cast<size_t>(k)] + "' is not a number");
+    }
+    Keep(v[0], v[1], v[2], &cloud);
+  }
+  return cloud;
+}
+
+PointCloud ReadPly(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) Fail(path, "cannot be opened");
+  std::vector<Point> points;
+  if (!CGAL::IO::read_PLY(in, std::back_inserter(points)))
+    Fail(path, "the PLY's vertices cannot be read (no x, y, z properties, or truncated)");
+  PointCloud cloud;
+  for (const Point& p : points) Keep(p.x(), p.y(), p.z(), &cloud);
+  return cloud;
+}
+
+}  // namespace
+
+bool IsPointCloudFile(const std::string& path) {
+  const std::string e = Extension(path);
+  if (e == "pcd" || e == "xyz") return true;
+  if (e != "ply") return false;
+  std::ifstream in(path, std::ios::binary);
+  return in && PlyFaces(in) == 0;
+}
+
+PointCloud ReadPointCloud(const std::string& path) {
+  const std::string e = Extension(path);
+  PointCloud cloud = e == "pcd" ? ReadPcd(path) : e == "xyz" ? ReadXyz(path) : ReadPly(path);
+  if (cloud.points.empty()) {
+    Fail(path, "the point cloud has no valid point (" + std::to_string(cloud.invalid_points) +
+                   " rows with NaN or infinite coordinates)");
+  }
+  return cloud;
+}
+
+Reconstruction ReconstructSurface(const std::vector<Vec3>& input,
+                                  const ReconstructionOptions& options) {
+  constexpr int kMinPoints = 16;
+  if (static_cast<int>(input.size()) < kMinPoints) {
+    throw MeshLoadError("a point cloud of " + std::to_string(input.size()) +
+                        " points is too small to reconstruct a surface (at least " +
+                        std::to_string(kMinPoints) + ")");
+  }
+  if (!(options.neighbours >= 6) || !(options.max_points >= kMinPoints))
+    throw std::invalid_argument("reconstruction options: neighbours >= 6, max_points >= 16");
+  std::vector<Point> points;
+  points.reserve(input.size());
+  for (const Vec3& p : input) {
+    if (!IsFinite(p)) throw MeshLoadError("a point cloud point is not finite: " + ToString(p));
+    points.emplace_back(p.x(), p.y(), p.z());
+  }
+  Reconstruction out;
+  out.average_spacing_m =
+      CGAL::compute_average_spacing<CGAL::Sequential_tag>(points, 6);
+  // Thinning: a voxel grid whose cell makes the surface's points about max_points (the count
+  // on a surface grows with the square of 1 / cell).
+  Box box;
+  for (const Vec3& p : input) box.Extend(p);
+  double cell = out.average_spacing_m *
+                std::sqrt(static_cast<double>(points.size()) / options.max_points);
+  if (!(cell > 0.0)) cell = box.Diagonal() / std::sqrt(static_cast<double>(options.max_points));
+  for (; static_cast<int>(points.size()) > options.max_points && cell > 0.0; cell *= 1.2) {
+    points.erase(CGAL::grid_simplify_point_set(points, cell), points.end());
+  }
+  out.points_used = static_cast<int>(points.size());
+
+  // Normals: jet fitting over k neighbours, oriented consistently along a minimum spanning
+  // tree (points the orientation could not reach are dropped).
+  std::vector<PointWithNormal> with_normals;
+  with_normals.reserve(points.size());
+  for (const Point& p : points) with_normals.emplace_back(p, Vector(0, 0, 0));
+  const auto point_map = CGAL::First_of_pair_property_map<PointWithNormal>();
+  const auto normal_map = CGAL::Second_of_pair_property_map<PointWithNormal>();
+  CGAL::jet_estimate_normals<CGAL::Sequential_tag>(
+      with_normals, options.neighbours,
+      CGAL::parameters::point_map(point_map).normal_map(normal_map));
+  with_normals.erase(
+      CGAL::mst_orient_normals(with_normals, options.neighbours,
+                               CGAL::parameters::point_map(point_map).normal_map(normal_map)),
+      with_normals.end());
+  if (static_cast<int>(with_normals.size()) < kMinPoints)
+    throw MeshLoadError("the point cloud's normals could not be oriented (too few neighbours)");
+
+  std::vector<Point> oriented;
+  oriented.reserve(with_normals.size());
+  for (const PointWithNormal& p : with_normals) oriented.push_back(p.first);
+  std::vector<std::array<std::size_t, 3>> facets;
+  CGAL::advancing_front_surface_reconstruction(oriented.begin(), oriented.end(),
+                                               std::back_inserter(facets));
+  if (facets.empty()) throw MeshLoadError("no surface could be reconstructed from the points");
+
+  std::vector<Vec3> vertices;
+  vertices.reserve(oriented.size());
+  for (const Point& p : oriented) vertices.emplace_back(p.x(), p.y(), p.z());
+  // The advancing front winds its faces consistently; the oriented normals decide which way
+  // round (area-weighted vote of every face against its vertices' normals).
+  std::vector<Face> faces;
+  faces.reserve(facets.size());
+  double agree = 0.0, disagree = 0.0;
+  for (const auto& f : facets) {
+    faces.push_back({static_cast<int>(f[0]), static_cast<int>(f[1]), static_cast<int>(f[2])});
+    const Vec3 n = (vertices[f[1]] - vertices[f[0]]).cross(vertices[f[2]] - vertices[f[0]]);
+    Vec3 along = Vec3::Zero();
+    for (const std::size_t v : f) {
+      const Vector& m = with_normals[v].second;
+      along += Vec3(m.x(), m.y(), m.z());
+    }
+    (n.dot(along) < 0.0 ? disagree : agree) += n.norm();
+  }
+  if (disagree > agree) {
+    for (Face& face : faces) std::swap(face[1], face[2]);
+    out.faces_flipped = static_cast<int>(faces.size());
+  }
+  out.mesh = TriangleMesh(std::move(vertices), std::move(faces));
+  return out;
+}
+
+}  // namespace insp::geometry

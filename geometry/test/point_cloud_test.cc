@@ -1,0 +1,173 @@
+#include "insp/geometry/point_cloud.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "insp/geometry/mesh_io.h"
+#include "insp/geometry/mesh_repair.h"
+
+namespace insp::geometry {
+namespace {
+
+constexpr double kRadius = 2.0;
+
+// Points spread evenly over the sphere of radius 2 about (1, -2, 3) (a Fibonacci lattice).
+std::vector<Vec3> SpherePoints(int n) {
+  std::vector<Vec3> out;
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / n;
+    const double r = std::sqrt(1.0 - z * z);
+    out.push_back(Vec3(1, -2, 3) + kRadius * Vec3(r * std::cos(golden * i), r * std::sin(golden * i), z));
+  }
+  return out;
+}
+
+std::string Temp(const std::string& name) {
+  return (std::filesystem::path(::testing::TempDir()) / name).string();
+}
+
+std::string WritePcdAscii(const std::vector<Vec3>& p, const std::string& name) {
+  const std::string path = Temp(name);
+  std::ofstream out(path);
+  out << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z intensity\n"
+      << "SIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH " << p.size() + 1
+      << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << p.size() + 1 << "\nDATA ascii\n";
+  out.precision(17);
+  for (const Vec3& q : p) out << q.x() << " " << q.y() << " " << q.z() << " 7\n";
+  out << "nan nan nan 0\n";  // a beam with no return
+  return path;
+}
+
+std::string WritePcdBinary(const std::vector<Vec3>& p, const std::string& name) {
+  const std::string path = Temp(name);
+  std::ofstream out(path, std::ios::binary);
+  out << "VERSION 0.7\nFIELDS rgb x y z\nSIZE 4 4 4 8\nTYPE U F F F\nCOUNT 1 1 1 1\nWIDTH "
+      << p.size() << "\nHEIGHT 1\nPOINTS " << p.size() << "\nDATA binary\n";
+  for (const Vec3& q : p) {
+    const uint32_t rgb = 0x00ff00;
+    const float x = static_cast<float>(q.x()), y = static_cast<float>(q.y());
+    const double z = q.z();
+    out.write(reinterpret_cast<const char*>(&rgb), 4);
+    out.write(reinterpret_cast<const char*>(&x), 4);
+    out.write(reinterpret_cast<const char*>(&y), 4);
+    out.write(reinterpret_cast<const char*>(&z), 8);
+  }
+  return path;
+}
+
+TEST(PointCloud, PcdAsciiBinaryXyzAndPlyReadTheSamePoints) {
+  const std::vector<Vec3> p = SpherePoints(500);
+  const PointCloud ascii = ReadPointCloud(WritePcdAscii(p, "a.pcd"));
+  ASSERT_EQ(ascii.points.size(), p.size());
+  EXPECT_EQ(ascii.invalid_points, 1);
+  const PointCloud binary = ReadPointCloud(WritePcdBinary(p, "b.pcd"));
+  ASSERT_EQ(binary.points.size(), p.size());
+  const std::string xyz = Temp("c.xyz");
+  {
+    std::ofstream out(xyz);
+    out.precision(17);
+    out << "# x y z nx ny nz\n";
+    for (const Vec3& q : p) out << q.x() << " " << q.y() << " " << q.z() << " 0 0 1\n";
+  }
+  const PointCloud text = ReadPointCloud(xyz);
+  const std::string ply = Temp("d.ply");
+  {
+    std::ofstream out(ply);
+    out.precision(17);
+    out << "ply\nformat ascii 1.0\nelement vertex " << p.size()
+        << "\nproperty double x\nproperty double y\nproperty double z\nend_header\n";
+    for (const Vec3& q : p) out << q.x() << " " << q.y() << " " << q.z() << "\n";
+  }
+  EXPECT_TRUE(IsPointCloudFile(ply));
+  const PointCloud vertices = ReadPointCloud(ply);
+  ASSERT_EQ(text.points.size(), p.size());
+  ASSERT_EQ(vertices.points.size(), p.size());
+  for (size_t i = 0; i < p.size(); ++i) {
+    EXPECT_LT((ascii.points[i] - p[i]).norm(), 1e-12);
+    EXPECT_LT((text.points[i] - p[i]).norm(), 1e-12);
+    EXPECT_LT((vertices.points[i] - p[i]).norm(), 1e-12);
+    EXPECT_LT((binary.points[i] - p[i]).norm(), 1e-6);  // x, y single precision
+  }
+}
+
+// The reference is the sphere: every reconstructed vertex is an input point (on it), the
+// surface is closed and outward, its area and volume those of the polyhedron inscribed in it
+// (below 4πr² and 4/3 πr³ by O(spacing²): within 1 %).
+TEST(PointCloud, ASphereScanLoadsAsAClosedOutwardSphere) {
+  const std::vector<Vec3> p = SpherePoints(4000);
+  const RepairedMesh m = LoadMesh(WritePcdAscii(p, "sphere.pcd"));
+  EXPECT_EQ(m.report.cloud_points, 4000);
+  EXPECT_EQ(m.report.cloud_points_used, 4000);
+  EXPECT_NE(m.report.Summary().find("point cloud: 4000 points"), std::string::npos)
+      << m.report.Summary();
+  EXPECT_NE(m.report.Summary().find("were dropped"), std::string::npos);  // the NaN row
+  for (const Vec3& v : m.mesh.vertices()) EXPECT_NEAR((v - Vec3(1, -2, 3)).norm(), kRadius, 1e-9);
+  EXPECT_TRUE(m.report.closed) << m.report.Summary();
+  EXPECT_TRUE(m.report.outward_oriented) << m.report.Summary();
+  const double area = 4.0 * M_PI * kRadius * kRadius;
+  EXPECT_LT(m.mesh.surface_area(), area);
+  EXPECT_GT(m.mesh.surface_area(), 0.99 * area);
+  const double volume = 4.0 / 3.0 * M_PI * std::pow(kRadius, 3);
+  EXPECT_NEAR(SignedVolume(m.mesh), 0.995 * volume, 0.005 * volume);
+}
+
+TEST(PointCloud, UnitsAndUpAxisApplyToTheCloud) {
+  std::vector<Vec3> p = SpherePoints(1500);
+  MeshLoadOptions o;
+  o.unit_scale = 0.001;  // millimetres
+  o.up_axis = UpAxis::kY;
+  for (Vec3& q : p) q *= 1000.0;
+  const MeshReadResult r = ReadMeshFile(WritePcdAscii(p, "mm.pcd"), o);
+  // +y up: (x, y, z) → (x, −z, y); the centre (1, −2, 3) → (1, −3, −2).
+  Vec3 centre = Vec3::Zero();
+  for (const Vec3& v : r.soup.vertices()) centre += v;
+  centre /= r.soup.num_vertices();
+  EXPECT_LT((centre - Vec3(1, -3, -2)).norm(), 0.01);
+  EXPECT_EQ(r.stats.cloud_points, 1500);
+}
+
+TEST(PointCloud, BadCloudsAreClearErrors) {
+  const auto expect_error = [](const std::string& path, const std::string& words) {
+    try {
+      LoadMesh(path);
+      ADD_FAILURE() << path << " was accepted";
+    } catch (const MeshLoadError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+  };
+  const std::string compressed = Temp("compressed.pcd");
+  std::ofstream(compressed) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                               "WIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA binary_compressed\n";
+  expect_error(compressed, "binary_compressed");
+  const std::string no_z = Temp("noz.pcd");
+  std::ofstream(no_z) << "FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nPOINTS 1\nDATA ascii\n1 2\n";
+  expect_error(no_z, "x, y and z");
+  const std::string truncated = Temp("truncated.pcd");
+  std::ofstream(truncated) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 5\n"
+                              "DATA ascii\n1 2 3\n4 5 6\n";
+  expect_error(truncated, "ends after 2 of 5");
+  const std::string few = Temp("few.xyz");
+  std::ofstream(few) << "0 0 0\n1 0 0\n0 1 0\n";
+  expect_error(few, "too small");
+  const std::string words = Temp("words.xyz");
+  std::ofstream(words) << "1 2 3\n4 five 6\n";
+  expect_error(words, "line 2");
+  const std::string all_nan = Temp("nan.xyz");
+  std::ofstream(all_nan) << "nan nan nan\n";
+  expect_error(all_nan, "no valid point");
+  // A PLY with faces is a mesh, not a cloud.
+  const std::string mesh = Temp("tri.ply");
+  std::ofstream(mesh) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty "
+                         "float y\nproperty float z\nelement face 1\nproperty list uchar int "
+                         "vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  EXPECT_FALSE(IsPointCloudFile(mesh));
+}
+
+}  // namespace
+}  // namespace insp::geometry
