@@ -8,19 +8,18 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <fstream>
-#include <map>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "insp/geometry/scenes.h"
 #include "insp/geometry/world.h"
-#include "statue_scan.h"
 #include "insp/planner/planner.h"
+#include "statue_scan.h"
 
 int main(int argc, char** argv) {
-  std::string out, scenes = "cube,cube-clutter,aircraft-tail,aircraft",
-                   samplings = "surface,grid";
+  std::string out, scenes = "cube,cube-clutter,aircraft-tail,aircraft", samplings = "surface,grid";
   insp::planner::PlannerOptions options;
   CLI::App app{"Global planner figures per scene (JSON)"};
   app.add_option("--json", out, "write the results to this file");
@@ -70,46 +69,45 @@ int main(int argc, char** argv) {
       world = insp::geometry::MakeBuiltinScene(name);
     }
     for (const insp::planner::CandidateSampling sampling : variants) {
-    insp::planner::PlannerOptions run = scene_options;
-    run.sampling = sampling;
-    // Wall time per stage, from the progress callback's stage changes.
-    std::map<std::string, double> stage_s;
-    std::string stage;
-    auto since = std::chrono::steady_clock::now();
-    const auto progress = [&](const std::string& now_in, double) {
-      if (now_in == stage) return;
-      const auto now = std::chrono::steady_clock::now();
-      if (!stage.empty()) stage_s[stage] += std::chrono::duration<double>(now - since).count();
-      stage = now_in;
-      since = now;
-    };
-    const insp::planner::Plan p = insp::planner::PlanInspection(world, run, progress);
-    if (!stage.empty())
-      stage_s[stage] +=
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-    int detours = 0;
-    for (const auto& e : p.edges) detours += e.detour ? 1 : 0;
-    const nlohmann::json row = {{"scene", name},
-                                {"triangles", world.mesh->num_triangles()},
-                                {"load_s", load_s},
-                                {"candidates_from",
-                                 sampling == insp::planner::CandidateSampling::kSurface
-                                     ? "surface"
-                                     : "grid"},
-                                {"cell_m", run.cell},
-                                {"planning_time_s", p.planning_time_s},
-                                {"stage_s", stage_s},
-                                {"candidates", p.candidates},
-                                {"candidate_views", p.candidate_views},
-                                {"viewpoints", p.viewpoints.size()},
-                                {"tour_length_m", p.tour_length_m},
-                                {"detours", detours},
-                                {"coverage_mesh_pct", p.coverage_mesh_pct},
-                                {"cloud_points_seen_pct", p.cloud_points_seen_pct},
-                                {"unobservable_triangles", p.unobservable.size()},
-                                {"all_edges_collision_free", p.all_edges_collision_free}};
-    std::cout << row.dump() << "\n";
-    rows.push_back(row);
+      insp::planner::PlannerOptions run = scene_options;
+      run.sampling = sampling;
+      // Wall time per stage, from the progress callback's stage changes.
+      std::map<std::string, double> stage_s;
+      std::string stage;
+      auto since = std::chrono::steady_clock::now();
+      const auto progress = [&](const std::string& now_in, double) {
+        if (now_in == stage) return;
+        const auto now = std::chrono::steady_clock::now();
+        if (!stage.empty()) stage_s[stage] += std::chrono::duration<double>(now - since).count();
+        stage = now_in;
+        since = now;
+      };
+      const insp::planner::Plan p = insp::planner::PlanInspection(world, run, progress);
+      if (!stage.empty())
+        stage_s[stage] +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+      int detours = 0;
+      for (const auto& e : p.edges) detours += e.detour ? 1 : 0;
+      const nlohmann::json row = {
+          {"scene", name},
+          {"triangles", world.mesh->num_triangles()},
+          {"load_s", load_s},
+          {"candidates_from",
+           sampling == insp::planner::CandidateSampling::kSurface ? "surface" : "grid"},
+          {"cell_m", run.cell},
+          {"planning_time_s", p.planning_time_s},
+          {"stage_s", stage_s},
+          {"candidates", p.candidates},
+          {"candidate_views", p.candidate_views},
+          {"viewpoints", p.viewpoints.size()},
+          {"tour_length_m", p.tour_length_m},
+          {"detours", detours},
+          {"coverage_mesh_pct", p.coverage_mesh_pct},
+          {"cloud_points_seen_pct", p.cloud_points_seen_pct},
+          {"unobservable_triangles", p.unobservable.size()},
+          {"all_edges_collision_free", p.all_edges_collision_free}};
+      std::cout << row.dump() << "\n";
+      rows.push_back(row);
     }
   }
   if (!out.empty()) std::ofstream(out) << rows.dump(2) << "\n";

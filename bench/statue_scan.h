@@ -1,7 +1,8 @@
 // A statue-like scan for the planner benchmark: a 37 m figure with outstretched arms on a
 // pedestal (the shape of FC-Planner's Christ the Redeemer scene, made here from primitives),
 // sampled as a laser scan would — points on the union's outer surface only (a point of one part
-// on or inside another is dropped, as is the pedestal's underside on the ground), about `spacing` apart — and written as an ascii PCD.
+// on or inside another is dropped, as is the pedestal's underside on the ground), about `spacing`
+// apart — and written as an ascii PCD.
 #pragma once
 
 #include <cmath>
@@ -73,7 +74,8 @@ struct StatuePart {
           along = u(rng) < 0.5 ? 0.0 : length;
           rad = r * std::sqrt(u(rng));
         }
-        if (kind == 1) return Vec3(a.x() + rad * std::cos(t), a.y() + rad * std::sin(t), a.z() + along);
+        if (kind == 1)
+          return Vec3(a.x() + rad * std::cos(t), a.y() + rad * std::sin(t), a.z() + along);
         return Vec3(a.x() + along, a.y() + rad * std::cos(t), a.z() + rad * std::sin(t));
       }
       default: {
@@ -86,11 +88,11 @@ struct StatuePart {
 
 inline std::vector<StatuePart> StatueParts() {
   return {{0, Vec3(-4, -4, 0), Vec3(4, 4, 8), 0},            // pedestal
-          {1, Vec3(0, 0, 8), Vec3(0, 0, 30), 2.4},            // robe and body
-          {3, Vec3(-14, 0, 26.5), Vec3(14, 0, 0), 1.1},       // outstretched arms
-          {1, Vec3(0, 0, 30), Vec3(0, 0, 32), 0.9},           // neck
-          {2, Vec3(0, 0, 34), Vec3::Zero(), 2.2},             // head
-          {0, Vec3(-3.2, -3.2, 8), Vec3(3.2, 3.2, 10), 0}};   // the robe's hem
+          {1, Vec3(0, 0, 8), Vec3(0, 0, 30), 2.4},           // robe and body
+          {3, Vec3(-14, 0, 26.5), Vec3(14, 0, 0), 1.1},      // outstretched arms
+          {1, Vec3(0, 0, 30), Vec3(0, 0, 32), 0.9},          // neck
+          {2, Vec3(0, 0, 34), Vec3::Zero(), 2.2},            // head
+          {0, Vec3(-3.2, -3.2, 8), Vec3(3.2, 3.2, 10), 0}};  // the robe's hem
 }
 
 /// Writes the scan (points about `spacing` m apart, each moved by N(0, noise) along a random
@@ -114,8 +116,8 @@ inline std::vector<Vec3> WriteStatueScan(const std::string& path, double spacing
     }
   }
   std::ofstream out(path);
-  out << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH "
-      << points.size() << "\nHEIGHT 1\nPOINTS " << points.size() << "\nDATA ascii\n";
+  out << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << points.size()
+      << "\nHEIGHT 1\nPOINTS " << points.size() << "\nDATA ascii\n";
   out.precision(9);
   for (const Vec3& p : points) out << p.x() << " " << p.y() << " " << p.z() << "\n";
   return points;

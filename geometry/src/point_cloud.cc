@@ -10,8 +10,8 @@
 #include <CGAL/property_map.h>
 
 #include <algorithm>
-#include <cctype>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -111,8 +111,8 @@ PointCloud ReadPcd(const std::string& path) {
     const auto size = std::filesystem::file_size(path, ec);
     const long at_most = ec ? 0 : static_cast<long>(size) / 6;
     if (points > at_most) {
-      Fail(path, "PCD header claims " + std::to_string(points) + " points, the file holds at most " +
-                     std::to_string(at_most));
+      Fail(path, "PCD header claims " + std::to_string(points) +
+                     " points, the file holds at most " + std::to_string(at_most));
     }
   }
   if (counts.empty()) counts.assign(fields.size(), 1);
@@ -123,7 +123,8 @@ PointCloud ReadPcd(const std::string& path) {
   std::array<int, 3> column = {-1, -1, -1};  // index of x, y, z among the fields
   for (size_t f = 0; f < fields.size(); ++f) {
     for (int k = 0; k < 3; ++k) {
-      if (fields[f] == std::string(1, static_cast<char>('x' + k))) column[static_cast<size_t>(k)] = static_cast<int>(f);
+      if (fields[f] == std::string(1, static_cast<char>('x' + k)))
+        column[static_cast<size_t>(k)] = static_cast<int>(f);
     }
   }
   if (*std::min_element(column.begin(), column.end()) < 0)
@@ -211,7 +212,8 @@ PointCloud ReadXyz(const std::string& path) {
       char* end = nullptr;
       v[static_cast<size_t>(k)] = std::strtod(token[static_cast<size_t>(k)].c_str(), &end);
       if (end == token[static_cast<size_t>(k)].c_str() || *end != '\0')
-        Fail(path, "line " + std::to_string(n) + ": '" + token[static_cast<size_t>(k)] + "' is not a number");
+        Fail(path, "line " + std::to_string(n) + ": '" + token[static_cast<size_t>(k)] +
+                       "' is not a number");
     }
     Keep(v[0], v[1], v[2], &cloud);
   }
@@ -266,14 +268,13 @@ Reconstruction ReconstructSurface(const std::vector<Vec3>& input,
     points.emplace_back(p.x(), p.y(), p.z());
   }
   Reconstruction out;
-  out.average_spacing_m =
-      CGAL::compute_average_spacing<CGAL::Sequential_tag>(points, 6);
+  out.average_spacing_m = CGAL::compute_average_spacing<CGAL::Sequential_tag>(points, 6);
   // Thinning: a voxel grid whose cell makes the surface's points about max_points (the count
   // on a surface grows with the square of 1 / cell).
   Box box;
   for (const Vec3& p : input) box.Extend(p);
-  double cell = out.average_spacing_m *
-                std::sqrt(static_cast<double>(points.size()) / options.max_points);
+  double cell =
+      out.average_spacing_m * std::sqrt(static_cast<double>(points.size()) / options.max_points);
   if (!(cell > 0.0)) cell = box.Diagonal() / std::sqrt(static_cast<double>(options.max_points));
   for (; static_cast<int>(points.size()) > options.max_points && cell > 0.0; cell *= 1.2) {
     points.erase(CGAL::grid_simplify_point_set(points, cell), points.end());

@@ -30,7 +30,8 @@ std::string DeviceError(RTCDevice device) {
 // far single precision puts it from the target point.
 void IgnoreTarget(const RTCFilterFunctionNArguments* args) {
   for (unsigned i = 0; i < args->N; ++i) {
-    if (args->valid[i] != 0 && RTCHitN_primID(args->hit, args->N, i) == RTCRayN_id(args->ray, args->N, i))
+    if (args->valid[i] != 0 &&
+        RTCHitN_primID(args->hit, args->N, i) == RTCRayN_id(args->ray, args->N, i))
       args->valid[i] = 0;
   }
 }
@@ -58,9 +59,9 @@ struct RayCaster::Impl {
       auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0,
                                                             RTC_FORMAT_FLOAT3, 3 * sizeof(float),
                                                             mesh.vertices().size()));
-      auto* f = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-          geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-          mesh.faces().size()));
+      auto* f = static_cast<unsigned*>(
+          rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                  3 * sizeof(unsigned), mesh.faces().size()));
       if (v == nullptr || f == nullptr) {
         const std::string why = DeviceError(device);
         rtcReleaseGeometry(geometry);

@@ -22,7 +22,8 @@ std::vector<Vec3> SpherePoints(int n) {
   for (int i = 0; i < n; ++i) {
     const double z = 1.0 - 2.0 * (i + 0.5) / n;
     const double r = std::sqrt(1.0 - z * z);
-    out.push_back(Vec3(1, -2, 3) + kRadius * Vec3(r * std::cos(golden * i), r * std::sin(golden * i), z));
+    out.push_back(Vec3(1, -2, 3) +
+                  kRadius * Vec3(r * std::cos(golden * i), r * std::sin(golden * i), z));
   }
   return out;
 }

@@ -49,8 +49,7 @@ TEST(RayCaster, TwoBoxesMatchTheAnalyticAnswer) {
     const Vec3 v(u(rng), u(rng), u(rng));
     if ((v.array() > big.min.array() - 0.2).all() && (v.array() < big.max.array() + 0.2).all())
       continue;
-    if ((v.array() > small.min.array() - 0.2).all() &&
-        (v.array() < small.max.array() + 0.2).all())
+    if ((v.array() > small.min.array() - 0.2).all() && (v.array() < small.max.array() + 0.2).all())
       continue;
     std::vector<uint8_t> got;
     const std::vector<int> ids = AllIds(boxes);

@@ -246,8 +246,7 @@ constexpr std::array<double, 4> kStandoffs = {0.2, 0.5, 0.8, 1.0};  // of d_min.
 
 std::vector<CandidatePosition> SurfaceCandidates(const World& world, const PlannerOptions& o,
                                                  const std::vector<int>& selection) {
-  const std::map<std::array<int64_t, 4>, Patch> patches =
-      SurfacePatches(*world.mesh, o, selection);
+  const std::map<std::array<int64_t, 4>, Patch> patches = SurfacePatches(*world.mesh, o, selection);
   std::vector<CandidatePosition> out;
   CandidateList list(o.cell, &out);
   for (const auto& [key, patch] : patches) {
@@ -286,19 +285,22 @@ bool Frames(const PlannerOptions& o, const Triangle& tri, const Vec3& p, const g
 // stand-offs, the first point along its normal or tilted from it (25°, 50° and up to the
 // incidence limit, twelve directions around) from which some orientation of the gimbal grid or
 // the one facing the triangle frames it, it is in sight and the drone is free. Appended to
-// `positions` (none within half a cell of another).
-void AddViewsOfTriangles(const World& world, const PlannerOptions& o,
+// `positions` (none within half a cell of another). False when the deadline stopped it.
+bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
                          const std::vector<Orientation>& orientations,
                          const geometry::RayCaster& caster, const std::vector<int>& triangles,
-                         std::vector<CandidatePosition>* positions) {
+                         Clock::time_point deadline, std::vector<CandidatePosition>* positions) {
   const geometry::TriangleMesh& mesh = *world.mesh;
   CandidateList list(o.cell, positions);
   const double steep = o.max_incidence - M_PI / 180.0;
-  for (int t : triangles) {
+  for (size_t i = 0; i < triangles.size(); ++i) {
+    if (i % 64 == 0 && Clock::now() > deadline) return false;
+    const int t = triangles[i];
     const Triangle& tri = mesh.triangle(t);
     if (!(tri.area > 0.0)) continue;
-    const std::vector<Vec3> dirs =
-        DirectionsAbout(tri.normal, {std::min(steep, M_PI * 25 / 180), std::min(steep, M_PI * 50 / 180), steep}, 12);
+    const std::vector<Vec3> dirs = DirectionsAbout(
+        tri.normal, {std::min(steep, M_PI * 25 / 180), std::min(steep, M_PI * 50 / 180), steep},
+        12);
     for (const double f : {0.15, 0.4, 0.8}) {
       const double d = o.d_min + f * (o.d_max - o.d_min);
       for (const Vec3& dir : dirs) {
@@ -318,6 +320,7 @@ void AddViewsOfTriangles(const World& world, const PlannerOptions& o,
       }
     }
   }
+  return true;
 }
 
 constexpr int kMaxViewsPerPosition = 6;
@@ -342,15 +345,15 @@ class TriangleBuckets {
     std::array<int, 3> lo, hi;
     for (int k = 0; k < 3; ++k) {
       lo[k] = std::max(0, static_cast<int>(std::floor((p[k] - radius - origin_[k]) / cell_)));
-      hi[k] = std::min(n_[k] - 1, static_cast<int>(std::floor((p[k] + radius - origin_[k]) / cell_)));
+      hi[k] =
+          std::min(n_[k] - 1, static_cast<int>(std::floor((p[k] + radius - origin_[k]) / cell_)));
     }
     std::vector<int> out;
     for (int z = lo[2]; z <= hi[2]; ++z) {
       for (int y = lo[1]; y <= hi[1]; ++y) {
         for (int x = lo[0]; x <= hi[0]; ++x) {
           for (int t : bucket_[(static_cast<size_t>(z) * n_[1] + y) * n_[0] + x]) {
-            if ((mesh_.triangle(t).centroid - p).squaredNorm() <= radius * radius)
-              out.push_back(t);
+            if ((mesh_.triangle(t).centroid - p).squaredNorm() <= radius * radius) out.push_back(t);
           }
         }
       }
@@ -437,97 +440,97 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   const auto evaluate = [&](size_t first) {
     results.resize(positions.size());
     return ParallelFor(static_cast<int>(positions.size() - first), threads, deadline, [&](int i) {
-        const size_t pi = first + static_cast<size_t>(i);
-        const Vec3& p = positions[pi].position;
-        // The gimbal grid, and the orientation facing the candidate's patch.
-        std::vector<Orientation> local = orientations;
-        if (positions[pi].facing) local.push_back(*positions[pi].facing);
-        std::vector<std::vector<int>> support(local.size());
-        std::vector<std::pair<int, uint8_t>> local_stage;
-        // Triangles framed by some orientation, with their orientations (framing[begin[i] ..
-        // begin[i + 1]) for framed[i]), for one batch of sight lines.
-        std::vector<int> framed, framing, begin = {0};
-        std::vector<int> near = buckets.Near(p, far_corner + max_reach);
-        for (int t : near) {
-          const Triangle& tri = mesh.triangle(t);
-          const Vec3 to_centroid = tri.centroid - p;
-          const double dc = to_centroid.norm();
-          const double r = reach[static_cast<size_t>(t)];
-          if (dc > far_corner + r) continue;
-          const std::array<const Vec3*, 3> v = {&tri.a, &tri.b, &tri.c};
-          // In range: every vertex between the near plane and the far plane's corners (a depth
-          // of near..far, what the frustum test asks, is within those distances).
-          bool in_range = true;
-          for (const Vec3* q : v) {
-            const double d = (*q - p).norm();
-            in_range = in_range && d >= options.camera.near && d <= far_corner;
-          }
-          if (!in_range) continue;
-          uint8_t s = 1;
-          // WithinIncidence (coverage.h), its cosine computed once.
-          if (dc > 0.0 && -to_centroid.dot(tri.normal) >= dc * cos_incidence) {
-            s = 2;
-            const Vec3 u = to_centroid / dc;
-            const double cone = frustum_half_angle + std::asin(std::min(1.0, r / dc));
-            const double cos_cone = cone >= M_PI ? -1.0 : std::cos(cone);
-            const size_t framing_before = framing.size();
-            for (size_t o = 0; o < local.size(); ++o) {
-              const geometry::Mat3& rot = local[o].rotation;
-              if (u.dot(rot.col(0)) < cos_cone) continue;
-              bool inside = true;
-              for (const Vec3* q : v) {
-                const Vec3 l = rot.transpose() * (*q - p);
-                inside = inside && l.x() >= options.camera.near && l.x() <= options.camera.far &&
-                         std::abs(l.y()) <= l.x() * tan_h && std::abs(l.z()) <= l.x() * tan_v;
-              }
-              if (inside) framing.push_back(static_cast<int>(o));
+      const size_t pi = first + static_cast<size_t>(i);
+      const Vec3& p = positions[pi].position;
+      // The gimbal grid, and the orientation facing the candidate's patch.
+      std::vector<Orientation> local = orientations;
+      if (positions[pi].facing) local.push_back(*positions[pi].facing);
+      std::vector<std::vector<int>> support(local.size());
+      std::vector<std::pair<int, uint8_t>> local_stage;
+      // Triangles framed by some orientation, with their orientations (framing[begin[i] ..
+      // begin[i + 1]) for framed[i]), for one batch of sight lines.
+      std::vector<int> framed, framing, begin = {0};
+      std::vector<int> near = buckets.Near(p, far_corner + max_reach);
+      for (int t : near) {
+        const Triangle& tri = mesh.triangle(t);
+        const Vec3 to_centroid = tri.centroid - p;
+        const double dc = to_centroid.norm();
+        const double r = reach[static_cast<size_t>(t)];
+        if (dc > far_corner + r) continue;
+        const std::array<const Vec3*, 3> v = {&tri.a, &tri.b, &tri.c};
+        // In range: every vertex between the near plane and the far plane's corners (a depth
+        // of near..far, what the frustum test asks, is within those distances).
+        bool in_range = true;
+        for (const Vec3* q : v) {
+          const double d = (*q - p).norm();
+          in_range = in_range && d >= options.camera.near && d <= far_corner;
+        }
+        if (!in_range) continue;
+        uint8_t s = 1;
+        // WithinIncidence (coverage.h), its cosine computed once.
+        if (dc > 0.0 && -to_centroid.dot(tri.normal) >= dc * cos_incidence) {
+          s = 2;
+          const Vec3 u = to_centroid / dc;
+          const double cone = frustum_half_angle + std::asin(std::min(1.0, r / dc));
+          const double cos_cone = cone >= M_PI ? -1.0 : std::cos(cone);
+          const size_t framing_before = framing.size();
+          for (size_t o = 0; o < local.size(); ++o) {
+            const geometry::Mat3& rot = local[o].rotation;
+            if (u.dot(rot.col(0)) < cos_cone) continue;
+            bool inside = true;
+            for (const Vec3* q : v) {
+              const Vec3 l = rot.transpose() * (*q - p);
+              inside = inside && l.x() >= options.camera.near && l.x() <= options.camera.far &&
+                       std::abs(l.y()) <= l.x() * tan_h && std::abs(l.z()) <= l.x() * tan_v;
             }
-            if (framing.size() > framing_before) {
-              s = 3;
-              framed.push_back(t);
-              begin.push_back(static_cast<int>(framing.size()));
-            }
+            if (inside) framing.push_back(static_cast<int>(o));
           }
-          local_stage.push_back({t, s});
-        }
-        std::vector<uint8_t> visible;
-        caster.TrianglesVisible(world.obstacles, framed, p, options.inward_pull, &visible);
-        for (size_t f = 0; f < framed.size(); ++f) {
-          if (!visible[f]) continue;
-          for (int k = begin[f]; k < begin[f + 1]; ++k)
-            support[static_cast<size_t>(framing[static_cast<size_t>(k)])].push_back(framed[f]);
-        }
-        size_t next_framed = 0;
-        for (auto& [t, s] : local_stage) {
-          if (s != 3) continue;
-          if (visible[next_framed++]) s = 4;
-        }
-        // Keep the orientations with the largest supports (distinct ones).
-        std::vector<int> order(local.size());
-        for (size_t o = 0; o < order.size(); ++o) order[o] = static_cast<int>(o);
-        std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
-          return support[static_cast<size_t>(x)].size() > support[static_cast<size_t>(y)].size();
-        });
-        CandidateResult& kept_views = results[pi];
-        for (int o : order) {
-          auto& s = support[static_cast<size_t>(o)];
-          if (s.empty() || static_cast<int>(kept_views.views.size()) >= kMaxViewsPerPosition) break;
-          bool duplicate = false;
-          for (const auto& kept : kept_views.views) duplicate = duplicate || std::get<2>(kept) == s;
-          if (!duplicate) kept_views.views.push_back({local[static_cast<size_t>(o)].yaw,
-                                                      local[static_cast<size_t>(o)].pitch,
-                                                      std::move(s)});
-        }
-        {
-          std::lock_guard<std::mutex> lock(stage_mutex);
-          for (const auto& [t, s] : local_stage) {
-            uint8_t& dst = stage[static_cast<size_t>(t)];
-            dst = std::max(dst, s);
+          if (framing.size() > framing_before) {
+            s = 3;
+            framed.push_back(t);
+            begin.push_back(static_cast<int>(framing.size()));
           }
         }
-        const int k = ++done;
-        if (k % 64 == 0) report("support", static_cast<double>(k) / total.load());
+        local_stage.push_back({t, s});
+      }
+      std::vector<uint8_t> visible;
+      caster.TrianglesVisible(world.obstacles, framed, p, options.inward_pull, &visible);
+      for (size_t f = 0; f < framed.size(); ++f) {
+        if (!visible[f]) continue;
+        for (int k = begin[f]; k < begin[f + 1]; ++k)
+          support[static_cast<size_t>(framing[static_cast<size_t>(k)])].push_back(framed[f]);
+      }
+      size_t next_framed = 0;
+      for (auto& [t, s] : local_stage) {
+        if (s != 3) continue;
+        if (visible[next_framed++]) s = 4;
+      }
+      // Keep the orientations with the largest supports (distinct ones).
+      std::vector<int> order(local.size());
+      for (size_t o = 0; o < order.size(); ++o) order[o] = static_cast<int>(o);
+      std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+        return support[static_cast<size_t>(x)].size() > support[static_cast<size_t>(y)].size();
       });
+      CandidateResult& kept_views = results[pi];
+      for (int o : order) {
+        auto& s = support[static_cast<size_t>(o)];
+        if (s.empty() || static_cast<int>(kept_views.views.size()) >= kMaxViewsPerPosition) break;
+        bool duplicate = false;
+        for (const auto& kept : kept_views.views) duplicate = duplicate || std::get<2>(kept) == s;
+        if (!duplicate)
+          kept_views.views.push_back({local[static_cast<size_t>(o)].yaw,
+                                      local[static_cast<size_t>(o)].pitch, std::move(s)});
+      }
+      {
+        std::lock_guard<std::mutex> lock(stage_mutex);
+        for (const auto& [t, s] : local_stage) {
+          uint8_t& dst = stage[static_cast<size_t>(t)];
+          dst = std::max(dst, s);
+        }
+      }
+      const int k = ++done;
+      if (k % 64 == 0) report("support", static_cast<double>(k) / total.load());
+    });
   };
   bool finished = evaluate(0);
   if (finished && options.sampling == CandidateSampling::kSurface) {
@@ -538,9 +541,10 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
       if (stage[static_cast<size_t>(t)] < 4) unseen.push_back(t);
     }
     const size_t first = positions.size();
-    AddViewsOfTriangles(world, options, orientations, caster, unseen, &positions);
+    finished =
+        AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &positions);
     total = static_cast<int>(positions.size());
-    finished = evaluate(first);
+    finished = evaluate(first) && finished;
   }
   report("support", 1.0);
   out.positions = static_cast<int>(positions.size());
@@ -774,7 +778,8 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
         }
       }
     });
-    plan.cloud_points_seen_pct = 100.0 * static_cast<double>(seen) / static_cast<double>(points.size());
+    plan.cloud_points_seen_pct =
+        100.0 * static_cast<double>(seen) / static_cast<double>(points.size());
   }
 
   // Home: the requested point, or the free grid point nearest the middle of the workspace's

@@ -36,8 +36,8 @@ struct ReconstructionOptions {
 
 struct Reconstruction {
   TriangleMesh mesh;
-  int points_used = 0;      // after thinning
-  int faces_flipped = 0;    // all of them when most were wound against the oriented normals
+  int points_used = 0;    // after thinning
+  int faces_flipped = 0;  // all of them when most were wound against the oriented normals
   double average_spacing_m = 0.0;
 };
 
