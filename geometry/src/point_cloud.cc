@@ -88,12 +88,11 @@ PointCloud ReadPcd(const std::string& path) {
       for (std::string t; s >> t;) types.push_back(t);
     } else if (key == "COUNT") {
       for (int v; s >> v;) counts.push_back(v);
-    } else if (key == "WIDTH") {
-      s >> width;
-    } else if (key == "HEIGHT") {
-      s >> height;
-    } else if (key == "POINTS") {
-      s >> points;
+    } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
+      long v = -1;
+      if (!(s >> v) || v < 0 || v > 1'000'000'000)
+        Fail(path, "PCD header's " + key + " is not a count (line '" + line.substr(0, 60) + "')");
+      (key == "WIDTH" ? width : key == "HEIGHT" ? height : points) = v;
     } else if (key == "DATA") {
       s >> data;
       break;
@@ -102,7 +101,11 @@ PointCloud ReadPcd(const std::string& path) {
     }
   }
   if (data.empty()) Fail(path, "PCD header without a DATA line");
-  if (points < 0) points = width >= 0 ? width * height : -1;
+  if (points < 0 && width >= 0) {
+    if (height > 0 && width > 1'000'000'000 / height)
+      Fail(path, "PCD header's WIDTH × HEIGHT is beyond a billion points");
+    points = width * height;
+  }
   if (points < 0) Fail(path, "PCD header gives neither POINTS nor WIDTH");
   // Every point takes some bytes (ascii: "0 0 0\n"; binary: a record): a header claiming more
   // points than the file can hold is refused before anything is allocated for them.
@@ -120,11 +123,21 @@ PointCloud ReadPcd(const std::string& path) {
       counts.size() != fields.size()) {
     Fail(path, "PCD header's FIELDS, SIZE, TYPE and COUNT do not have one entry each");
   }
+  // Each field 1, 2, 4 or 8 bytes, 1 to 4096 values: records of at most 8 × 4096 × fields.
+  if (fields.empty() || fields.size() > 1024) Fail(path, "PCD header's FIELDS: 1 to 1024 fields");
+  for (size_t f = 0; f < fields.size(); ++f) {
+    if (sizes[f] != 1 && sizes[f] != 2 && sizes[f] != 4 && sizes[f] != 8)
+      Fail(path, "PCD field " + fields[f] + ": SIZE " + std::to_string(sizes[f]) + " is not 1, 2, 4 or 8");
+    if (counts[f] < 1 || counts[f] > 4096)
+      Fail(path, "PCD field " + fields[f] + ": COUNT " + std::to_string(counts[f]) + " is not 1..4096");
+  }
   std::array<int, 3> column = {-1, -1, -1};  // index of x, y, z among the fields
   for (size_t f = 0; f < fields.size(); ++f) {
     for (int k = 0; k < 3; ++k) {
-      if (fields[f] == std::string(1, static_cast<char>('x' + k)))
-        column[static_cast<size_t>(k)] = static_cast<int>(f);
+      if (fields[f] != std::string(1, static_cast<char>('x' + k))) continue;
+      if (column[static_cast<size_t>(k)] >= 0) Fail(path, "PCD field " + fields[f] + " is given twice");
+      if (counts[f] != 1) Fail(path, "PCD field " + fields[f] + " has COUNT " + std::to_string(counts[f]) + ", not 1");
+      column[static_cast<size_t>(k)] = static_cast<int>(f);
     }
   }
   if (*std::min_element(column.begin(), column.end()) < 0)
@@ -149,7 +162,10 @@ PointCloud ReadPcd(const std::string& path) {
       for (int v = 0; v < per_row; ++v) {
         std::string token;
         if (!(s >> token)) Fail(path, "PCD row " + std::to_string(i) + " has too few values");
-        row[static_cast<size_t>(v)] = std::strtod(token.c_str(), nullptr);  // "nan" → NaN
+        char* end = nullptr;
+        row[static_cast<size_t>(v)] = std::strtod(token.c_str(), &end);  // "nan" → NaN
+        if (end == token.c_str() || *end != '\0')
+          Fail(path, "PCD row " + std::to_string(i) + ": '" + token.substr(0, 30) + "' is not a number");
       }
       Keep(row[static_cast<size_t>(value_index[static_cast<size_t>(column[0])])],
            row[static_cast<size_t>(value_index[static_cast<size_t>(column[1])])],
@@ -166,6 +182,12 @@ PointCloud ReadPcd(const std::string& path) {
       const size_t f = static_cast<size_t>(c);
       if (types[f] != "F" || (sizes[f] != 4 && sizes[f] != 8))
         Fail(path, "PCD field " + fields[f] + " is not a float (TYPE F, SIZE 4 or 8)");
+    }
+    std::error_code ec;
+    const auto file_bytes = std::filesystem::file_size(path, ec);
+    if (ec || static_cast<double>(points) * stride > static_cast<double>(file_bytes)) {
+      Fail(path, "PCD header claims " + std::to_string(points) + " records of " +
+                     std::to_string(stride) + " bytes, more than the file holds");
     }
     std::vector<char> record(static_cast<size_t>(stride));
     for (long i = 0; i < points; ++i) {
@@ -251,8 +273,30 @@ PointCloud ReadPointCloud(const std::string& path) {
   return cloud;
 }
 
+Reconstruction ReconstructSurfaceOrThrow(const std::vector<Vec3>& input,
+                                         const ReconstructionOptions& options);
+
 Reconstruction ReconstructSurface(const std::vector<Vec3>& input,
                                   const ReconstructionOptions& options) {
+  constexpr size_t kMaxInput = 20'000'000;
+  if (input.size() > kMaxInput) {
+    throw MeshLoadError("a point cloud of " + std::to_string(input.size()) +
+                        " points is beyond the " + std::to_string(kMaxInput) +
+                        " this reads: thin it first");
+  }
+  try {
+    return ReconstructSurfaceOrThrow(input, options);
+  } catch (const MeshLoadError&) {
+    throw;
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw MeshLoadError(std::string("the surface reconstruction failed: ") + e.what());
+  }
+}
+
+Reconstruction ReconstructSurfaceOrThrow(const std::vector<Vec3>& input,
+                                         const ReconstructionOptions& options) {
   constexpr int kMinPoints = 16;
   if (static_cast<int>(input.size()) < kMinPoints) {
     throw MeshLoadError("a point cloud of " + std::to_string(input.size()) +

@@ -11,8 +11,10 @@ namespace insp::geometry {
 
 namespace {
 
+// The device's error, read once (reading clears it).
 std::string DeviceError(RTCDevice device) {
-  switch (rtcGetDeviceError(device)) {
+  const RTCError error = rtcGetDeviceError(device);
+  switch (error) {
     case RTC_ERROR_NONE:
       return "no error";
     case RTC_ERROR_OUT_OF_MEMORY:
@@ -22,7 +24,7 @@ std::string DeviceError(RTCDevice device) {
     case RTC_ERROR_INVALID_ARGUMENT:
       return "invalid argument";
     default:
-      return "error " + std::to_string(static_cast<int>(rtcGetDeviceError(device)));
+      return "error " + std::to_string(static_cast<int>(error));
   }
 }
 
@@ -47,7 +49,8 @@ struct RayCaster::Impl {
   explicit Impl(const TriangleMesh& m) : mesh(m) {
     const Box& box = mesh.bounding_box();
     offset = mesh.empty() ? Vec3::Zero() : Vec3(0.5 * (box.min + box.max));
-    device = rtcNewDevice(nullptr);
+    // One thread: the BVH is built on the caller's thread; queries run on the callers' own.
+    device = rtcNewDevice("threads=1");
     if (device == nullptr) throw std::runtime_error("Embree: no device (rtcNewDevice failed)");
     scene = rtcNewScene(device);
     // Robust traversal: a ray through a shared edge or vertex hits one of its triangles (the
@@ -82,8 +85,7 @@ struct RayCaster::Impl {
       rtcReleaseGeometry(geometry);
     }
     rtcCommitScene(scene);
-    if (rtcGetDeviceError(device) != RTC_ERROR_NONE) {
-      const std::string why = DeviceError(device);
+    if (const std::string why = DeviceError(device); why != "no error") {
       Release();
       throw std::runtime_error("Embree: scene not built (" + why + ")");
     }
@@ -137,7 +139,9 @@ bool RayCaster::PointVisible(const Vec3& point, const Vec3& viewer, double slack
   rtcInitIntersectContext(&context);
   RTCRay ray;
   impl_->MakeRay(viewer, point, -1, &ray);
-  ray.tfar = static_cast<float>(1.0 - kTargetTolerance - slack_m / length);
+  const double end = 1.0 - kTargetTolerance - slack_m / length;
+  if (!(end > 0.0)) return true;
+  ray.tfar = static_cast<float>(end);
   rtcOccluded1(impl_->scene, &context, &ray);
   return ray.tfar >= 0.0f;
 }

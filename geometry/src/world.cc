@@ -411,7 +411,7 @@ World LoadWorldFile(const std::string& path, const WorldOptions& options) {
 std::vector<BundledFile> MeshReferencedFiles(const std::string& mesh_path,
                                              const MeshLoadOptions& options) {
   const std::string ext = internal::Extension(mesh_path);
-  if (ext == ".stl" || ext == ".ply" || ext == ".off") return {};
+  if (ext == ".stl" || ext == ".ply" || ext == ".off" || ext == ".pcd" || ext == ".xyz") return {};
   const std::filesystem::path folder =
       std::filesystem::weakly_canonical(std::filesystem::absolute(mesh_path)).parent_path();
   std::vector<BundledFile> files;

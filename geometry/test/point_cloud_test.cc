@@ -153,6 +153,30 @@ TEST(PointCloud, BadCloudsAreClearErrors) {
   std::ofstream(truncated) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 5\n"
                               "DATA ascii\n1 2 3\n4 5 6\n";
   expect_error(truncated, "ends after 2 of 5");
+  // Hostile headers: a zero COUNT, a bad SIZE, x twice, a count without a value, more binary
+  // records than bytes, a word among the numbers.
+  const std::string count0 = Temp("count0.pcd");
+  std::ofstream(count0) << "FIELDS y z x\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 0\nPOINTS 1\n"
+                           "DATA binary\n0123456789ab";
+  expect_error(count0, "COUNT 0");
+  const std::string size3 = Temp("size3.pcd");
+  std::ofstream(size3) << "FIELDS a x y z\nSIZE -4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+                          "POINTS 1\nDATA ascii\n0 1 2 3\n";
+  expect_error(size3, "SIZE -4");
+  const std::string twice = Temp("twice.pcd");
+  std::ofstream(twice) << "FIELDS x x y z\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+                          "POINTS 1\nDATA ascii\n0 1 2 3\n";
+  expect_error(twice, "given twice");
+  const std::string no_value = Temp("novalue.pcd");
+  std::ofstream(no_value) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS\nDATA ascii\n";
+  expect_error(no_value, "POINTS is not a count");
+  const std::string records = Temp("records.pcd");
+  std::ofstream(records) << "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 20\n"
+                            "DATA binary\n" << std::string(200, '\0');
+  expect_error(records, "more than the file holds");
+  const std::string word = Temp("word.pcd");
+  std::ofstream(word) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 abc 3\n";
+  expect_error(word, "'abc' is not a number");
   const std::string few = Temp("few.xyz");
   std::ofstream(few) << "0 0 0\n1 0 0\n0 1 0\n";
   expect_error(few, "too small");

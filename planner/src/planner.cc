@@ -295,6 +295,8 @@ bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
   const double steep = o.max_incidence - M_PI / 180.0;
   for (size_t i = 0; i < triangles.size(); ++i) {
     if (i % 64 == 0 && Clock::now() > deadline) return false;
+    if (static_cast<double>(positions->size()) * (orientations.size() + 1) > kMaxCandidateViews)
+      return true;  // the limit of candidate views (planner.h)
     const int t = triangles[i];
     const Triangle& tri = mesh.triangle(t);
     if (!(tri.area > 0.0)) continue;
@@ -315,7 +317,7 @@ bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
         const std::array<int, 1> id = {t};
         caster.TrianglesVisible(world.obstacles, id, p, o.inward_pull, &visible);
         if (!visible[0] || !FreeCandidate(world, o, p)) continue;
-        list.Add({p, facing});
+        if (!list.Add({p, facing})) continue;  // taken by another: try the next direction
         break;
       }
     }
@@ -335,8 +337,10 @@ class TriangleBuckets {
     Box box;
     for (int t : selection) box.Extend(mesh.triangle(t).centroid);
     origin_ = box.min;
+    // At most 256 buckets per axis whatever the camera's range.
+    cell_ = std::max(cell, box.Size().maxCoeff() / 255.0);
     for (int k = 0; k < 3; ++k)
-      n_[k] = std::max(1, static_cast<int>(std::floor((box.max[k] - box.min[k]) / cell)) + 1);
+      n_[k] = std::max(1, static_cast<int>(std::floor((box.max[k] - box.min[k]) / cell_)) + 1);
     bucket_.assign(static_cast<size_t>(n_[0]) * n_[1] * n_[2], {});
     for (int t : selection) bucket_[Bucket(mesh.triangle(t).centroid)].push_back(t);
   }
