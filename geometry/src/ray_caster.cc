@@ -11,12 +11,12 @@ namespace insp::geometry {
 
 namespace {
 
-// The device's error, read once (reading clears it).
+// The device's error, read once (reading clears it); empty when there is none.
 std::string DeviceError(RTCDevice device) {
   const RTCError error = rtcGetDeviceError(device);
   switch (error) {
     case RTC_ERROR_NONE:
-      return "no error";
+      return "";
     case RTC_ERROR_OUT_OF_MEMORY:
       return "out of memory";
     case RTC_ERROR_UNSUPPORTED_CPU:
@@ -85,7 +85,7 @@ struct RayCaster::Impl {
       rtcReleaseGeometry(geometry);
     }
     rtcCommitScene(scene);
-    if (const std::string why = DeviceError(device); why != "no error") {
+    if (const std::string why = DeviceError(device); !why.empty()) {
       Release();
       throw std::runtime_error("Embree: scene not built (" + why + ")");
     }
@@ -132,7 +132,8 @@ bool RayCaster::PointVisible(const Vec3& point, const Vec3& viewer, int target) 
   return ray.tfar >= 0.0f;
 }
 
-bool RayCaster::PointVisible(const Vec3& point, const Vec3& viewer, double slack_m) const {
+bool RayCaster::PointVisibleWithSlack(const Vec3& point, const Vec3& viewer,
+                                      double slack_m) const {
   const double length = (point - viewer).norm();
   if (!(length > slack_m)) return true;
   RTCIntersectContext context;

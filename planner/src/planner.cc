@@ -267,19 +267,27 @@ std::vector<CandidatePosition> SurfaceCandidates(const World& world, const Plann
   return out;
 }
 
-// Whether the camera at p with rotation `r` frames the triangle (its vertices between the near
-// and far planes and inside the image).
-bool Frames(const PlannerOptions& o, const Triangle& tri, const Vec3& p, const geometry::Mat3& r) {
-  const double tan_v = std::tan(0.5 * o.camera.vertical_fov);
-  const double tan_h = o.camera.aspect * tan_v;
-  for (const Vec3* q : {&tri.a, &tri.b, &tri.c}) {
-    const Vec3 l = r.transpose() * (*q - p);
-    if (!(l.x() >= o.camera.near && l.x() <= o.camera.far && std::abs(l.y()) <= l.x() * tan_h &&
-          std::abs(l.z()) <= l.x() * tan_v))
-      return false;
+// The frustum test of the support evaluation, its tangents computed once (Frustum::Contains of
+// camera.h for the three vertices).
+struct FramingTest {
+  double near, far, tan_h, tan_v;
+  explicit FramingTest(const geometry::FrustumCamera& c)
+      : near(c.near),
+        far(c.far),
+        tan_h(c.aspect * std::tan(0.5 * c.vertical_fov)),
+        tan_v(std::tan(0.5 * c.vertical_fov)) {}
+  // Whether the camera at p with rotation `r` frames the triangle (its vertices between the
+  // near and far planes and inside the image).
+  bool Frames(const Triangle& tri, const Vec3& p, const geometry::Mat3& r) const {
+    for (const Vec3* q : {&tri.a, &tri.b, &tri.c}) {
+      const Vec3 l = r.transpose() * (*q - p);
+      if (!(l.x() >= near && l.x() <= far && std::abs(l.y()) <= l.x() * tan_h &&
+            std::abs(l.z()) <= l.x() * tan_v))
+        return false;
+    }
+    return true;
   }
-  return true;
-}
+};
 
 // Views aimed at single triangles (those the patches' views missed): for each, at three
 // stand-offs, the first point along its normal or tilted from it (25°, 50° and up to the
@@ -293,6 +301,7 @@ bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
   const geometry::TriangleMesh& mesh = *world.mesh;
   CandidateList list(o.cell, positions);
   const double steep = o.max_incidence - M_PI / 180.0;
+  const FramingTest framing(o.camera);
   for (size_t i = 0; i < triangles.size(); ++i) {
     if (i % 64 == 0 && Clock::now() > deadline) return false;
     if (static_cast<double>(positions->size()) * (orientations.size() + 1) > kMaxCandidateViews)
@@ -309,9 +318,9 @@ bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
         const Vec3 p = tri.centroid + d * dir;
         if (!geometry::WithinIncidence(tri, p, o.max_incidence)) continue;
         const Orientation facing = Facing(-dir, o);
-        bool framed = Frames(o, tri, p, facing.rotation);
+        bool framed = framing.Frames(tri, p, facing.rotation);
         for (size_t k = 0; k < orientations.size() && !framed; ++k)
-          framed = Frames(o, tri, p, orientations[k].rotation);
+          framed = framing.Frames(tri, p, orientations[k].rotation);
         if (!framed) continue;
         std::vector<uint8_t> visible;
         const std::array<int, 1> id = {t};
@@ -384,8 +393,8 @@ class TriangleBuckets {
 // The candidate evaluation on a precomputed clearance grid (shared with the detour search).
 CandidateSet Evaluate(const World& world, const PlannerOptions& options,
                       const std::vector<int>& selection, const Grid& grid,
-                      const std::vector<float>& clearance, int threads, Clock::time_point deadline,
-                      const Progress& progress) {
+                      const std::vector<float>& clearance, const geometry::RayCaster& caster,
+                      int threads, Clock::time_point deadline, const Progress& progress) {
   const auto report = [&](const std::string& stage_name, double f) {
     if (progress) progress(stage_name, f);
   };
@@ -408,7 +417,6 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
       positions.push_back({p, std::nullopt});
     }
   }
-  out.positions = static_cast<int>(positions.size());
 
   // Support of every (position, orientation): exact coverage truth of the frustum camera.
   const std::vector<Orientation> orientations = Orientations(options);
@@ -422,8 +430,8 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
     max_reach = std::max(max_reach, reach[static_cast<size_t>(t)]);
   }
   const TriangleBuckets buckets(mesh, selection, 0.5 * options.camera.far);
-  const double tan_v = std::tan(0.5 * options.camera.vertical_fov);
-  const double tan_h = options.camera.aspect * tan_v;
+  const FramingTest frames(options.camera);
+  const double tan_v = frames.tan_v, tan_h = frames.tan_h;
   // A triangle whose bounding cone from the viewer (axis to its centroid, half-angle
   // asin(reach / distance)) lies outside the cone about the optical axis through the frustum's
   // corners is framed by no orientation of that axis: most orientations are refused by one dot
@@ -432,8 +440,6 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   // The distance of the far plane's corners: the furthest a framed point can be.
   const double far_corner = options.camera.far / std::cos(frustum_half_angle);
   const double cos_incidence = std::cos(options.max_incidence);
-  // Sight lines through Embree: coverage.h's TriangleVisible up to RayCaster's tolerance.
-  const geometry::RayCaster caster(mesh);
   std::vector<uint8_t>& stage = out.stage;
   stage.assign(static_cast<size_t>(n_tri), 0);
   std::mutex stage_mutex;
@@ -481,13 +487,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
           for (size_t o = 0; o < local.size(); ++o) {
             const geometry::Mat3& rot = local[o].rotation;
             if (u.dot(rot.col(0)) < cos_cone) continue;
-            bool inside = true;
-            for (const Vec3* q : v) {
-              const Vec3 l = rot.transpose() * (*q - p);
-              inside = inside && l.x() >= options.camera.near && l.x() <= options.camera.far &&
-                       std::abs(l.y()) <= l.x() * tan_h && std::abs(l.z()) <= l.x() * tan_v;
-            }
-            if (inside) framing.push_back(static_cast<int>(o));
+            if (frames.Frames(tri, p, rot)) framing.push_back(static_cast<int>(o));
           }
           if (framing.size() > framing_before) {
             s = 3;
@@ -617,10 +617,7 @@ WorkEstimate EstimateWork(const World& world, const PlannerOptions& options) {
     for (int i = 0; i < samples; ++i) {
       const Vec3 at(i % side + 0.5, (i / side) % side + 0.5, i / (side * side) + 0.5);
       const Vec3 p = exact ? grid.Point(i) : Vec3(box.min + box.Size().cwiseProduct(at / side));
-      const double d = world.index->ObstacleDistance(p);
-      if (d < options.d_min || d > options.d_max) continue;
-      if (std::min(Clearance(world, p), p.z() - world.ground_z) <= options.drone_radius) continue;
-      ++in_shell;  // the planner's test of a candidate position
+      if (FreeCandidate(world, options, p)) ++in_shell;  // the planner's test of a candidate
     }
     w.candidates = w.grid_nodes * in_shell / samples;
     w.candidate_views = w.candidates * w.orientations;
@@ -688,8 +685,9 @@ CandidateSet EvaluateCandidates(const World& world, const PlannerOptions& option
   const Grid grid = MakeGrid(world.workspace, options.cell);
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(options.time_budget_s));
+  const geometry::RayCaster caster(*world.mesh);
   return Evaluate(world, options, Selection(*world.mesh, options), grid,
-                  ClearanceGrid(world, grid, threads), threads, deadline, progress);
+                  ClearanceGrid(world, grid, threads), caster, threads, deadline, progress);
 }
 
 Plan PlanInspection(const World& world, const PlannerOptions& options, const Progress& progress) {
@@ -716,8 +714,11 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   const Grid grid = MakeGrid(world.workspace, options.cell);
   const std::vector<float> clearance = ClearanceGrid(world, grid, threads);
   report("candidates", 1.0);
-  CandidateSet candidates =
-      Evaluate(world, options, plan.selection, grid, clearance, threads, deadline, progress);
+  // Sight lines through Embree (coverage.h's TriangleVisible up to RayCaster's tolerance), for
+  // the supports and a cloud's points seen.
+  const geometry::RayCaster caster(mesh);
+  CandidateSet candidates = Evaluate(world, options, plan.selection, grid, clearance, caster,
+                                     threads, deadline, progress);
   const bool finished = candidates.complete;
   const std::vector<uint8_t>& stage = candidates.stage;
   plan.candidates = candidates.positions;
@@ -762,7 +763,6 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   if (world.cloud && !world.cloud->empty()) {
     // The cloud's points seen: inside some chosen view's frustum, the sight line clear of the
     // reconstructed surface up to 2 cm before the point.
-    const geometry::RayCaster caster(mesh);
     std::vector<geometry::Frustum> frusta;
     for (const Viewpoint& v : selected_views) {
       geometry::CameraPose pose;
@@ -776,7 +776,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     ParallelFor(static_cast<int>(points.size()), threads, Clock::time_point::max(), [&](int i) {
       const Vec3& q = points[static_cast<size_t>(i)];
       for (size_t k = 0; k < frusta.size(); ++k) {
-        if (frusta[k].Contains(q) && caster.PointVisible(q, selected_views[k].position, 0.02)) {
+        if (frusta[k].Contains(q) && caster.PointVisibleWithSlack(q, selected_views[k].position, 0.02)) {
           ++seen;
           return;
         }

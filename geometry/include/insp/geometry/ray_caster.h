@@ -37,7 +37,7 @@ class RayCaster {
   bool PointVisible(const Vec3& point, const Vec3& viewer, int target = -1) const;
   /// The same, hits within `slack_m` before the point not counted either (a scanned point lies
   /// near, not on, the surface reconstructed through its cloud).
-  bool PointVisible(const Vec3& point, const Vec3& viewer, double slack_m) const;
+  bool PointVisibleWithSlack(const Vec3& point, const Vec3& viewer, double slack_m) const;
 
   /// TriangleVisible of coverage.h (its centroid and its vertices pulled `pull` of the way
   /// to it all visible, no obstacle on the way), for the triangles `ids` of the mesh seen from
