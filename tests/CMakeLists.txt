@@ -86,5 +86,6 @@ insp_add_process_test(NAME worlds_memory_test TIMEOUT 120 TOOLS inspectord)
 # viewpoints flown by the other (a client thread stopped; an insp-sim process killed), bad fleet
 # requests.
 insp_add_process_test(NAME fleet_server_test TIMEOUT 600
-                      LIBS insp::fleet_flight insp::mission nlohmann_json::nlohmann_json
+                      LIBS insp::fleet_flight insp::mission insp::mission_log
+                           nlohmann_json::nlohmann_json
                       TOOLS inspectord insp-sim)

@@ -12,6 +12,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -21,6 +23,7 @@
 #include "fleet_flight.h"
 #include "insp/geometry/scenes.h"
 #include "insp/mission/fleet_run.h"
+#include "insp/mission/log.h"
 #include "insp/planner/export.h"
 #include "insp/planner/fleet.h"
 #include "insp/planner/planner.h"
@@ -297,6 +300,136 @@ TEST(FleetServer, AKilledInspSimsViewpointsAreFlownByTheOtherDronesProcess) {
   EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
   ASSERT_TRUE(status.has_min_separation());
   EXPECT_GE(status.min_separation_m(), kSeparation);
+}
+
+// The fleet's id insp-sim --start-fleet printed ("fleet ID").
+std::string StartFleetWithInspSim(const std::string& endpoint) {
+  int fds[2];
+  if (pipe(fds) != 0) return {};
+  const pid_t starter =
+      insp::test::Spawn({INSP_SIM, "--server", endpoint, "--world", "cube", "--drones", "2",
+                         "--battery-min", "0.8", "--start-fleet"},
+                        fds[1]);
+  close(fds[1]);
+  FILE* out = fdopen(fds[0], "r");
+  char line[256] = {0};
+  const bool read = fgets(line, sizeof line, out) != nullptr;
+  fclose(out);
+  if (insp::test::Wait(starter) != 0 || !read) return {};
+  const std::string text(line);
+  if (text.rfind("fleet ", 0) != 0) return {};
+  return text.substr(6, text.find_last_not_of("\n") - 5);
+}
+
+// A fleet whose server is killed mid-sortie (issue 17): a new server on the same mission log
+// refuses its drones until the fleet is resumed, Mission/ResumeFleet rebuilds it from the log,
+// and insp-sim --resume-fleet flies it to the end: every triangle covered before the kill is
+// still covered, the feasible set is covered whole (summed here), the drones stay apart, the
+// interrupted sortie is ended in the log and its rest flown from its pad.
+TEST(FleetServer, AFleetWhoseServerWasKilledIsFlownOnByResumeFleetLosingNothing) {
+  const std::filesystem::path db = std::filesystem::temp_directory_path() /
+                                   ("insp-fleet-resume-" + std::to_string(getpid()) + ".db");
+  std::filesystem::remove(db);
+  const std::string config = Config(30.0) + "mission_log: " + db.string() + "\n";
+  std::string fleet;
+  std::set<int> before;  // covered by the fleet's sorties when the server was killed
+  std::vector<std::string> interrupted;
+  {
+    Daemon first(config);
+    fleet = StartFleetWithInspSim(first.endpoint());
+    ASSERT_FALSE(fleet.empty());
+    std::vector<pid_t> drones;
+    for (const char* d : {"0", "1"})
+      drones.push_back(
+          insp::test::Spawn({INSP_SIM, "--server", first.endpoint(), "--world", "cube", "--fleet",
+                             fleet, "--drone", d, "--latency", "0.003", "--mpc-budget", "5"}));
+    RpcClient rpc(first.endpoint(), 30.0, 1);
+    v1::FleetStatusRequest request;
+    request.set_fleet(fleet);
+    v1::FleetStatusReply status;
+    // Killed once drone 0 has flown 12 s of a sortie and some triangle is covered.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    do {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
+    } while (!(status.drones(0).flying() && status.drones(0).time_s() >= 12.0 &&
+               status.covered_size() > 0) &&
+             std::chrono::steady_clock::now() < until);
+    ASSERT_TRUE(status.drones(0).flying());
+    first.Kill();
+    for (pid_t d : drones) {
+      kill(d, SIGKILL);
+      insp::test::Wait(d);
+    }
+    insp::mission::MissionLog log(db.string(), false);
+    ASSERT_TRUE(log.Fleet(fleet).has_value());
+    for (const insp::mission::LoggedMission& m : log.Missions()) {
+      if (m.record.fleet != fleet) continue;
+      before.insert(m.progress.covered.begin(), m.progress.covered.end());
+      if (!m.done) interrupted.push_back(m.record.id);
+    }
+    ASSERT_FALSE(before.empty());
+    ASSERT_FALSE(interrupted.empty());  // drone 0's sortie at least
+  }
+  Daemon second(config);
+  RpcClient rpc(second.endpoint(), 60.0, 1);
+  v1::StartRequest start;  // a drone of it before the fleet is resumed: refused, saying how
+  start.set_fleet(fleet);
+  v1::StartReply started;
+  try {
+    rpc.Call("/insp.v1.Mission/Start", start, &started, 60.0);
+    ADD_FAILURE() << "a drone of a fleet not resumed was given a sortie";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION);
+    EXPECT_NE(std::string(e.what()).find("Mission/ResumeFleet"), std::string::npos) << e.what();
+  }
+  v1::ResumeFleetRequest unknown;
+  unknown.set_fleet("fleet-nonesuch");
+  v1::StartFleetReply resumed;
+  try {
+    rpc.Call("/insp.v1.Mission/ResumeFleet", unknown, &resumed, 60.0);
+    ADD_FAILURE() << "an unknown fleet was resumed";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::NOT_FOUND);
+  }
+  const std::filesystem::path report_dir = db.string() + "-report";
+  const pid_t flyer = insp::test::Spawn(
+      {INSP_SIM, "--server", second.endpoint(), "--world", "cube", "--resume-fleet", fleet,
+       "--latency", "0.003", "--mpc-budget", "5", "--quiet", "--report", report_dir.string()});
+  EXPECT_EQ(insp::test::Wait(flyer), 0) << "the resumed fleet did not complete";
+  v1::FleetStatusRequest request;
+  request.set_fleet(fleet);
+  v1::FleetStatusReply status;
+  rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
+  EXPECT_TRUE(status.done());
+  const std::set<int> after(status.covered().begin(), status.covered().end());
+  for (int t : before) EXPECT_TRUE(after.count(t)) << "triangle " << t << " was lost";
+  int triangles = 0;
+  EXPECT_DOUBLE_EQ(FeasibleCoveragePct(status, &triangles), 100.0);
+  EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
+  ASSERT_TRUE(status.has_min_separation());
+  EXPECT_GE(status.min_separation_m(), kSeparation);
+  EXPECT_NE(status.notes().find("resumed after the server's restart: drone 0's sortie"),
+            std::string::npos)
+      << status.notes();
+  const nlohmann::json report = nlohmann::json::parse(std::ifstream(report_dir / "report.json"));
+  EXPECT_EQ(report.at("collisions").get<int>(), 0);
+  EXPECT_TRUE(report.at("complete").get<bool>());
+  insp::mission::MissionLog log(db.string(), false);
+  for (const std::string& id : interrupted) {
+    const auto m = log.Mission(id);
+    ASSERT_TRUE(m.has_value());
+    EXPECT_EQ(m->end, "interrupted: its fleet flies on (Mission/ResumeFleet)") << id;
+  }
+  try {  // once resumed it is the server's: not again
+    v1::ResumeFleetRequest again;
+    again.set_fleet(fleet);
+    rpc.Call("/insp.v1.Mission/ResumeFleet", again, &resumed, 60.0);
+    ADD_FAILURE() << "a fleet was resumed twice";
+  } catch (const RpcFailure& e) {
+    EXPECT_EQ(e.code(), v1::FAILED_PRECONDITION);
+  }
+  std::filesystem::remove_all(report_dir);
 }
 
 // Planner/Plan with drones: the fleet and its sortie plans the server sends are the ones

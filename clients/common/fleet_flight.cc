@@ -22,7 +22,7 @@ bool FleetFlightOptions::IsValid(std::string* why) const {
     *why = text;
     return false;
   };
-  if (drones < 1 || drones > 16) return fail("drones must be in 1 … 16");
+  if (resume_fleet.empty() && (drones < 1 || drones > 16)) return fail("drones must be in 1 … 16");
   if (!flight.resume.empty()) return fail("a fleet is started afresh (no resume)");
   // A fleet's drones hand their obstacles over as ellipsoids; sensing is not wired into its
   // sorties yet, and an option asked for is refused rather than dropped.
@@ -34,7 +34,7 @@ bool FleetFlightOptions::IsValid(std::string* why) const {
   if (!(std::isfinite(swap_time_s) && swap_time_s > 0.0)) return fail("swap_time_s must be > 0");
   if (!(std::isfinite(separation_margin) && separation_margin > 0.0))
     return fail("separation_margin must be > 0");
-  if (lose_drone < -1 || lose_drone >= drones)
+  if (lose_drone < -1 || (resume_fleet.empty() && lose_drone >= drones))
     return fail("lose_drone must be -1 (none) or a drone of the fleet");
   if (!std::isfinite(lose_at_s)) return fail("lose_at_s must be finite");
   return true;
@@ -117,16 +117,37 @@ FleetDroneFlight FlyFleetDrone(const std::string& endpoint, const FleetFlightOpt
   }
 }
 
-v1::StartFleetReply StartFleetOnServer(RpcClient& rpc, const FleetFlightOptions& o) {
-  std::string why;
-  if (!o.IsValid(&why)) throw std::invalid_argument("fleet flight options: " + why);
+namespace {
+
+// The fleet's world created on the server (as a single mission's).
+uint64_t FleetWorld(RpcClient& rpc, const FleetFlightOptions& o) {
   WorldSource source;
   source.scene_or_file = o.flight.scene;
   source.units = o.flight.units;
   source.up_axis = o.flight.up_axis;
   source.obstacles_known = o.flight.known_obstacles;
+  return CreateWorld(rpc, source).world_id();
+}
+
+}  // namespace
+
+v1::StartFleetReply ResumeFleetOnServer(RpcClient& rpc, const FleetFlightOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("fleet flight options: " + why);
+  if (o.resume_fleet.empty()) throw std::invalid_argument("which fleet to resume?");
+  v1::ResumeFleetRequest request;
+  request.set_fleet(o.resume_fleet);
+  request.set_world_id(FleetWorld(rpc, o));
+  v1::StartFleetReply fleet;
+  rpc.Call("/insp.v1.Mission/ResumeFleet", request, &fleet, 600.0);  // re-plans its sorties
+  return fleet;
+}
+
+v1::StartFleetReply StartFleetOnServer(RpcClient& rpc, const FleetFlightOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("fleet flight options: " + why);
   v1::StartFleetRequest request;
-  request.set_world_id(CreateWorld(rpc, source).world_id());
+  request.set_world_id(FleetWorld(rpc, o));
   request.set_drones(o.drones);
   request.set_battery_min(o.battery_min);
   request.set_reserve(o.reserve);
@@ -149,12 +170,17 @@ FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptio
   truth_options.load.up_axis = geometry::ParseUpAxis(o.flight.up_axis);
   auto truth =
       std::make_shared<const geometry::World>(geometry::LoadWorld(o.flight.scene, truth_options));
-  const v1::StartFleetReply fleet = StartFleetOnServer(rpc, o);
+  const v1::StartFleetReply fleet =
+      o.resume_fleet.empty() ? StartFleetOnServer(rpc, o) : ResumeFleetOnServer(rpc, o);
+  const int k = fleet.drones_size();
+  if (o.lose_drone >= k)
+    throw std::invalid_argument("lose_drone " + std::to_string(o.lose_drone) + ": the fleet has " +
+                                std::to_string(k) + " drones");
 
-  std::vector<FleetDroneFlight> outcomes(static_cast<size_t>(o.drones));
+  std::vector<FleetDroneFlight> outcomes(static_cast<size_t>(k));
   std::vector<std::exception_ptr> errors(outcomes.size());
   std::vector<std::thread> threads;
-  for (int d = 0; d < o.drones; ++d) {
+  for (int d = 0; d < k; ++d) {
     threads.emplace_back([&, d] {
       try {
         outcomes[static_cast<size_t>(d)] = FlyFleetDrone(endpoint, o, fleet.fleet(), d, truth);
@@ -181,7 +207,7 @@ FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptio
   rpc.Call("/insp.v1.Mission/FleetStatus", status, &out.status);
   mission::FleetReport& r = out.report;
   r.scene = o.flight.scene;
-  r.drones = o.drones;
+  r.drones = k;
   r.min_separation_m = out.status.has_min_separation() ? out.status.min_separation_m()
                                                        : std::numeric_limits<double>::infinity();
   r.coverage_gp_pct = out.status.coverage_gp_pct();

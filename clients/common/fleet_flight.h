@@ -21,6 +21,10 @@ namespace insp::client {
 struct FleetFlightOptions {
   ServerFlightOptions flight;  // the scene and how every sortie flies (no resume)
   int drones = 2;
+  // A fleet of an earlier run of the server to fly on (Mission/ResumeFleet) instead of a new
+  // one: `flight`'s scene loaded again, the fleet's own drones and options (`drones`, the
+  // battery and the margins here are not used).
+  std::string resume_fleet;
   double battery_min = 20.0, reserve = 0.2;  // planner::FleetOptions
   double swap_time_s = 120.0;                // on the pad between two sorties
   double separation_margin = 0.5;            // kept between two drone spheres, m
@@ -63,8 +67,14 @@ FleetDroneFlight FlyFleetDrone(const std::string& endpoint, const FleetFlightOpt
                                const std::string& fleet, int drone,
                                std::shared_ptr<const geometry::World> truth);
 
-/// Creates the world on the server at `endpoint`, starts the fleet, flies every drone's sorties
-/// to the fleet's end and assembles its report. Throws std::invalid_argument for bad options,
+/// Creates the world on the server (options.flight's scene, as the fleet started) and resumes
+/// fleet options.resume_fleet there from the server's mission log.
+v1::StartFleetReply ResumeFleetOnServer(RpcClient& rpc, const FleetFlightOptions& options);
+
+/// Creates the world on the server at `endpoint`, starts the fleet (or resumes
+/// options.resume_fleet), flies every drone's sorties to the fleet's end and assembles its
+/// report (a resumed fleet's: the coverage and separation of all its sorties, the durations,
+/// photos and collisions of those flown here). Throws std::invalid_argument for bad options,
 /// RpcFailure for what the server refused, std::runtime_error when a drone's thread failed.
 FleetFlight FlyFleetOnServer(const std::string& endpoint, const FleetFlightOptions& options);
 

@@ -9,7 +9,7 @@
 //            [--report DIR]
 // With --drones K it flies a fleet (issue 17): the server shares the plan among K drones in
 // battery sorties and keeps them apart; here a thread per drone (fleet_flight.h), and the
-// fleet's report.json.
+// fleet's report.json. --resume-fleet ID flies on a fleet a server restart interrupted.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -114,7 +114,17 @@ int main(int argc, char** argv) {
                  "--world must be the fleet's scene");
   app.add_option("--drone", join_drone, "the drone of --fleet to fly (0 …)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--resume-fleet", fleet.resume_fleet,
+                 "go on with a fleet of the server's mission log that a restart interrupted, "
+                 "every drone a thread here (--world: the fleet's scene, --known-obstacles as "
+                 "when it started); the fleet's report.json covers all its sorties");
   CLI11_PARSE(app, argc, argv);
+  if (!fleet.resume_fleet.empty() &&
+      (fleet.drones > 0 || start_fleet || !join_fleet.empty() || !o.resume.empty())) {
+    std::cerr << "insp-sim: error: --resume-fleet flies the fleet's own drones: no --drones, "
+                 "--start-fleet, --fleet or --resume\n";
+    return 2;
+  }
   if (o.scene.empty() && o.resume.empty()) {
     std::cerr << "insp-sim: error: --world is required (or --resume MISSION)\n";
     return 2;
@@ -139,7 +149,8 @@ int main(int argc, char** argv) {
     std::cerr << "insp-sim: error: " << e.what() << "\n";
     return 2;
   }
-  if ((fleet.drones > 0 || !join_fleet.empty() || start_fleet) && sensor_flags) {
+  if ((fleet.drones > 0 || !join_fleet.empty() || start_fleet || !fleet.resume_fleet.empty()) &&
+      sensor_flags) {
     std::cerr << "insp-sim: error: a fleet flies oracle obstacles only: no --sensor flags\n";
     return 2;
   }
@@ -187,7 +198,7 @@ int main(int argc, char** argv) {
       std::cout << "fleet " << started.fleet() << "\n";
       return 0;
     }
-    if (fleet.drones > 0) {  // a fleet: each drone's thread has its own connection
+    if (fleet.drones > 0 || !fleet.resume_fleet.empty()) {  // a thread and connection a drone
       if (!o.resume.empty()) throw std::invalid_argument("--resume flies one drone, not --drones");
       fleet.flight = o;
       fleet.timeout_s = timeout_s;

@@ -14,6 +14,11 @@ using nlohmann::json;
 constexpr int kApplicationId = 0x494E5350;  // "INSP"
 constexpr int kSchemaVersion = 1;
 constexpr int kMaxTriangles = 50'000'000;  // a record claiming more is damaged
+constexpr const char* kFleetsTable =
+    "CREATE TABLE IF NOT EXISTS fleets(id TEXT PRIMARY KEY, client TEXT NOT NULL, "
+    "world_hash TEXT NOT NULL, plan_hash TEXT NOT NULL, plan_json TEXT NOT NULL, "
+    "state TEXT NOT NULL, "
+    "started_unix REAL NOT NULL)";
 
 // A prepared statement, finalised when it goes.
 class Statement {
@@ -194,6 +199,7 @@ void MissionLog::Open(bool create) {
         "CREATE TABLE events(mission TEXT NOT NULL REFERENCES missions(id), "
         "seq INTEGER NOT NULL, type TEXT NOT NULL, time_s REAL NOT NULL, payload TEXT NOT NULL, "
         "PRIMARY KEY(mission, seq)) WITHOUT ROWID");
+    Exec(kFleetsTable);
     Exec("COMMIT");
   } else if (id != kApplicationId) {
     throw MissionLogError("mission log " + path_ +
@@ -205,6 +211,7 @@ void MissionLog::Open(bool create) {
       throw MissionLogError("mission log " + path_ + ": schema version " + std::to_string(version) +
                             ", this server reads " + std::to_string(kSchemaVersion));
     Exec("PRAGMA journal_mode=WAL");
+    Exec(kFleetsTable);  // a log from before fleets were kept gets the table, nothing else
   }
   Exec("PRAGMA synchronous=FULL");
   Exec("PRAGMA foreign_keys=ON");
@@ -328,6 +335,53 @@ int64_t MissionLog::NextSeq(const std::string& mission) {
   max.Bind(1, mission);
   if (max.Step() != SQLITE_ROW) Fail("cannot read");
   return max.Null(0) ? 0 : max.Int(0) + 1;
+}
+
+void MissionLog::SaveFleet(const FleetRecord& f) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const std::string plan_hash = ContentHash(f.plan_json);
+  Statement find(db_, "SELECT client, world_hash, plan_hash FROM fleets WHERE id = ?1");
+  if (!find.ok()) Fail("cannot read");
+  find.Bind(1, f.id);
+  const bool there = find.Step() == SQLITE_ROW;
+  if (there &&
+      (find.Text(0) != f.client || find.Text(1) != f.world_hash || find.Text(2) != plan_hash))
+    throw std::invalid_argument("fleet " + f.id +
+                                " is in the log with another client, world or plan");
+  Statement write(db_, there ? "UPDATE fleets SET state = ?2 WHERE id = ?1"
+                             : "INSERT INTO fleets(id, state, client, world_hash, plan_hash, "
+                               "plan_json, started_unix) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)");
+  if (!write.ok()) Fail("cannot write");
+  write.Bind(1, f.id);
+  write.Bind(2, f.state_json);
+  if (!there) {
+    write.Bind(3, f.client);
+    write.Bind(4, f.world_hash);
+    write.Bind(5, plan_hash);
+    write.Bind(6, f.plan_json);
+    write.Bind(7, f.started_unix);
+  }
+  if (write.Step() != SQLITE_DONE) Fail("cannot write fleet " + f.id);
+}
+
+std::optional<FleetRecord> MissionLog::Fleet(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement select(db_,
+                   "SELECT client, world_hash, plan_json, state, started_unix FROM fleets "
+                   "WHERE id = ?1");
+  if (!select.ok()) Fail("cannot read");
+  select.Bind(1, id);
+  const int rc = select.Step();
+  if (rc == SQLITE_DONE) return std::nullopt;
+  if (rc != SQLITE_ROW) Fail("cannot read");
+  FleetRecord f;
+  f.id = id;
+  f.client = select.Text(0);
+  f.world_hash = select.Text(1);
+  f.plan_json = select.Text(2);
+  f.state_json = select.Text(3);
+  f.started_unix = sqlite3_column_double(select.get(), 4);
+  return f;
 }
 
 std::vector<MissionRecord> MissionLog::Records(const std::string& where_id) {

@@ -240,6 +240,58 @@ TEST_F(MissionLogTest, ReplayingAnEventOrAStartTwiceChangesNothing) {
   EXPECT_THROW(log.Append("never-begun", Photo(0, 1.0, {1}, Vec3::Zero())), MissionLogError);
 }
 
+// A fleet's record (issue 17): written once, its state rewritten, read back after the log is
+// opened again; another client, world or plan under its id is refused. A log made before fleets
+// were kept (no fleets table) gets the table when opened, its missions untouched.
+TEST_F(MissionLogTest, AFleetsStateIsRewrittenAndReadBackAfterAReopen) {
+  FleetRecord f;
+  f.id = "fleet-1";
+  f.client = "127.0.0.1";
+  f.world_hash = "w1";
+  f.plan_json = "{\"viewpoints\": []}";
+  f.state_json = "{\"step\": 1}";
+  f.started_unix = 1234.5;
+  {
+    MissionLog log(Path("f.db"), true);
+    EXPECT_FALSE(log.Fleet("fleet-1").has_value());
+    log.SaveFleet(f);
+    f.state_json = "{\"step\": 2}";
+    log.SaveFleet(f);
+    FleetRecord other = f;
+    other.plan_json = "{}";
+    EXPECT_THROW(log.SaveFleet(other), std::invalid_argument);
+    other = f;
+    other.world_hash = "w2";
+    EXPECT_THROW(log.SaveFleet(other), std::invalid_argument);
+    other = f;
+    other.client = "10.0.0.1";
+    EXPECT_THROW(log.SaveFleet(other), std::invalid_argument);
+  }
+  MissionLog log(Path("f.db"), false);
+  const std::optional<FleetRecord> back = log.Fleet("fleet-1");
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->client, "127.0.0.1");
+  EXPECT_EQ(back->world_hash, "w1");
+  EXPECT_EQ(back->plan_json, f.plan_json);
+  EXPECT_EQ(back->state_json, "{\"step\": 2}");
+  EXPECT_EQ(back->started_unix, 1234.5);
+
+  {  // a log of before: the fleets table dropped by hand
+    MissionLog old(Path("old.db"), true);
+    old.Begin(Record("a"));
+    old.Append("a", Photo(0, 1.0, {1, 2}, Vec3(1, 1, 1)));
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(Path("old.db").c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "DROP TABLE fleets", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  MissionLog reopened(Path("old.db"), false);
+  EXPECT_EQ(reopened.Mission("a")->progress.covered, (std::vector<int>{1, 2}));
+  EXPECT_FALSE(reopened.Fleet("fleet-1").has_value());
+  reopened.SaveFleet(f);
+  EXPECT_EQ(reopened.Fleet("fleet-1")->state_json, "{\"step\": 2}");
+}
+
 TEST_F(MissionLogTest, AMissingOrCorruptFileIsAClearError) {
   auto message = [](const std::function<void()>& f) {
     try {

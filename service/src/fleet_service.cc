@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 
 #include "fleets.h"
 #include "handlers_internal.h"
+#include "insp/planner/export.h"
 #include "insp/planner/planner.h"
 #include "insp/v1/mission.pb.h"
 #include "insp/wire/convert.h"
@@ -24,6 +26,8 @@ constexpr size_t kStoppedKeptOfFleets = 32;  // as mission_service.cc keeps stop
 // fleet_wait (and sent again): short, so that k waiting drones never hold the pool for long.
 constexpr std::chrono::milliseconds kTurnWait{50};
 constexpr double kAskAgainS = 0.2;  // StartReply.fleet_wait_s
+// The fleet's closest separation is saved to the mission log when it shrinks by this, m.
+constexpr double kSeparationSaved = 0.01;
 
 std::string NewFleetId() {
   static std::mutex m;
@@ -70,6 +74,48 @@ planner::FleetOptions FleetOptionsOf(int drones, double battery_min, double rese
     o.swap_time_s = swap_time_s;
   }
   return o;
+}
+
+double Fleet::MinSeparation() const {
+  return std::min(separation_before, traffic.min_separation());
+}
+
+std::string Fleet::StateJson() const {
+  using nlohmann::json;
+  const auto vec = [](const geometry::Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  json pads = json::array();
+  for (const geometry::Vec3& p : options.pads) pads.push_back(vec(p));
+  json out = {{"version", 1},
+              {"options",
+               {{"drones", options.drones},
+                {"battery_min", options.battery_min},
+                {"reserve", options.reserve},
+                {"swap_time_s", options.swap_time_s},
+                {"pads", pads}}},
+              {"separation_margin", separation_margin},
+              {"fleet_json", fleet_json},
+              {"sorties", sorties},
+              {"lost_viewpoints", lost_viewpoints},
+              {"notes", notes}};
+  const double separation = MinSeparation();
+  out["min_separation_m"] = std::isfinite(separation) ? json(separation) : json(nullptr);
+  json ds = json::array();
+  for (const Drone& d : drones) {
+    ds.push_back({{"pending", json(std::vector<std::vector<int>>(d.pending_viewpoints.begin(),
+                                                                 d.pending_viewpoints.end()))},
+                  {"flying", d.flying},
+                  {"flying_viewpoints", d.flying_viewpoints},
+                  {"session", d.session},
+                  {"lost", d.lost},
+                  {"sorties_started", d.sorties_started},
+                  {"taken_over", d.taken_over},
+                  {"planned_duration_s", d.planned_duration_s},
+                  {"planned_energy", d.planned_energy},
+                  {"free_at", d.free_at},
+                  {"last_time", d.last_time}});
+  }
+  out["drones"] = ds;
+  return out.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
 bool Fleet::Done() const {
@@ -156,17 +202,56 @@ void Fleet::DeclareLost(int d, const std::string& why) {
 }
 
 std::shared_ptr<Fleet> ServiceState::FleetFor(const std::string& client, const std::string& id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  const auto it = fleets_.find(id);
-  // Another client's fleet is not there to this one.
-  if (it == fleets_.end() || it->second->owner != client)
-    throw RpcError(v1::NOT_FOUND, "fleet '" + ValidUtf8(id) + "' not found");
-  return it->second;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = fleets_.find(id);
+    // Another client's fleet is not there to this one.
+    if (it != fleets_.end() && it->second->owner == client) return it->second;
+    if (it != fleets_.end() || !log_)
+      throw RpcError(v1::NOT_FOUND, "fleet '" + ValidUtf8(id) + "' not found");
+  }
+  std::optional<mission::FleetRecord> logged;
+  try {
+    logged = log_->Fleet(id);
+  } catch (const mission::MissionLogError& e) {
+    throw RpcError(v1::DATA_LOSS, e.what());
+  }
+  if (logged && logged->client == ValidUtf8(client))
+    throw RpcError(v1::FAILED_PRECONDITION,
+                   "fleet " + id +
+                       " is in the mission log from an earlier run of the server: resume it "
+                       "(Mission/ResumeFleet, insp-sim --resume-fleet) before its drones fly");
+  throw RpcError(v1::NOT_FOUND, "fleet '" + ValidUtf8(id) + "' not found");
+}
+
+void ServiceState::SaveFleet(Fleet& fleet) {
+  if (!log_) return;
+  mission::FleetRecord r;
+  r.id = fleet.id;
+  r.client = ValidUtf8(fleet.owner);
+  r.world_hash = fleet.world_hash;
+  r.plan_json = fleet.plan_json;
+  r.state_json = fleet.StateJson();
+  r.started_unix = fleet.started_unix;
+  fleet.separation_saved = fleet.MinSeparation();
+  log_->SaveFleet(r);
+}
+
+void ServiceState::SaveFleetOrNote(Fleet& fleet) {
+  try {
+    SaveFleet(fleet);
+  } catch (const std::exception& e) {  // the fleet flies on; a restart would lose this change
+    const std::string why =
+        std::string("its state could not be saved to the mission log: ") + e.what();
+    std::fprintf(stderr, "inspectord: fleet %s: %s\n", fleet.id.c_str(), why.c_str());
+    fleet.notes.push_back(why);
+  }
 }
 
 void ServiceState::DeclareLostDrones(Fleet& fleet, const std::vector<int>& drones) {
   const auto now = Clock::now();
   std::vector<std::string> ended;  // the lost drones' sessions
+  bool declared = false;
   {
     std::lock_guard<std::mutex> lock(fleet.mutex);
     for (int j : drones) {
@@ -179,8 +264,10 @@ void ServiceState::DeclareLostDrones(Fleet& fleet, const std::vector<int>& drone
         why << silent_s << " s, fleet_lost_after_s " << config_.fleet_lost_after_s;
         if (o.flying) ended.push_back(o.session);
         fleet.DeclareLost(j, why.str());
+        declared = true;
       }
     }
+    if (declared) SaveFleetOrNote(fleet);
   }
   // A lost drone's session ends ("lost"): it no longer counts among the missions flying, and
   // viewers see it done. Its own mutex is not taken (its Step may be the one waiting), so its
@@ -251,7 +338,9 @@ void ServiceState::BeginSortie(Fleet& fleet, int drone, const std::string& sessi
   me.session = session;
   me.sortie_start = me.last_time = start_s;
   ++me.sorties_started;
+  fleet.sorties.push_back(session);
   fleet.traffic.OnPad(drone, start_s);  // there until its first Step
+  SaveFleetOrNote(fleet);
 }
 
 bool ServiceState::FleetTurn(Session& s, double t, mission::Executive& e, v1::StepReply* reply) {
@@ -309,12 +398,17 @@ void ServiceState::FleetFlew(Session& s, double t, const mpc::State& x, const mi
     if (ev.type == mission::Event::Type::kInfeasible)
       for (int tri : ev.triangles) fleet.infeasible[static_cast<size_t>(tri)] = 1;
   }
-  if (!done || me.lost) return;
+  if (!done || me.lost) {
+    // The closest two drones came is kept across a restart to within kSeparationSaved.
+    if (fleet.MinSeparation() < fleet.separation_saved - kSeparationSaved) SaveFleetOrNote(fleet);
+    return;
+  }
   // Landed: the battery swap on the pad, then its next sortie (or there for good).
   me.flying = false;
   me.session.clear();
   me.free_at = OnGrid(t + fleet.options.swap_time_s, fleet.h);
   fleet.traffic.OnPad(d, me.pending.empty() ? mission::FleetTraffic::kForever : me.free_at);
+  SaveFleetOrNote(fleet);
 }
 
 void ServiceState::FleetSessionStopped(Session& s) {
@@ -322,7 +416,211 @@ void ServiceState::FleetSessionStopped(Session& s) {
   std::lock_guard<std::mutex> lock(fleet.mutex);
   Fleet::Drone& me = fleet.drones[static_cast<size_t>(s.drone)];
   // Stopped before the sortie ended: the drone will not fly its viewpoints.
-  if (me.flying && me.session == s.id) fleet.DeclareLost(s.drone, "its sortie was stopped");
+  if (me.flying && me.session == s.id) {
+    fleet.DeclareLost(s.drone, "its sortie was stopped");
+    SaveFleetOrNote(fleet);
+  }
+}
+
+namespace {
+
+// The radii and period a fleet's sorties fly with (the options of its plan, `x`).
+void FlyFleetAs(const mission::ExecutiveOptions& x, Fleet* fleet) {
+  fleet->drone_radius = x.planner.drone_radius;
+  fleet->clearance_margin = x.planner.clearance_margin;
+  fleet->sphere_radius =
+      mission::SeparationSphereRadius(x.mpc.params.drone_radius, fleet->separation_margin);
+  fleet->separation_m = 2 * x.mpc.params.drone_radius + fleet->separation_margin;
+  fleet->h = x.mpc.params.h;
+}
+
+}  // namespace
+
+void ServiceState::Keep(const std::shared_ptr<Fleet>& fleet) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  // Fleets are kept for FleetStatus after they end; past kFleetsKept the ended ones go (a
+  // session of one still holds it).
+  if (fleets_.size() >= kFleetsKept) {
+    for (auto it = fleets_.begin(); it != fleets_.end();) {
+      std::lock_guard<std::mutex> fleet_lock(it->second->mutex);
+      it = it->second->Done() ? fleets_.erase(it) : std::next(it);
+    }
+  }
+  if (fleets_.size() >= kFleetsKept)
+    throw RpcError(v1::RESOURCE_EXHAUSTED,
+                   "the server holds " + std::to_string(kFleetsKept) +
+                       " fleets still flying: start this one when one has ended");
+  fleets_[fleet->id] = fleet;
+}
+
+void ServiceState::Answer(const Fleet& fleet, double time_s, v1::StartFleetReply* reply) const {
+  for (const Fleet::Drone& dr : fleet.drones) {
+    v1::FleetDrone* out = reply->add_drones();
+    wire::ToProto(dr.pad, out->mutable_pad());
+    out->set_sorties(static_cast<int>(dr.pending.size()));
+    out->set_duration_s(dr.planned_duration_s);
+    out->set_energy_fraction(dr.planned_energy);
+  }
+  reply->set_fleet(fleet.id);
+  reply->set_period_s(fleet.h);
+  reply->set_fleet_json(fleet.fleet_json);
+  reply->set_world_id(fleet.world->id);
+  reply->set_separation_m(fleet.separation_m);
+  reply->set_lost_after_s(config_.fleet_lost_after_s);
+  reply->set_time_s(time_s);
+}
+
+std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& logged,
+                                                  const std::string& client,
+                                                  const std::shared_ptr<const LoadedWorld>& w,
+                                                  double* resume_at) {
+  using nlohmann::json;
+  const auto damaged = [&](const std::string& why) {
+    throw RpcError(v1::DATA_LOSS, "fleet " + logged.id + " in the mission log: " + why);
+  };
+  try {
+    auto plan = std::make_shared<const planner::Plan>(planner::PlanFromJson(logged.plan_json));
+    mission::ExecutiveOptions x;  // the sorties fly as planned (as StartFleet)
+    if (!plan->options_json.empty())
+      x.planner = planner::PlannerOptionsFromJson(plan->options_json);
+    const json state = json::parse(logged.state_json);
+    if (state.at("version").get<int>() != 1) damaged("state version " + state.at("version").dump());
+    const json& jo = state.at("options");
+    planner::FleetOptions o =
+        FleetOptionsOf(jo.at("drones").get<int>(), jo.at("battery_min").get<double>(),
+                       jo.at("reserve").get<double>(), jo.at("swap_time_s").get<double>());
+    for (const json& p : jo.at("pads"))
+      o.pads.emplace_back(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>());
+    std::string why;
+    if (!o.IsValid(&why)) damaged("its options: " + why);
+    const json& jd = state.at("drones");
+    const size_t k = static_cast<size_t>(o.drones);
+    if (o.pads.size() != k || jd.size() != k)
+      damaged(std::to_string(jd.size()) + " drones and " + std::to_string(o.pads.size()) +
+              " pads for " + std::to_string(k));
+    const int n = w->world->mesh->num_triangles();
+    const int views = static_cast<int>(plan->viewpoints.size());
+    const auto viewpoints = [&](const json& list) {
+      std::vector<int> out = list.get<std::vector<int>>();
+      for (int v : out)
+        if (v < 0 || v >= views) damaged("viewpoint " + std::to_string(v));
+      return out;
+    };
+    auto fleet = std::make_shared<Fleet>(o.pads, x.mpc.params.h, x.mpc.horizon);
+    fleet->id = logged.id;
+    fleet->owner = client;
+    fleet->world = w;
+    fleet->plan = plan;
+    fleet->options = o;
+    fleet->separation_margin = state.at("separation_margin").get<double>();
+    if (!(std::isfinite(fleet->separation_margin) && fleet->separation_margin > 0.0))
+      damaged("separation_margin");
+    FlyFleetAs(x, fleet.get());
+    fleet->fleet_json = state.at("fleet_json").get<std::string>();
+    fleet->world_hash = logged.world_hash;
+    fleet->plan_json = logged.plan_json;
+    fleet->started_unix = logged.started_unix;
+    fleet->sorties = state.at("sorties").get<std::vector<std::string>>();
+    fleet->lost_viewpoints = state.at("lost_viewpoints").get<int>();
+    fleet->notes = state.at("notes").get<std::vector<std::string>>();
+    if (!state.at("min_separation_m").is_null())
+      fleet->separation_before = state.at("min_separation_m").get<double>();
+    fleet->covered.assign(static_cast<size_t>(n), 0);
+    fleet->infeasible.assign(static_cast<size_t>(n), 0);
+    // Every sortie flown: its photos' coverage and where the fleet's clock had come.
+    double latest = 0.0;
+    std::map<std::string, mission::LoggedMission> flown;
+    for (const std::string& session : fleet->sorties) {
+      std::optional<mission::LoggedMission> m;
+      try {
+        m = log_->Mission(session);
+      } catch (const mission::MissionLogError& e) {
+        damaged(std::string("its sortie ") + e.what());
+      }
+      if (!m) continue;  // begun, not recorded before the server went (it flew nothing)
+      if (m->record.fleet != logged.id || m->record.triangles != n)
+        damaged("sortie " + session + " is not of this fleet and world");
+      for (int t : m->progress.covered) fleet->covered[static_cast<size_t>(t)] = 1;
+      for (const mission::InfeasibleTriangle& f : m->progress.infeasible)
+        fleet->infeasible[static_cast<size_t>(f.triangle)] = 1;
+      latest = std::max(latest, m->time_s);
+      flown.emplace(session, std::move(*m));
+    }
+    fleet->drones.resize(k);
+    planner::FleetPlan left;  // each drone's sorties not flown, as viewpoint lists
+    for (size_t j = 0; j < k; ++j) {
+      const json& in = jd.at(j);
+      Fleet::Drone& dr = fleet->drones[j];
+      dr.pad = o.pads[j];
+      dr.lost = in.at("lost").get<bool>();
+      dr.sorties_started = in.at("sorties_started").get<int>();
+      dr.taken_over = in.at("taken_over").get<int>();
+      dr.planned_duration_s = in.at("planned_duration_s").get<double>();
+      dr.planned_energy = in.at("planned_energy").get<double>();
+      dr.free_at = in.at("free_at").get<double>();
+      dr.last_time = in.at("last_time").get<double>();
+      latest = std::max(latest, dr.lost ? 0.0 : dr.last_time);
+      for (const json& p : in.at("pending")) dr.pending_viewpoints.push_back(viewpoints(p));
+      if (!in.at("flying").get<bool>() || dr.lost) continue;
+      // The sortie the server's end interrupted: what it had not done, as a sortie of its own
+      // from the pad, first (the drone went back to its pad without the server).
+      const std::vector<int> was = viewpoints(in.at("flying_viewpoints"));
+      const std::string session = in.at("session").get<std::string>();
+      const auto m = flown.find(session);
+      const int done = m == flown.end() ? 0
+                       : m->second.done ? static_cast<int>(was.size())
+                                        : m->second.progress.segment;
+      if (done < 0 || done > static_cast<int>(was.size()))
+        damaged("sortie " + session + " segment " + std::to_string(done));
+      const std::vector<int> rest(was.begin() + done, was.end());
+      std::ostringstream note;
+      note << "resumed after the server's restart: drone " << j << "'s sortie "
+           << dr.sorties_started - 1 << " (session " << session << ") had done " << done << " of "
+           << was.size() << " viewpoints";
+      if (!rest.empty()) {
+        dr.pending_viewpoints.push_front(rest);
+        note << ", the other " << rest.size() << " fly as a sortie from its pad";
+      }
+      fleet->notes.push_back(note.str());
+      if (m != flown.end() && !m->second.done) {
+        try {
+          log_->End(session, "interrupted: its fleet flies on (Mission/ResumeFleet)");
+        } catch (const mission::MissionLogError& e) {
+          throw RpcError(v1::UNAVAILABLE, e.what());
+        }
+      }
+    }
+    *resume_at = OnGrid(latest, fleet->h);
+    for (size_t j = 0; j < k; ++j) {
+      Fleet::Drone& dr = fleet->drones[j];
+      planner::DroneRoute& route = left.drones.emplace_back();
+      route.pad = dr.pad;
+      for (const std::vector<int>& v : dr.pending_viewpoints)
+        route.sorties.emplace_back().viewpoints = v;
+      dr.last_seen = Clock::now();
+      dr.free_at = OnGrid(std::max(dr.free_at, *resume_at), fleet->h);
+      dr.last_time = std::max(dr.last_time, *resume_at);
+      if (dr.lost) {
+        fleet->traffic.Remove(static_cast<int>(j));
+        dr.pending_viewpoints.clear();
+      }
+    }
+    std::vector<std::vector<planner::Plan>> plans =
+        planner::SortiePlans(*w->world, *plan, left, fleet->drone_radius, fleet->clearance_margin);
+    for (size_t j = 0; j < k; ++j) {
+      Fleet::Drone& dr = fleet->drones[j];
+      if (dr.lost) continue;
+      for (planner::Plan& p : plans[j]) dr.pending.push_back(std::move(p));
+      fleet->traffic.OnPad(static_cast<int>(j),
+                           dr.pending.empty() ? mission::FleetTraffic::kForever : dr.free_at);
+    }
+    return fleet;
+  } catch (const json::exception& e) {
+    damaged(e.what());
+  } catch (const std::invalid_argument& e) {
+    damaged(e.what());
+  }
+  return nullptr;  // (not reached)
 }
 
 void ServiceState::RegisterFleetService(Dispatcher* d) {
@@ -376,10 +674,14 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
         fleet->plan = plan;
         fleet->options = o;
         fleet->options.pads = pads;
-        fleet->drone_radius = x.planner.drone_radius;
-        fleet->clearance_margin = x.planner.clearance_margin;
-        fleet->sphere_radius = mission::SeparationSphereRadius(x.mpc.params.drone_radius, margin);
-        fleet->h = x.mpc.params.h;
+        fleet->separation_margin = margin;
+        fleet->fleet_json = planner::FleetToJson(planned);
+        fleet->world_hash = mission::WorldHash(*w->world->mesh, w->world->obstacles);
+        fleet->plan_json = planner::PlanToJson(*plan);
+        fleet->started_unix =
+            std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+                .count();
+        FlyFleetAs(x, fleet.get());
         const size_t n = static_cast<size_t>(w->world->mesh->num_triangles());
         fleet->covered.assign(n, 0);
         fleet->infeasible.assign(n, 0);
@@ -388,6 +690,8 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
           Fleet::Drone& dr = fleet->drones[j];
           dr.pad = pads[j];
           dr.last_seen = Clock::now();
+          dr.planned_duration_s = planned.drones[j].duration_s;
+          dr.planned_energy = planned.drones[j].energy_fraction;
           for (size_t s = 0; s < sorties[j].size(); ++s) {
             dr.pending.push_back(std::move(sorties[j][s]));
             dr.pending_viewpoints.push_back(planned.drones[j].sorties[s].viewpoints);
@@ -396,34 +700,58 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
           // for the first Step of each.
           fleet->traffic.OnPad(static_cast<int>(j),
                                dr.pending.empty() ? mission::FleetTraffic::kForever : 0.0);
-          v1::FleetDrone* out = reply->add_drones();
-          wire::ToProto(pads[j], out->mutable_pad());
-          out->set_sorties(static_cast<int>(sorties[j].size()));
-          out->set_duration_s(planned.drones[j].duration_s);
-          out->set_energy_fraction(planned.drones[j].energy_fraction);
         }
+        try {  // no fleet that could not be recorded
+          SaveFleet(*fleet);
+        } catch (const std::exception& e) {
+          throw RpcError(v1::UNAVAILABLE, e.what());
+        }
+        Keep(fleet);
+        Answer(*fleet, 0.0, reply);
+      });
+  d->Register<v1::ResumeFleetRequest, v1::StartFleetReply>(
+      "/insp.v1.Mission/ResumeFleet", [this](const auto& req, auto* reply, CallContext& c) {
+        const std::string& id = req.fleet();
+        if (!log_)
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "this server keeps no mission log (mission_log in its config)");
+        if (id.empty()) throw RpcError(v1::INVALID_ARGUMENT, "which fleet? (fleet is empty)");
+        std::lock_guard<std::mutex> resume_lock(resume_mutex_);  // one Resume at a time
         {
           std::lock_guard<std::mutex> lock(mutex_);
-          // Fleets are kept for FleetStatus after they end; past kFleetsKept the ended ones go
-          // (a session of one still holds it).
-          if (fleets_.size() >= kFleetsKept) {
-            for (auto it = fleets_.begin(); it != fleets_.end();) {
-              std::lock_guard<std::mutex> fleet_lock(it->second->mutex);
-              it = it->second->Done() ? fleets_.erase(it) : std::next(it);
-            }
-          }
-          if (fleets_.size() >= kFleetsKept)
-            throw RpcError(v1::RESOURCE_EXHAUSTED,
-                           "the server holds " + std::to_string(kFleetsKept) +
-                               " fleets still flying: start this one when one has ended");
-          fleets_[fleet->id] = fleet;
+          const auto it = fleets_.find(id);
+          if (it != fleets_.end() && it->second->owner == c.client)
+            throw RpcError(v1::FAILED_PRECONDITION,
+                           "fleet " + id + " is flying on this server: nothing to resume");
         }
-        reply->set_fleet(fleet->id);
-        reply->set_period_s(fleet->h);
-        reply->set_fleet_json(planner::FleetToJson(planned));
-        reply->set_world_id(w->id);
-        reply->set_separation_m(2 * x.mpc.params.drone_radius + margin);
-        reply->set_lost_after_s(config_.fleet_lost_after_s);
+        std::optional<mission::FleetRecord> logged;
+        try {
+          logged = log_->Fleet(id);
+        } catch (const mission::MissionLogError& e) {
+          throw RpcError(v1::DATA_LOSS, e.what());
+        }
+        if (!logged || logged->client != ValidUtf8(c.client))  // another's is not there to it
+          throw RpcError(v1::NOT_FOUND, "fleet '" + ValidUtf8(id) + "' is not in the mission log");
+        std::shared_ptr<void> pin;  // not evicted while the fleet is rebuilt
+        const auto w = WorldFor(c.client, req.world_id(), false, &pin);
+        const std::string hash = mission::WorldHash(*w->world->mesh, w->world->obstacles);
+        if (hash != logged->world_hash)
+          throw RpcError(v1::FAILED_PRECONDITION,
+                         "fleet " + id + " flew on another world (world hash " +
+                             logged->world_hash + "); the loaded one is '" +
+                             ValidUtf8(w->world->name) + "', world hash " + hash +
+                             ": load its scene with the obstacles known as when it started");
+        std::shared_ptr<Fleet> fleet;
+        double resume_at = 0.0;
+        fleet = FleetFromLog(*logged, c.client, w, &resume_at);
+        try {
+          SaveFleet(*fleet);
+        } catch (const std::exception& e) {
+          throw RpcError(v1::UNAVAILABLE, e.what());
+        }
+        Keep(fleet);
+        std::lock_guard<std::mutex> lock(fleet->mutex);
+        Answer(*fleet, resume_at, reply);
       });
   d->Register<v1::FleetStatusRequest, v1::FleetStatusReply>(
       "/insp.v1.Mission/FleetStatus", [this](const auto& req, auto* reply, CallContext& c) {
@@ -447,7 +775,7 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
             mission::CoverageOf(areas, fleet->plan->m_gp, fleet->covered, fleet->infeasible);
         reply->set_coverage_gp_pct(coverage.gp_pct);
         reply->set_coverage_feasible_pct(coverage.feasible_pct);
-        const double separation = fleet->traffic.min_separation();
+        const double separation = fleet->MinSeparation();
         reply->set_has_min_separation(std::isfinite(separation));
         reply->set_min_separation_m(std::isfinite(separation) ? separation : 0.0);
         for (size_t t = 0; t < fleet->covered.size(); ++t) {

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -30,8 +31,14 @@ struct Fleet {
   std::shared_ptr<const planner::Plan> plan;            // the global plan the sorties are cut from
   planner::FleetOptions options;                        // as planned (pads, battery, swap)
   double drone_radius = 0.375, clearance_margin = 0.1;  // the plan's, for re-planned sorties
-  double sphere_radius = 0.0;  // of another drone as a moving sphere (SeparationSphereRadius)
+  double sphere_radius = 0.0;      // of another drone as a moving sphere (SeparationSphereRadius)
+  double separation_margin = 0.5;  // beyond 2 r_drone, as asked for (StartFleetRequest)
+  double separation_m = 1.25;      // the centre distance kept: 2 r_drone (the MPC's) + margin
   double h = 0.05;
+  std::string fleet_json;  // the fleet as planned (planner::FleetToJson)
+  std::string world_hash;  // mission::WorldHash of its world (the mission log's)
+  std::string plan_json;   // the global plan's JSON, as the mission log keeps it
+  double started_unix = 0.0;
   mission::FleetTraffic traffic;  // thread-safe itself
 
   struct Drone {
@@ -43,6 +50,7 @@ struct Fleet {
     bool flying = false;  // a sortie of it is open
     bool lost = false;    // declared lost (no Step for lost_after_s, or stopped)
     int sorties_started = 0, taken_over = 0;
+    double planned_duration_s = 0.0, planned_energy = 0.0;  // as the fleet was planned
     double free_at = 0.0;       // the fleet time its next sortie may start (after a swap)
     double sortie_start = 0.0;  // of the sortie flying now
     double last_time = 0.0;     // its last Step's fleet time
@@ -54,6 +62,11 @@ struct Fleet {
   std::vector<char> covered, infeasible;  // per triangle, over every photo of the fleet
   int lost_viewpoints = 0;                // a lost drone's that nobody could take over
   std::vector<std::string> notes;
+  std::vector<std::string> sorties;  // every sortie's session, in the order they began
+  // The closest two drones came before a resume, and as last saved to the mission log (+inf:
+  // none): FleetStatus reports the smaller of it and the traffic's since.
+  double separation_before = std::numeric_limits<double>::infinity();
+  double separation_saved = std::numeric_limits<double>::infinity();
 
   /// (mutex held) Declares drone d lost: out of the traffic, its session's Steps refused from
   /// now on, and the viewpoints it had not photographed (the rest of the sortie it flew, its
@@ -62,6 +75,12 @@ struct Fleet {
   void DeclareLost(int d, const std::string& why);
   /// (mutex held) Every drone done or lost, no sortie left.
   bool Done() const;
+  /// (mutex held) The closest two drones came over the whole fleet, +inf when never two.
+  double MinSeparation() const;
+  /// (mutex held) What the mission log keeps of it (FleetState), as JSON: its options, each
+  /// drone's sorties left (viewpoint indices of the global plan), the sortie flying and its
+  /// session, the sessions flown, notes and the closest separation.
+  std::string StateJson() const;
 };
 
 /// A fleet's options from a request (0: the default), INVALID_ARGUMENT naming a bad one:

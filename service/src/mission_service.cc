@@ -279,8 +279,8 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
                          "mission " + id + " is drone " + std::to_string(m->record.drone) +
                              "'s sortie of fleet " + m->record.fleet +
                              ": a sortie is not resumed alone (it would fly without the others' "
-                             "paths); its fleet gives its viewpoints to the drones still flying "
-                             "once it is lost, or start a new fleet (Mission/StartFleet)");
+                             "paths): resume its fleet (Mission/ResumeFleet), which flies the "
+                             "rest of this sortie from the drone's pad");
         const std::shared_ptr<void> reserved = Reserve(c.client);  // until it is registered
         std::shared_ptr<void> pin;  // not evicted before the session holds it
         const auto w = WorldFor(c.client, req.world_id(), false, &pin);

@@ -159,6 +159,21 @@ class ServiceState {
   /// A fleet session stopped by its client before its sortie ended: the drone is lost.
   void FleetSessionStopped(Session& s);
   void DeclareLostDrones(Fleet& fleet, const std::vector<int>& drones);
+  /// (fleet's mutex held, or not yet shared) Writes its state to the mission log (if any);
+  /// throws MissionLogError. SaveFleetOrNote: a failure is a note and a line on stderr (the
+  /// fleet flies on; a restart would not know of the change).
+  void SaveFleet(Fleet& fleet);
+  void SaveFleetOrNote(Fleet& fleet);
+  /// Adds a fleet to those the server holds (RESOURCE_EXHAUSTED past kFleetsKept flying).
+  void Keep(const std::shared_ptr<Fleet>& fleet);
+  /// (fleet's mutex held) A StartFleet or ResumeFleet reply; `time_s` its drones go on from.
+  void Answer(const Fleet& fleet, double time_s, v1::StartFleetReply* reply) const;
+  /// A fleet from its mission-log record on world `w` (its hash checked by the caller): its
+  /// sorties' coverage, each drone's sorties left with an interrupted sortie's rest first, and
+  /// in `resume_at` the fleet time it goes on from. DATA_LOSS naming what the log got wrong.
+  std::shared_ptr<Fleet> FleetFromLog(const mission::FleetRecord& logged, const std::string& client,
+                                      const std::shared_ptr<const LoadedWorld>& w,
+                                      double* resume_at);
 
   // Worlds, data_dirs and uploads (world_service.cc).
   /// A world a client may use: `world_id`, or with 0 its current world (the last it created,

@@ -51,6 +51,17 @@ struct MissionRecord {
   std::string end, damaged;
 };
 
+/// A fleet (issue 17) as the log keeps it: who started it, on which world and global plan, and
+/// its state — the server's JSON of its drones, their sorties left and the sortie sessions
+/// flown (each a mission of its own in the log) — rewritten whenever it changes (a sortie
+/// begun or landed, a drone lost), so that a server started again on the log flies it on.
+struct FleetRecord {
+  std::string id, client;
+  std::string world_hash, plan_json;  // WorldHash of its world; the global plan's JSON
+  std::string state_json;
+  double started_unix = 0.0;
+};
+
 /// A mission's coverage and score at some moment.
 struct Totals {
   double coverage_gp_pct = 0.0, coverage_feasible_pct = 0.0, coverage_mesh_pct = 0.0;
@@ -116,6 +127,11 @@ class MissionLog {
   /// a photo that covered nothing new is left out (its count is in `totals`).
   void AppendAll(const std::string& mission, const std::vector<Event>& events, size_t from,
                  const Totals& totals, int64_t* next_seq);
+  /// Records a fleet, or its new state when it is there (its client, world and plan stay as
+  /// first recorded: another is refused, std::invalid_argument); committed when this returns.
+  void SaveFleet(const FleetRecord& fleet);
+  /// A fleet (nullopt if the log has none by that id).
+  std::optional<FleetRecord> Fleet(const std::string& id);
   /// What a committed event's durability rests on, read back by PRAGMA on the log's own
   /// connection: journal_mode ("wal") and synchronous (2: FULL).
   struct Settings {
