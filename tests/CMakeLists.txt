@@ -87,5 +87,5 @@ insp_add_process_test(NAME worlds_memory_test TIMEOUT 120 TOOLS inspectord)
 # requests.
 insp_add_process_test(NAME fleet_server_test TIMEOUT 600
                       LIBS insp::fleet_flight insp::mission insp::mission_log
-                           nlohmann_json::nlohmann_json
+                           nlohmann_json::nlohmann_json SQLite::SQLite3
                       TOOLS inspectord insp-sim)

@@ -8,6 +8,7 @@
 // declared lost and the other flies its viewpoints: the feasible set is still covered whole.
 // Bad fleet requests get clear errors and the server goes on serving.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <algorithm>
 #include <chrono>
@@ -370,6 +371,37 @@ TEST(FleetServer, AFleetWhoseServerWasKilledIsFlownOnByResumeFleetLosingNothing)
     }
     ASSERT_FALSE(before.empty());
     ASSERT_FALSE(interrupted.empty());  // drone 0's sortie at least
+  }
+  {  // a damaged record (a viewpoint no plan has, a plan changed under its hash): DATA_LOSS
+    for (const char* damage :
+         {"UPDATE fleets SET state = replace(state, '\"pending\":[', '\"pending\":[[99999],')",
+          "UPDATE fleets SET plan_json = replace(plan_json, '\"viewpoints\"', '\"viewpoints\" "
+          "')"}) {
+      const std::filesystem::path bad = db.string() + "-damaged.db";
+      std::filesystem::copy_file(db, bad, std::filesystem::copy_options::overwrite_existing);
+      sqlite3* handle = nullptr;
+      ASSERT_EQ(sqlite3_open(bad.c_str(), &handle), SQLITE_OK);
+      ASSERT_EQ(sqlite3_exec(handle, damage, nullptr, nullptr, nullptr), SQLITE_OK) << damage;
+      sqlite3_close(handle);
+      Daemon damaged(Config(30.0) + "mission_log: " + bad.string() + "\n");
+      RpcClient rpc(damaged.endpoint(), 60.0, 1);
+      v1::ResumeFleetRequest request;
+      request.set_fleet(fleet);
+      v1::StartFleetReply reply;
+      try {
+        rpc.Call("/insp.v1.Mission/ResumeFleet", request, &reply, 60.0);
+        ADD_FAILURE() << "a damaged fleet was resumed: " << damage;
+      } catch (const RpcFailure& e) {
+        EXPECT_EQ(e.code(), v1::DATA_LOSS) << e.what();
+        EXPECT_NE(std::string(e.what()).find("fleet " + fleet + " in the mission log: "),
+                  std::string::npos)
+            << e.what();
+      }
+      v1::HealthCheckRequest health;  // and it goes on serving
+      v1::HealthCheckReply healthy;
+      rpc.Call("/insp.v1.Health/Check", health, &healthy);
+      std::filesystem::remove(bad);
+    }
   }
   Daemon second(config);
   RpcClient rpc(second.endpoint(), 60.0, 1);

@@ -340,14 +340,17 @@ int64_t MissionLog::NextSeq(const std::string& mission) {
 void MissionLog::SaveFleet(const FleetRecord& f) {
   std::lock_guard<std::mutex> lock(mutex_);
   const std::string plan_hash = ContentHash(f.plan_json);
-  Statement find(db_, "SELECT client, world_hash, plan_hash FROM fleets WHERE id = ?1");
-  if (!find.ok()) Fail("cannot read");
-  find.Bind(1, f.id);
-  const bool there = find.Step() == SQLITE_ROW;
-  if (there &&
-      (find.Text(0) != f.client || find.Text(1) != f.world_hash || find.Text(2) != plan_hash))
-    throw std::invalid_argument("fleet " + f.id +
-                                " is in the log with another client, world or plan");
+  bool there = false;
+  {  // (finalised before the write: its commit is the write's own)
+    Statement find(db_, "SELECT client, world_hash, plan_hash FROM fleets WHERE id = ?1");
+    if (!find.ok()) Fail("cannot read");
+    find.Bind(1, f.id);
+    there = find.Step() == SQLITE_ROW;
+    if (there &&
+        (find.Text(0) != f.client || find.Text(1) != f.world_hash || find.Text(2) != plan_hash))
+      throw std::invalid_argument("fleet " + f.id +
+                                  " is in the log with another client, world or plan");
+  }
   Statement write(db_, there ? "UPDATE fleets SET state = ?2 WHERE id = ?1"
                              : "INSERT INTO fleets(id, state, client, world_hash, plan_hash, "
                                "plan_json, started_unix) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)");
@@ -367,8 +370,8 @@ void MissionLog::SaveFleet(const FleetRecord& f) {
 std::optional<FleetRecord> MissionLog::Fleet(const std::string& id) {
   std::lock_guard<std::mutex> lock(mutex_);
   Statement select(db_,
-                   "SELECT client, world_hash, plan_json, state, started_unix FROM fleets "
-                   "WHERE id = ?1");
+                   "SELECT client, world_hash, plan_json, state, started_unix, plan_hash "
+                   "FROM fleets WHERE id = ?1");
   if (!select.ok()) Fail("cannot read");
   select.Bind(1, id);
   const int rc = select.Step();
@@ -381,6 +384,7 @@ std::optional<FleetRecord> MissionLog::Fleet(const std::string& id) {
   f.plan_json = select.Text(2);
   f.state_json = select.Text(3);
   f.started_unix = sqlite3_column_double(select.get(), 4);
+  f.plan_hash = select.Text(5);
   return f;
 }
 

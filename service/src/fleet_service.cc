@@ -27,7 +27,7 @@ constexpr size_t kStoppedKeptOfFleets = 32;  // as mission_service.cc keeps stop
 constexpr std::chrono::milliseconds kTurnWait{50};
 constexpr double kAskAgainS = 0.2;  // StartReply.fleet_wait_s
 // The fleet's closest separation is saved to the mission log when it shrinks by this, m.
-constexpr double kSeparationSaved = 0.01;
+constexpr double kSeparationSaved = 0.1;
 
 std::string NewFleetId() {
   static std::mutex m;
@@ -399,7 +399,8 @@ void ServiceState::FleetFlew(Session& s, double t, const mpc::State& x, const mi
       for (int tri : ev.triangles) fleet.infeasible[static_cast<size_t>(tri)] = 1;
   }
   if (!done || me.lost) {
-    // The closest two drones came is kept across a restart to within kSeparationSaved.
+    // The closest two drones came is kept across a restart to within kSeparationSaved (a few
+    // commits over a fleet's closest approaches, not one a Step).
     if (fleet.MinSeparation() < fleet.separation_saved - kSeparationSaved) SaveFleetOrNote(fleet);
     return;
   }
@@ -470,25 +471,49 @@ void ServiceState::Answer(const Fleet& fleet, double time_s, v1::StartFleetReply
   reply->set_time_s(time_s);
 }
 
-std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& logged,
-                                                  const std::string& client,
-                                                  const std::shared_ptr<const LoadedWorld>& w,
-                                                  double* resume_at) {
+ServiceState::LoggedFleet ServiceState::FleetFromLog(const mission::FleetRecord& logged,
+                                                     const std::string& client,
+                                                     const std::shared_ptr<const LoadedWorld>& w) {
   using nlohmann::json;
   const auto damaged = [&](const std::string& why) {
     throw RpcError(v1::DATA_LOSS, "fleet " + logged.id + " in the mission log: " + why);
   };
+  // A count or index: an integer in [lo, hi] (a float or a huge number is damage, not cast).
+  const auto integer = [&](const json& j, const std::string& what, int64_t lo, int64_t hi) {
+    if (!j.is_number_integer()) damaged(what + " " + j.dump());
+    const int64_t v = j.get<int64_t>();
+    if (v < lo || v > hi) damaged(what + " " + std::to_string(v));
+    return static_cast<int>(v);
+  };
+  // A fleet time: finite, not negative (and short of a year: nothing flies that long).
+  const auto time = [&](double t, const std::string& what) {
+    if (!(t >= 0.0 && t < 3.2e7)) damaged(what + " " + std::to_string(t));
+    return t;
+  };
+  LoggedFleet out;
   try {
+    if (mission::ContentHash(logged.plan_json) != logged.plan_hash)
+      damaged("its plan does not match its hash " + logged.plan_hash);
     auto plan = std::make_shared<const planner::Plan>(planner::PlanFromJson(logged.plan_json));
+    const int n = w->world->mesh->num_triangles();
+    const auto triangles = [&](const std::vector<int>& list, const std::string& what) {
+      for (int t : list)
+        if (t < 0 || t >= n) damaged(what + " triangle " + std::to_string(t));
+    };
+    triangles(plan->m_gp, "its plan's M_gp");
+    for (const planner::Viewpoint& v : plan->viewpoints) {
+      triangles(v.support, "a viewpoint's support");
+      triangles(v.triangles, "a viewpoint's m_k");
+    }
     mission::ExecutiveOptions x;  // the sorties fly as planned (as StartFleet)
     if (!plan->options_json.empty())
       x.planner = planner::PlannerOptionsFromJson(plan->options_json);
     const json state = json::parse(logged.state_json);
-    if (state.at("version").get<int>() != 1) damaged("state version " + state.at("version").dump());
+    integer(state.at("version"), "state version", 1, 1);
     const json& jo = state.at("options");
-    planner::FleetOptions o =
-        FleetOptionsOf(jo.at("drones").get<int>(), jo.at("battery_min").get<double>(),
-                       jo.at("reserve").get<double>(), jo.at("swap_time_s").get<double>());
+    planner::FleetOptions o = FleetOptionsOf(
+        integer(jo.at("drones"), "drones", 1, kMaxDrones), jo.at("battery_min").get<double>(),
+        jo.at("reserve").get<double>(), jo.at("swap_time_s").get<double>());
     for (const json& p : jo.at("pads"))
       o.pads.emplace_back(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>());
     std::string why;
@@ -498,13 +523,11 @@ std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& lo
     if (o.pads.size() != k || jd.size() != k)
       damaged(std::to_string(jd.size()) + " drones and " + std::to_string(o.pads.size()) +
               " pads for " + std::to_string(k));
-    const int n = w->world->mesh->num_triangles();
     const int views = static_cast<int>(plan->viewpoints.size());
     const auto viewpoints = [&](const json& list) {
-      std::vector<int> out = list.get<std::vector<int>>();
-      for (int v : out)
-        if (v < 0 || v >= views) damaged("viewpoint " + std::to_string(v));
-      return out;
+      std::vector<int> v;
+      for (const json& i : list) v.push_back(integer(i, "viewpoint", 0, views - 1));
+      return v;
     };
     auto fleet = std::make_shared<Fleet>(o.pads, x.mpc.params.h, x.mpc.horizon);
     fleet->id = logged.id;
@@ -521,10 +544,13 @@ std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& lo
     fleet->plan_json = logged.plan_json;
     fleet->started_unix = logged.started_unix;
     fleet->sorties = state.at("sorties").get<std::vector<std::string>>();
-    fleet->lost_viewpoints = state.at("lost_viewpoints").get<int>();
+    fleet->lost_viewpoints =
+        integer(state.at("lost_viewpoints"), "lost_viewpoints", 0, std::numeric_limits<int>::max());
     fleet->notes = state.at("notes").get<std::vector<std::string>>();
-    if (!state.at("min_separation_m").is_null())
+    if (!state.at("min_separation_m").is_null()) {
       fleet->separation_before = state.at("min_separation_m").get<double>();
+      if (!(fleet->separation_before >= 0.0)) damaged("min_separation_m");
+    }
     fleet->covered.assign(static_cast<size_t>(n), 0);
     fleet->infeasible.assign(static_cast<size_t>(n), 0);
     // Every sortie flown: its photos' coverage and where the fleet's clock had come.
@@ -543,35 +569,38 @@ std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& lo
       for (int t : m->progress.covered) fleet->covered[static_cast<size_t>(t)] = 1;
       for (const mission::InfeasibleTriangle& f : m->progress.infeasible)
         fleet->infeasible[static_cast<size_t>(f.triangle)] = 1;
-      latest = std::max(latest, m->time_s);
+      latest = std::max(latest, time(m->time_s, "sortie " + session + " time"));
       flown.emplace(session, std::move(*m));
     }
     fleet->drones.resize(k);
-    planner::FleetPlan left;  // each drone's sorties not flown, as viewpoint lists
+    std::vector<char> interrupted(k, 0);
     for (size_t j = 0; j < k; ++j) {
       const json& in = jd.at(j);
       Fleet::Drone& dr = fleet->drones[j];
+      const std::string name = "drone " + std::to_string(j) + " ";
       dr.pad = o.pads[j];
       dr.lost = in.at("lost").get<bool>();
-      dr.sorties_started = in.at("sorties_started").get<int>();
-      dr.taken_over = in.at("taken_over").get<int>();
+      dr.sorties_started = integer(in.at("sorties_started"), name + "sorties_started", 0, 1 << 20);
+      dr.taken_over = integer(in.at("taken_over"), name + "taken_over", 0, 1 << 30);
       dr.planned_duration_s = in.at("planned_duration_s").get<double>();
       dr.planned_energy = in.at("planned_energy").get<double>();
-      dr.free_at = in.at("free_at").get<double>();
-      dr.last_time = in.at("last_time").get<double>();
-      latest = std::max(latest, dr.lost ? 0.0 : dr.last_time);
+      dr.free_at = time(in.at("free_at").get<double>(), name + "free_at");
+      dr.last_time = time(in.at("last_time").get<double>(), name + "last_time");
+      if (dr.lost) continue;  // its viewpoints went to the others when it was declared lost
+      latest = std::max(latest, dr.last_time);
       for (const json& p : in.at("pending")) dr.pending_viewpoints.push_back(viewpoints(p));
-      if (!in.at("flying").get<bool>() || dr.lost) continue;
-      // The sortie the server's end interrupted: what it had not done, as a sortie of its own
-      // from the pad, first (the drone went back to its pad without the server).
+      if (!in.at("flying").get<bool>()) continue;
+      // The sortie the server's end interrupted: the viewpoints from the segment its log
+      // reached on (that one's photos may not all be taken), as a sortie of its own from the
+      // pad, first (the drone went back to its pad without the server).
       const std::vector<int> was = viewpoints(in.at("flying_viewpoints"));
       const std::string session = in.at("session").get<std::string>();
       const auto m = flown.find(session);
-      const int done = m == flown.end() ? 0
-                       : m->second.done ? static_cast<int>(was.size())
-                                        : m->second.progress.segment;
-      if (done < 0 || done > static_cast<int>(was.size()))
-        damaged("sortie " + session + " segment " + std::to_string(done));
+      if (m != flown.end() && (m->second.record.drone != static_cast<int>(j) ||
+                               m->second.record.segments != static_cast<int>(was.size())))
+        damaged("sortie " + session + " is not drone " + std::to_string(j) + "'s of " +
+                std::to_string(was.size()) + " viewpoints");
+      const int done = m == flown.end() ? 0 : m->second.progress.segment;
       const std::vector<int> rest(was.begin() + done, was.end());
       std::ostringstream note;
       note << "resumed after the server's restart: drone " << j << "'s sortie "
@@ -582,15 +611,11 @@ std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& lo
         note << ", the other " << rest.size() << " fly as a sortie from its pad";
       }
       fleet->notes.push_back(note.str());
-      if (m != flown.end() && !m->second.done) {
-        try {
-          log_->End(session, "interrupted: its fleet flies on (Mission/ResumeFleet)");
-        } catch (const mission::MissionLogError& e) {
-          throw RpcError(v1::UNAVAILABLE, e.what());
-        }
-      }
+      interrupted[j] = 1;
+      if (m != flown.end() && !m->second.done) out.to_end.push_back(session);
     }
-    *resume_at = OnGrid(latest, fleet->h);
+    out.resume_at = OnGrid(latest, fleet->h);
+    planner::FleetPlan left;  // each drone's sorties not flown, as viewpoint lists
     for (size_t j = 0; j < k; ++j) {
       Fleet::Drone& dr = fleet->drones[j];
       planner::DroneRoute& route = left.drones.emplace_back();
@@ -598,12 +623,11 @@ std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& lo
       for (const std::vector<int>& v : dr.pending_viewpoints)
         route.sorties.emplace_back().viewpoints = v;
       dr.last_seen = Clock::now();
-      dr.free_at = OnGrid(std::max(dr.free_at, *resume_at), fleet->h);
-      dr.last_time = std::max(dr.last_time, *resume_at);
-      if (dr.lost) {
-        fleet->traffic.Remove(static_cast<int>(j));
-        dr.pending_viewpoints.clear();
-      }
+      // An interrupted drone landed without its server: a battery swap before it goes on.
+      dr.free_at = OnGrid(
+          std::max(dr.free_at, out.resume_at) + (interrupted[j] ? o.swap_time_s : 0.0), fleet->h);
+      dr.last_time = std::max(dr.last_time, out.resume_at);
+      if (dr.lost) fleet->traffic.Remove(static_cast<int>(j));
     }
     std::vector<std::vector<planner::Plan>> plans =
         planner::SortiePlans(*w->world, *plan, left, fleet->drone_radius, fleet->clearance_margin);
@@ -614,13 +638,14 @@ std::shared_ptr<Fleet> ServiceState::FleetFromLog(const mission::FleetRecord& lo
       fleet->traffic.OnPad(static_cast<int>(j),
                            dr.pending.empty() ? mission::FleetTraffic::kForever : dr.free_at);
     }
-    return fleet;
-  } catch (const json::exception& e) {
+    out.fleet = std::move(fleet);
+  } catch (const RpcError& e) {
+    if (e.code() == v1::DATA_LOSS) throw;
     damaged(e.what());
-  } catch (const std::invalid_argument& e) {
+  } catch (const std::exception& e) {  // the JSON, the plan, re-planning its sorties
     damaged(e.what());
   }
-  return nullptr;  // (not reached)
+  return out;
 }
 
 void ServiceState::RegisterFleetService(Dispatcher* d) {
@@ -716,14 +741,14 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
           throw RpcError(v1::FAILED_PRECONDITION,
                          "this server keeps no mission log (mission_log in its config)");
         if (id.empty()) throw RpcError(v1::INVALID_ARGUMENT, "which fleet? (fleet is empty)");
-        std::lock_guard<std::mutex> resume_lock(resume_mutex_);  // one Resume at a time
-        {
+        const auto on_server = [&] {
           std::lock_guard<std::mutex> lock(mutex_);
           const auto it = fleets_.find(id);
           if (it != fleets_.end() && it->second->owner == c.client)
             throw RpcError(v1::FAILED_PRECONDITION,
-                           "fleet " + id + " is flying on this server: nothing to resume");
-        }
+                           "fleet " + id + " is on this server: nothing to resume");
+        };
+        on_server();
         std::optional<mission::FleetRecord> logged;
         try {
           logged = log_->Fleet(id);
@@ -741,17 +766,21 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
                              logged->world_hash + "); the loaded one is '" +
                              ValidUtf8(w->world->name) + "', world hash " + hash +
                              ": load its scene with the obstacles known as when it started");
-        std::shared_ptr<Fleet> fleet;
-        double resume_at = 0.0;
-        fleet = FleetFromLog(*logged, c.client, w, &resume_at);
+        // Rebuilt without a lock (its sorties re-planned), then the log and the server told,
+        // one resume at a time: the state first, then the interrupted sorties' ends.
+        LoggedFleet rebuilt = FleetFromLog(*logged, c.client, w);
+        std::lock_guard<std::mutex> resume_lock(resume_mutex_);
+        on_server();  // another resume of it got there first
         try {
-          SaveFleet(*fleet);
+          SaveFleet(*rebuilt.fleet);
+          for (const std::string& session : rebuilt.to_end)
+            log_->End(session, "interrupted: its fleet flies on (Mission/ResumeFleet)");
         } catch (const std::exception& e) {
           throw RpcError(v1::UNAVAILABLE, e.what());
         }
-        Keep(fleet);
-        std::lock_guard<std::mutex> lock(fleet->mutex);
-        Answer(*fleet, resume_at, reply);
+        Keep(rebuilt.fleet);
+        std::lock_guard<std::mutex> lock(rebuilt.fleet->mutex);
+        Answer(*rebuilt.fleet, rebuilt.resume_at, reply);
       });
   d->Register<v1::FleetStatusRequest, v1::FleetStatusReply>(
       "/insp.v1.Mission/FleetStatus", [this](const auto& req, auto* reply, CallContext& c) {

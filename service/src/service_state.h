@@ -169,11 +169,16 @@ class ServiceState {
   /// (fleet's mutex held) A StartFleet or ResumeFleet reply; `time_s` its drones go on from.
   void Answer(const Fleet& fleet, double time_s, v1::StartFleetReply* reply) const;
   /// A fleet from its mission-log record on world `w` (its hash checked by the caller): its
-  /// sorties' coverage, each drone's sorties left with an interrupted sortie's rest first, and
-  /// in `resume_at` the fleet time it goes on from. DATA_LOSS naming what the log got wrong.
-  std::shared_ptr<Fleet> FleetFromLog(const mission::FleetRecord& logged, const std::string& client,
-                                      const std::shared_ptr<const LoadedWorld>& w,
-                                      double* resume_at);
+  /// sorties' coverage, each drone's sorties left with an interrupted sortie's rest first (after
+  /// a battery swap), and the fleet time it goes on from; the interrupted sorties to end in the
+  /// log once its state is saved. Writes nothing. DATA_LOSS naming what the log got wrong.
+  struct LoggedFleet {
+    std::shared_ptr<Fleet> fleet;
+    double resume_at = 0.0;
+    std::vector<std::string> to_end;
+  };
+  LoggedFleet FleetFromLog(const mission::FleetRecord& logged, const std::string& client,
+                           const std::shared_ptr<const LoadedWorld>& w);
 
   // Worlds, data_dirs and uploads (world_service.cc).
   /// A world a client may use: `world_id`, or with 0 its current world (the last it created,
