@@ -5,7 +5,11 @@
 // Scene "statue": a 37 m statue-like scan (statue_scan.h: ~17k points 0.24 m apart, σ 1 cm,
 // written as PCD and loaded as a point cloud, the surface reconstructed) with a 55° × 75°
 // camera at 3–8 m, pitch −70°…85° (FC-Planner's Christ the Redeemer setting).
+#include <sys/resource.h>
+
 #include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdlib>
 #include <chrono>
 #include <fstream>
 #include <iostream>
@@ -17,6 +21,17 @@
 #include "insp/geometry/world.h"
 #include "insp/planner/planner.h"
 #include "statue_scan.h"
+#include "subdivided.h"
+
+namespace {
+
+double PeakRssMb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   std::string out, scenes = "cube,cube-clutter,aircraft-tail,aircraft", samplings = "surface,grid";
@@ -65,6 +80,20 @@ int main(int argc, char** argv) {
       scene_options.d_max = 8.0;
       scene_options.pitch_min = -70.0 * M_PI / 180.0;
       scene_options.pitch_max = 85.0 * M_PI / 180.0;
+    } else if (name.rfind("aircraft-x", 0) == 0) {
+      // The aircraft with each triangle cut into k² (N = k²: aircraft-x9 ≈ 283k triangles).
+      const int n = std::atoi(name.c_str() + 10);
+      const int k = static_cast<int>(std::lround(std::sqrt(n)));
+      if (k < 1 || k * k != n || k > 16) {
+        std::cerr << "scene " << name << ": aircraft-xN needs N a square of 1 … 16\n";
+        return 2;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      const insp::geometry::World base = insp::geometry::MakeBuiltinScene("aircraft");
+      world = insp::geometry::MakeWorld(name, insp::bench::Subdivided(*base.mesh, k),
+                                        base.mesh_report, base.obstacles, base.ground_z,
+                                        base.workspace, 0.0);
+      load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     } else {
       world = insp::geometry::MakeBuiltinScene(name);
     }
@@ -105,7 +134,10 @@ int main(int argc, char** argv) {
           {"coverage_mesh_pct", p.coverage_mesh_pct},
           {"cloud_points_seen_pct", p.cloud_points_seen_pct},
           {"unobservable_triangles", p.unobservable.size()},
-          {"all_edges_collision_free", p.all_edges_collision_free}};
+          {"all_edges_collision_free", p.all_edges_collision_free},
+          // The process's peak resident set so far (run one scene per process to read it as
+          // that scene's).
+          {"peak_rss_mb", PeakRssMb()}};
       std::cout << row.dump() << "\n";
       rows.push_back(row);
     }

@@ -19,6 +19,7 @@ add_library(insp_geometry STATIC
   src/range_sensor.cc
   src/ray_caster.cc
   src/scenes.cc
+  src/simplify.cc
   src/solid.cc
   src/world.cc)
 add_library(insp::geometry ALIAS insp_geometry)
@@ -29,7 +30,7 @@ target_link_libraries(insp_geometry
 insp_project_target(insp_geometry)
 
 if(INSP_BUILD_TESTS)
-  foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair mvee observability point_cloud range_sensor ray_caster scenes solid world)
+  foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair mvee observability point_cloud range_sensor ray_caster scenes simplify solid world)
     insp_add_test(NAME geometry_${name}_test SOURCES test/${name}_test.cc LIBS insp::geometry)
   endforeach()
   target_compile_definitions(geometry_mesh_io_test PRIVATE

@@ -412,6 +412,154 @@ void RaiseStage(std::atomic<uint8_t>& stage, uint8_t s) {
   }
 }
 
+// The exact support of orientations from a position (coverage.h's truth: framed by the
+// frustum, within the incidence limit, in sight through RayCaster), for the selected triangles
+// of a mesh in clusters; records each triangle's furthest stage over every call (any thread).
+class SupportEvaluator {
+ public:
+  SupportEvaluator(const geometry::TriangleMesh& mesh, const std::vector<int>& selection,
+                   const geometry::RayCaster& caster, const std::vector<Ellipsoid>& obstacles,
+                   const PlannerOptions& options)
+      : mesh_(mesh),
+        caster_(caster),
+        obstacles_(obstacles),
+        options_(options),
+        clusters_(ClusterTriangles(mesh, selection)),
+        frames_(options.camera),
+        stage_of_(static_cast<size_t>(mesh.num_triangles())),
+        in_range_of_(clusters_.size()) {
+    reach_.resize(static_cast<size_t>(mesh.num_triangles()));
+    for (int t = 0; t < mesh.num_triangles(); ++t) {
+      const Triangle& tri = mesh.triangle(t);
+      reach_[static_cast<size_t>(t)] =
+          std::max({(tri.a - tri.centroid).norm(), (tri.b - tri.centroid).norm(),
+                    (tri.c - tri.centroid).norm()});
+    }
+    // A triangle whose bounding cone from the viewer (axis to its centroid, half-angle
+    // asin(reach / distance)) lies outside the cone about the optical axis through the
+    // frustum's corners is framed by no orientation of that axis: most orientations are refused
+    // by one dot product before the exact test of the three vertices.
+    frustum_half_angle_ = std::atan(std::hypot(frames_.tan_h, frames_.tan_v));
+    // The distance of the far plane's corners: the furthest a framed point can be.
+    far_corner_ = options.camera.far / std::cos(frustum_half_angle_);
+    cos_incidence_ = std::cos(options.max_incidence);
+    for (auto& s : stage_of_) s.store(0, std::memory_order_relaxed);
+    for (auto& s : in_range_of_) s.store(0, std::memory_order_relaxed);
+  }
+
+  /// The support of each of `local` from p, in no particular order.
+  std::vector<std::vector<int>> Supports(const Vec3& p, const std::vector<Orientation>& local) {
+    std::vector<std::vector<int>> support(local.size());
+    // Triangles framed by some orientation, with their orientations (framing[begin[i] ..
+    // begin[i + 1]) for framed[i]), for one batch of sight lines.
+    std::vector<int> framed, framing, begin = {0};
+    std::vector<int> open;  // the orientations a cluster may be framed by
+    const double near = options_.camera.near;
+    for (size_t ci = 0; ci < clusters_.size(); ++ci) {
+      const TriangleCluster& cl = clusters_[ci];
+      const Vec3 to_centre = cl.centre - p;
+      const double d = to_centre.norm();
+      // Every vertex nearer than the near plane or beyond the far plane's corners.
+      if (d - cl.radius > far_corner_ || d + cl.radius < near) continue;
+      // The cluster from p: within beta of its centre's direction.
+      const double beta = d > cl.radius ? std::asin(cl.radius / d) : M_PI;
+      if (beta < M_PI && cl.cone < M_PI) {
+        // Every normal more than the incidence limit away from the direction to p.
+        const double off = std::acos(std::clamp(-to_centre.dot(cl.axis) / d, -1.0, 1.0));
+        if (off - cl.cone - beta > options_.max_incidence) {
+          if (d + cl.radius <= far_corner_ && d - cl.radius >= near) {
+            if (!in_range_of_[ci].load(std::memory_order_relaxed))
+              in_range_of_[ci].store(1, std::memory_order_relaxed);
+            continue;
+          }
+          for (int t : cl.triangles)  // some vertex may be out of range: each looked at
+            if (InRange(mesh_.triangle(t), p)) RaiseStage(stage_of_[static_cast<size_t>(t)], 1);
+          continue;
+        }
+      }
+      open.clear();
+      const Vec3 u_centre = d > 0.0 ? Vec3(to_centre / d) : Vec3::UnitX();
+      const double cone_cluster = frustum_half_angle_ + beta;
+      const double cos_cluster = cone_cluster >= M_PI ? -1.0 : std::cos(cone_cluster);
+      for (size_t o = 0; o < local.size(); ++o)
+        if (u_centre.dot(local[o].rotation.col(0)) >= cos_cluster)
+          open.push_back(static_cast<int>(o));
+      for (int t : cl.triangles) {
+        const Triangle& tri = mesh_.triangle(t);
+        const Vec3 to_centroid = tri.centroid - p;
+        const double dc = to_centroid.norm();
+        const double r = reach_[static_cast<size_t>(t)];
+        if (dc > far_corner_ + r || !InRange(tri, p)) continue;
+        uint8_t s = 1;
+        // WithinIncidence (coverage.h), its cosine computed once.
+        if (dc > 0.0 && -to_centroid.dot(tri.normal) >= dc * cos_incidence_) {
+          s = 2;
+          const Vec3 u = to_centroid / dc;
+          const double cone = frustum_half_angle_ + std::asin(std::min(1.0, r / dc));
+          const double cos_cone = cone >= M_PI ? -1.0 : std::cos(cone);
+          const size_t framing_before = framing.size();
+          for (int o : open) {
+            const geometry::Mat3& rot = local[static_cast<size_t>(o)].rotation;
+            if (u.dot(rot.col(0)) < cos_cone) continue;
+            if (frames_.Frames(tri, p, rot)) framing.push_back(o);
+          }
+          if (framing.size() > framing_before) {
+            s = 3;
+            framed.push_back(t);
+            begin.push_back(static_cast<int>(framing.size()));
+          }
+        }
+        RaiseStage(stage_of_[static_cast<size_t>(t)], s);
+      }
+    }
+    std::vector<uint8_t> visible;
+    caster_.TrianglesVisible(obstacles_, framed, p, options_.inward_pull, &visible);
+    for (size_t f = 0; f < framed.size(); ++f) {
+      if (!visible[f]) continue;
+      RaiseStage(stage_of_[static_cast<size_t>(framed[f])], 4);
+      for (int k = begin[f]; k < begin[f + 1]; ++k)
+        support[static_cast<size_t>(framing[static_cast<size_t>(k)])].push_back(framed[f]);
+    }
+    return support;
+  }
+
+  /// Each triangle's furthest stage over the calls so far.
+  std::vector<uint8_t> Stages() const {
+    std::vector<uint8_t> stage(stage_of_.size());
+    for (size_t t = 0; t < stage.size(); ++t) stage[t] = stage_of_[t].load();
+    // Clusters refused by the incidence test from a point where all of them was in range:
+    // their triangles got that far (stage 1) without a test of their own.
+    for (size_t ci = 0; ci < clusters_.size(); ++ci) {
+      if (!in_range_of_[ci].load()) continue;
+      for (int t : clusters_[ci].triangles)
+        stage[static_cast<size_t>(t)] = std::max<uint8_t>(stage[static_cast<size_t>(t)], 1);
+    }
+    return stage;
+  }
+
+ private:
+  // Every vertex between the near plane and the far plane's corners (a depth of near..far,
+  // what the frustum test asks, is within those distances).
+  bool InRange(const Triangle& tri, const Vec3& p) const {
+    for (const Vec3* q : {&tri.a, &tri.b, &tri.c}) {
+      const double dq = (*q - p).norm();
+      if (!(dq >= options_.camera.near && dq <= far_corner_)) return false;
+    }
+    return true;
+  }
+
+  const geometry::TriangleMesh& mesh_;
+  const geometry::RayCaster& caster_;
+  const std::vector<Ellipsoid>& obstacles_;
+  const PlannerOptions& options_;
+  std::vector<TriangleCluster> clusters_;
+  FramingTest frames_;
+  std::vector<double> reach_;
+  double frustum_half_angle_ = 0.0, far_corner_ = 0.0, cos_incidence_ = 0.0;
+  std::vector<std::atomic<uint8_t>> stage_of_;
+  std::vector<std::atomic<uint8_t>> in_range_of_;
+};
+
 // The candidate evaluation on a precomputed clearance grid (shared with the detour search).
 CandidateSet Evaluate(const World& world, const PlannerOptions& options,
                       const std::vector<int>& selection, const Grid& grid,
@@ -422,7 +570,6 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   };
   const geometry::TriangleMesh& mesh = *world.mesh;
   const MeshIndex& index = *world.index;
-  const int n_tri = mesh.num_triangles();
   CandidateSet out;
   // Candidate positions: on the offset surface (each facing its patch), or the grid points
   // in free space at d_min..d_max from the mesh.
@@ -442,30 +589,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
 
   // Support of every (position, orientation): exact coverage truth of the frustum camera.
   const std::vector<Orientation> orientations = Orientations(options);
-  std::vector<double> reach(static_cast<size_t>(n_tri));
-  for (int t = 0; t < n_tri; ++t) {
-    const Triangle& tri = mesh.triangle(t);
-    reach[static_cast<size_t>(t)] =
-        std::max({(tri.a - tri.centroid).norm(), (tri.b - tri.centroid).norm(),
-                  (tri.c - tri.centroid).norm()});
-  }
-  const std::vector<TriangleCluster> clusters = ClusterTriangles(mesh, selection);
-  const FramingTest frames(options.camera);
-  const double tan_v = frames.tan_v, tan_h = frames.tan_h;
-  // A triangle whose bounding cone from the viewer (axis to its centroid, half-angle
-  // asin(reach / distance)) lies outside the cone about the optical axis through the frustum's
-  // corners is framed by no orientation of that axis: most orientations are refused by one dot
-  // product before the exact test of the three vertices.
-  const double frustum_half_angle = std::atan(std::hypot(tan_h, tan_v));
-  // The distance of the far plane's corners: the furthest a framed point can be.
-  const double far_corner = options.camera.far / std::cos(frustum_half_angle);
-  const double cos_incidence = std::cos(options.max_incidence);
-  std::vector<std::atomic<uint8_t>> stage_of(static_cast<size_t>(n_tri));
-  for (auto& s : stage_of) s.store(0, std::memory_order_relaxed);
-  // Clusters refused by the incidence test from a point where all of them was in range: their
-  // triangles got that far (stage 1) without a test of their own.
-  std::vector<std::atomic<uint8_t>> in_range_of(clusters.size());
-  for (auto& s : in_range_of) s.store(0, std::memory_order_relaxed);
+  SupportEvaluator supports(mesh, selection, caster, world.obstacles, options);
   std::atomic<int> done{0};
   std::atomic<int> total{static_cast<int>(positions.size())};
   std::vector<CandidateResult> results;
@@ -474,95 +598,10 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
     results.resize(positions.size());
     return ParallelFor(static_cast<int>(positions.size() - first), threads, deadline, [&](int i) {
       const size_t pi = first + static_cast<size_t>(i);
-      const Vec3& p = positions[pi].position;
       // The gimbal grid, and the orientation facing the candidate's patch.
       std::vector<Orientation> local = orientations;
       if (positions[pi].facing) local.push_back(*positions[pi].facing);
-      std::vector<std::vector<int>> support(local.size());
-      // Triangles framed by some orientation, with their orientations (framing[begin[i] ..
-      // begin[i + 1]) for framed[i]), for one batch of sight lines.
-      std::vector<int> framed, framing, begin = {0};
-      std::vector<int> open;  // the orientations a cluster may be framed by
-      for (size_t ci = 0; ci < clusters.size(); ++ci) {
-        const TriangleCluster& cl = clusters[ci];
-        const Vec3 to_centre = cl.centre - p;
-        const double d = to_centre.norm();
-        // Every vertex nearer than the near plane or beyond the far plane's corners.
-        if (d - cl.radius > far_corner || d + cl.radius < options.camera.near) continue;
-        // The cluster from p: within beta of its centre's direction.
-        const double beta = d > cl.radius ? std::asin(cl.radius / d) : M_PI;
-        if (beta < M_PI && cl.cone < M_PI) {
-          // Every normal more than the incidence limit away from the direction to p.
-          const double off = std::acos(std::clamp(-to_centre.dot(cl.axis) / d, -1.0, 1.0));
-          if (off - cl.cone - beta > options.max_incidence) {
-            if (d + cl.radius <= far_corner && d - cl.radius >= options.camera.near) {
-              if (!in_range_of[ci].load(std::memory_order_relaxed))
-                in_range_of[ci].store(1, std::memory_order_relaxed);
-              continue;
-            }
-            for (int t : cl.triangles) {  // some vertex may be out of range: each looked at
-              const Triangle& tri = mesh.triangle(t);
-              bool in_range = true;
-              for (const Vec3* q : {&tri.a, &tri.b, &tri.c}) {
-                const double dq = (*q - p).norm();
-                in_range = in_range && dq >= options.camera.near && dq <= far_corner;
-              }
-              if (in_range) RaiseStage(stage_of[static_cast<size_t>(t)], 1);
-            }
-            continue;
-          }
-        }
-        open.clear();
-        const Vec3 u_centre = d > 0.0 ? Vec3(to_centre / d) : Vec3::UnitX();
-        const double cone_cluster = frustum_half_angle + beta;
-        const double cos_cluster = cone_cluster >= M_PI ? -1.0 : std::cos(cone_cluster);
-        for (size_t o = 0; o < local.size(); ++o)
-          if (u_centre.dot(local[o].rotation.col(0)) >= cos_cluster)
-            open.push_back(static_cast<int>(o));
-        for (int t : cl.triangles) {
-          const Triangle& tri = mesh.triangle(t);
-          const Vec3 to_centroid = tri.centroid - p;
-          const double dc = to_centroid.norm();
-          const double r = reach[static_cast<size_t>(t)];
-          if (dc > far_corner + r) continue;
-          // In range: every vertex between the near plane and the far plane's corners (a depth
-          // of near..far, what the frustum test asks, is within those distances).
-          bool in_range = true;
-          for (const Vec3* q : {&tri.a, &tri.b, &tri.c}) {
-            const double dq = (*q - p).norm();
-            in_range = in_range && dq >= options.camera.near && dq <= far_corner;
-          }
-          if (!in_range) continue;
-          uint8_t s = 1;
-          // WithinIncidence (coverage.h), its cosine computed once.
-          if (dc > 0.0 && -to_centroid.dot(tri.normal) >= dc * cos_incidence) {
-            s = 2;
-            const Vec3 u = to_centroid / dc;
-            const double cone = frustum_half_angle + std::asin(std::min(1.0, r / dc));
-            const double cos_cone = cone >= M_PI ? -1.0 : std::cos(cone);
-            const size_t framing_before = framing.size();
-            for (int o : open) {
-              const geometry::Mat3& rot = local[static_cast<size_t>(o)].rotation;
-              if (u.dot(rot.col(0)) < cos_cone) continue;
-              if (frames.Frames(tri, p, rot)) framing.push_back(o);
-            }
-            if (framing.size() > framing_before) {
-              s = 3;
-              framed.push_back(t);
-              begin.push_back(static_cast<int>(framing.size()));
-            }
-          }
-          RaiseStage(stage_of[static_cast<size_t>(t)], s);
-        }
-      }
-      std::vector<uint8_t> visible;
-      caster.TrianglesVisible(world.obstacles, framed, p, options.inward_pull, &visible);
-      for (size_t f = 0; f < framed.size(); ++f) {
-        if (!visible[f]) continue;
-        RaiseStage(stage_of[static_cast<size_t>(framed[f])], 4);
-        for (int k = begin[f]; k < begin[f + 1]; ++k)
-          support[static_cast<size_t>(framing[static_cast<size_t>(k)])].push_back(framed[f]);
-      }
+      std::vector<std::vector<int>> support = supports.Supports(positions[pi].position, local);
       // Keep the orientations with the largest supports (distinct ones), sorted by triangle
       // id as the set cover expects.
       std::vector<int> order(local.size());
@@ -586,16 +625,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
     });
   };
   std::vector<uint8_t>& stage = out.stage;
-  const auto stages = [&] {  // the furthest stage of each triangle so far
-    stage.assign(static_cast<size_t>(n_tri), 0);
-    for (int t = 0; t < n_tri; ++t)
-      stage[static_cast<size_t>(t)] = stage_of[static_cast<size_t>(t)].load();
-    for (size_t ci = 0; ci < clusters.size(); ++ci) {
-      if (!in_range_of[ci].load()) continue;
-      for (int t : clusters[ci].triangles)
-        stage[static_cast<size_t>(t)] = std::max<uint8_t>(stage[static_cast<size_t>(t)], 1);
-    }
-  };
+  const auto stages = [&] { stage = supports.Stages(); };
   bool finished = evaluate(0);
   stages();
   if (finished && options.sampling == CandidateSampling::kSurface) {
