@@ -55,6 +55,8 @@ nlohmann::json PlanSummaryJson(const planner::Plan& p, const std::string& out) {
           {"coverage_mesh_pct", p.coverage_mesh_pct},
           {"coverage_selection_pct", p.coverage_selection_pct},
           {"cloud_points_seen_pct", p.cloud_points_seen_pct},
+          {"scoring_triangles", p.scoring_triangles},
+          {"scoring_coverage_pct", p.scoring_coverage_pct},
           {"observable_triangles", p.m_gp.size()},
           {"unobservable_triangles", p.unobservable.size()},
           {"candidates", p.candidates},
@@ -79,6 +81,11 @@ void PrintPlan(const planner::Plan& p, bool json, const std::string& out,
             << (p.cloud_points_seen_pct >= 0.0
                     ? std::to_string(p.cloud_points_seen_pct).substr(0, 5) +
                           " % of the point cloud's points seen, "
+                    : std::string())
+            << (p.scoring_triangles > 0
+                    ? "scored on " + std::to_string(p.scoring_triangles) +
+                          " triangles (there " +
+                          std::to_string(p.scoring_coverage_pct).substr(0, 5) + " % seen), "
                     : std::string())
             << "edges "
             << (p.all_edges_collision_free ? "all collision-free" : "NOT all collision-free")
@@ -223,6 +230,10 @@ void AddPlanCommands(CLI::App& app) {
   plan->add_option("--pitch-max", a->pitch_max_deg, "gimbal pitch upper limit (deg)")
       ->capture_default_str();
   plan->add_option("--pitch-step", a->pitch_step_deg, "gimbal pitch step (deg)")
+      ->capture_default_str();
+  plan->add_option("--scoring-triangles", a->o.scoring_triangles,
+                   "score a bigger selection on a simplified mesh (the views then checked on "
+                   "the full one); 0: always the full mesh")
       ->capture_default_str();
   plan->add_option("--min-views", a->o.min_views, "distinct views per triangle")
       ->capture_default_str();

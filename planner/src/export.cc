@@ -186,6 +186,8 @@ std::string PlanToJson(const Plan& plan) {
             {"unobservable", unobservable},
             {"coverage_mesh_pct", plan.coverage_mesh_pct},
             {"cloud_points_seen_pct", plan.cloud_points_seen_pct},
+            {"scoring_triangles", plan.scoring_triangles},
+            {"scoring_coverage_pct", plan.scoring_coverage_pct},
             {"coverage_selection_pct", plan.coverage_selection_pct},
             {"tour_length_m", plan.tour_length_m},
             {"tour_cost", plan.tour_cost},
@@ -270,6 +272,9 @@ Plan PlanFromJson(const std::string& text) {
     }
     plan.coverage_mesh_pct = j.value("coverage_mesh_pct", 0.0);
     plan.cloud_points_seen_pct = j.value("cloud_points_seen_pct", -1.0);
+    plan.scoring_triangles =
+        j.contains("scoring_triangles") ? ReadInt(j["scoring_triangles"], "scoring_triangles") : 0;
+    plan.scoring_coverage_pct = j.value("scoring_coverage_pct", -1.0);
     plan.coverage_selection_pct = j.value("coverage_selection_pct", 0.0);
     plan.tour_length_m = j.value("tour_length_m", 0.0);
     plan.tour_cost = j.value("tour_cost", 0.0);

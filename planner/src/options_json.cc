@@ -56,6 +56,7 @@ std::string PlannerOptionsToJson(const PlannerOptions& o) {
               {"far_m", o.camera.far}}},
             {"candidates", o.sampling == CandidateSampling::kGrid ? "grid" : "surface"},
             {"min_views", o.min_views},
+            {"scoring_triangles", o.scoring_triangles},
             {"selection", o.selection}};
   for (const Field& f : Scalars()) j[f.key] = o.*(f.member) * f.factor;
   j["home"] = o.home ? Point(*o.home) : json(nullptr);
@@ -100,6 +101,10 @@ PlannerOptions PlannerOptionsFromJson(const std::string& text) {
                                       "\"grid\", not '" + v + "'");
       } else if (key == "min_views") {
         o.min_views = value.get<int>();
+      } else if (key == "scoring_triangles") {
+        if (!value.is_number_integer())
+          throw std::invalid_argument("planner options JSON: scoring_triangles must be an integer");
+        o.scoring_triangles = value.get<int>();
       } else if (key == "selection") {
         o.selection = value.get<std::vector<int>>();
       } else if (key == "home") {

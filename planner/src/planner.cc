@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <queue>
 #include <set>
 #include <sstream>
@@ -16,6 +17,7 @@
 
 #include "insp/geometry/coverage.h"
 #include "insp/geometry/ray_caster.h"
+#include "insp/geometry/simplify.h"
 #include "insp/planner/set_cover.h"
 #include "insp/planner/tsp.h"
 #include "path_internal.h"
@@ -92,6 +94,9 @@ bool PlannerOptions::IsValid(std::string* why) const {
   if (!(w_distance >= 0.0 && w_altitude >= 0.0 && w_collision >= 0.0))
     return fail("pair cost weights must be >= 0");
   if (home && !geometry::IsFinite(*home)) return fail("home is not finite");
+  if (scoring_triangles != 0 && scoring_triangles < 1000)
+    return fail("scoring_triangles (" + std::to_string(scoring_triangles) +
+                ") must be 0 (always the full mesh) or at least 1000");
   if (threads < 0) return fail("threads must be >= 0");
   if (!(time_budget_s > 0.0)) return fail("time_budget_s must be > 0");
   return true;
@@ -335,6 +340,7 @@ bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
 }
 
 constexpr int kMaxViewsPerPosition = 6;
+constexpr double kRepairMinGain = 2e-4;  // of the selected triangles (multi-resolution repair)
 
 // The selected triangles in clusters — a voxel of kClusterSize of their centroids and the sign
 // of their normal's largest component — each with a bounding sphere of its vertices and a cone
@@ -728,7 +734,12 @@ WorkEstimate EstimateWork(const World& world, const PlannerOptions& options) {
   const double d = 0.5 * (options.d_min + options.d_max);
   const double height = 2.0 * d * std::tan(0.5 * options.camera.vertical_fov);
   const double footprint = height * height * options.camera.aspect;
-  const double n_sel = static_cast<double>(selection.size());
+  // (A selection beyond scoring_triangles is scored on a simplification of about
+  // kScoringFraction of that many.)
+  const double n_sel = options.scoring_triangles > 0 &&
+                               static_cast<double>(selection.size()) > options.scoring_triangles
+                           ? kScoringFraction * options.scoring_triangles
+                           : static_cast<double>(selection.size());
   const double support =
       selected_area > 0.0 ? std::min(n_sel, n_sel * footprint / selected_area) : n_sel;
   const double views = std::min(static_cast<double>(kMaxViewsPerPosition), w.orientations);
@@ -809,19 +820,159 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   // Sight lines through Embree (coverage.h's TriangleVisible up to RayCaster's tolerance), for
   // the supports and a cloud's points seen.
   const geometry::RayCaster caster(mesh);
-  CandidateSet candidates = Evaluate(world, options, plan.selection, grid, clearance, caster,
-                                     threads, deadline, progress);
+  // Multi-resolution: a big selection is scored on a simplified copy of the mesh (the world's
+  // index, obstacles and ground stay the full one's: candidates are free and edges clear of the
+  // structure as it is), the chosen views' supports then computed on the full mesh.
+  World scoring = world;
+  std::vector<int> scoring_selection = plan.selection;
+  std::optional<geometry::RayCaster> scoring_caster;
+  if (options.scoring_triangles > 0 &&
+      static_cast<double>(plan.selection.size()) > options.scoring_triangles) {
+    const double target = kScoringFraction * options.scoring_triangles *
+                          static_cast<double>(n_tri) / static_cast<double>(plan.selection.size());
+    geometry::SimplifiedMesh coarse =
+        geometry::SimplifyByClustering(mesh, static_cast<int>(std::max(4.0, target)));
+    std::vector<int> selected;
+    for (int t : plan.selection) {
+      const int c = coarse.face_of[static_cast<size_t>(t)];
+      if (c >= 0) selected.push_back(c);
+    }
+    std::sort(selected.begin(), selected.end());
+    selected.erase(std::unique(selected.begin(), selected.end()), selected.end());
+    if (!selected.empty()) {
+      scoring.mesh = std::make_shared<const geometry::TriangleMesh>(std::move(coarse.mesh));
+      scoring_selection = std::move(selected);
+      scoring_caster.emplace(*scoring.mesh);
+      plan.scoring_triangles = scoring.mesh->num_triangles();
+    }
+  }
+  const bool coarse = plan.scoring_triangles > 0;
+  CandidateSet candidates =
+      Evaluate(scoring, options, scoring_selection, grid, clearance,
+               coarse ? *scoring_caster : caster, threads, deadline, progress);
   const bool finished = candidates.complete;
-  const std::vector<uint8_t>& stage = candidates.stage;
+  std::vector<uint8_t> stage = std::move(candidates.stage);
   plan.candidates = candidates.positions;
   plan.candidate_views = static_cast<int>(candidates.views.size());
   std::vector<std::vector<int>> sets;
   sets.reserve(candidates.views.size());
   for (CandidateView& v : candidates.views) sets.push_back(std::move(v.support));
-  std::vector<int> need(static_cast<size_t>(n_tri), 0);
-  for (int t : plan.selection) need[static_cast<size_t>(t)] = options.min_views;
-  const std::vector<int> chosen = RemoveRedundant(sets, LazyGreedyCover(sets, need), need);
+  const int n_scored = scoring.mesh->num_triangles();
+  std::vector<int> need(static_cast<size_t>(n_scored), 0);
+  for (int t : scoring_selection) need[static_cast<size_t>(t)] = options.min_views;
+  std::vector<int> chosen = RemoveRedundant(sets, LazyGreedyCover(sets, need), need);
   report("selection", 1.0);
+  if (coarse) {
+    // What the chosen views see there, then their supports on the full mesh (the photo truth),
+    // the views that add nothing there left out.
+    std::vector<char> seen(static_cast<size_t>(n_scored), 0);
+    for (int c : chosen)
+      for (int t : sets[static_cast<size_t>(c)]) seen[static_cast<size_t>(t)] = 1;
+    double area = 0.0, area_seen = 0.0;
+    for (int t : scoring_selection) {
+      area += scoring.mesh->triangle(t).area;
+      if (seen[static_cast<size_t>(t)]) area_seen += scoring.mesh->triangle(t).area;
+    }
+    plan.scoring_coverage_pct = area > 0.0 ? 100.0 * area_seen / area : 0.0;
+    SupportEvaluator full(mesh, plan.selection, caster, world.obstacles, options);
+    std::vector<std::vector<int>> full_sets(chosen.size());
+    std::atomic<int> verified{0};
+    ParallelFor(static_cast<int>(chosen.size()), threads, Clock::time_point::max(), [&](int i) {
+      const CandidateView& v =
+          candidates.views[static_cast<size_t>(chosen[static_cast<size_t>(i)])];
+      const std::vector<Orientation> one = {
+          {v.yaw, v.pitch, geometry::RotationFromRollPitchYaw(0.0, v.pitch, v.yaw)}};
+      std::vector<int> s = std::move(full.Supports(v.position, one)[0]);
+      std::sort(s.begin(), s.end());
+      full_sets[static_cast<size_t>(i)] = std::move(s);
+      const int k = ++verified;
+      if (k % 16 == 0)
+        report("verification", static_cast<double>(k) / static_cast<double>(chosen.size()));
+    });
+    std::vector<int> full_need(static_cast<size_t>(n_tri), 0);
+    for (int t : plan.selection) full_need[static_cast<size_t>(t)] = options.min_views;
+    std::vector<int> all(chosen.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    std::vector<int> kept;
+    for (int i : RemoveRedundant(full_sets, all, full_need))
+      if (!full_sets[static_cast<size_t>(i)].empty()) kept.push_back(i);
+    std::vector<int> kept_chosen;
+    for (int i : kept) {
+      kept_chosen.push_back(chosen[static_cast<size_t>(i)]);
+      sets[static_cast<size_t>(chosen[static_cast<size_t>(i)])] =
+          std::move(full_sets[static_cast<size_t>(i)]);
+    }
+    chosen = std::move(kept_chosen);
+    // Where the full mesh has selected triangles no chosen view sees (detail the simplification
+    // smoothed over), views aimed at them — one per half-cell voxel of them, the largest — are
+    // scored on the full mesh and the fewest that see them added.
+    std::vector<char> covered(static_cast<size_t>(n_tri), 0);
+    for (int c : chosen)
+      for (int t : sets[static_cast<size_t>(c)]) covered[static_cast<size_t>(t)] = 1;
+    std::map<std::array<int64_t, 3>, int> unseen_in;
+    for (int t : plan.selection) {
+      if (covered[static_cast<size_t>(t)]) continue;
+      std::array<int64_t, 3> key;
+      for (int k = 0; k < 3; ++k)
+        key[k] =
+            static_cast<int64_t>(std::floor(mesh.triangle(t).centroid[k] / (0.5 * options.cell)));
+      const auto [it, fresh] = unseen_in.try_emplace(key, t);
+      if (!fresh && mesh.triangle(t).area > mesh.triangle(it->second).area) it->second = t;
+    }
+    std::vector<int> unseen;
+    for (const auto& [key, t] : unseen_in) unseen.push_back(t);
+    std::sort(unseen.begin(), unseen.end());
+    std::vector<CandidatePosition> aimed;
+    const std::vector<Orientation> orientations = Orientations(options);
+    AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &aimed);
+    std::vector<std::vector<std::vector<int>>> aimed_sets(aimed.size());
+    std::vector<std::vector<Orientation>> aimed_orientations(aimed.size());
+    ParallelFor(static_cast<int>(aimed.size()), threads, deadline, [&](int i) {
+      std::vector<Orientation>& local = aimed_orientations[static_cast<size_t>(i)];
+      local = orientations;
+      if (aimed[static_cast<size_t>(i)].facing)
+        local.push_back(*aimed[static_cast<size_t>(i)].facing);
+      aimed_sets[static_cast<size_t>(i)] =
+          full.Supports(aimed[static_cast<size_t>(i)].position, local);
+    });
+    // Their views as candidates of a second cover of what is left.
+    std::vector<std::vector<int>> extra_sets;
+    std::vector<std::pair<size_t, size_t>> extra_of;  // (position, orientation)
+    for (size_t i = 0; i < aimed_sets.size(); ++i) {
+      for (size_t o = 0; o < aimed_sets[i].size(); ++o) {
+        std::vector<int>& s = aimed_sets[i][o];
+        if (s.empty()) continue;
+        std::sort(s.begin(), s.end());
+        extra_sets.push_back(std::move(s));
+        extra_of.push_back({i, o});
+      }
+    }
+    std::vector<int> left(static_cast<size_t>(n_tri), 0);
+    for (int t : plan.selection)
+      if (!covered[static_cast<size_t>(t)]) left[static_cast<size_t>(t)] = options.min_views;
+    // In the greedy's order (by what each adds), as long as a view adds at least
+    // kRepairMinGain of the selection: the last triangles' views would lengthen the tour more
+    // than they add (the aircraft ×4: 281 → 480 viewpoints for 98.6 → 99.8 % with all of them).
+    const double min_gain = kRepairMinGain * static_cast<double>(plan.selection.size());
+    std::vector<int> left_now = left;
+    for (int e : LazyGreedyCover(extra_sets, left)) {
+      int gain = 0;
+      for (int t : extra_sets[static_cast<size_t>(e)]) gain += left_now[static_cast<size_t>(t)] > 0;
+      if (gain < min_gain) break;
+      for (int t : extra_sets[static_cast<size_t>(e)])
+        if (left_now[static_cast<size_t>(t)] > 0) --left_now[static_cast<size_t>(t)];
+      const auto [i, o] = extra_of[static_cast<size_t>(e)];
+      const Orientation& orientation = aimed_orientations[i][o];
+      chosen.push_back(static_cast<int>(candidates.views.size()));
+      candidates.views.push_back({aimed[i].position, orientation.yaw, orientation.pitch, {}});
+      sets.push_back(std::move(extra_sets[static_cast<size_t>(e)]));
+    }
+    plan.candidates += static_cast<int>(aimed.size());
+    // Why a selected triangle has no view: the furthest it got towards the views scored on the
+    // full mesh.
+    stage = full.Stages();
+    report("verification", 1.0);
+  }
 
   std::vector<int> views_of(static_cast<size_t>(n_tri), 0);
   std::vector<Viewpoint> selected_views;
@@ -868,7 +1019,8 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     ParallelFor(static_cast<int>(points.size()), threads, Clock::time_point::max(), [&](int i) {
       const Vec3& q = points[static_cast<size_t>(i)];
       for (size_t k = 0; k < frusta.size(); ++k) {
-        if (frusta[k].Contains(q) && caster.PointVisibleWithSlack(q, selected_views[k].position, 0.02)) {
+        if (frusta[k].Contains(q) &&
+            caster.PointVisibleWithSlack(q, selected_views[k].position, 0.02)) {
           ++seen;
           return;
         }

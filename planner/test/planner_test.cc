@@ -8,6 +8,7 @@
 
 #include "insp/geometry/coverage.h"
 #include "insp/geometry/scenes.h"
+#include "insp/planner/export.h"
 #include "insp/planner/path.h"
 
 namespace insp::planner {
@@ -291,6 +292,76 @@ TEST(Planner, SurfaceCandidatesSeeWhatTheGridSeesAndSupportsAreThePhotoTruth) {
   }
   EXPECT_GT(supports, 5000u);
   EXPECT_LE(differ * 10000, supports) << differ << " of " << supports << " differ";
+}
+
+// Multi-resolution (scoring_triangles): the tail scored on a simplification of a few hundred
+// triangles; the chosen views' supports are still the photo truth on the full mesh, the plan's
+// coverage is the union of its supports summed here, and both coverages come back from JSON.
+TEST(Planner, AMeshScoredOnItsSimplificationKeepsThePhotoTruthOfTheFullMesh) {
+  const geometry::World tail = geometry::MakeBuiltinScene("aircraft-tail");
+  PlannerOptions o;
+  o.scoring_triangles = 1000;
+  ASSERT_GT(tail.mesh->num_triangles(), 4 * o.scoring_triangles);
+  const Plan plan = PlanInspection(tail, o);
+  EXPECT_GT(plan.scoring_triangles, 0);
+  EXPECT_LE(plan.scoring_triangles, o.scoring_triangles);
+  EXPECT_GT(plan.scoring_coverage_pct, 90.0);
+  EXPECT_LE(plan.scoring_coverage_pct, 100.0);
+  EXPECT_TRUE(plan.all_edges_collision_free);
+  geometry::CoverageOptions truth;
+  truth.camera = geometry::CameraModel::kFrustum;
+  truth.frustum = o.camera;
+  truth.observability.max_incidence = o.max_incidence;
+  size_t differ = 0, supports = 0;
+  std::vector<char> seen(static_cast<size_t>(tail.mesh->num_triangles()), 0);
+  for (const Viewpoint& v : plan.viewpoints) {
+    geometry::CameraPose pose;
+    pose.position = v.position;
+    pose.yaw = v.yaw;
+    pose.pitch = v.pitch;
+    const std::vector<int> photo =
+        geometry::TakePhoto(*tail.index, tail.obstacles, pose, truth).triangles;
+    std::vector<int> symmetric;
+    std::set_symmetric_difference(v.support.begin(), v.support.end(), photo.begin(), photo.end(),
+                                  std::back_inserter(symmetric));
+    differ += symmetric.size();
+    supports += photo.size();
+    for (int t : photo) seen[static_cast<size_t>(t)] = 1;
+    const double d = tail.index->ObstacleDistance(v.position);
+    EXPECT_GE(d, o.d_min);
+    EXPECT_LE(d, o.d_max);
+  }
+  EXPECT_GT(supports, 5000u);
+  EXPECT_LE(differ * 10000, supports) << differ << " of " << supports << " differ";
+  double area = 0.0;
+  for (size_t t = 0; t < seen.size(); ++t)
+    if (seen[t]) area += tail.mesh->triangle(static_cast<int>(t)).area;
+  const double pct = 100.0 * area / tail.mesh->surface_area();
+  EXPECT_NEAR(plan.coverage_mesh_pct, pct, 0.05);
+  EXPECT_GT(plan.coverage_mesh_pct, 95.0);
+  const Plan back = PlanFromJson(PlanToJson(plan));
+  EXPECT_EQ(back.scoring_triangles, plan.scoring_triangles);
+  EXPECT_DOUBLE_EQ(back.scoring_coverage_pct, plan.scoring_coverage_pct);
+  // Without it the tail is scored whole (it is far below the default).
+  const Plan whole = PlanInspection(tail, PlannerOptions{});
+  EXPECT_EQ(whole.scoring_triangles, 0);
+  EXPECT_EQ(whole.scoring_coverage_pct, -1.0);
+}
+
+TEST(PlannerOptions, ScoringTrianglesRoundTripsThroughJsonAndSmallValuesAreRefused) {
+  PlannerOptions o;
+  o.scoring_triangles = 5000;
+  EXPECT_EQ(PlannerOptionsFromJson(PlannerOptionsToJson(o)).scoring_triangles, 5000);
+  EXPECT_EQ(PlannerOptionsFromJson("{}").scoring_triangles, 100000);
+  EXPECT_EQ(PlannerOptionsFromJson(R"({"scoring_triangles": 0})").scoring_triangles, 0);
+  for (const char* bad : {R"({"scoring_triangles": 500})", R"({"scoring_triangles": 1.5})"}) {
+    try {
+      PlannerOptionsFromJson(bad);
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("scoring_triangles"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(PlannerOptions, CandidateSamplingRoundTripsThroughJsonAndBadNamesAreRefused) {

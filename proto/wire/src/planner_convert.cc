@@ -24,6 +24,7 @@ planner::PlannerOptions FromProto(const v1::PlannerOptions& m) {
   if (m.has_pitch_max_rad()) o.pitch_max = m.pitch_max_rad();
   if (m.has_pitch_step_rad()) o.pitch_step = m.pitch_step_rad();
   if (m.has_min_views()) o.min_views = m.min_views();
+  if (m.has_scoring_triangles()) o.scoring_triangles = m.scoring_triangles();
   if (m.has_drone_radius_m()) o.drone_radius = m.drone_radius_m();
   if (m.has_clearance_margin_m()) o.clearance_margin = m.clearance_margin_m();
   if (m.has_inward_pull()) o.inward_pull = m.inward_pull();
@@ -83,6 +84,7 @@ void ToProto(const planner::PlannerOptions& o, v1::PlannerOptions* m) {
   m->set_pitch_max_rad(o.pitch_max);
   m->set_pitch_step_rad(o.pitch_step);
   m->set_min_views(o.min_views);
+  m->set_scoring_triangles(o.scoring_triangles);
   m->set_drone_radius_m(o.drone_radius);
   m->set_clearance_margin_m(o.clearance_margin);
   m->set_inward_pull(o.inward_pull);

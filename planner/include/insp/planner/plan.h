@@ -60,6 +60,12 @@ struct Plan {
   // its sight line clear of the reconstructed surface up to 2 cm before it (FC-Planner's
   // metric), %; −1 for a mesh.
   double cloud_points_seen_pct = -1.0;
+  // Multi-resolution (PlannerOptions::scoring_triangles): the triangles of the simplified mesh
+  // the candidates were scored on, and the part of its selection's area the chosen views see
+  // there, % (0 and −1: scored on the full mesh). The other coverage figures, M_gp and the
+  // supports are always the full mesh's.
+  int scoring_triangles = 0;
+  double scoring_coverage_pct = -1.0;
   double tour_length_m = 0.0;
   double tour_cost = 0.0;
   int candidates = 0;       // free-space candidate positions after pre-filtering

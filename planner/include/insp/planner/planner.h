@@ -15,6 +15,9 @@
 
 namespace insp::planner {
 
+/// The size a big mesh is scored at, as a fraction of PlannerOptions::scoring_triangles.
+inline constexpr double kScoringFraction = 0.4;
+
 /// Where the candidate viewpoints come from.
 enum class CandidateSampling {
   kSurface,  // the surface's patches, each seen along its normal at two stand-offs (default)
@@ -39,6 +42,11 @@ struct PlannerOptions {
   /// Surface selection: only these triangles need views (empty = all). Combined with the box.
   std::vector<int> selection;
   std::optional<geometry::Box> selection_box;  // triangles whose centroid lies inside
+  /// Multi-resolution: a selection of more triangles than this is scored on a simplification
+  /// of the mesh (geometry::SimplifyByClustering to about kScoringFraction of this many
+  /// selected triangles); the chosen views' supports, coverage and M_gp are then computed on the
+  /// full mesh. 0: always the full mesh.
+  int scoring_triangles = 100000;
   int threads = 0;                             // 0 = all hardware threads
   double time_budget_s = 600.0;                // the planner returns its best plan by then
 
