@@ -5,12 +5,16 @@
 // Scene "statue": a 37 m statue-like scan (statue_scan.h: ~17k points 0.24 m apart, σ 1 cm,
 // written as PCD and loaded as a point cloud, the surface reconstructed) with a 55° × 75°
 // camera at 3–8 m, pitch −70°…85° (FC-Planner's Christ the Redeemer setting).
+// Scale rows: "aircraft-10k" (the aircraft clustered to ~10k triangles) and "aircraft-xN" (each
+// triangle cut into N = k², subdivided.h: x4 ≈ 126k, x9 ≈ 283k, x36 ≈ 1.13M);
+// bench/planner_scale.sh runs them one process each (peak_rss_mb is then the scene's) into one
+// JSON.
 #include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <chrono>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -18,6 +22,7 @@
 #include <sstream>
 
 #include "insp/geometry/scenes.h"
+#include "insp/geometry/simplify.h"
 #include "insp/geometry/world.h"
 #include "insp/planner/planner.h"
 #include "statue_scan.h"
@@ -80,6 +85,14 @@ int main(int argc, char** argv) {
       scene_options.d_max = 8.0;
       scene_options.pitch_min = -70.0 * M_PI / 180.0;
       scene_options.pitch_max = 85.0 * M_PI / 180.0;
+    } else if (name == "aircraft-10k") {
+      // The aircraft clustered to about 10,000 triangles (the scale rows' small end).
+      const auto t0 = std::chrono::steady_clock::now();
+      const insp::geometry::World base = insp::geometry::MakeBuiltinScene("aircraft");
+      world = insp::geometry::MakeWorld(
+          name, insp::geometry::SimplifyByClustering(*base.mesh, 10000).mesh, base.mesh_report,
+          base.obstacles, base.ground_z, base.workspace, 0.0);
+      load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     } else if (name.rfind("aircraft-x", 0) == 0) {
       // The aircraft with each triangle cut into k² (N = k²: aircraft-x9 ≈ 283k triangles).
       const int n = std::atoi(name.c_str() + 10);
@@ -90,12 +103,14 @@ int main(int argc, char** argv) {
       }
       const auto t0 = std::chrono::steady_clock::now();
       const insp::geometry::World base = insp::geometry::MakeBuiltinScene("aircraft");
-      world = insp::geometry::MakeWorld(name, insp::bench::Subdivided(*base.mesh, k),
-                                        base.mesh_report, base.obstacles, base.ground_z,
-                                        base.workspace, 0.0);
+      world =
+          insp::geometry::MakeWorld(name, insp::bench::Subdivided(*base.mesh, k), base.mesh_report,
+                                    base.obstacles, base.ground_z, base.workspace, 0.0);
       load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     } else {
+      const auto t0 = std::chrono::steady_clock::now();
       world = insp::geometry::MakeBuiltinScene(name);
+      load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     for (const insp::planner::CandidateSampling sampling : variants) {
       insp::planner::PlannerOptions run = scene_options;
@@ -133,6 +148,8 @@ int main(int argc, char** argv) {
           {"detours", detours},
           {"coverage_mesh_pct", p.coverage_mesh_pct},
           {"cloud_points_seen_pct", p.cloud_points_seen_pct},
+          {"scoring_triangles", p.scoring_triangles},
+          {"scoring_coverage_pct", p.scoring_coverage_pct},
           {"unobservable_triangles", p.unobservable.size()},
           {"all_edges_collision_free", p.all_edges_collision_free},
           // The process's peak resident set so far (run one scene per process to read it as
