@@ -350,6 +350,7 @@ Reconstruction ReconstructSurfaceOrThrow(const std::vector<Vec3>& input,
                                                std::back_inserter(facets));
   if (facets.empty()) throw MeshLoadError("no surface could be reconstructed from the points");
 
+
   std::vector<Vec3> vertices;
   vertices.reserve(oriented.size());
   for (const Point& p : oriented) vertices.emplace_back(p.x(), p.y(), p.z());
@@ -372,6 +373,13 @@ Reconstruction ReconstructSurfaceOrThrow(const std::vector<Vec3>& input,
     for (Face& face : faces) std::swap(face[1], face[2]);
     out.faces_flipped = static_cast<int>(faces.size());
   }
+  // The advancing front's output order and winding follow its triangulation's memory layout
+  // (the same points give the same faces in another order, wound the other way round, after
+  // other work in the process): each face turned to start at its smallest vertex (its winding
+  // kept), the faces sorted, so that the same cloud is the same mesh — a world's hash is how a
+  // resumed mission finds its world again.
+  for (Face& f : faces) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+  std::sort(faces.begin(), faces.end());
   out.mesh = TriangleMesh(std::move(vertices), std::move(faces));
   return out;
 }

@@ -196,3 +196,4 @@ TEST(PointCloud, BadCloudsAreClearErrors) {
 
 }  // namespace
 }  // namespace insp::geometry
+
