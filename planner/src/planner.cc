@@ -302,13 +302,16 @@ struct FramingTest {
 bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
                          const std::vector<Orientation>& orientations,
                          const geometry::RayCaster& caster, const std::vector<int>& triangles,
-                         Clock::time_point deadline, std::vector<CandidatePosition>* positions) {
+                         Clock::time_point deadline, std::vector<CandidatePosition>* positions,
+                         const std::function<void(double)>& progress = {}) {
   const geometry::TriangleMesh& mesh = *world.mesh;
   CandidateList list(o.cell, positions);
   const double steep = o.max_incidence - M_PI / 180.0;
   const FramingTest framing(o.camera);
   for (size_t i = 0; i < triangles.size(); ++i) {
     if (i % 64 == 0 && Clock::now() > deadline) return false;
+    if (i % 64 == 0 && progress)
+      progress(static_cast<double>(i) / static_cast<double>(triangles.size()));
     if (static_cast<double>(positions->size()) * (orientations.size() + 1) > kMaxCandidateViews)
       return true;  // the limit of candidate views (planner.h)
     const int t = triangles[i];
@@ -903,6 +906,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
           std::move(full_sets[static_cast<size_t>(i)]);
     }
     chosen = std::move(kept_chosen);
+    report("verification", 1.0);
     // Where the full mesh has selected triangles no chosen view sees (detail the simplification
     // smoothed over), views aimed at them — one per half-cell voxel of them, the largest — are
     // scored on the full mesh and the fewest that see them added.
@@ -924,7 +928,9 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     std::sort(unseen.begin(), unseen.end());
     std::vector<CandidatePosition> aimed;
     const std::vector<Orientation> orientations = Orientations(options);
-    AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &aimed);
+    AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &aimed,
+                        [&](double f) { report("repair", 0.5 * f); });
+    std::atomic<int> aimed_done{0};
     std::vector<std::vector<std::vector<int>>> aimed_sets(aimed.size());
     std::vector<std::vector<Orientation>> aimed_orientations(aimed.size());
     ParallelFor(static_cast<int>(aimed.size()), threads, deadline, [&](int i) {
@@ -934,6 +940,9 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
         local.push_back(*aimed[static_cast<size_t>(i)].facing);
       aimed_sets[static_cast<size_t>(i)] =
           full.Supports(aimed[static_cast<size_t>(i)].position, local);
+      const int k = ++aimed_done;
+      if (k % 8 == 0)
+        report("repair", 0.5 + 0.5 * static_cast<double>(k) / static_cast<double>(aimed.size()));
     });
     // Their views as candidates of a second cover of what is left.
     std::vector<std::vector<int>> extra_sets;
@@ -971,7 +980,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     // Why a selected triangle has no view: the furthest it got towards the views scored on the
     // full mesh.
     stage = full.Stages();
-    report("verification", 1.0);
+    report("repair", 1.0);
   }
 
   std::vector<int> views_of(static_cast<size_t>(n_tri), 0);
