@@ -28,6 +28,8 @@ for r in rows:
           f"{r['tour_length_m']:>7.1f} {r['coverage_mesh_pct']:>10.2f} {r['peak_rss_mb']:>8.0f}")
 base = next((r for r in rows if r["scene"] == "aircraft"), rows[0])
 for r in rows:
+    if base["planning_time_s"] <= 0 or base["triangles"] <= 0:
+        break
     growth = (r["planning_time_s"] / base["planning_time_s"]) / (r["triangles"] / base["triangles"])
     print(f"{r['scene']}: time ratio / triangle ratio against {base['scene']} = {growth:.2f}")
 PY

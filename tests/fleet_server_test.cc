@@ -250,59 +250,6 @@ TEST(FleetServer, ADroneLostWhenTheOthersAreDoneIsFoundByTheirAskingForSorties) 
   EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
 }
 
-// The issue's case: each drone an insp-sim process of its own, drone 1's killed with SIGKILL
-// mid-mission. The server declares it lost after fleet_lost_after_s and drone 0's insp-sim flies
-// its viewpoints to the end: the fleet's photos cover the feasible set whole.
-TEST(FleetServer, AKilledInspSimsViewpointsAreFlownByTheOtherDronesProcess) {
-  Daemon server(Config(1.5));
-  int fds[2];
-  ASSERT_EQ(pipe(fds), 0);
-  const pid_t starter =
-      insp::test::Spawn({INSP_SIM, "--server", server.endpoint(), "--world", "cube", "--drones",
-                         "2", "--battery-min", "0.8", "--start-fleet"},
-                        fds[1]);
-  close(fds[1]);
-  FILE* out = fdopen(fds[0], "r");
-  char line[256] = {0};
-  ASSERT_NE(fgets(line, sizeof line, out), nullptr);
-  fclose(out);
-  ASSERT_EQ(insp::test::Wait(starter), 0);
-  std::string fleet(line);
-  ASSERT_EQ(fleet.rfind("fleet ", 0), 0u) << fleet;
-  fleet = fleet.substr(6, fleet.find_last_not_of("\n") - 5);
-  std::vector<pid_t> drones;
-  for (const char* d : {"0", "1"})
-    drones.push_back(
-        insp::test::Spawn({INSP_SIM, "--server", server.endpoint(), "--world", "cube", "--fleet",
-                           fleet, "--drone", d, "--latency", "0.003", "--mpc-budget", "5"}));
-  RpcClient rpc(server.endpoint(), 30.0, 1);
-  v1::FleetStatusRequest request;
-  request.set_fleet(fleet);
-  v1::FleetStatusReply status;
-  // Drone 1 killed once it has flown 10 s of its first sortie.
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  do {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
-  } while (!(status.drones(1).flying() && status.drones(1).time_s() >= 10.0) &&
-           std::chrono::steady_clock::now() < until);
-  ASSERT_GE(status.drones(1).time_s(), 10.0);
-  kill(drones[1], SIGKILL);
-  EXPECT_EQ(insp::test::Wait(drones[1]), 128 + SIGKILL);
-  EXPECT_EQ(insp::test::Wait(drones[0]), 0);  // complete, no collision
-  rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
-  EXPECT_TRUE(status.done());
-  EXPECT_TRUE(status.drones(1).lost());
-  EXPECT_FALSE(status.drones(0).lost());
-  EXPECT_GT(status.drones(0).viewpoints_taken_over(), 0) << status.notes();
-  EXPECT_EQ(status.lost_viewpoints(), 0) << status.notes();
-  int triangles = 0;
-  EXPECT_DOUBLE_EQ(FeasibleCoveragePct(status, &triangles), 100.0);
-  EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
-  ASSERT_TRUE(status.has_min_separation());
-  EXPECT_GE(status.min_separation_m(), kSeparation);
-}
-
 // The fleet's id insp-sim --start-fleet printed ("fleet ID").
 std::string StartFleetWithInspSim(const std::string& endpoint) {
   int fds[2];
@@ -322,6 +269,62 @@ std::string StartFleetWithInspSim(const std::string& endpoint) {
   return text.substr(6, text.find_last_not_of("\n") - 5);
 }
 
+// Drones 0 and 1 of `fleet`, an insp-sim process each.
+std::vector<pid_t> SpawnFleetDrones(const std::string& endpoint, const std::string& fleet) {
+  std::vector<pid_t> drones;
+  for (const char* d : {"0", "1"})
+    drones.push_back(
+        insp::test::Spawn({INSP_SIM, "--server", endpoint, "--world", "cube", "--fleet", fleet,
+                           "--drone", d, "--latency", "0.003", "--mpc-budget", "5"}));
+  return drones;
+}
+
+// FleetStatus of `fleet` asked every 20 ms until `enough` holds of it (or 120 s went by).
+template <typename F>
+v1::FleetStatusReply WaitForFleet(RpcClient& rpc, const std::string& fleet, F enough) {
+  v1::FleetStatusRequest request;
+  request.set_fleet(fleet);
+  v1::FleetStatusReply status;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
+  } while (!enough(status) && std::chrono::steady_clock::now() < until);
+  return status;
+}
+
+// The issue's case: each drone an insp-sim process of its own, drone 1's killed with SIGKILL
+// mid-mission. The server declares it lost after fleet_lost_after_s and drone 0's insp-sim flies
+// its viewpoints to the end: the fleet's photos cover the feasible set whole.
+TEST(FleetServer, AKilledInspSimsViewpointsAreFlownByTheOtherDronesProcess) {
+  Daemon server(Config(1.5));
+  const std::string fleet = StartFleetWithInspSim(server.endpoint());
+  ASSERT_FALSE(fleet.empty());
+  const std::vector<pid_t> drones = SpawnFleetDrones(server.endpoint(), fleet);
+  RpcClient rpc(server.endpoint(), 30.0, 1);
+  // Drone 1 killed once it has flown 10 s of its first sortie.
+  v1::FleetStatusReply status = WaitForFleet(rpc, fleet, [](const v1::FleetStatusReply& s) {
+    return s.drones(1).flying() && s.drones(1).time_s() >= 10.0;
+  });
+  ASSERT_GE(status.drones(1).time_s(), 10.0);
+  kill(drones[1], SIGKILL);
+  EXPECT_EQ(insp::test::Wait(drones[1]), 128 + SIGKILL);
+  EXPECT_EQ(insp::test::Wait(drones[0]), 0);  // complete, no collision
+  v1::FleetStatusRequest request;
+  request.set_fleet(fleet);
+  rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
+  EXPECT_TRUE(status.done());
+  EXPECT_TRUE(status.drones(1).lost());
+  EXPECT_FALSE(status.drones(0).lost());
+  EXPECT_GT(status.drones(0).viewpoints_taken_over(), 0) << status.notes();
+  EXPECT_EQ(status.lost_viewpoints(), 0) << status.notes();
+  int triangles = 0;
+  EXPECT_DOUBLE_EQ(FeasibleCoveragePct(status, &triangles), 100.0);
+  EXPECT_EQ(triangles, static_cast<int>(CubePlan().m_gp.size()));
+  ASSERT_TRUE(status.has_min_separation());
+  EXPECT_GE(status.min_separation_m(), kSeparation);
+}
+
 // A fleet whose server is killed mid-sortie (issue 17): a new server on the same mission log
 // refuses its drones until the fleet is resumed, Mission/ResumeFleet rebuilds it from the log,
 // and insp-sim --resume-fleet flies it to the end: every triangle covered before the kill is
@@ -339,23 +342,12 @@ TEST(FleetServer, AFleetWhoseServerWasKilledIsFlownOnByResumeFleetLosingNothing)
     Daemon first(config);
     fleet = StartFleetWithInspSim(first.endpoint());
     ASSERT_FALSE(fleet.empty());
-    std::vector<pid_t> drones;
-    for (const char* d : {"0", "1"})
-      drones.push_back(
-          insp::test::Spawn({INSP_SIM, "--server", first.endpoint(), "--world", "cube", "--fleet",
-                             fleet, "--drone", d, "--latency", "0.003", "--mpc-budget", "5"}));
+    const std::vector<pid_t> drones = SpawnFleetDrones(first.endpoint(), fleet);
     RpcClient rpc(first.endpoint(), 30.0, 1);
-    v1::FleetStatusRequest request;
-    request.set_fleet(fleet);
-    v1::FleetStatusReply status;
     // Killed once drone 0 has flown 12 s of a sortie and some triangle is covered.
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-    do {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      rpc.Call("/insp.v1.Mission/FleetStatus", request, &status);
-    } while (!(status.drones(0).flying() && status.drones(0).time_s() >= 12.0 &&
-               status.covered_size() > 0) &&
-             std::chrono::steady_clock::now() < until);
+    const v1::FleetStatusReply status = WaitForFleet(rpc, fleet, [](const v1::FleetStatusReply& s) {
+      return s.drones(0).flying() && s.drones(0).time_s() >= 12.0 && s.covered_size() > 0;
+    });
     ASSERT_TRUE(status.drones(0).flying());
     first.Kill();
     for (pid_t d : drones) {

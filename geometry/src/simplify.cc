@@ -54,9 +54,14 @@ SimplifiedMesh Cluster(const TriangleMesh& mesh, const std::vector<Vec3>& normal
     if (c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) continue;
     std::array<int64_t, 3> sorted = {c[0], c[1], c[2]};
     std::sort(sorted.begin(), sorted.end());
-    const auto [it, fresh] = face_of_corners.try_emplace({sorted[0], sorted[1], sorted[2], 0},
+    // Two faces on the same corners wound the other way round (the two sides of a sheet) stay
+    // two faces: the winding is the parity of the corners' order from the smallest.
+    const int first = static_cast<int>(std::min_element(c.begin(), c.end()) - c.begin());
+    const int64_t winding =
+        c[static_cast<size_t>((first + 1) % 3)] < c[static_cast<size_t>((first + 2) % 3)] ? 0 : 1;
+    const auto [it, fresh] = face_of_corners.try_emplace({sorted[0], sorted[1], sorted[2], winding},
                                                          static_cast<int>(faces.size()));
-    if (fresh) faces.push_back(c);  // the first face's winding
+    if (fresh) faces.push_back(c);
     out.face_of[f] = it->second;
   }
   // Only the clusters some face uses: the index the mesh gets.
@@ -98,13 +103,15 @@ SimplifiedMesh SimplifyByClustering(const TriangleMesh& mesh, int target_triangl
   }
   // A surface of area A in cells of side h has about A / h² vertices and twice as many faces.
   double cell = std::sqrt(2.0 * mesh.surface_area() / target_triangles);
-  if (!(cell > 0.0)) cell = mesh.bounding_box().Size().maxCoeff() / 16.0 + 1e-9;
+  // (Not below a millionth of the box: a near-zero area would make cells of 1e-17 m.)
+  const double diagonal = mesh.bounding_box().Size().norm();
+  if (!(cell > 1e-6 * diagonal)) cell = std::max(1e-6 * diagonal, 1e-9);
   SimplifiedMesh best = Cluster(mesh, normals, cell);
   for (int round = 0; round < 2; ++round) {
     const double ratio =
         static_cast<double>(best.mesh.num_triangles()) / static_cast<double>(target_triangles);
     if (std::abs(ratio - 1.0) < 0.15 || best.mesh.num_triangles() == 0) break;
-    cell *= std::sqrt(ratio);
+    cell = std::max(cell * std::sqrt(ratio), std::max(1e-6 * diagonal, 1e-9));
     best = Cluster(mesh, normals, cell);
   }
   return best;

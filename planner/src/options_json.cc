@@ -1,4 +1,5 @@
 #include <cmath>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -97,13 +98,17 @@ PlannerOptions PlannerOptionsFromJson(const std::string& text) {
         else if (v == "grid")
           o.sampling = CandidateSampling::kGrid;
         else
-          throw std::invalid_argument("planner options JSON: candidates must be \"surface\" or "
-                                      "\"grid\", not '" + v + "'");
+          throw std::invalid_argument(
+              "planner options JSON: candidates must be \"surface\" or "
+              "\"grid\", not '" +
+              v + "'");
       } else if (key == "min_views") {
         o.min_views = value.get<int>();
       } else if (key == "scoring_triangles") {
-        if (!value.is_number_integer())
-          throw std::invalid_argument("planner options JSON: scoring_triangles must be an integer");
+        if (!value.is_number_integer() || value.get<int64_t>() < 0 ||
+            value.get<int64_t>() > std::numeric_limits<int>::max())
+          throw std::invalid_argument(
+              "planner options JSON: scoring_triangles must be an integer from 0 to 2^31 - 1");
         o.scoring_triangles = value.get<int>();
       } else if (key == "selection") {
         o.selection = value.get<std::vector<int>>();

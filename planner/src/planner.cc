@@ -355,6 +355,8 @@ constexpr double kRepairMinGain = 2e-4;  // of the selected triangles (multi-res
 // 2.71 → 1.79 s and the statue's 4.15 → 2.62 s against a centroid bucket query and every
 // orientation tested per triangle, the same plans; clusters of 0.75 to 3 m within 10 %.)
 constexpr double kClusterSize = 1.0;  // m
+// Added to every angle a cluster is refused by: acos near ±1 is off by up to ~1e-8 rad.
+constexpr double kAngleSlop = 1e-6;  // rad
 
 struct TriangleCluster {
   Vec3 centre = Vec3::Zero();
@@ -405,7 +407,7 @@ std::vector<TriangleCluster> ClusterTriangles(const geometry::TriangleMesh& mesh
         const double cos = n.squaredNorm() > 0.5 ? std::clamp(n.dot(c.axis), -1.0, 1.0) : -1.0;
         c.cone = std::max(c.cone, std::acos(cos));
       }
-      c.cone = std::min(M_PI, c.cone + 1e-9);
+      c.cone = std::min(M_PI, c.cone + kAngleSlop);
     }
     c.triangles = std::move(triangles);
     out.push_back(std::move(c));
@@ -475,7 +477,7 @@ class SupportEvaluator {
       if (beta < M_PI && cl.cone < M_PI) {
         // Every normal more than the incidence limit away from the direction to p.
         const double off = std::acos(std::clamp(-to_centre.dot(cl.axis) / d, -1.0, 1.0));
-        if (off - cl.cone - beta > options_.max_incidence) {
+        if (off - cl.cone - beta > options_.max_incidence + kAngleSlop) {
           if (d + cl.radius <= far_corner_ && d - cl.radius >= near) {
             if (!in_range_of_[ci].load(std::memory_order_relaxed))
               in_range_of_[ci].store(1, std::memory_order_relaxed);
@@ -488,10 +490,10 @@ class SupportEvaluator {
       }
       open.clear();
       const Vec3 u_centre = d > 0.0 ? Vec3(to_centre / d) : Vec3::UnitX();
-      const double cone_cluster = frustum_half_angle_ + beta;
-      const double cos_cluster = cone_cluster >= M_PI ? -1.0 : std::cos(cone_cluster);
+      const double cone_cluster = frustum_half_angle_ + beta + kAngleSlop;
+      const double cos_cluster = std::cos(cone_cluster);
       for (size_t o = 0; o < local.size(); ++o)
-        if (u_centre.dot(local[o].rotation.col(0)) >= cos_cluster)
+        if (cone_cluster >= M_PI || u_centre.dot(local[o].rotation.col(0)) >= cos_cluster)
           open.push_back(static_cast<int>(o));
       for (int t : cl.triangles) {
         const Triangle& tri = mesh_.triangle(t);
@@ -829,6 +831,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   World scoring = world;
   std::vector<int> scoring_selection = plan.selection;
   std::optional<geometry::RayCaster> scoring_caster;
+  std::vector<int> face_of;  // each full face's coarse face (−1: collapsed)
   if (options.scoring_triangles > 0 &&
       static_cast<double>(plan.selection.size()) > options.scoring_triangles) {
     const double target = kScoringFraction * options.scoring_triangles *
@@ -843,6 +846,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     std::sort(selected.begin(), selected.end());
     selected.erase(std::unique(selected.begin(), selected.end()), selected.end());
     if (!selected.empty()) {
+      face_of = std::move(coarse.face_of);
       scoring.mesh = std::make_shared<const geometry::TriangleMesh>(std::move(coarse.mesh));
       scoring_selection = std::move(selected);
       scoring_caster.emplace(*scoring.mesh);
@@ -853,7 +857,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   CandidateSet candidates =
       Evaluate(scoring, options, scoring_selection, grid, clearance,
                coarse ? *scoring_caster : caster, threads, deadline, progress);
-  const bool finished = candidates.complete;
+  bool finished = candidates.complete;
   std::vector<uint8_t> stage = std::move(candidates.stage);
   plan.candidates = candidates.positions;
   plan.candidate_views = static_cast<int>(candidates.views.size());
@@ -910,12 +914,14 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     // Where the full mesh has selected triangles no chosen view sees (detail the simplification
     // smoothed over), views aimed at them — one per half-cell voxel of them, the largest — are
     // scored on the full mesh and the fewest that see them added.
-    std::vector<char> covered(static_cast<size_t>(n_tri), 0);
+    std::vector<int> left(static_cast<size_t>(n_tri), 0);  // views each still needs
+    for (int t : plan.selection) left[static_cast<size_t>(t)] = options.min_views;
     for (int c : chosen)
-      for (int t : sets[static_cast<size_t>(c)]) covered[static_cast<size_t>(t)] = 1;
+      for (int t : sets[static_cast<size_t>(c)])
+        if (left[static_cast<size_t>(t)] > 0) --left[static_cast<size_t>(t)];
     std::map<std::array<int64_t, 3>, int> unseen_in;
     for (int t : plan.selection) {
-      if (covered[static_cast<size_t>(t)]) continue;
+      if (left[static_cast<size_t>(t)] == 0) continue;
       std::array<int64_t, 3> key;
       for (int k = 0; k < 3; ++k)
         key[k] =
@@ -928,22 +934,27 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     std::sort(unseen.begin(), unseen.end());
     std::vector<CandidatePosition> aimed;
     const std::vector<Orientation> orientations = Orientations(options);
-    AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &aimed,
-                        [&](double f) { report("repair", 0.5 * f); });
+    finished = AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &aimed,
+                                   [&](double f) { report("repair", 0.5 * f); }) &&
+               finished;
     std::atomic<int> aimed_done{0};
     std::vector<std::vector<std::vector<int>>> aimed_sets(aimed.size());
     std::vector<std::vector<Orientation>> aimed_orientations(aimed.size());
-    ParallelFor(static_cast<int>(aimed.size()), threads, deadline, [&](int i) {
-      std::vector<Orientation>& local = aimed_orientations[static_cast<size_t>(i)];
-      local = orientations;
-      if (aimed[static_cast<size_t>(i)].facing)
-        local.push_back(*aimed[static_cast<size_t>(i)].facing);
-      aimed_sets[static_cast<size_t>(i)] =
-          full.Supports(aimed[static_cast<size_t>(i)].position, local);
-      const int k = ++aimed_done;
-      if (k % 8 == 0)
-        report("repair", 0.5 + 0.5 * static_cast<double>(k) / static_cast<double>(aimed.size()));
-    });
+    finished = ParallelFor(static_cast<int>(aimed.size()), threads, deadline,
+                           [&](int i) {
+                             std::vector<Orientation>& local =
+                                 aimed_orientations[static_cast<size_t>(i)];
+                             local = orientations;
+                             if (aimed[static_cast<size_t>(i)].facing)
+                               local.push_back(*aimed[static_cast<size_t>(i)].facing);
+                             aimed_sets[static_cast<size_t>(i)] =
+                                 full.Supports(aimed[static_cast<size_t>(i)].position, local);
+                             const int k = ++aimed_done;
+                             if (k % 8 == 0)
+                               report("repair", 0.5 + 0.5 * static_cast<double>(k) /
+                                                          static_cast<double>(aimed.size()));
+                           }) &&
+               finished;
     // Their views as candidates of a second cover of what is left.
     std::vector<std::vector<int>> extra_sets;
     std::vector<std::pair<size_t, size_t>> extra_of;  // (position, orientation)
@@ -956,9 +967,6 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
         extra_of.push_back({i, o});
       }
     }
-    std::vector<int> left(static_cast<size_t>(n_tri), 0);
-    for (int t : plan.selection)
-      if (!covered[static_cast<size_t>(t)]) left[static_cast<size_t>(t)] = options.min_views;
     // In the greedy's order (by what each adds), as long as a view adds at least
     // kRepairMinGain of the selection: the last triangles' views would lengthen the tour more
     // than they add (the aircraft ×4: 281 → 480 viewpoints for 98.6 → 99.8 % with all of them).
@@ -977,9 +985,19 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
       sets.push_back(std::move(extra_sets[static_cast<size_t>(e)]));
     }
     plan.candidates += static_cast<int>(aimed.size());
+    plan.candidate_views += static_cast<int>(extra_sets.size());
     // Why a selected triangle has no view: the furthest it got towards the views scored on the
-    // full mesh.
+    // full mesh, or its coarse face towards the candidates — up to framed (3): seen there and
+    // not here is detail of the full mesh in the way.
+    const std::vector<uint8_t> coarse_stage = std::move(stage);
     stage = full.Stages();
+    for (int t = 0; t < n_tri; ++t) {
+      const int c = face_of[static_cast<size_t>(t)];
+      if (c >= 0)
+        stage[static_cast<size_t>(t)] =
+            std::max<uint8_t>(stage[static_cast<size_t>(t)],
+                              std::min<uint8_t>(3, coarse_stage[static_cast<size_t>(c)]));
+    }
     report("repair", 1.0);
   }
 
