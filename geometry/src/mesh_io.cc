@@ -201,7 +201,11 @@ struct RawSoup {
   std::vector<Face> faces;
   MeshReadStats stats;
   std::vector<std::string> referenced_files;
+  std::vector<Vec3> cloud_points;  // a point cloud's input points (the faces reconstructed)
 };
+
+// What reads a file into a soup: assimp's import, or a point cloud's reconstruction.
+using Importer = RawSoup (*)(const std::string& path, const MeshLoadOptions& options);
 
 // `path` made absolute with symlinks and `..` resolved (as far as it exists).
 std::filesystem::path Resolved(const std::string& path) {
@@ -428,7 +432,8 @@ void WriteValue(int fd, const T& value) {
   WriteAll(fd, &value, sizeof(T));
 }
 
-[[noreturn]] void ChildImport(int fd, const std::string& path, const MeshLoadOptions& options) {
+[[noreturn]] void ChildImport(int fd, const std::string& path, const MeshLoadOptions& options,
+                              Importer import) {
   const int devnull = ::open("/dev/null", O_WRONLY);
   if (devnull >= 0) ::dup2(devnull, STDERR_FILENO);  // assimp's assert messages
   // A header that claims billions of vertices must fail fast, not exhaust the machine. The
@@ -447,7 +452,7 @@ void WriteValue(int fd, const T& value) {
   std::string message;
   RawSoup soup;
   try {
-    soup = ImportWithAssimp(path, options);
+    soup = import(path, options);
   } catch (const std::bad_alloc&) {
     status = 1;
     message = path + ": reading needs more than the importer's memory limit (" +
@@ -475,6 +480,8 @@ void WriteValue(int fd, const T& value) {
       WriteValue(fd, static_cast<uint64_t>(file.size()));
       WriteAll(fd, file.data(), file.size());
     }
+    WriteValue(fd, static_cast<uint64_t>(soup.cloud_points.size()));
+    for (const Vec3& p : soup.cloud_points) WriteAll(fd, p.data(), 3 * sizeof(double));
   }
   ::close(fd);
   ::_exit(0);
@@ -507,7 +514,10 @@ class Reader {
   size_t pos_ = 0;
 };
 
-RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) {
+// `import` in a child process with the options' time and memory limits: its crash, hang or
+// exhaustion is a MeshLoadError naming `what` did it.
+RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, Importer import,
+                       const char* what) {
   int fds[2];
   // Close-on-exec keeps concurrent imports from holding each other's pipes open.
   if (::pipe2(fds, O_CLOEXEC) != 0)
@@ -520,7 +530,7 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
   }
   if (pid == 0) {
     ::close(fds[0]);
-    ChildImport(fds[1], path, options);
+    ChildImport(fds[1], path, options, import);
   }
   ::close(fds[1]);
   std::string bytes;
@@ -571,12 +581,12 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
   }
   if (WIFSIGNALED(wstatus)) {
     const int sig = WTERMSIG(wstatus);
-    throw MeshLoadError(path + ": the importer crashed on this file (signal " +
+    throw MeshLoadError(path + ": " + what + " crashed on this file (signal " +
                         std::to_string(sig) +
                         (sig == SIGABRT   ? ", aborted"
                          : sig == SIGSEGV ? ", segmentation fault"
                                           : "") +
-                        "): the file is malformed or uses a feature assimp cannot read");
+                        "): the file is malformed or uses a feature it cannot read");
   }
   try {
     Reader in(bytes);
@@ -597,10 +607,12 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options) 
       file.resize(in.Count(1));
       in.Copy(file.data(), file.size());
     }
+    soup.cloud_points.resize(in.Count(3 * sizeof(double)));
+    for (Vec3& p : soup.cloud_points) in.Copy(p.data(), 3 * sizeof(double));
     return soup;
   } catch (const std::runtime_error& e) {
     if (dynamic_cast<const MeshLoadError*>(&e)) throw;
-    throw MeshLoadError(path + ": the importer stopped before finishing (exit status " +
+    throw MeshLoadError(path + ": " + what + " stopped before finishing (exit status " +
                         std::to_string(WEXITSTATUS(wstatus)) + ")");
   }
 }
@@ -637,7 +649,7 @@ MeshReadResult Welded(RawSoup raw, const MeshLoadOptions& options) {
 
 // A point cloud's points in our frame (units, up axis: +Z unless overridden) and the surface
 // reconstructed through them.
-MeshReadResult ReadCloud(const std::string& path, const MeshLoadOptions& options) {
+RawSoup ImportCloud(const std::string& path, const MeshLoadOptions& options) {
   PointCloud cloud = ReadPointCloud(path);
   const SceneUp up = FromUpAxis(options.up_axis);
   for (Vec3& p : cloud.points) p = ToZUp(p, up) * options.unit_scale;
@@ -647,15 +659,25 @@ MeshReadResult ReadCloud(const std::string& path, const MeshLoadOptions& options
   } catch (const MeshLoadError& e) {
     throw MeshLoadError(path + ": " + e.what());
   }
+  RawSoup soup;
+  soup.stats.sub_meshes = 1;
+  soup.stats.input_vertices = static_cast<int>(cloud.points.size());
+  soup.stats.cloud_points = static_cast<int>(cloud.points.size());
+  soup.stats.cloud_invalid_points = cloud.invalid_points;
+  soup.stats.cloud_points_used = r.points_used;
+  soup.stats.reconstructed_faces = r.mesh.num_triangles();
+  soup.points = r.mesh.vertices();
+  soup.faces = r.mesh.faces();
+  soup.cloud_points = std::move(cloud.points);
+  return soup;
+}
+
+// The reconstruction as read (no welding: its vertices are the cloud's points).
+MeshReadResult CloudResult(RawSoup raw) {
   MeshReadResult result;
-  result.stats.sub_meshes = 1;
-  result.stats.input_vertices = static_cast<int>(cloud.points.size());
-  result.stats.cloud_points = static_cast<int>(cloud.points.size());
-  result.stats.cloud_invalid_points = cloud.invalid_points;
-  result.stats.cloud_points_used = r.points_used;
-  result.stats.reconstructed_faces = r.mesh.num_triangles();
-  result.soup = std::move(r.mesh);
-  result.cloud_points = std::move(cloud.points);
+  result.stats = raw.stats;
+  result.soup = TriangleMesh(std::move(raw.points), std::move(raw.faces));
+  result.cloud_points = std::move(raw.cloud_points);
   return result;
 }
 
@@ -674,10 +696,15 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   }
   if (std::filesystem::file_size(path, ec) == 0) throw MeshLoadError(path + ": the file is empty");
 
-  if (IsPointCloudFile(path)) return ReadCloud(path, options);
-  return Welded(
-      options.isolate_importer ? ImportIsolated(path, options) : ImportWithAssimp(path, options),
-      options);
+  // A point cloud's reading and reconstruction (CGAL's) are isolated as assimp's import is.
+  if (IsPointCloudFile(path))
+    return CloudResult(options.isolate_importer ? ImportIsolated(path, options, ImportCloud,
+                                                                 "the surface reconstruction")
+                                                : ImportCloud(path, options));
+  return Welded(options.isolate_importer
+                    ? ImportIsolated(path, options, ImportWithAssimp, "the importer")
+                    : ImportWithAssimp(path, options),
+                options);
 }
 
 // --- Reading from memory, in process (the mesh fuzzer) ---------------------------------

@@ -132,6 +132,31 @@ TEST(PointCloud, UnitsAndUpAxisApplyToTheCloud) {
   EXPECT_EQ(r.stats.cloud_points, 1500);
 }
 
+// The reconstruction runs in the importer's child process, under its limits (its timeout is a
+// MeshLoadError saying so), and the same cloud read in process has the same points and about
+// as many faces as read isolated.
+TEST(PointCloud, TheReconstructionKeepsToTheImportersTimeLimit) {
+  const std::string path = WritePcdAscii(SpherePoints(3000), "limits.pcd");
+  MeshLoadOptions isolated;
+  MeshLoadOptions here;
+  here.isolate_importer = false;
+  const MeshReadResult a = ReadMeshFile(path, isolated), b = ReadMeshFile(path, here);
+  // (Closed through all 3000 points, Euler's formula says 2 · 3000 − 4 faces; the advancing
+  // front may leave a small hole, differently in another process's memory layout.)
+  EXPECT_NEAR(a.soup.num_triangles(), 2 * 3000 - 4, 60);
+  EXPECT_NEAR(b.soup.num_triangles(), 2 * 3000 - 4, 60);
+  EXPECT_EQ(a.cloud_points, b.cloud_points);
+  EXPECT_EQ(a.stats.cloud_points, 3000);
+  MeshLoadOptions quick;
+  quick.import_timeout_s = 0.001;
+  try {
+    ReadMeshFile(path, quick);
+    ADD_FAILURE() << "a reconstruction outlived its timeout";
+  } catch (const MeshLoadError& e) {
+    EXPECT_NE(std::string(e.what()).find("longer than 0.001 s"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PointCloud, BadCloudsAreClearErrors) {
   const auto expect_error = [](const std::string& path, const std::string& words) {
     try {
