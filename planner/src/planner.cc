@@ -221,6 +221,13 @@ std::vector<Vec3> DirectionsAbout(const Vec3& n, std::initializer_list<double> t
 // (Measured on the aircraft, insp-bench-planner: patches of 1, 1.5, 2 and 3 cells and two to
 // four stand-offs plan tours within 726–790 m; 2 cells and four stand-offs the shortest.)
 constexpr double kPatchCells = 2.0;
+// A patch: kPatchCells cells, or the height of the image at d_min when that is more (a camera
+// that sees more from its nearest stand-off needs fewer patches to see it all: the statue's
+// 55° × 75° camera at 3–8 m, insp-bench-planner, 2,805 → 1,350 candidates, 3.0 → 1.55 s, its
+// tour over four runs 459–514 m against 486–513 m; the aircraft's 2 m patches unchanged).
+double PatchSize(const PlannerOptions& o) {
+  return std::max(kPatchCells * o.cell, 2.0 * o.d_min * std::tan(0.5 * o.camera.vertical_fov));
+}
 struct Patch {
   Vec3 centroid = Vec3::Zero(), normal = Vec3::Zero();  // area-weighted sums
   double area = 0.0;
@@ -237,7 +244,7 @@ std::map<std::array<int64_t, 4>, Patch> SurfacePatches(const geometry::TriangleM
     tri.normal.cwiseAbs().maxCoeff(&axis);
     std::array<int64_t, 4> key;
     for (int k = 0; k < 3; ++k)
-      key[k] = static_cast<int64_t>(std::floor(tri.centroid[k] / (kPatchCells * o.cell)));
+      key[k] = static_cast<int64_t>(std::floor(tri.centroid[k] / PatchSize(o)));
     key[3] = 2 * axis + (tri.normal[axis] < 0.0 ? 1 : 0);
     Patch& p = patches[key];
     p.centroid += tri.area * tri.centroid;
