@@ -14,3 +14,5 @@ insp_fuzz_target(fuzz_mesh insp::geometry)
 target_include_directories(fuzz_mesh PRIVATE ${PROJECT_SOURCE_DIR}/geometry/src)
 # The plan JSON reader.
 insp_fuzz_target(fuzz_plan_json insp::planner)
+# The point-cloud readers (PCD, XYZ, PLY points; the first byte picks one).
+insp_fuzz_target(fuzz_cloud insp::geometry)

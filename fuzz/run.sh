@@ -25,7 +25,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -gt 0 ] || targets=(fuzz_request fuzz_mesh fuzz_plan_json)
+[ ${#targets[@]} -gt 0 ] || targets=(fuzz_request fuzz_mesh fuzz_plan_json fuzz_cloud)
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz
 
@@ -35,7 +35,8 @@ cmake --build --preset fuzz
 #    of repair and the index; longer inputs only cost time (an input takes ~1-3 ms). Our code
 #    needs kilobytes for such an input: 2 s and 512 MB stop assimp's own spins and huge
 #    allocations (a glTF accessor's count) early, and the stack tells whose they are.
-max_len_of() { case "$1" in fuzz_mesh) echo 4096 ;; *) echo 0 ;; esac; }
+#  - fuzz_cloud: 4 KB reaches every header field and record form of the three formats.
+max_len_of() { case "$1" in fuzz_mesh | fuzz_cloud) echo 4096 ;; *) echo 0 ;; esac; }
 timeout_of() { case "$1" in fuzz_mesh) echo 2 ;; *) echo 30 ;; esac; }
 malloc_limit_of() { case "$1" in fuzz_mesh) echo 512 ;; *) echo 4096 ;; esac; }
 

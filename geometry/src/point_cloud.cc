@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "insp/geometry/mesh_io.h"
@@ -242,9 +243,84 @@ PointCloud ReadXyz(const std::string& path) {
   return cloud;
 }
 
+// The PLY header checked before CGAL's reader sees it (it takes a property before any element
+// for the last element's — undefined behaviour, found by fuzz/fuzz_cloud.cc): "ply", a format
+// line, elements with counts the file's size can hold, properties of known types after their
+// element, a vertex element with x, y and z, and end_header within 10,000 lines.
+void CheckPlyHeader(const std::string& path, std::istream& in) {
+  static const std::set<std::string> kTypes = {
+      "char",  "uchar", "short", "ushort",  "int",     "uint",   "float",  "double", "int8",
+      "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(path, ec);
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) Fail(path, "not a PLY file");
+  bool format = false, in_element = false, vertex = false, seen_vertex = false;
+  std::set<std::string> vertex_properties;
+  for (int n = 1;; ++n) {
+    if (n > 10000 || !std::getline(in, line)) Fail(path, "the PLY header has no end_header");
+    std::istringstream words(line);
+    std::string word;
+    words >> word;
+    if (word == "end_header") break;
+    if (word.empty() || word == "comment" || word == "obj_info") continue;
+    const std::string where = "the PLY header's line " + std::to_string(n + 1) + " (" +
+                              line.substr(0, 60) + ")";
+    if (word == "format") {
+      std::string kind, version;
+      words >> kind >> version;
+      if (kind != "ascii" && kind != "binary_little_endian" && kind != "binary_big_endian")
+        Fail(path, where + ": format must be ascii or binary_little/big_endian");
+      format = true;
+    } else if (word == "element") {
+      std::string name, count;
+      words >> name >> count;
+      if (name.empty() || count.empty() ||
+          count.find_first_not_of("0123456789") != std::string::npos || count.size() > 10 ||
+          std::stoull(count) > bytes)
+        Fail(path, where + ": an element needs a name and a count the file's size can hold");
+      in_element = true;
+      vertex = name == "vertex";
+      if (vertex && seen_vertex) Fail(path, where + ": a second vertex element");
+      seen_vertex = seen_vertex || vertex;
+    } else if (word == "property") {
+      if (!in_element) Fail(path, where + ": a property before any element");
+      std::string type, name;
+      words >> type;
+      if (type == "list") {
+        std::string count_type, item_type;
+        words >> count_type >> item_type >> name;
+        if (!kTypes.count(count_type) || !kTypes.count(item_type))
+          Fail(path, where + ": a list of unknown types");
+      } else {
+        words >> name;
+        if (!kTypes.count(type)) Fail(path, where + ": unknown property type '" + type + "'");
+        if (vertex && (name == "x" || name == "y" || name == "z")) {
+          // CGAL's reader takes a coordinate of an integer type for a float (undefined
+          // behaviour, found by fuzz_cloud); scans write float or double ones.
+          if (type != "float" && type != "float32" && type != "double" && type != "float64")
+            Fail(path, where + ": the vertex coordinate " + name + " must be float or double");
+          if (!vertex_properties.insert(name).second)
+            Fail(path, where + ": the vertex coordinate " + name + " is given twice");
+        }
+      }
+      if (name.empty()) Fail(path, where + ": a property without a name");
+    } else {
+      Fail(path, where + ": unknown keyword '" + word.substr(0, 20) + "'");
+    }
+  }
+  if (!format) Fail(path, "the PLY header has no format line");
+  for (const char* c : {"x", "y", "z"})
+    if (!vertex_properties.count(c))
+      Fail(path, std::string("the PLY's vertex element has no property ") + c);
+}
+
 PointCloud ReadPly(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) Fail(path, "cannot be opened");
+  CheckPlyHeader(path, in);
+  in.clear();
+  in.seekg(0);
   std::vector<Point> points;
   if (!CGAL::IO::read_PLY(in, std::back_inserter(points)))
     Fail(path, "the PLY's vertices cannot be read (no x, y, z properties, or truncated)");

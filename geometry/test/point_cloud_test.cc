@@ -202,6 +202,24 @@ TEST(PointCloud, BadCloudsAreClearErrors) {
   const std::string word = Temp("word.pcd");
   std::ofstream(word) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 abc 3\n";
   expect_error(word, "'abc' is not a number");
+  // PLY headers CGAL's reader would take wrongly (a property before any element: undefined
+  // behaviour, found by fuzz_cloud), an element count beyond the file, no z.
+  const std::string early = Temp("early.ply");
+  std::ofstream(early) << "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\n"
+                          "property float y\nproperty float z\nend_header\n0 0 0\n";
+  expect_error(early, "a property before any element");
+  const std::string many = Temp("many.ply");
+  std::ofstream(many) << "ply\nformat ascii 1.0\nelement vertex 99999999\nproperty float x\n"
+                         "property float y\nproperty float z\nend_header\n0 0 0\n";
+  expect_error(many, "a count the file's size can hold");
+  const std::string flat = Temp("flat.ply");
+  std::ofstream(flat) << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                         "property float y\nend_header\n0 0\n";
+  expect_error(flat, "no property z");
+  const std::string integer = Temp("integer.ply");
+  std::ofstream(integer) << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                            "property float y\nproperty short z\nend_header\n0 0 1\n";
+  expect_error(integer, "must be float or double");
   const std::string few = Temp("few.xyz");
   std::ofstream(few) << "0 0 0\n1 0 0\n0 1 0\n";
   expect_error(few, "too small");
