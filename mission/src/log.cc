@@ -339,7 +339,7 @@ int64_t MissionLog::NextSeq(const std::string& mission) {
 
 void MissionLog::SaveFleet(const FleetRecord& f) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const std::string plan_hash = ContentHash(f.plan_json);
+  const std::string plan_hash = f.plan_hash.empty() ? ContentHash(f.plan_json) : f.plan_hash;
   bool there = false;
   {  // (finalised before the write: its commit is the write's own)
     Statement find(db_, "SELECT client, world_hash, plan_hash FROM fleets WHERE id = ?1");

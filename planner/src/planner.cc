@@ -835,7 +835,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   // Multi-resolution: a big selection is scored on a simplified copy of the mesh (the world's
   // index, obstacles and ground stay the full one's: candidates are free and edges clear of the
   // structure as it is), the chosen views' supports then computed on the full mesh.
-  World scoring = world;
+  std::optional<World> coarse_world;  // the world with the simplified mesh, when there is one
   std::vector<int> scoring_selection = plan.selection;
   std::optional<geometry::RayCaster> scoring_caster;
   std::vector<int> face_of;  // each full face's coarse face (−1: collapsed)
@@ -854,13 +854,15 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     selected.erase(std::unique(selected.begin(), selected.end()), selected.end());
     if (!selected.empty()) {
       face_of = std::move(coarse.face_of);
-      scoring.mesh = std::make_shared<const geometry::TriangleMesh>(std::move(coarse.mesh));
+      coarse_world.emplace(world);
+      coarse_world->mesh = std::make_shared<const geometry::TriangleMesh>(std::move(coarse.mesh));
       scoring_selection = std::move(selected);
-      scoring_caster.emplace(*scoring.mesh);
-      plan.scoring_triangles = scoring.mesh->num_triangles();
+      scoring_caster.emplace(*coarse_world->mesh);
+      plan.scoring_triangles = coarse_world->mesh->num_triangles();
     }
   }
-  const bool coarse = plan.scoring_triangles > 0;
+  const bool coarse = coarse_world.has_value();
+  const World& scoring = coarse ? *coarse_world : world;
   CandidateSet candidates =
       Evaluate(scoring, options, scoring_selection, grid, clearance,
                coarse ? *scoring_caster : caster, threads, deadline, progress);

@@ -226,15 +226,9 @@ std::shared_ptr<Fleet> ServiceState::FleetFor(const std::string& client, const s
 
 void ServiceState::SaveFleet(Fleet& fleet) {
   if (!log_) return;
-  mission::FleetRecord r;
-  r.id = fleet.id;
-  r.client = ValidUtf8(fleet.owner);
-  r.world_hash = fleet.world_hash;
-  r.plan_json = fleet.plan_json;
-  r.state_json = fleet.StateJson();
-  r.started_unix = fleet.started_unix;
+  fleet.record.state_json = fleet.StateJson();
   fleet.separation_saved = fleet.MinSeparation();
-  log_->SaveFleet(r);
+  log_->SaveFleet(fleet.record);
 }
 
 void ServiceState::SaveFleetOrNote(Fleet& fleet) {
@@ -540,9 +534,7 @@ ServiceState::LoggedFleet ServiceState::FleetFromLog(const mission::FleetRecord&
       damaged("separation_margin");
     FlyFleetAs(x, fleet.get());
     fleet->fleet_json = state.at("fleet_json").get<std::string>();
-    fleet->world_hash = logged.world_hash;
-    fleet->plan_json = logged.plan_json;
-    fleet->started_unix = logged.started_unix;
+    fleet->record = logged;
     fleet->sorties = state.at("sorties").get<std::vector<std::string>>();
     fleet->lost_viewpoints =
         integer(state.at("lost_viewpoints"), "lost_viewpoints", 0, std::numeric_limits<int>::max());
@@ -701,9 +693,12 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
         fleet->options.pads = pads;
         fleet->separation_margin = margin;
         fleet->fleet_json = planner::FleetToJson(planned);
-        fleet->world_hash = mission::WorldHash(*w->world->mesh, w->world->obstacles);
-        fleet->plan_json = planner::PlanToJson(*plan);
-        fleet->started_unix =
+        fleet->record.id = fleet->id;
+        fleet->record.client = ValidUtf8(c.client);
+        fleet->record.world_hash = mission::WorldHash(*w->world->mesh, w->world->obstacles);
+        fleet->record.plan_json = planner::PlanToJson(*plan);
+        fleet->record.plan_hash = mission::ContentHash(fleet->record.plan_json);
+        fleet->record.started_unix =
             std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
                 .count();
         FlyFleetAs(x, fleet.get());

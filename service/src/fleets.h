@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "insp/mission/fleet_traffic.h"
+#include "insp/mission/log.h"
 #include "insp/planner/fleet.h"
 #include "insp/planner/plan.h"
 
@@ -36,9 +37,9 @@ struct Fleet {
   double separation_m = 1.25;      // the centre distance kept: 2 r_drone (the MPC's) + margin
   double h = 0.05;
   std::string fleet_json;  // the fleet as planned (planner::FleetToJson)
-  std::string world_hash;  // mission::WorldHash of its world (the mission log's)
-  std::string plan_json;   // the global plan's JSON, as the mission log keeps it
-  double started_unix = 0.0;
+  // What the mission log keeps of it but its state, made once: its client, world hash, the
+  // global plan's JSON and hash, when it started (SaveFleet adds the state).
+  mission::FleetRecord record;
   mission::FleetTraffic traffic;  // thread-safe itself
 
   struct Drone {

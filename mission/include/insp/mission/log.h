@@ -58,7 +58,7 @@ struct MissionRecord {
 struct FleetRecord {
   std::string id, client;
   std::string world_hash, plan_json;  // WorldHash of its world; the global plan's JSON
-  std::string plan_hash;              // read back: ContentHash(plan_json) as it was written
+  std::string plan_hash;              // ContentHash(plan_json) (empty when saved: computed)
   std::string state_json;
   double started_unix = 0.0;
 };
