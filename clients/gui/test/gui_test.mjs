@@ -167,8 +167,12 @@ async function main() {
 
   // Attach to a mission a client flies: insp-sim on cube-clutter-mesh over tcp, its obstacles
   // sensed (the world's solids): the page shows the last range scan and the fitted obstacles.
+  // Its commands after a fixed latency and an MPC budget no solve reaches, as the other tests'
+  // flights: what the page shows is checked here, not a flight whose solves the browser's
+  // rendering on the same cores slows (a run with 48 ms p99 solves brushed an obstacle).
   const sim = spawn(join(bin, 'insp-sim'), ['--server', endpoint, '--scene', 'cube-clutter-mesh',
-                                            '--method', 'online', '--quiet'], {stdio: 'inherit'});
+                                            '--method', 'online', '--quiet', '--latency', '0.003',
+                                            '--mpc-budget', '5'], {stdio: 'inherit'});
   const simDone = new Promise((res) => sim.on('exit', res));
   const attached = await (async () => {
     for (let i = 0; i < 100; ++i) {
