@@ -80,6 +80,7 @@ FleetDroneFlight FlyFleetDrone(const std::string& endpoint, const FleetFlightOpt
     mission::FlightOptions flight;
     flight.period_s = started.period_s();
     flight.latency_s = o.flight.latency_s;
+    flight.pace = o.flight.pace;
     flight.camera = wire::FromProto(started.camera());
     RpcLink link(&rpc, o.flight.quiet);
     bool lost = false;

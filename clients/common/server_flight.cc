@@ -162,6 +162,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
   mission::FlightOptions flight;
   flight.period_s = period_s;
   flight.latency_s = o.latency_s;
+  flight.pace = o.pace;
   flight.camera = camera;
   flight.obstacles =
       obstacles == "sensed" ? mission::ObstacleSource::kSensed : mission::ObstacleSource::kOracle;

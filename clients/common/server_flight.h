@@ -27,6 +27,7 @@ struct ServerFlightOptions {
   unsigned seed = 1;               // of the wind
   double latency_s = -1.0;         // < 0: each command after its solve time; else fixed
   double mpc_time_budget_s = 0.0;  // > 0: each MPC solve's wall-clock budget (Start's)
+  double pace = 0.0;               // > 0: at most this many simulated seconds per wall second
   bool quiet = true;               // no notes on stderr (take-off hold, resume, server events)
   // "sensed": the range sensor below scans the truth here and the scans go to the server's
   // perception; "oracle": obstacles handed over as ellipsoids within 10 m; empty: sensed for a

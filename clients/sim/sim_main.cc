@@ -56,6 +56,10 @@ int main(int argc, char** argv) {
                  "its measured solve time); a fixed latency makes the flight independent of how "
                  "busy the machine is")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--pace", o.pace,
+                 "fly at most this many simulated seconds per wall-clock second (1: real time, "
+                 "to watch a flight in the GUI); default 0: as fast as the controller answers")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--mpc-budget", o.mpc_time_budget_s,
                  "wall-clock budget of each MPC solve in seconds, up to 10 (default: the "
                  "server's, 0.045); one no solve reaches, with --latency, makes the flight "

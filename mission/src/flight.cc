@@ -1,9 +1,11 @@
 #include "insp/mission/flight.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <stdexcept>
+#include <thread>
 #include <utility>
 
 namespace insp::mission {
@@ -27,6 +29,8 @@ bool FlightOptions::IsValid(std::string* why) const {
   };
   if (!(period_s > 0.0) || !std::isfinite(period_s)) return fail("period_s must be finite and > 0");
   if (!std::isfinite(latency_s)) return fail("latency_s must be finite (< 0: measured)");
+  if (!(std::isfinite(pace) && pace >= 0.0))
+    return fail("pace must be finite and >= 0 (0: as fast as possible)");
   if (!(sample_period_s > 0.0) || !std::isfinite(sample_period_s))
     return fail("sample_period_s must be finite and > 0");
   if (!(hover_window_s > 0.0) || !std::isfinite(hover_window_s))
@@ -63,6 +67,8 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
   };
   std::optional<geometry::Photo> taken;  // reported with the next period
   bool stopped = false;
+  const auto wall_start = std::chrono::steady_clock::now();
+  const double sim_start = sim.time();
   while (true) {
     DroneReport r;
     r.time_s = sim.time();
@@ -108,6 +114,10 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
     }
     sim.Command(cmd.input, options.latency_s >= 0.0 ? options.latency_s : cmd.solve_time_s);
     sim.Advance(options.period_s);
+    if (options.pace > 0.0)
+      std::this_thread::sleep_until(
+          wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                           std::chrono::duration<double>((sim.time() - sim_start) / options.pace)));
     recent.emplace_back(sim.time(), sim.state().head<3>());
     while (!recent.empty() && recent.front().first < sim.time() - options.hover_window_s)
       recent.pop_front();

@@ -3,11 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <chrono>
+#include <cmath>
 #include <map>
 #include <set>
 
 #include "insp/geometry/scenes.h"
+#include "insp/mission/flight.h"
 #include "insp/mission/run.h"
+#include "insp/mission/simulator.h"
 
 namespace insp::mission {
 namespace {
@@ -489,6 +493,49 @@ TEST(Executive, BadInputIsAnErrorNamingTheProblem) {
   Method m;
   EXPECT_FALSE(ParseMethod("fast", &m));
   EXPECT_TRUE(ParseMethod("offline", &m) && m == Method::kOffline);
+}
+
+// A link that holds the drone at rest for `steps` periods, then says done.
+class RestLink : public ControlLink {
+ public:
+  explicit RestLink(int steps) : left_(steps) {}
+  DroneCommand Step(const DroneReport&) override {
+    DroneCommand c;
+    c.held = true;
+    c.done = left_-- <= 0;
+    return c;
+  }
+
+ private:
+  int left_;
+};
+
+TEST(Flight, APacedFlightTakesAtLeastItsSimulatedTimeOverThePaceInWallClock) {
+  // 40 periods of 0.05 s: 2 simulated seconds; at pace 4 that is at least 0.5 s of wall clock
+  // (a lower bound the sleeps guarantee however busy the machine is).
+  Simulator sim(CubePlan().truth, mpc::State::Zero(), SimulatorOptions{}, 0.0);
+  RestLink link(40);
+  FlightOptions o;
+  o.pace = 4.0;
+  MissionReport r;
+  const auto start = std::chrono::steady_clock::now();
+  mission::Fly(sim, link, o, &r);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_NEAR(sim.time(), 2.0, 1e-9);
+  EXPECT_GE(wall, 2.0 / 4.0);
+}
+
+TEST(Flight, APaceThatIsNegativeOrNotANumberIsRefusedNamingIt) {
+  for (double pace : {-1.0, std::nan(""), double{INFINITY}}) {
+    FlightOptions o;
+    o.pace = pace;
+    std::string why;
+    EXPECT_FALSE(o.IsValid(&why)) << pace;
+    EXPECT_NE(why.find("pace"), std::string::npos) << why;
+  }
+  FlightOptions o;
+  std::string why;
+  EXPECT_TRUE(o.IsValid(&why)) << why;
 }
 
 }  // namespace

@@ -223,11 +223,12 @@ async function main() {
 
   // A fleet: insp-sim flies two drones on the cube (short batteries: several sorties each). The
   // page attached to one drone's sortie draws the other drone where the server says it is, with
-  // its predicted path, and both pads.
+  // its predicted path, and both pads. In real time (--pace 1): as fast as it can, the fleet's
+  // 151 s flew in 3 s of wall clock, and a CI run's page found no sortie flying in time.
   const fleetSim = spawn(join(bin, 'insp-sim'), ['--server', endpoint, '--scene', 'cube',
                                                  '--drones', '2', '--battery-min', '0.8',
                                                  '--latency', '0.003', '--mpc-budget', '5',
-                                                 '--quiet'], {stdio: 'inherit'});
+                                                 '--pace', '1', '--quiet'], {stdio: 'inherit'});
   const fleetDone = new Promise((res) => fleetSim.on('exit', res));
   // Until insp-sim has planned the fleet and flies (on a loaded machine planning takes a
   // while), then while the fleet flies: attach to a flying sortie and wait for the other drone

@@ -63,6 +63,9 @@ struct FlightOptions {
   // punished as on real hardware); >= 0: after this fixed latency, so that a flight does not
   // depend on how busy the machine is (comparisons of one mission flown two ways).
   double latency_s = -1.0;
+  // 0: as fast as the controller answers; > 0: at most this many simulated seconds per
+  // wall-clock second (1: real time), so that a person or a page can watch the flight.
+  double pace = 0.0;
   double sample_period_s = 0.5;      // of the timeline
   double hover_window_s = 1.0;       // the settling RMSE's window before each photo
   geometry::CoverageOptions camera;  // the truth of a photo
