@@ -29,6 +29,20 @@ target_link_libraries(insp_geometry
   PRIVATE CGAL::CGAL fcl assimp::assimp yaml-cpp embree Threads::Threads)
 insp_project_target(insp_geometry)
 
+if(INSP_FUZZ)
+  # The built-in airliner's corefinement takes no fuzz input and is by far the longest compile:
+  # it is built without the sanitizers' instrumentation and debug information.
+  set_source_files_properties(src/aircraft_mesh.cc PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all;-g0;-O1")
+endif()
+
+# The program ReadMeshFile execs to read a point cloud in a fresh process (import_helper_main.cc);
+# it is looked for next to the running program, else here (the test programs' folder differs).
+add_executable(insp-import src/import_helper_main.cc)
+target_link_libraries(insp-import PRIVATE insp_geometry)
+insp_project_target(insp-import)
+set_source_files_properties(src/mesh_io.cc PROPERTIES
+  COMPILE_DEFINITIONS "INSP_IMPORT_HELPER_PATH=\"$<TARGET_FILE:insp-import>\"")
+
 if(INSP_BUILD_TESTS)
   foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair mvee observability point_cloud range_sensor ray_caster scenes simplify solid world)
     insp_add_test(NAME geometry_${name}_test SOURCES test/${name}_test.cc LIBS insp::geometry)

@@ -20,6 +20,8 @@
 #include <cmath>
 #include <csignal>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -514,14 +516,40 @@ class Reader {
   size_t pos_ = 0;
 };
 
+// The arguments of the cloud import helper (insp-import, RunCloudImportHelper) for writing to
+// `fd`: the path and the options ImportCloud and ChildImport use, the scale exact (hex float).
+std::vector<std::string> CloudHelperArguments(const std::string& helper, int fd,
+                                              const std::string& path,
+                                              const MeshLoadOptions& options) {
+  char scale[64];
+  std::snprintf(scale, sizeof scale, "%a", options.unit_scale);
+  return {helper,
+          "--cloud",
+          std::to_string(fd),
+          path,
+          scale,
+          std::to_string(static_cast<int>(options.up_axis)),
+          std::to_string(options.import_memory_limit_mb)};
+}
+
 // `import` in a child process with the options' time and memory limits: its crash, hang or
-// exhaustion is a MeshLoadError naming `what` did it.
+// exhaustion is a MeshLoadError naming `what` did it. With `helper` (a program's path), the
+// child execs it to import the cloud (CloudHelperArguments) in a fresh process: what the
+// import allocates then does not depend on what this process did before (CGAL's advancing
+// front orders its tied candidates by address). If the exec fails, the forked child imports.
 RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, Importer import,
-                       const char* what) {
+                       const char* what, const std::string& helper = {}) {
   int fds[2];
   // Close-on-exec keeps concurrent imports from holding each other's pipes open.
   if (::pipe2(fds, O_CLOEXEC) != 0)
     throw std::runtime_error("cannot create a pipe for the mesh importer");
+  // Made before the fork: between a fork and an exec only async-signal-safe calls are made.
+  const std::vector<std::string> arguments =
+      helper.empty() ? std::vector<std::string>{}
+                     : CloudHelperArguments(helper, fds[1], path, options);
+  std::vector<char*> argv;
+  for (const std::string& a : arguments) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fds[0]);
@@ -530,6 +558,7 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, 
   }
   if (pid == 0) {
     ::close(fds[0]);
+    if (!arguments.empty() && ::fcntl(fds[1], F_SETFD, 0) == 0) ::execv(argv[0], argv.data());
     ChildImport(fds[1], path, options, import);
   }
   ::close(fds[1]);
@@ -672,6 +701,21 @@ RawSoup ImportCloud(const std::string& path, const MeshLoadOptions& options) {
   return soup;
 }
 
+// The cloud import helper: insp-import next to this program, else where this build put it
+// (INSP_IMPORT_HELPER_PATH, for the test programs in their own folder); "" when there is none.
+std::string CloudImportHelper() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path beside = self.parent_path() / "insp-import";
+    if (::access(beside.c_str(), X_OK) == 0) return beside.string();
+  }
+#ifdef INSP_IMPORT_HELPER_PATH
+  if (::access(INSP_IMPORT_HELPER_PATH, X_OK) == 0) return INSP_IMPORT_HELPER_PATH;
+#endif
+  return {};
+}
+
 // The reconstruction as read (no welding: its vertices are the cloud's points).
 MeshReadResult CloudResult(RawSoup raw) {
   MeshReadResult result;
@@ -698,14 +742,42 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
 
   // A point cloud's reading and reconstruction (CGAL's) are isolated as assimp's import is.
   if (IsPointCloudFile(path))
-    return CloudResult(options.isolate_importer ? ImportIsolated(path, options, ImportCloud,
-                                                                 "the surface reconstruction")
-                                                : ImportCloud(path, options));
+    return CloudResult(options.isolate_importer
+                           ? ImportIsolated(path, options, ImportCloud,
+                                            "the surface reconstruction", CloudImportHelper())
+                           : ImportCloud(path, options));
   return Welded(options.isolate_importer
                     ? ImportIsolated(path, options, ImportWithAssimp, "the importer")
                     : ImportWithAssimp(path, options),
                 options);
 }
+
+namespace internal {
+
+int RunCloudImportHelper(int argc, char** argv) {
+  if (argc != 7 || std::string(argv[1]) != "--cloud") {
+    std::fprintf(stderr,
+                 "insp-import: reads a point cloud for the mesh loader (ReadMeshFile), which "
+                 "starts it\nusage: insp-import --cloud FD PATH UNIT_SCALE UP_AXIS MEMORY_MB\n");
+    return 2;
+  }
+  char* end = nullptr;
+  const long fd = std::strtol(argv[2], &end, 10);
+  if (*end != '\0' || fd < 0 || fd > 1 << 20) return 2;
+  MeshLoadOptions options;
+  options.unit_scale = std::strtod(argv[4], &end);
+  if (*end != '\0') return 2;
+  const long up = std::strtol(argv[5], &end, 10);
+  if (*end != '\0' || up < static_cast<long>(UpAxis::kAuto) || up > static_cast<long>(UpAxis::kZ))
+    return 2;
+  options.up_axis = static_cast<UpAxis>(up);
+  options.import_memory_limit_mb = std::strtoll(argv[6], &end, 10);
+  std::string why;
+  if (*end != '\0' || !options.IsValid(&why)) return 2;
+  ChildImport(static_cast<int>(fd), argv[3], options, ImportCloud);
+}
+
+}  // namespace internal
 
 // --- Reading from memory, in process (the mesh fuzzer) ---------------------------------
 

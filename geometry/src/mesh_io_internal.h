@@ -13,6 +13,11 @@
 
 namespace insp::geometry::internal {
 
+/// The main of insp-import, the program ReadMeshFile execs to read and reconstruct a point
+/// cloud in a fresh process (`--cloud FD PATH UNIT_SCALE UP_AXIS MEMORY_MB`): it writes the
+/// result to FD as the forked importer does and exits. 2 for arguments it was not started with.
+int RunCloudImportHelper(int argc, char** argv);
+
 /// One assimp importer kept across reads (building one registers every importer assimp has
 /// and every post-processing step), restricted to some formats. Not thread-safe.
 class MemoryMeshReader {

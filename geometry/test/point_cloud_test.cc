@@ -6,6 +6,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <random>
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/mesh_repair.h"
@@ -154,6 +156,47 @@ TEST(PointCloud, TheReconstructionKeepsToTheImportersTimeLimit) {
     ADD_FAILURE() << "a reconstruction outlived its timeout";
   } catch (const MeshLoadError& e) {
     EXPECT_NE(std::string(e.what()).find("longer than 0.001 s"), std::string::npos) << e.what();
+  }
+}
+
+// `n` points on the surface of the box [0, 4] × [0, 2] × [0, 1], uniform by area, with 5 mm of
+// noise: a scan with edges and corners.
+std::vector<Vec3> NoisyBoxPoints(int n) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  const Vec3 size(4, 2, 1);
+  const double areas[3] = {size.y() * size.z(), size.x() * size.z(), size.x() * size.y()};
+  std::vector<Vec3> out;
+  for (int i = 0; i < n; ++i) {
+    double pick = u(rng) * (areas[0] + areas[1] + areas[2]);
+    int axis = 0;
+    while (axis < 2 && pick >= areas[axis]) pick -= areas[axis++];
+    Vec3 p(u(rng) * size.x(), u(rng) * size.y(), u(rng) * size.z());
+    p[axis] = u(rng) < 0.5 ? 0.0 : size[axis];  // one of the two faces across this axis
+    for (int k = 0; k < 3; ++k) p[k] += noise(rng);
+    out.push_back(p);
+  }
+  return out;
+}
+
+// The surface reconstructed from a cloud does not depend on what this process did before: the
+// reconstruction runs in a fresh process (insp-import). CGAL's advancing front orders its tied
+// candidates by address, and in a forked copy of this process the addresses follow its heap
+// (with the helper taken away, the reads below give surfaces that differ by a few faces).
+// Between the reads here the heap is left with holes of every small size.
+TEST(PointCloud, ACloudReadAgainAfterTheHeapChangedIsTheSameSurface) {
+  const std::string path = WritePcdAscii(NoisyBoxPoints(3000), "again.pcd");
+  const MeshReadResult first = ReadMeshFile(path);
+  std::vector<std::unique_ptr<char[]>> blocks;
+  for (int round = 0; round < 2; ++round) {
+    std::mt19937 rng(round);
+    for (int i = 0; i < 100000 * (round + 1); ++i) blocks.emplace_back(new char[16 + rng() % 240]);
+    for (size_t i = static_cast<size_t>(round); i < blocks.size(); i += 3) blocks[i].reset();
+    const MeshReadResult again = ReadMeshFile(path);
+    ASSERT_EQ(first.soup.num_triangles(), again.soup.num_triangles()) << round;
+    EXPECT_EQ(first.soup.faces(), again.soup.faces()) << round;
+    EXPECT_EQ(first.soup.vertices(), again.soup.vertices()) << round;
   }
 }
 
