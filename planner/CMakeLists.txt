@@ -2,7 +2,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_library(GEOGRAPHICLIB_LIBRARY NAMES GeographicLib REQUIRED)
 
 add_library(insp_planner STATIC src/export.cc src/fleet.cc src/options_json.cc src/path.cc src/planner.cc
-                               src/set_cover.cc src/tsp.cc)
+                               src/set_cover.cc src/tour.cc src/tsp.cc)
 add_library(insp::planner ALIAS insp_planner)
 target_include_directories(insp_planner PUBLIC include PRIVATE src)
 target_link_libraries(insp_planner
@@ -11,8 +11,9 @@ target_link_libraries(insp_planner
 insp_project_target(insp_planner)
 
 if(INSP_BUILD_TESTS)
-  foreach(name planner set_cover tsp export path fleet)
+  foreach(name planner set_cover tsp tour export path fleet)
     insp_add_test(NAME planner_${name}_test SOURCES test/${name}_test.cc LIBS insp::planner)
   endforeach()
   target_link_libraries(planner_export_test PRIVATE nlohmann_json::nlohmann_json)
+  target_include_directories(planner_tour_test PRIVATE src)
 endif()

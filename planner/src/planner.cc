@@ -21,6 +21,7 @@
 #include "insp/planner/set_cover.h"
 #include "insp/planner/tsp.h"
 #include "path_internal.h"
+#include "tour_internal.h"
 
 namespace insp::planner {
 
@@ -33,6 +34,9 @@ using internal::MakeGrid;
 using internal::ParallelFor;
 using internal::PolylineLength;
 using internal::SegmentFree;
+using internal::MakeTourGraph;
+using internal::RelocateViews;
+using internal::TourGraph;
 
 using geometry::Box;
 using geometry::Ellipsoid;
@@ -350,6 +354,7 @@ bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
 }
 
 constexpr int kMaxViewsPerPosition = 6;
+constexpr int kRelocationRounds = 3;  // tours the views are relocated along
 constexpr double kRepairMinGain = 2e-4;  // of the selected triangles (multi-resolution repair)
 
 // The selected triangles in clusters — a voxel of kClusterSize of their centroids and the sign
@@ -1010,6 +1015,62 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     report("repair", 1.0);
   }
 
+  // Home: the requested point, or the free grid point nearest the middle of the workspace's
+  // west edge at 1.5 m.
+  const double r_edge = options.drone_radius + options.clearance_margin;
+  if (options.home) {
+    plan.home = *options.home;
+    if (Clearance(world, plan.home) <= options.drone_radius ||
+        plan.home.z() - options.drone_radius < world.ground_z) {
+      throw std::invalid_argument("home " + geometry::ToString(plan.home) +
+                                  " is not in free space");
+    }
+  } else {
+    const Vec3 wanted(world.workspace.min.x() + options.cell, world.workspace.Centre().y(),
+                      world.ground_z + 1.5);
+    double best = geometry::kInfinity;
+    for (int i = 0; i < grid.size(); ++i) {
+      if (clearance[static_cast<size_t>(i)] <= r_edge + options.cell) continue;
+      const double d = (grid.Point(i) - wanted).norm();
+      if (d < best) best = d, plan.home = grid.Point(i);
+    }
+    if (!(best < geometry::kInfinity))
+      throw std::invalid_argument("no free point for home in the workspace");
+  }
+
+  // The tour: on a mesh scored whole (where every candidate's support is the photo truth) the
+  // views first relocated along a tour, then the pair costs (8)–(11) with the straight-edge
+  // collision test and the tour.
+  std::vector<Vec3> nodes = {plan.home};
+  for (int c : chosen) nodes.push_back(candidates.views[static_cast<size_t>(c)].position);
+  if (!coarse && chosen.size() > 1) {
+    // Rounds of a tour on the straight-line costs (no edge tests: only the neighbours' edges
+    // are tested while relocating) and the views relocated along it, while they move.
+    std::vector<Vec3> position(candidates.views.size());
+    for (size_t c = 0; c < position.size(); ++c) position[c] = candidates.views[c].position;
+    for (int round = 0; round < kRelocationRounds; ++round) {
+      const int n = static_cast<int>(nodes.size());
+      Eigen::MatrixXd straight(n, n);
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+          straight(i, j) = options.w_distance * (nodes[i] - nodes[j]).norm() +
+                           options.w_altitude * std::abs(nodes[i].z() - nodes[j].z());
+      std::vector<int> order;
+      for (int k : SolveTsp(straight, 0))
+        if (k > 0) order.push_back(chosen[static_cast<size_t>(k - 1)]);
+      if (!RelocateViews(world, options, position, sets, need, plan.home, r_edge, deadline,
+                         &order))
+        break;
+      chosen = std::move(order);
+      nodes = {plan.home};
+      for (int c : chosen) nodes.push_back(position[static_cast<size_t>(c)]);
+    }
+  }
+  const TourGraph graph = MakeTourGraph(world, options, r_edge, threads, std::move(nodes));
+  report("edges", 1.0);
+  const std::vector<int> tour = SolveTsp(graph.cost);
+  report("tour", 1.0);
+
   std::vector<int> views_of(static_cast<size_t>(n_tri), 0);
   std::vector<Viewpoint> selected_views;
   for (int s : chosen) {
@@ -1066,51 +1127,6 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
         100.0 * static_cast<double>(seen) / static_cast<double>(points.size());
   }
 
-  // Home: the requested point, or the free grid point nearest the middle of the workspace's
-  // west edge at 1.5 m.
-  const double r_edge = options.drone_radius + options.clearance_margin;
-  if (options.home) {
-    plan.home = *options.home;
-    if (Clearance(world, plan.home) <= options.drone_radius ||
-        plan.home.z() - options.drone_radius < world.ground_z) {
-      throw std::invalid_argument("home " + geometry::ToString(plan.home) +
-                                  " is not in free space");
-    }
-  } else {
-    const Vec3 wanted(world.workspace.min.x() + options.cell, world.workspace.Centre().y(),
-                      world.ground_z + 1.5);
-    double best = geometry::kInfinity;
-    for (int i = 0; i < grid.size(); ++i) {
-      if (clearance[static_cast<size_t>(i)] <= r_edge + options.cell) continue;
-      const double d = (grid.Point(i) - wanted).norm();
-      if (d < best) best = d, plan.home = grid.Point(i);
-    }
-    if (!(best < geometry::kInfinity))
-      throw std::invalid_argument("no free point for home in the workspace");
-  }
-
-  // Pair costs (8)–(11) with the straight-edge collision test.
-  const int n = static_cast<int>(selected_views.size()) + 1;
-  auto node = [&](int k) {
-    return k == 0 ? plan.home : selected_views[static_cast<size_t>(k - 1)].position;
-  };
-  Eigen::MatrixXd cost = Eigen::MatrixXd::Zero(n, n);
-  std::vector<char> blocked(static_cast<size_t>(n) * static_cast<size_t>(n), 0);
-  ParallelFor(n, threads, Clock::time_point::max(), [&](int i) {
-    for (int j = i + 1; j < n; ++j) {
-      const Vec3 a = node(i), b = node(j);
-      const bool free = SegmentFree(world, a, b, r_edge);
-      const double c = options.w_distance * (a - b).norm() +
-                       options.w_altitude * std::abs(a.z() - b.z()) +
-                       (free ? 0.0 : options.w_collision);
-      cost(i, j) = cost(j, i) = c;
-      blocked[static_cast<size_t>(i) * n + static_cast<size_t>(j)] = free ? 0 : 1;
-    }
-  });
-  report("edges", 1.0);
-  const std::vector<int> tour = SolveTsp(cost);
-  report("tour", 1.0);
-
   // Viewpoints in tour order; edges with detours where the straight line is blocked.
   for (size_t k = 1; k < tour.size(); ++k) {
     plan.viewpoints.push_back(selected_views[static_cast<size_t>(tour[k] - 1)]);
@@ -1121,12 +1137,13 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     Edge e;
     e.from = static_cast<int>(k) - 1;
     e.to = k + 1 < tour.size() ? static_cast<int>(k) : -1;
-    const int lo = std::min(a, b), hi = std::max(a, b);
-    if (blocked[static_cast<size_t>(lo) * n + static_cast<size_t>(hi)]) {
+    const Vec3& pa = graph.nodes[static_cast<size_t>(a)];
+    const Vec3& pb = graph.nodes[static_cast<size_t>(b)];
+    if (graph.Blocked(a, b)) {
       e.detour = true;
-      e.path = Detour(world, grid, clearance, node(a), node(b), r_edge);
+      e.path = Detour(world, grid, clearance, pa, pb, r_edge);
     }
-    if (e.path.empty()) e.path = {node(a), node(b)};
+    if (e.path.empty()) e.path = {pa, pb};
     e.collision_free = true;
     for (size_t s = 1; s < e.path.size(); ++s) {
       e.collision_free =
@@ -1135,7 +1152,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     e.length_m = PolylineLength(e.path);
     plan.tour_length_m += e.length_m;
     plan.tour_cost += options.w_distance * e.length_m +
-                      options.w_altitude * std::abs(node(a).z() - node(b).z()) +
+                      options.w_altitude * std::abs(pa.z() - pb.z()) +
                       (e.collision_free ? 0.0 : options.w_collision);
     plan.all_edges_collision_free = plan.all_edges_collision_free && e.collision_free;
     plan.edges.push_back(std::move(e));

@@ -196,7 +196,7 @@ void LocalSearch(const Eigen::MatrixXd& cost, std::vector<int>& tour) {
 
 }  // namespace
 
-std::vector<int> SolveTsp(const Eigen::MatrixXd& cost) {
+std::vector<int> SolveTsp(const Eigen::MatrixXd& cost, int kicks) {
   const int n = static_cast<int>(cost.rows());
   if (n != cost.cols()) throw std::invalid_argument("TSP cost matrix must be square");
   if (n <= 3) {
@@ -225,7 +225,8 @@ std::vector<int> SolveTsp(const Eigen::MatrixXd& cost) {
   // within 0.05 %.)
   std::mt19937 rng(12345);
   const NeighbourSearch search(cost);
-  const int kicks = n < 8 ? 0 : n <= 1000 ? kKicks : 0;
+  if (kicks < 0) kicks = n <= 1000 ? kKicks : 0;
+  if (n < 8) kicks = 0;
   double best_cost = TourCost(cost, tour);
   for (int k = 0; k < kicks; ++k) {
     const std::vector<int>& cand = tour;

@@ -1,0 +1,109 @@
+#include "tour_internal.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "insp/geometry/scenes.h"
+
+namespace insp::planner::internal {
+namespace {
+
+// The cube scene: a 5 m cube on the ground, x and y in [−2.5, 2.5], z in [0, 5].
+const geometry::World& Cube() {
+  static const geometry::World world = geometry::MakeBuiltinScene("cube");
+  return world;
+}
+
+double TourLength(const Vec3& home, const std::vector<Vec3>& position,
+                  const std::vector<int>& order) {
+  double length = 0.0;
+  Vec3 at = home;
+  for (int c : order) {
+    length += (position[static_cast<size_t>(c)] - at).norm();
+    at = position[static_cast<size_t>(c)];
+  }
+  return length + (home - at).norm();
+}
+
+// Worked by hand, all at z = 10 (above the cube, so every edge is free and costs its length):
+// home (−10, 0); the tour visits c0 (−5, 0) seeing {0}, c1 (0, 8) seeing {1}, c2 (5, 0) seeing
+// {2}. Candidate c3 (0, 0) sees {1, 2}; c4 (0, −1) sees {0} only.
+//  - c0: between home and c1 it costs 5 + √89 = 14.43; c3 would cost 10 + 8 and c4 more.
+//  - c1: between c0 and c2 it costs 2√89 = 18.87; c3 (10) sees its {1}: it moves there.
+//  - c2: {2} is now seen twice, c2 is needed by nothing and c3 → home (10) is cheaper than
+//    c3 → c2 → home (20): dropped.
+//  - The second pass: c0 between home and c3 costs 10, c4 would cost √101 + 1; nothing moves.
+// The tour goes from 5 + 2√89 + 15 = 38.87 m to 20 m.
+TEST(RelocateViews, AViewMovesToACandidateOnItsWayAndAViewNoLongerNeededIsDropped) {
+  const std::vector<Vec3> position = {{-5, 0, 10}, {0, 8, 10}, {5, 0, 10}, {0, 0, 10},
+                                      {0, -1, 10}};
+  const std::vector<std::vector<int>> sets = {{0}, {1}, {2}, {1, 2}, {0}};
+  const std::vector<int> need = {1, 1, 1};
+  const Vec3 home(-10, 0, 10);
+  std::vector<int> order = {0, 1, 2};
+  EXPECT_NEAR(TourLength(home, position, order), 20.0 + 2.0 * std::sqrt(89.0), 1e-12);
+  ASSERT_TRUE(RelocateViews(Cube(), PlannerOptions{}, position, sets, need, home, 0.475,
+                            Clock::time_point::max(), &order));
+  EXPECT_EQ(order, (std::vector<int>{0, 3}));
+  EXPECT_NEAR(TourLength(home, position, order), 20.0, 1e-12);
+}
+
+// At z = 2.5, beside the cube: c1 (0, 9) between c0 (−8, 0) and c2 (8, 0) costs 2√145 = 24.08.
+// c3 (0, −3.2) sees its triangle and would cost 2√74.24 = 17.23, but its edges cross the cube;
+// c5 (0, −6) costs 20 with free edges: c1 moves to c5, not c3.
+TEST(RelocateViews, AViewDoesNotMoveWhereAnEdgeWouldCrossTheStructure) {
+  const std::vector<Vec3> position = {{-8, 0, 2.5}, {0, 9, 2.5}, {8, 0, 2.5}, {0, -3.2, 2.5},
+                                      {0, -6, 2.5}};
+  const std::vector<std::vector<int>> sets = {{0}, {1}, {2}, {1}, {1}};
+  const double r_edge = 0.475;
+  ASSERT_FALSE(SegmentFree(Cube(), position[0], position[3], r_edge));
+  ASSERT_TRUE(SegmentFree(Cube(), position[0], position[4], r_edge));
+  ASSERT_TRUE(SegmentFree(Cube(), position[4], position[2], r_edge));
+  // Home far west, level: c0 is always its neighbour.
+  const Vec3 home(-20, 0, 2.5);
+  std::vector<int> order = {0, 1, 2};
+  ASSERT_TRUE(RelocateViews(Cube(), PlannerOptions{}, position, sets, {1, 1, 1}, home, r_edge,
+                            Clock::time_point::max(), &order));
+  EXPECT_EQ(order, (std::vector<int>{0, 4, 2}));
+}
+
+// Two views are needed of triangle 0 (need 2): neither may be dropped or moved to a candidate
+// that does not see it, however much shorter the tour would be.
+TEST(RelocateViews, EveryTriangleKeepsTheViewsItNeeds) {
+  const std::vector<Vec3> position = {{-5, 0, 10}, {0, 8, 10}, {5, 0, 10}, {0, 0, 10}};
+  const std::vector<std::vector<int>> sets = {{1}, {0}, {0, 2}, {1, 2}};
+  const Vec3 home(-10, 0, 10);
+  std::vector<int> order = {0, 1, 2};
+  EXPECT_FALSE(RelocateViews(Cube(), PlannerOptions{}, position, sets, {2, 1, 1}, home, 0.475,
+                             Clock::time_point::max(), &order));
+  EXPECT_EQ(order, (std::vector<int>{0, 1, 2}));
+  // With one view needed of it, c1 is needed by nothing and dropped (c0 → c2 is 10 < 2√89).
+  order = {0, 1, 2};
+  EXPECT_TRUE(RelocateViews(Cube(), PlannerOptions{}, position, sets, {1, 1, 1}, home, 0.475,
+                            Clock::time_point::max(), &order));
+  EXPECT_EQ(order, (std::vector<int>{0, 2}));
+}
+
+// The graph's costs are (8)–(11): length plus altitude change, plus w_collision where blocked;
+// a pair of old nodes keeps its old cost, a new node's pairs are computed.
+TEST(TourGraph, CostsAreLengthAltitudeAndCollisionAndOldPairsAreKept) {
+  PlannerOptions o;
+  const std::vector<Vec3> nodes = {{-8, 0, 2.5}, {8, 0, 2.5}, {-8, 0, 20}};
+  const TourGraph g = MakeTourGraph(Cube(), o, 0.475, 2, nodes);
+  EXPECT_TRUE(g.Blocked(0, 1));  // through the cube
+  EXPECT_NEAR(g.cost(0, 1), 16.0 + o.w_collision, 1e-12);
+  EXPECT_FALSE(g.Blocked(0, 2));
+  EXPECT_NEAR(g.cost(0, 2), 17.5 + 17.5, 1e-12);
+  EXPECT_FALSE(g.Blocked(1, 2));  // over the cube: 8.5 m high above its west and east faces
+  EXPECT_NEAR(g.cost(1, 2), std::hypot(16.0, 17.5) + 17.5, 1e-12);
+  const TourGraph h = MakeTourGraph(Cube(), o, 0.475, 2, {nodes[1], nodes[0], {8, 0, 20}}, &g,
+                                    {1, 0, -1});
+  EXPECT_TRUE(h.Blocked(0, 1));
+  EXPECT_EQ(h.cost(0, 1), g.cost(1, 0));
+  EXPECT_NEAR(h.cost(0, 2), 35.0, 1e-12);
+  EXPECT_NEAR(h.cost(1, 2), std::hypot(16.0, 17.5) + 17.5, 1e-12);
+}
+
+}  // namespace
+}  // namespace insp::planner::internal
