@@ -228,21 +228,35 @@ TEST(FleetServer, ALostDronesViewpointsAreFlownByTheOtherAndTheFeasibleSetIsCove
   EXPECT_GE(sessions, 3);  // drone 0's sorties and drone 1's first
 }
 
-// Drone 0 (first in the priority) goes silent at t 147 s in its last sortie (which ends at
-// 149.65 s with 0.9 min batteries in this plan), after drone 1 has flown all of its own (done at
-// 146.25 s): nobody waits for drone 0's turn, yet drone 1, asking for a sortie, has it declared
-// lost and flies the rest of its viewpoints.
+// The drone that finishes last goes silent in its last sortie, before its last photo, after the
+// other drone has flown all of its own (the times from the same fleet flown first without a
+// loss: with a fixed latency and an MPC budget no solve reaches, the flight repeats): nobody
+// waits for its turn, yet the other drone, asking for a sortie, has it declared lost and flies
+// the rest of its viewpoints.
 TEST(FleetServer, ADroneLostWhenTheOthersAreDoneIsFoundByTheirAskingForSorties) {
   Daemon server(Config(1.5));
   insp::client::FleetFlightOptions o = CubeForTwo();
   o.battery_min = 0.9;
-  o.lose_drone = 0;
-  o.lose_at_s = 147.0;
+  const insp::client::FleetFlight reference = insp::client::FlyFleetOnServer(server.endpoint(), o);
+  ASSERT_TRUE(reference.report.complete);
+  ASSERT_EQ(reference.report.per_drone.size(), 2u);
+  const auto& drones = reference.report.per_drone;
+  const int last = drones[0].duration_s >= drones[1].duration_s ? 0 : 1;
+  const insp::mission::MissionReport& final_sortie = drones[static_cast<size_t>(last)].sorties.back();
+  double last_photo = -1.0;
+  for (const insp::mission::Event& e : final_sortie.events)
+    if (e.type == insp::mission::Event::Type::kPhoto) last_photo = e.time_s;
+  const double from = std::max(final_sortie.timeline.front().time_s,
+                               drones[static_cast<size_t>(1 - last)].duration_s);
+  ASSERT_LT(from + 1.0, last_photo) << "drone " << last << " has nothing left to lose when the "
+                                    << "other is done";
+  o.lose_drone = last;
+  o.lose_at_s = 0.5 * (from + last_photo);
   const insp::client::FleetFlight f = insp::client::FlyFleetOnServer(server.endpoint(), o);
-  EXPECT_EQ(f.report.lost_drones, std::vector<int>{0});
+  EXPECT_EQ(f.report.lost_drones, std::vector<int>{last});
   ASSERT_EQ(f.status.drones_size(), 2);
-  EXPECT_TRUE(f.status.drones(0).lost());
-  EXPECT_GT(f.status.drones(1).viewpoints_taken_over(), 0) << f.status.notes();
+  EXPECT_TRUE(f.status.drones(last).lost());
+  EXPECT_GT(f.status.drones(1 - last).viewpoints_taken_over(), 0) << f.status.notes();
   EXPECT_TRUE(f.status.done());
   EXPECT_TRUE(f.report.complete) << f.status.notes();
   int triangles = 0;

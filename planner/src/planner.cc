@@ -168,12 +168,14 @@ Orientation Facing(const Vec3& f, const PlannerOptions& o) {
 }
 
 // Whether a drone at p is a candidate: inside the workspace, d_min..d_max from the mesh, clear of
-// the mesh, the obstacles and the ground by the drone's radius.
+// the mesh, the obstacles and the ground by the edges' radius (the drone's and the clearance
+// margin: a view nearer the ground has every edge blocked, and its detours no way out).
 bool FreeCandidate(const World& world, const PlannerOptions& o, const Vec3& p) {
   if (!world.workspace.Contains(p)) return false;
   const double d = world.index->ObstacleDistance(p);
   if (d < o.d_min || d > o.d_max) return false;
-  return std::min(Clearance(world, p), p.z() - world.ground_z) > o.drone_radius;
+  return std::min(Clearance(world, p), p.z() - world.ground_z) >
+         o.drone_radius + o.clearance_margin;
 }
 
 // Candidate positions with no two within half a cell of each other.
@@ -605,7 +607,8 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
       const Vec3 p = grid.Point(i);
       const double d = index.ObstacleDistance(p);
       if (d < options.d_min || d > options.d_max) continue;
-      if (clearance[static_cast<size_t>(i)] <= options.drone_radius) continue;
+      if (clearance[static_cast<size_t>(i)] <= options.drone_radius + options.clearance_margin)
+        continue;
       positions.push_back({p, std::nullopt});
     }
   }
