@@ -11,9 +11,10 @@ target_link_libraries(insp_planner
 insp_project_target(insp_planner)
 
 if(INSP_BUILD_TESTS)
-  foreach(name planner set_cover tsp tour export path fleet)
+  foreach(name planner set_cover tsp tour reach export path fleet)
     insp_add_test(NAME planner_${name}_test SOURCES test/${name}_test.cc LIBS insp::planner)
   endforeach()
   target_link_libraries(planner_export_test PRIVATE nlohmann_json::nlohmann_json)
   target_include_directories(planner_tour_test PRIVATE src)
+  target_include_directories(planner_reach_test PRIVATE src)
 endif()

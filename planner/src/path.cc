@@ -64,27 +64,107 @@ Grid MakeGrid(const Box& box, double cell) {
 // A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
 // no path exists. Moves between grid nodes need no swept test: clearance is 1-Lipschitz, so
 // a move of length L between nodes with clearance >= r + L/2 stays clear.
+namespace {
+
+// Calls f(node) for the grid nodes around p: its cell's and the next ones.
+template <typename F>
+void ForEachNodeAround(const Grid& g, const Vec3& p, const F& f) {
+  const Vec3 q = (p - g.origin) / g.cell;
+  for (int k = static_cast<int>(std::floor(q.z())) - 1;
+       k <= static_cast<int>(std::ceil(q.z())) + 1; ++k) {
+    for (int j = static_cast<int>(std::floor(q.y())) - 1;
+         j <= static_cast<int>(std::ceil(q.y())) + 1; ++j) {
+      for (int i = static_cast<int>(std::floor(q.x())) - 1;
+           i <= static_cast<int>(std::ceil(q.x())) + 1; ++i) {
+        if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
+        f(g.Index(i, j, k));
+      }
+    }
+  }
+}
+
+// The grid nodes around p with clearance above `node_r` that a straight segment of radius `r`
+// reaches from p.
+std::vector<int> NearNodes(const World& w, const Grid& g, const std::vector<float>& clearance,
+                           const Vec3& p, double node_r, double r) {
+  std::vector<int> out;
+  ForEachNodeAround(g, p, [&](int idx) {
+    if (clearance[static_cast<size_t>(idx)] > node_r && SegmentFree(w, p, g.Point(idx), r))
+      out.push_back(idx);
+  });
+  return out;
+}
+
+// Calls f(v, length) for each of the 26 neighbours v of node u that a step of radius r reaches:
+// both nodes clear by r and half the step (the step lies within their clearance balls).
+template <typename F>
+void ForEachStep(const Grid& g, const std::vector<float>& clearance, int u, double r, const F& f) {
+  const int ui = u % g.nx, uj = (u / g.nx) % g.ny, uk = u / (g.nx * g.ny);
+  for (int dk = -1; dk <= 1; ++dk) {
+    for (int dj = -1; dj <= 1; ++dj) {
+      for (int di = -1; di <= 1; ++di) {
+        if (!di && !dj && !dk) continue;
+        const int i = ui + di, j = uj + dj, k = uk + dk;
+        if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
+        const int v = g.Index(i, j, k);
+        const double len = g.cell * std::sqrt(double(di * di + dj * dj + dk * dk));
+        const double need = r + 0.5 * len;
+        if (clearance[static_cast<size_t>(u)] < need || clearance[static_cast<size_t>(v)] < need)
+          continue;
+        f(v, len);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+Reach ReachFrom(const World& w, const Grid& g, const std::vector<float>& clearance,
+                const Vec3& from, double r, double r_from) {
+  Reach reach;
+  reach.world = &w;
+  reach.grid = &g;
+  reach.clearance = &clearance;
+  reach.r = r;
+  reach.node.assign(static_cast<size_t>(g.size()), 0);
+  std::vector<int> stack = NearNodes(w, g, clearance, from, r, r_from);
+  for (int s : stack) reach.node[static_cast<size_t>(s)] = 1;
+  reach.nodes = static_cast<int>(stack.size());
+  while (!stack.empty()) {
+    const int u = stack.back();
+    stack.pop_back();
+    ForEachStep(g, clearance, u, r, [&](int v, double) {
+      if (reach.node[static_cast<size_t>(v)]) return;
+      reach.node[static_cast<size_t>(v)] = 1;
+      ++reach.nodes;
+      stack.push_back(v);
+    });
+  }
+  return reach;
+}
+
+bool Reach::Reaches(const Vec3& p, double clearance_p) const {
+  const Grid& g = *grid;
+  bool within = false;  // a reached node within p's clearance ball: the segment is free
+  std::vector<int> near;
+  ForEachNodeAround(g, p, [&](int idx) {
+    if (within || !node[static_cast<size_t>(idx)]) return;
+    if ((g.Point(idx) - p).norm() + r <= clearance_p) {
+      within = true;
+    } else {
+      near.push_back(idx);
+    }
+  });
+  if (within) return true;
+  for (int idx : near)
+    if (SegmentFree(*world, p, g.Point(idx), r)) return true;
+  return false;
+}
+
 std::vector<Vec3> Detour(const World& w, const Grid& g, const std::vector<float>& clearance,
                          const Vec3& a, const Vec3& b, double r) {
   const int n = g.size();
-  auto near_nodes = [&](const Vec3& p) {
-    std::vector<int> out;
-    const Vec3 q = (p - g.origin) / g.cell;
-    for (int k = static_cast<int>(std::floor(q.z())) - 1;
-         k <= static_cast<int>(std::ceil(q.z())) + 1; ++k) {
-      for (int j = static_cast<int>(std::floor(q.y())) - 1;
-           j <= static_cast<int>(std::ceil(q.y())) + 1; ++j) {
-        for (int i = static_cast<int>(std::floor(q.x())) - 1;
-             i <= static_cast<int>(std::ceil(q.x())) + 1; ++i) {
-          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
-          const int idx = g.Index(i, j, k);
-          if (clearance[static_cast<size_t>(idx)] > r && SegmentFree(w, p, g.Point(idx), r))
-            out.push_back(idx);
-        }
-      }
-    }
-    return out;
-  };
+  auto near_nodes = [&](const Vec3& p) { return NearNodes(w, g, clearance, p, r, r); };
   const std::vector<int> starts = near_nodes(a), goals = near_nodes(b);
   if (starts.empty() || goals.empty()) return {};
   std::vector<char> is_goal(static_cast<size_t>(n), 0);
@@ -107,27 +187,14 @@ std::vector<Vec3> Detour(const World& w, const Grid& g, const std::vector<float>
       reached = u;
       break;
     }
-    const int ui = u % g.nx, uj = (u / g.nx) % g.ny, uk = u / (g.nx * g.ny);
-    for (int dk = -1; dk <= 1; ++dk) {
-      for (int dj = -1; dj <= 1; ++dj) {
-        for (int di = -1; di <= 1; ++di) {
-          if (!di && !dj && !dk) continue;
-          const int i = ui + di, j = uj + dj, k = uk + dk;
-          if (i < 0 || j < 0 || k < 0 || i >= g.nx || j >= g.ny || k >= g.nz) continue;
-          const int v = g.Index(i, j, k);
-          const double len = g.cell * std::sqrt(double(di * di + dj * dj + dk * dk));
-          const double need = r + 0.5 * len;
-          if (clearance[static_cast<size_t>(u)] < need || clearance[static_cast<size_t>(v)] < need)
-            continue;
-          const double c = cost[static_cast<size_t>(u)] + len;
-          if (c < cost[static_cast<size_t>(v)]) {
-            cost[static_cast<size_t>(v)] = c;
-            parent[static_cast<size_t>(v)] = u;
-            open.push({c + (g.Point(v) - b).norm(), v});
-          }
-        }
+    ForEachStep(g, clearance, u, r, [&](int v, double len) {
+      const double c = cost[static_cast<size_t>(u)] + len;
+      if (c < cost[static_cast<size_t>(v)]) {
+        cost[static_cast<size_t>(v)] = c;
+        parent[static_cast<size_t>(v)] = u;
+        open.push({c + (g.Point(v) - b).norm(), v});
       }
-    }
+    });
   }
   if (reached < 0) return {};
   std::vector<Vec3> path = {b};

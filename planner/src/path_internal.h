@@ -64,6 +64,23 @@ Grid MakeGrid(const geometry::Box& box, double cell);
 // Per grid node: min(clearance, height above the ground).
 std::vector<float> ClearanceGrid(const geometry::World& world, const Grid& grid, int threads);
 
+// The grid nodes a drone reaches from a point: those Detour's A* reaches (steps of radius r
+// between nodes clear by r and half the step) from the nodes around the point that a segment
+// of radius r_from reaches.
+struct Reach {
+  const geometry::World* world = nullptr;
+  const Grid* grid = nullptr;
+  const std::vector<float>* clearance = nullptr;
+  double r = 0.0;
+  std::vector<char> node;  // per grid node
+  int nodes = 0;           // reached
+  // Whether a reached node around p (clearance_p: p's clearance from the structure, the
+  // obstacles and the ground) is a free segment of radius r away.
+  bool Reaches(const Vec3& p, double clearance_p) const;
+};
+Reach ReachFrom(const geometry::World& w, const Grid& g, const std::vector<float>& clearance,
+                const Vec3& from, double r, double r_from);
+
 // A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
 // no path exists.
 std::vector<Vec3> Detour(const geometry::World& w, const Grid& g,

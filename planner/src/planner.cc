@@ -33,6 +33,7 @@ using internal::Grid;
 using internal::MakeGrid;
 using internal::ParallelFor;
 using internal::PolylineLength;
+using internal::Reach;
 using internal::SegmentFree;
 using internal::MakeTourGraph;
 using internal::RelocateViews;
@@ -169,13 +170,16 @@ Orientation Facing(const Vec3& f, const PlannerOptions& o) {
 
 // Whether a drone at p is a candidate: inside the workspace, d_min..d_max from the mesh, clear of
 // the mesh, the obstacles and the ground by the edges' radius (the drone's and the clearance
-// margin: a view nearer the ground has every edge blocked, and its detours no way out).
-bool FreeCandidate(const World& world, const PlannerOptions& o, const Vec3& p) {
+// margin: a view nearer the ground has every edge blocked, and its detours no way out), and,
+// with `reach`, reached from home through free space (not in a pocket an open mesh encloses).
+bool FreeCandidate(const World& world, const PlannerOptions& o, const Vec3& p,
+                   const Reach* reach) {
   if (!world.workspace.Contains(p)) return false;
   const double d = world.index->ObstacleDistance(p);
   if (d < o.d_min || d > o.d_max) return false;
-  return std::min(Clearance(world, p), p.z() - world.ground_z) >
-         o.drone_radius + o.clearance_margin;
+  const double clear = std::min(Clearance(world, p), p.z() - world.ground_z);
+  if (!(clear > o.drone_radius + o.clearance_margin)) return false;
+  return !reach || reach->Reaches(p, clear);
 }
 
 // Candidate positions with no two within half a cell of each other.
@@ -263,7 +267,8 @@ std::map<std::array<int64_t, 4>, Patch> SurfacePatches(const geometry::TriangleM
 constexpr std::array<double, 4> kStandoffs = {0.2, 0.5, 0.8, 1.0};  // of d_min..d_max
 
 std::vector<CandidatePosition> SurfaceCandidates(const World& world, const PlannerOptions& o,
-                                                 const std::vector<int>& selection) {
+                                                 const std::vector<int>& selection,
+                                                 const Reach* reach) {
   const std::map<std::array<int64_t, 4>, Patch> patches = SurfacePatches(*world.mesh, o, selection);
   std::vector<CandidatePosition> out;
   CandidateList list(o.cell, &out);
@@ -276,7 +281,7 @@ std::vector<CandidatePosition> SurfaceCandidates(const World& world, const Plann
       const double d = o.d_min + f * (o.d_max - o.d_min);
       for (const Vec3& dir : dirs) {
         const Vec3 p = c + d * dir;
-        if (!FreeCandidate(world, o, p)) continue;
+        if (!FreeCandidate(world, o, p, reach)) continue;
         list.Add({p, Facing(-dir, o)});
         break;
       }
@@ -315,7 +320,8 @@ struct FramingTest {
 bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
                          const std::vector<Orientation>& orientations,
                          const geometry::RayCaster& caster, const std::vector<int>& triangles,
-                         Clock::time_point deadline, std::vector<CandidatePosition>* positions,
+                         const Reach* reach, Clock::time_point deadline,
+                         std::vector<CandidatePosition>* positions,
                          const std::function<void(double)>& progress = {}) {
   const geometry::TriangleMesh& mesh = *world.mesh;
   CandidateList list(o.cell, positions);
@@ -346,13 +352,52 @@ bool AddViewsOfTriangles(const World& world, const PlannerOptions& o,
         std::vector<uint8_t> visible;
         const std::array<int, 1> id = {t};
         caster.TrianglesVisible(world.obstacles, id, p, o.inward_pull, &visible);
-        if (!visible[0] || !FreeCandidate(world, o, p)) continue;
+        if (!visible[0] || !FreeCandidate(world, o, p, reach)) continue;
         if (!list.Add({p, facing})) continue;  // taken by another: try the next direction
         break;
       }
     }
   }
   return true;
+}
+
+// Home: the requested point, or the free grid point nearest the middle of the workspace's west
+// edge at 1.5 m. Throws std::invalid_argument when it is not in free space or there is none.
+Vec3 HomeOf(const World& world, const PlannerOptions& options, const Grid& grid,
+            const std::vector<float>& clearance) {
+  const double r_edge = options.drone_radius + options.clearance_margin;
+  if (options.home) {
+    const Vec3 home = *options.home;
+    if (Clearance(world, home) <= options.drone_radius ||
+        home.z() - options.drone_radius < world.ground_z) {
+      throw std::invalid_argument("home " + geometry::ToString(home) + " is not in free space");
+    }
+    return home;
+  }
+  const Vec3 wanted(world.workspace.min.x() + options.cell, world.workspace.Centre().y(),
+                    world.ground_z + 1.5);
+  double best = geometry::kInfinity;
+  Vec3 home = wanted;
+  for (int i = 0; i < grid.size(); ++i) {
+    if (clearance[static_cast<size_t>(i)] <= r_edge + options.cell) continue;
+    const double d = (grid.Point(i) - wanted).norm();
+    if (d < best) best = d, home = grid.Point(i);
+  }
+  if (!(best < geometry::kInfinity))
+    throw std::invalid_argument("no free point for home in the workspace");
+  return home;
+}
+
+// The free space reached from home, for the candidates' test (FreeCandidate); nullptr when home
+// reaches no grid node (a home on the ground, say): then no candidate is refused for it.
+std::optional<Reach> ReachFromHome(const World& world, const PlannerOptions& options,
+                                   const Grid& grid, const std::vector<float>& clearance,
+                                   const Vec3& home) {
+  Reach reach = internal::ReachFrom(world, grid, clearance, home,
+                                    options.drone_radius + options.clearance_margin,
+                                    options.drone_radius);
+  if (reach.nodes == 0) return std::nullopt;
+  return reach;
 }
 
 constexpr int kMaxViewsPerPosition = 6;
@@ -588,8 +633,9 @@ class SupportEvaluator {
 // The candidate evaluation on a precomputed clearance grid (shared with the detour search).
 CandidateSet Evaluate(const World& world, const PlannerOptions& options,
                       const std::vector<int>& selection, const Grid& grid,
-                      const std::vector<float>& clearance, const geometry::RayCaster& caster,
-                      int threads, Clock::time_point deadline, const Progress& progress) {
+                      const std::vector<float>& clearance, const Reach* reach,
+                      const geometry::RayCaster& caster, int threads, Clock::time_point deadline,
+                      const Progress& progress) {
   const auto report = [&](const std::string& stage_name, double f) {
     if (progress) progress(stage_name, f);
   };
@@ -600,7 +646,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   // in free space at d_min..d_max from the mesh.
   std::vector<CandidatePosition> positions;
   if (options.sampling == CandidateSampling::kSurface) {
-    positions = SurfaceCandidates(world, options, selection);
+    positions = SurfaceCandidates(world, options, selection, reach);
     report("candidates", 1.0);
   } else {
     for (int i = 0; i < grid.size(); ++i) {
@@ -609,6 +655,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
       if (d < options.d_min || d > options.d_max) continue;
       if (clearance[static_cast<size_t>(i)] <= options.drone_radius + options.clearance_margin)
         continue;
+      if (reach && !reach->node[static_cast<size_t>(i)]) continue;
       positions.push_back({p, std::nullopt});
     }
   }
@@ -663,7 +710,8 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
     }
     const size_t first = positions.size();
     finished =
-        AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &positions);
+        AddViewsOfTriangles(world, options, orientations, caster, unseen, reach, deadline,
+                            &positions);
     total = static_cast<int>(positions.size());
     finished = evaluate(first) && finished;
     stages();
@@ -735,7 +783,7 @@ WorkEstimate EstimateWork(const World& world, const PlannerOptions& options) {
     for (int i = 0; i < samples; ++i) {
       const Vec3 at(i % side + 0.5, (i / side) % side + 0.5, i / (side * side) + 0.5);
       const Vec3 p = exact ? grid.Point(i) : Vec3(box.min + box.Size().cwiseProduct(at / side));
-      if (FreeCandidate(world, options, p)) ++in_shell;  // the planner's test of a candidate
+      if (FreeCandidate(world, options, p, nullptr)) ++in_shell;  // the planner's test
     }
     w.candidates = w.grid_nodes * in_shell / samples;
     w.candidate_views = w.candidates * w.orientations;
@@ -809,8 +857,11 @@ CandidateSet EvaluateCandidates(const World& world, const PlannerOptions& option
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(options.time_budget_s));
   const geometry::RayCaster caster(*world.mesh);
-  return Evaluate(world, options, Selection(*world.mesh, options), grid,
-                  ClearanceGrid(world, grid, threads), caster, threads, deadline, progress);
+  const std::vector<float> clearance = ClearanceGrid(world, grid, threads);
+  const std::optional<Reach> reach =
+      ReachFromHome(world, options, grid, clearance, HomeOf(world, options, grid, clearance));
+  return Evaluate(world, options, Selection(*world.mesh, options), grid, clearance,
+                  reach ? &*reach : nullptr, caster, threads, deadline, progress);
 }
 
 Plan PlanInspection(const World& world, const PlannerOptions& options, const Progress& progress) {
@@ -836,6 +887,8 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
 
   const Grid grid = MakeGrid(world.workspace, options.cell);
   const std::vector<float> clearance = ClearanceGrid(world, grid, threads);
+  plan.home = HomeOf(world, options, grid, clearance);
+  const std::optional<Reach> reach = ReachFromHome(world, options, grid, clearance, plan.home);
   report("candidates", 1.0);
   // Sight lines through Embree (coverage.h's TriangleVisible up to RayCaster's tolerance), for
   // the supports and a cloud's points seen.
@@ -872,7 +925,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   const bool coarse = coarse_world.has_value();
   const World& scoring = coarse ? *coarse_world : world;
   CandidateSet candidates =
-      Evaluate(scoring, options, scoring_selection, grid, clearance,
+      Evaluate(scoring, options, scoring_selection, grid, clearance, reach ? &*reach : nullptr,
                coarse ? *scoring_caster : caster, threads, deadline, progress);
   bool finished = candidates.complete;
   std::vector<uint8_t> stage = std::move(candidates.stage);
@@ -951,7 +1004,9 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     std::sort(unseen.begin(), unseen.end());
     std::vector<CandidatePosition> aimed;
     const std::vector<Orientation> orientations = Orientations(options);
-    finished = AddViewsOfTriangles(world, options, orientations, caster, unseen, deadline, &aimed,
+    finished = AddViewsOfTriangles(world, options, orientations, caster, unseen,
+                                   reach ? &*reach : nullptr, deadline,
+                                   &aimed,
                                    [&](double f) { report("repair", 0.5 * f); }) &&
                finished;
     std::atomic<int> aimed_done{0};
@@ -1018,28 +1073,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     report("repair", 1.0);
   }
 
-  // Home: the requested point, or the free grid point nearest the middle of the workspace's
-  // west edge at 1.5 m.
   const double r_edge = options.drone_radius + options.clearance_margin;
-  if (options.home) {
-    plan.home = *options.home;
-    if (Clearance(world, plan.home) <= options.drone_radius ||
-        plan.home.z() - options.drone_radius < world.ground_z) {
-      throw std::invalid_argument("home " + geometry::ToString(plan.home) +
-                                  " is not in free space");
-    }
-  } else {
-    const Vec3 wanted(world.workspace.min.x() + options.cell, world.workspace.Centre().y(),
-                      world.ground_z + 1.5);
-    double best = geometry::kInfinity;
-    for (int i = 0; i < grid.size(); ++i) {
-      if (clearance[static_cast<size_t>(i)] <= r_edge + options.cell) continue;
-      const double d = (grid.Point(i) - wanted).norm();
-      if (d < best) best = d, plan.home = grid.Point(i);
-    }
-    if (!(best < geometry::kInfinity))
-      throw std::invalid_argument("no free point for home in the workspace");
-  }
 
   // The tour: on a mesh scored whole (where every candidate's support is the photo truth) the
   // views first relocated along a tour, then the pair costs (8)–(11) with the straight-edge
