@@ -1095,9 +1095,10 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
       std::vector<int> order;
       for (int k : SolveTsp(straight, 0))
         if (k > 0) order.push_back(chosen[static_cast<size_t>(k - 1)]);
-      if (!RelocateViews(world, options, position, sets, need, plan.home, r_edge, deadline,
-                         &order))
-        break;
+      const bool moved = RelocateViews(world, options, position, sets, need, plan.home, r_edge,
+                                       deadline, &order);
+      report("relocation", static_cast<double>(round + 1) / kRelocationRounds);
+      if (!moved) break;
       chosen = std::move(order);
       nodes = {plan.home};
       for (int c : chosen) nodes.push_back(position[static_cast<size_t>(c)]);
