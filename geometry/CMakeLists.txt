@@ -47,6 +47,7 @@ if(INSP_BUILD_TESTS)
   foreach(name camera coverage ellipsoid mesh_index mesh_io mesh_repair mvee observability point_cloud range_sensor ray_caster scenes simplify solid world)
     insp_add_test(NAME geometry_${name}_test SOURCES test/${name}_test.cc LIBS insp::geometry)
   endforeach()
+  target_include_directories(geometry_point_cloud_test PRIVATE src)
   target_compile_definitions(geometry_mesh_io_test PRIVATE
     INSP_ASSIMP_MODELS="/usr/share/assimp/models")
 endif()

@@ -37,6 +37,9 @@ bool FleetFlightOptions::IsValid(std::string* why) const {
   if (lose_drone < -1 || (resume_fleet.empty() && lose_drone >= drones))
     return fail("lose_drone must be -1 (none) or a drone of the fleet");
   if (!std::isfinite(lose_at_s)) return fail("lose_at_s must be finite");
+  mission::FlightOptions paced;
+  paced.pace = flight.pace;
+  if (!paced.IsValid(why)) return false;
   return true;
 }
 

@@ -16,6 +16,7 @@
 #include <assimp/IOSystem.hpp>
 #include <assimp/Importer.hpp>
 #include <cctype>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -26,6 +27,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <unordered_map>
 
@@ -521,8 +523,11 @@ class Reader {
 std::vector<std::string> CloudHelperArguments(const std::string& helper, int fd,
                                               const std::string& path,
                                               const MeshLoadOptions& options) {
+  // Exact and whatever the locale: hexadecimal digits of the double (std::from_chars reads it).
   char scale[64];
-  std::snprintf(scale, sizeof scale, "%a", options.unit_scale);
+  const std::to_chars_result hex =
+      std::to_chars(scale, scale + sizeof scale - 1, options.unit_scale, std::chars_format::hex);
+  *hex.ptr = '\0';
   return {helper,
           "--cloud",
           std::to_string(fd),
@@ -544,12 +549,17 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, 
   if (::pipe2(fds, O_CLOEXEC) != 0)
     throw std::runtime_error("cannot create a pipe for the mesh importer");
   // Made before the fork: between a fork and an exec only async-signal-safe calls are made.
-  const std::vector<std::string> arguments =
-      helper.empty() ? std::vector<std::string>{}
-                     : CloudHelperArguments(helper, fds[1], path, options);
+  std::vector<std::string> arguments;
   std::vector<char*> argv;
-  for (const std::string& a : arguments) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
+  try {
+    if (!helper.empty()) arguments = CloudHelperArguments(helper, fds[1], path, options);
+    for (const std::string& a : arguments) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+  } catch (...) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw;
+  }
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fds[0]);
@@ -641,6 +651,11 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, 
     return soup;
   } catch (const std::runtime_error& e) {
     if (dynamic_cast<const MeshLoadError*>(&e)) throw;
+    if (!helper.empty() && bytes.empty()) {  // it answered nothing: it could not start or work
+      throw MeshLoadError(path + ": " + what + " did not answer: its program " + helper +
+                          " exited with status " + std::to_string(WEXITSTATUS(wstatus)) +
+                          " (an insp-import from another build, or a library it lacks?)");
+    }
     throw MeshLoadError(path + ": " + what + " stopped before finishing (exit status " +
                         std::to_string(WEXITSTATUS(wstatus)) + ")");
   }
@@ -701,9 +716,9 @@ RawSoup ImportCloud(const std::string& path, const MeshLoadOptions& options) {
   return soup;
 }
 
-// The cloud import helper: insp-import next to this program, else where this build put it
-// (INSP_IMPORT_HELPER_PATH, for the test programs in their own folder); "" when there is none.
-std::string CloudImportHelper() {
+}  // namespace
+
+std::string internal::CloudImportHelper() {
   std::error_code ec;
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (!ec) {
@@ -714,6 +729,23 @@ std::string CloudImportHelper() {
   if (::access(INSP_IMPORT_HELPER_PATH, X_OK) == 0) return INSP_IMPORT_HELPER_PATH;
 #endif
   return {};
+}
+
+namespace {
+
+// The helper, or "" with a note on stderr (once): the cloud is then reconstructed in a forked
+// child, and the surface may differ by a few faces between processes.
+std::string CloudImportHelperOrNote() {
+  std::string helper = internal::CloudImportHelper();
+  static std::once_flag noted;
+  if (helper.empty()) {
+    std::call_once(noted, [] {
+      std::fprintf(stderr,
+                   "note: insp-import is not beside this program: point clouds are reconstructed "
+                   "in a forked child, whose surface may differ by a few faces between runs\n");
+    });
+  }
+  return helper;
 }
 
 // The reconstruction as read (no welding: its vertices are the cloud's points).
@@ -744,7 +776,8 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
   if (IsPointCloudFile(path))
     return CloudResult(options.isolate_importer
                            ? ImportIsolated(path, options, ImportCloud,
-                                            "the surface reconstruction", CloudImportHelper())
+                                            "the surface reconstruction",
+                                            CloudImportHelperOrNote())
                            : ImportCloud(path, options));
   return Welded(options.isolate_importer
                     ? ImportIsolated(path, options, ImportWithAssimp, "the importer")
@@ -765,8 +798,10 @@ int RunCloudImportHelper(int argc, char** argv) {
   const long fd = std::strtol(argv[2], &end, 10);
   if (*end != '\0' || fd < 0 || fd > 1 << 20) return 2;
   MeshLoadOptions options;
-  options.unit_scale = std::strtod(argv[4], &end);
-  if (*end != '\0') return 2;
+  const char* scale_end = argv[4] + std::strlen(argv[4]);
+  const std::from_chars_result scale =
+      std::from_chars(argv[4], scale_end, options.unit_scale, std::chars_format::hex);
+  if (scale.ec != std::errc() || scale.ptr != scale_end) return 2;
   const long up = std::strtol(argv[5], &end, 10);
   if (*end != '\0' || up < static_cast<long>(UpAxis::kAuto) || up > static_cast<long>(UpAxis::kZ))
     return 2;

@@ -17,6 +17,10 @@ namespace insp::geometry::internal {
 /// cloud in a fresh process (`--cloud FD PATH UNIT_SCALE UP_AXIS MEMORY_MB`): it writes the
 /// result to FD as the forked importer does and exits. 2 for arguments it was not started with.
 int RunCloudImportHelper(int argc, char** argv);
+/// The program ReadMeshFile execs for a point cloud: insp-import beside this program, else
+/// where this build put it (for the test programs in their own folder); "" when there is none
+/// (then the cloud is reconstructed in a forked child, with a note on stderr).
+std::string CloudImportHelper();
 
 /// One assimp importer kept across reads (building one registers every importer assimp has
 /// and every post-processing step), restricted to some formats. Not thread-safe.

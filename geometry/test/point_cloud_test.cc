@@ -11,6 +11,7 @@
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/mesh_repair.h"
+#include "mesh_io_internal.h"
 
 namespace insp::geometry {
 namespace {
@@ -186,6 +187,7 @@ std::vector<Vec3> NoisyBoxPoints(int n) {
 // (with the helper taken away, the reads below give surfaces that differ by a few faces).
 // Between the reads here the heap is left with holes of every small size.
 TEST(PointCloud, ACloudReadAgainAfterTheHeapChangedIsTheSameSurface) {
+  ASSERT_FALSE(internal::CloudImportHelper().empty()) << "insp-import is not built";
   const std::string path = WritePcdAscii(NoisyBoxPoints(3000), "again.pcd");
   const MeshReadResult first = ReadMeshFile(path);
   std::vector<std::unique_ptr<char[]>> blocks;

@@ -29,8 +29,8 @@ bool FlightOptions::IsValid(std::string* why) const {
   };
   if (!(period_s > 0.0) || !std::isfinite(period_s)) return fail("period_s must be finite and > 0");
   if (!std::isfinite(latency_s)) return fail("latency_s must be finite (< 0: measured)");
-  if (!(std::isfinite(pace) && pace >= 0.0))
-    return fail("pace must be finite and >= 0 (0: as fast as possible)");
+  if (!(std::isfinite(pace) && (pace == 0.0 || pace >= 1e-3)))
+    return fail("pace must be 0 (as fast as possible) or at least 0.001");
   if (!(sample_period_s > 0.0) || !std::isfinite(sample_period_s))
     return fail("sample_period_s must be finite and > 0");
   if (!(hover_window_s > 0.0) || !std::isfinite(hover_window_s))
@@ -67,8 +67,10 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
   };
   std::optional<geometry::Photo> taken;  // reported with the next period
   bool stopped = false;
-  const auto wall_start = std::chrono::steady_clock::now();
-  const double sim_start = sim.time();
+  // The pace's clock: simulated time since sim_start at most pace × wall time since wall_start;
+  // after a stall of more than a second (a slow reply) it starts again rather than catch up.
+  auto wall_start = std::chrono::steady_clock::now();
+  double sim_start = sim.time();
   while (true) {
     DroneReport r;
     r.time_s = sim.time();
@@ -114,10 +116,18 @@ void Fly(Simulator& sim, ControlLink& link, const FlightOptions& options, Missio
     }
     sim.Command(cmd.input, options.latency_s >= 0.0 ? options.latency_s : cmd.solve_time_s);
     sim.Advance(options.period_s);
-    if (options.pace > 0.0)
-      std::this_thread::sleep_until(
-          wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                           std::chrono::duration<double>((sim.time() - sim_start) / options.pace)));
+    if (options.pace > 0.0) {
+      const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>((sim.time() - sim_start) /
+                                                                      options.pace));
+      const auto now = std::chrono::steady_clock::now();
+      if (now - due > std::chrono::seconds(1)) {
+        wall_start = now;
+        sim_start = sim.time();
+      } else {
+        std::this_thread::sleep_until(due);
+      }
+    }
     recent.emplace_back(sim.time(), sim.state().head<3>());
     while (!recent.empty() && recent.front().first < sim.time() - options.hover_window_s)
       recent.pop_front();

@@ -523,10 +523,11 @@ TEST(Flight, APacedFlightTakesAtLeastItsSimulatedTimeOverThePaceInWallClock) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_NEAR(sim.time(), 2.0, 1e-9);
   EXPECT_GE(wall, 2.0 / 4.0);
+  EXPECT_LT(wall, 4.0);  // not 2 s × 4 (a generous bound: the unpaced loop takes milliseconds)
 }
 
 TEST(Flight, APaceThatIsNegativeOrNotANumberIsRefusedNamingIt) {
-  for (double pace : {-1.0, std::nan(""), double{INFINITY}}) {
+  for (double pace : {-1.0, 1e-4, std::nan(""), double{INFINITY}}) {
     FlightOptions o;
     o.pace = pace;
     std::string why;

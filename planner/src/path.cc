@@ -61,9 +61,6 @@ Grid MakeGrid(const Box& box, double cell) {
   return g;
 }
 
-// A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
-// no path exists. Moves between grid nodes need no swept test: clearance is 1-Lipschitz, so
-// a move of length L between nodes with clearance >= r + L/2 stays clear.
 namespace {
 
 // Calls f(node) for the grid nodes around p: its cell's and the next ones.
@@ -128,8 +125,16 @@ Reach ReachFrom(const World& w, const Grid& g, const std::vector<float>& clearan
   reach.r = r;
   reach.node.assign(static_cast<size_t>(g.size()), 0);
   std::vector<int> stack = NearNodes(w, g, clearance, from, r, r_from);
+  // The grid's outer nodes with room for a step: the space around the workspace is open (a
+  // home outside the grid, or in a cramped spot, still reaches what is reached from outside).
+  for (int idx = 0; idx < g.size(); ++idx) {
+    const int i = idx % g.nx, j = (idx / g.nx) % g.ny, k = idx / (g.nx * g.ny);
+    const bool outer = i == 0 || j == 0 || k == 0 || i == g.nx - 1 || j == g.ny - 1 ||
+                       k == g.nz - 1;
+    if (outer && clearance[static_cast<size_t>(idx)] >= r + 0.5 * g.cell) stack.push_back(idx);
+  }
   for (int s : stack) reach.node[static_cast<size_t>(s)] = 1;
-  reach.nodes = static_cast<int>(stack.size());
+  for (char c : reach.node) reach.nodes += c;
   while (!stack.empty()) {
     const int u = stack.back();
     stack.pop_back();
@@ -161,6 +166,9 @@ bool Reach::Reaches(const Vec3& p, double clearance_p) const {
   return false;
 }
 
+// A* over the grid nodes with enough clearance, from `a` to `b`; then shortcut. Empty when
+// no path exists. Moves between grid nodes need no swept test: clearance is 1-Lipschitz, so
+// a move of length L between nodes with clearance >= r + L/2 stays clear.
 std::vector<Vec3> Detour(const World& w, const Grid& g, const std::vector<float>& clearance,
                          const Vec3& a, const Vec3& b, double r) {
   const int n = g.size();
@@ -179,7 +187,8 @@ std::vector<Vec3> Detour(const World& w, const Grid& g, const std::vector<float>
   }
   int reached = -1;
   while (!open.empty()) {
-    const auto [f, u] = open.top();
+    const double f = open.top().first;
+    const int u = open.top().second;  // (a variable, not a binding: the lambda below takes it)
     open.pop();
     const Vec3 pu = g.Point(u);
     if (f > cost[static_cast<size_t>(u)] + (pu - b).norm() + 1e-9) continue;

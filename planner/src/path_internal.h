@@ -66,7 +66,8 @@ std::vector<float> ClearanceGrid(const geometry::World& world, const Grid& grid,
 
 // The grid nodes a drone reaches from a point: those Detour's A* reaches (steps of radius r
 // between nodes clear by r and half the step) from the nodes around the point that a segment
-// of radius r_from reaches.
+// of radius r_from reaches, and from the grid's outer nodes with room for a step (the space
+// around the workspace is open).
 struct Reach {
   const geometry::World* world = nullptr;
   const Grid* grid = nullptr;

@@ -48,7 +48,7 @@ using geometry::World;
 const char* ToString(Unobservable reason) {
   switch (reason) {
     case Unobservable::kNoCandidateInRange:
-      return "no free-space candidate within the camera's near..far range";
+      return "no free-space candidate reached from home within the camera's near..far range";
     case Unobservable::kIncidence:
       return "every candidate in range is outside the incidence angle";
     case Unobservable::kGimbalLimits:
@@ -388,8 +388,9 @@ Vec3 HomeOf(const World& world, const PlannerOptions& options, const Grid& grid,
   return home;
 }
 
-// The free space reached from home, for the candidates' test (FreeCandidate); nullptr when home
-// reaches no grid node (a home on the ground, say): then no candidate is refused for it.
+// The free space reached from home or from around the workspace, for the candidates' test
+// (FreeCandidate); none when that is no grid node (no free room anywhere on the grid): then no
+// candidate is refused for it.
 std::optional<Reach> ReachFromHome(const World& world, const PlannerOptions& options,
                                    const Grid& grid, const std::vector<float>& clearance,
                                    const Vec3& home) {
@@ -655,7 +656,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
       if (d < options.d_min || d > options.d_max) continue;
       if (clearance[static_cast<size_t>(i)] <= options.drone_radius + options.clearance_margin)
         continue;
-      if (reach && !reach->node[static_cast<size_t>(i)]) continue;
+      if (reach && !reach->Reaches(p, clearance[static_cast<size_t>(i)])) continue;
       positions.push_back({p, std::nullopt});
     }
   }
@@ -1103,6 +1104,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
       nodes = {plan.home};
       for (int c : chosen) nodes.push_back(position[static_cast<size_t>(c)]);
     }
+    report("relocation", 1.0);
   }
   const TourGraph graph = MakeTourGraph(world, options, r_edge, threads, std::move(nodes));
   report("edges", 1.0);

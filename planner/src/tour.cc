@@ -62,8 +62,7 @@ bool TourGraph::Blocked(int a, int b) const {
 }
 
 TourGraph MakeTourGraph(const World& world, const PlannerOptions& o, double r_edge, int threads,
-                        std::vector<Vec3> nodes, const TourGraph* old,
-                        const std::vector<int>& old_of) {
+                        std::vector<Vec3> nodes) {
   TourGraph g;
   const int n = static_cast<int>(nodes.size());
   g.nodes = std::move(nodes);
@@ -71,17 +70,9 @@ TourGraph MakeTourGraph(const World& world, const PlannerOptions& o, double r_ed
   g.blocked.assign(static_cast<size_t>(n) * static_cast<size_t>(n), 0);
   ParallelFor(n, threads, Clock::time_point::max(), [&](int i) {
     for (int j = i + 1; j < n; ++j) {
-      const int oi = old ? old_of[static_cast<size_t>(i)] : -1;
-      const int oj = old ? old_of[static_cast<size_t>(j)] : -1;
       bool blocked = false;
-      double c;
-      if (oi >= 0 && oj >= 0) {
-        c = old->cost(oi, oj);
-        blocked = old->Blocked(oi, oj);
-      } else {
-        c = EdgeCost(world, o, g.nodes[static_cast<size_t>(i)], g.nodes[static_cast<size_t>(j)],
-                     r_edge, &blocked);
-      }
+      const double c = EdgeCost(world, o, g.nodes[static_cast<size_t>(i)],
+                                g.nodes[static_cast<size_t>(j)], r_edge, &blocked);
       g.cost(i, j) = g.cost(j, i) = c;
       g.blocked[static_cast<size_t>(i) * n + static_cast<size_t>(j)] = blocked ? 1 : 0;
     }
@@ -127,7 +118,7 @@ bool RelocateViews(const World& world, const PlannerOptions& o, const std::vecto
       edge[k] = EdgeCost(world, o, at(static_cast<int>(k) - 1), at(static_cast<int>(k)), r_edge,
                          &blocked);
     for (int k = 0; k < static_cast<int>(order->size()); ++k) {
-      if (Clock::now() > deadline) return changed;
+      if (Clock::now() > deadline) return changed || moved;
       const int view = (*order)[static_cast<size_t>(k)];
       const Vec3 a = at(k - 1), b = at(k + 1);
       const double now = edge[static_cast<size_t>(k)] + edge[static_cast<size_t>(k) + 1];

@@ -25,11 +25,9 @@ struct TourGraph {
   bool Blocked(int a, int b) const;
 };
 
-/// The graph of `nodes`; a pair of nodes that were nodes `old_of[i]`, `old_of[j]` (≥ 0) of `old`
-/// keeps its cost there.
+/// The graph of `nodes` (every pair's edge tested, on `threads` threads).
 TourGraph MakeTourGraph(const geometry::World& world, const PlannerOptions& o, double r_edge,
-                        int threads, std::vector<Vec3> nodes, const TourGraph* old = nullptr,
-                        const std::vector<int>& old_of = {});
+                        int threads, std::vector<Vec3> nodes);
 
 /// Tour-aware relocation. The set cover chose its views without the tour: a view may move to
 /// another candidate that sees every triangle it alone gives its needed views (`need[t]` views
@@ -39,7 +37,8 @@ TourGraph MakeTourGraph(const geometry::World& world, const PlannerOptions& o, d
 /// the views covered of what is needed stays covered.
 ///  - `position[c]`, `sets[c]`: candidate c's position and support (sorted triangle ids);
 ///  - `order`: the candidates of the tour after home, in its order; changed in place.
-/// Returns whether anything moved or was dropped. Stops at `deadline`.
+/// Returns whether anything moved or was dropped. Stops at `deadline` (what moved until then
+/// is kept).
 bool RelocateViews(const geometry::World& world, const PlannerOptions& o,
                    const std::vector<Vec3>& position, const std::vector<std::vector<int>>& sets,
                    const std::vector<int>& need, const Vec3& home, double r_edge,

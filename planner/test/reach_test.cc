@@ -42,14 +42,16 @@ geometry::World Hangar(bool door) {
 bool Inside(const Vec3& p) { return std::abs(p.x()) < 3 && std::abs(p.y()) < 3 && p.z() < 6; }
 
 // Without the door the inside is a pocket: no node in it is reached from outside, every node
-// outside with room is; the door opens it.
+// outside with room is; the door opens it. From a home in the workspace, and from one far
+// outside the grid (what is reached from around the workspace).
 TEST(Reach, ThePocketAnOpenMeshEnclosesIsNotReachedUntilItHasADoor) {
-  for (const bool door : {false, true}) {
+  for (const auto& [door, home] : {std::pair{false, Vec3(-8, 0, 2)}, std::pair{true, Vec3(-8, 0, 2)},
+                                   std::pair{false, Vec3(40, 0, 2)}, std::pair{true, Vec3(40, 0, 2)}}) {
     const geometry::World w = Hangar(door);
     const internal::Grid g = internal::MakeGrid(w.workspace, 1.0);
     const std::vector<float> clearance = internal::ClearanceGrid(w, g, 2);
     const double r = 0.475;
-    const internal::Reach reach = internal::ReachFrom(w, g, clearance, Vec3(-8, 0, 2), r, r);
+    const internal::Reach reach = internal::ReachFrom(w, g, clearance, home, r, r);
     int inside = 0, inside_reached = 0, outside_roomy = 0, outside_reached = 0;
     for (int i = 0; i < g.size(); ++i) {
       const Vec3 p = g.Point(i);

@@ -29,7 +29,8 @@ double TourLength(const Vec3& home, const std::vector<Vec3>& position,
 // Worked by hand, all at z = 10 (above the cube, so every edge is free and costs its length):
 // home (−10, 0); the tour visits c0 (−5, 0) seeing {0}, c1 (0, 8) seeing {1}, c2 (5, 0) seeing
 // {2}. Candidate c3 (0, 0) sees {1, 2}; c4 (0, −1) sees {0} only.
-//  - c0: between home and c1 it costs 5 + √89 = 14.43; c3 would cost 10 + 8 and c4 more.
+//  - c0 ({0}): between home and c1 it costs 5 + √89 = 14.43; c4, the other candidate seeing 0,
+//    would cost √101 + 9 = 19.05.
 //  - c1: between c0 and c2 it costs 2√89 = 18.87; c3 (10) sees its {1}: it moves there.
 //  - c2: {2} is now seen twice, c2 is needed by nothing and c3 → home (10) is cheaper than
 //    c3 → c2 → home (20): dropped.
@@ -51,7 +52,7 @@ TEST(RelocateViews, AViewMovesToACandidateOnItsWayAndAViewNoLongerNeededIsDroppe
 
 // At z = 2.5, beside the cube: c1 (0, 9) between c0 (−8, 0) and c2 (8, 0) costs 2√145 = 24.08.
 // c3 (0, −3.2) sees its triangle and would cost 2√74.24 = 17.23, but its edges cross the cube;
-// c5 (0, −6) costs 20 with free edges: c1 moves to c5, not c3.
+// c4 (0, −6) costs 20 with free edges: c1 moves to c4, not c3.
 TEST(RelocateViews, AViewDoesNotMoveWhereAnEdgeWouldCrossTheStructure) {
   const std::vector<Vec3> position = {{-8, 0, 2.5}, {0, 9, 2.5}, {8, 0, 2.5}, {0, -3.2, 2.5},
                                       {0, -6, 2.5}};
@@ -85,24 +86,19 @@ TEST(RelocateViews, EveryTriangleKeepsTheViewsItNeeds) {
   EXPECT_EQ(order, (std::vector<int>{0, 2}));
 }
 
-// The graph's costs are (8)–(11): length plus altitude change, plus w_collision where blocked;
-// a pair of old nodes keeps its old cost, a new node's pairs are computed.
-TEST(TourGraph, CostsAreLengthAltitudeAndCollisionAndOldPairsAreKept) {
+// The graph's costs are (8)–(11): length plus altitude change, plus w_collision where blocked.
+TEST(TourGraph, CostsAreLengthAltitudeAndCollision) {
   PlannerOptions o;
   const std::vector<Vec3> nodes = {{-8, 0, 2.5}, {8, 0, 2.5}, {-8, 0, 20}};
   const TourGraph g = MakeTourGraph(Cube(), o, 0.475, 2, nodes);
   EXPECT_TRUE(g.Blocked(0, 1));  // through the cube
+  EXPECT_TRUE(g.Blocked(1, 0));
   EXPECT_NEAR(g.cost(0, 1), 16.0 + o.w_collision, 1e-12);
   EXPECT_FALSE(g.Blocked(0, 2));
   EXPECT_NEAR(g.cost(0, 2), 17.5 + 17.5, 1e-12);
-  EXPECT_FALSE(g.Blocked(1, 2));  // over the cube: 8.5 m high above its west and east faces
+  EXPECT_FALSE(g.Blocked(1, 2));  // over the cube: 8.5 m high above its east face
   EXPECT_NEAR(g.cost(1, 2), std::hypot(16.0, 17.5) + 17.5, 1e-12);
-  const TourGraph h = MakeTourGraph(Cube(), o, 0.475, 2, {nodes[1], nodes[0], {8, 0, 20}}, &g,
-                                    {1, 0, -1});
-  EXPECT_TRUE(h.Blocked(0, 1));
-  EXPECT_EQ(h.cost(0, 1), g.cost(1, 0));
-  EXPECT_NEAR(h.cost(0, 2), 35.0, 1e-12);
-  EXPECT_NEAR(h.cost(1, 2), std::hypot(16.0, 17.5) + 17.5, 1e-12);
+  EXPECT_EQ(g.cost(2, 1), g.cost(1, 2));
 }
 
 }  // namespace

@@ -63,7 +63,7 @@ struct FlightOptions {
   // punished as on real hardware); >= 0: after this fixed latency, so that a flight does not
   // depend on how busy the machine is (comparisons of one mission flown two ways).
   double latency_s = -1.0;
-  // 0: as fast as the controller answers; > 0: at most this many simulated seconds per
+  // 0: as fast as the controller answers; ≥ 0.001: at most this many simulated seconds per
   // wall-clock second (1: real time), so that a person or a page can watch the flight.
   double pace = 0.0;
   double sample_period_s = 0.5;      // of the timeline

@@ -33,7 +33,7 @@ struct Edge {
 
 /// Why a triangle has no view (the first test that no candidate passed).
 enum class Unobservable {
-  kNoCandidateInRange,  // no free-space candidate within near..far of all its vertices
+  kNoCandidateInRange,  // no free-space candidate reached from home within near..far of it
   kIncidence,           // candidates in range, but all outside the incidence angle
   kGimbalLimits,        // in range and facing, but no gimbal orientation frames it
   kOccluded,            // framed, but the mesh or a known obstacle hides it from all
