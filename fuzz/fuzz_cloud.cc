@@ -15,23 +15,20 @@
 
 #include "insp/geometry/mesh_io.h"
 #include "insp/geometry/point_cloud.h"
+#include "fuzz_support.h"
 
 namespace {
 
 constexpr const char* kFormats[] = {"pcd", "xyz", "ply"};
-constexpr size_t kNumFormats = sizeof kFormats / sizeof *kFormats;
-
-void Check(bool ok) {
-  if (!ok) __builtin_trap();
-}
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace insp::geometry;
+  using insp::fuzz::Check;
   if (size < 1) return 0;
   static const std::string base = "/tmp/insp-fuzz-cloud-" + std::to_string(::getpid());
-  const std::string path = base + "." + kFormats[data[0] % kNumFormats];
+  const std::string path = base + "." + insp::fuzz::FormatOf(kFormats, data[0]);
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(data + 1), static_cast<std::streamsize>(size - 1));

@@ -35,23 +35,20 @@
 #include "insp/geometry/mesh_repair.h"
 #include "insp/geometry/world.h"
 #include "mesh_io_internal.h"
+#include "fuzz_support.h"
 
 namespace {
 
 constexpr const char* kFormats[] = {"stl", "gltf", "glb"};
-constexpr size_t kNumFormats = sizeof kFormats / sizeof *kFormats;
-
-void Check(bool ok) {
-  if (!ok) __builtin_trap();
-}
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace insp::geometry;
+  using insp::fuzz::Check;
   if (size < 1) return 0;
   static internal::MemoryMeshReader reader({std::begin(kFormats), std::end(kFormats)});
-  const std::string format = kFormats[data[0] % kNumFormats];
+  const std::string format = insp::fuzz::FormatOf(kFormats, data[0]);
   const WorldOptions options;
   try {
     // What LoadWorld does with a mesh file: LoadMesh (read, repair), then MakeWorld.

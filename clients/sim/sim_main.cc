@@ -191,6 +191,9 @@ int main(int argc, char** argv) {
     }
     if (start_fleet) {
       if (fleet.drones <= 0) throw std::invalid_argument("--start-fleet needs --drones K");
+      if (o.pace != 0.0)
+        throw std::invalid_argument("--start-fleet flies nothing: give --pace to each drone's "
+                                    "process (--fleet ID --drone D)");
       fleet.flight = o;
       insp::client::RpcClient rpc(server, timeout_s, retries,
                                   insp::client::LoadCurveKeys(server_key, key_file));

@@ -203,77 +203,73 @@ TEST(PointCloud, ACloudReadAgainAfterTheHeapChangedIsTheSameSurface) {
 }
 
 TEST(PointCloud, BadCloudsAreClearErrors) {
-  const auto expect_error = [](const std::string& path, const std::string& words) {
+  struct Bad {
+    const char* name;
+    std::string text;
+    const char* words;  // the error names the problem with these, and the file
+  };
+  const std::vector<Bad> bad = {
+      {"compressed.pcd",
+       "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\n"
+       "POINTS 3\nDATA binary_compressed\n",
+       "binary_compressed"},
+      {"noz.pcd", "FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nPOINTS 1\nDATA ascii\n1 2\n",
+       "x, y and z"},
+      {"truncated.pcd",
+       "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 5\nDATA ascii\n1 2 3\n4 5 6\n",
+       "ends after 2 of 5"},
+      // Hostile headers: a zero COUNT, a bad SIZE, x twice, a count without a value, more
+      // binary records than bytes, a word among the numbers.
+      {"count0.pcd",
+       "FIELDS y z x\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 0\nPOINTS 1\nDATA binary\n0123456789ab",
+       "COUNT 0"},
+      {"size3.pcd",
+       "FIELDS a x y z\nSIZE -4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nPOINTS 1\nDATA ascii\n0 1 2 3\n",
+       "SIZE -4"},
+      {"twice.pcd",
+       "FIELDS x x y z\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nPOINTS 1\nDATA ascii\n0 1 2 3\n",
+       "given twice"},
+      {"novalue.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS\nDATA ascii\n",
+       "POINTS is not a count"},
+      {"records.pcd",
+       "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 20\nDATA binary\n" +
+           std::string(200, '\0'),
+       "more than the file holds"},
+      {"word.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 abc 3\n",
+       "'abc' is not a number"},
+      // PLY headers CGAL's reader would take wrongly (a property before any element: undefined
+      // behaviour, found by fuzz_cloud), an element count beyond the file, no z.
+      {"early.ply",
+       "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nproperty float y\n"
+       "property float z\nend_header\n0 0 0\n",
+       "a property before any element"},
+      {"many.ply",
+       "ply\nformat ascii 1.0\nelement vertex 99999999\nproperty float x\nproperty float y\n"
+       "property float z\nend_header\n0 0 0\n",
+       "a count the file's size can hold"},
+      {"flat.ply",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+       "end_header\n0 0\n",
+       "no property z"},
+      {"integer.ply",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+       "property short z\nend_header\n0 0 1\n",
+       "must be float or double"},
+      {"few.xyz", "0 0 0\n1 0 0\n0 1 0\n", "too small"},
+      {"words.xyz", "1 2 3\n4 five 6\n", "line 2"},
+      {"nan.xyz", "nan nan nan\n", "no valid point"},
+  };
+  for (const Bad& b : bad) {
+    const std::string path = Temp(b.name);
+    std::ofstream(path, std::ios::binary) << b.text;
     try {
       LoadMesh(path);
       ADD_FAILURE() << path << " was accepted";
     } catch (const MeshLoadError& e) {
-      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(b.words), std::string::npos) << e.what();
       EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
     }
-  };
-  const std::string compressed = Temp("compressed.pcd");
-  std::ofstream(compressed) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
-                               "WIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA binary_compressed\n";
-  expect_error(compressed, "binary_compressed");
-  const std::string no_z = Temp("noz.pcd");
-  std::ofstream(no_z) << "FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nPOINTS 1\nDATA ascii\n1 2\n";
-  expect_error(no_z, "x, y and z");
-  const std::string truncated = Temp("truncated.pcd");
-  std::ofstream(truncated) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 5\n"
-                              "DATA ascii\n1 2 3\n4 5 6\n";
-  expect_error(truncated, "ends after 2 of 5");
-  // Hostile headers: a zero COUNT, a bad SIZE, x twice, a count without a value, more binary
-  // records than bytes, a word among the numbers.
-  const std::string count0 = Temp("count0.pcd");
-  std::ofstream(count0) << "FIELDS y z x\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 0\nPOINTS 1\n"
-                           "DATA binary\n0123456789ab";
-  expect_error(count0, "COUNT 0");
-  const std::string size3 = Temp("size3.pcd");
-  std::ofstream(size3) << "FIELDS a x y z\nSIZE -4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
-                          "POINTS 1\nDATA ascii\n0 1 2 3\n";
-  expect_error(size3, "SIZE -4");
-  const std::string twice = Temp("twice.pcd");
-  std::ofstream(twice) << "FIELDS x x y z\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
-                          "POINTS 1\nDATA ascii\n0 1 2 3\n";
-  expect_error(twice, "given twice");
-  const std::string no_value = Temp("novalue.pcd");
-  std::ofstream(no_value) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS\nDATA ascii\n";
-  expect_error(no_value, "POINTS is not a count");
-  const std::string records = Temp("records.pcd");
-  std::ofstream(records) << "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 20\n"
-                            "DATA binary\n" << std::string(200, '\0');
-  expect_error(records, "more than the file holds");
-  const std::string word = Temp("word.pcd");
-  std::ofstream(word) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 abc 3\n";
-  expect_error(word, "'abc' is not a number");
-  // PLY headers CGAL's reader would take wrongly (a property before any element: undefined
-  // behaviour, found by fuzz_cloud), an element count beyond the file, no z.
-  const std::string early = Temp("early.ply");
-  std::ofstream(early) << "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\n"
-                          "property float y\nproperty float z\nend_header\n0 0 0\n";
-  expect_error(early, "a property before any element");
-  const std::string many = Temp("many.ply");
-  std::ofstream(many) << "ply\nformat ascii 1.0\nelement vertex 99999999\nproperty float x\n"
-                         "property float y\nproperty float z\nend_header\n0 0 0\n";
-  expect_error(many, "a count the file's size can hold");
-  const std::string flat = Temp("flat.ply");
-  std::ofstream(flat) << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                         "property float y\nend_header\n0 0\n";
-  expect_error(flat, "no property z");
-  const std::string integer = Temp("integer.ply");
-  std::ofstream(integer) << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                            "property float y\nproperty short z\nend_header\n0 0 1\n";
-  expect_error(integer, "must be float or double");
-  const std::string few = Temp("few.xyz");
-  std::ofstream(few) << "0 0 0\n1 0 0\n0 1 0\n";
-  expect_error(few, "too small");
-  const std::string words = Temp("words.xyz");
-  std::ofstream(words) << "1 2 3\n4 five 6\n";
-  expect_error(words, "line 2");
-  const std::string all_nan = Temp("nan.xyz");
-  std::ofstream(all_nan) << "nan nan nan\n";
-  expect_error(all_nan, "no valid point");
+  }
   // A PLY with faces is a mesh, not a cloud.
   const std::string mesh = Temp("tri.ply");
   std::ofstream(mesh) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty "
