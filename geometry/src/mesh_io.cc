@@ -518,10 +518,16 @@ class Reader {
   size_t pos_ = 0;
 };
 
-// The arguments of the cloud import helper (insp-import, RunCloudImportHelper) for writing to
-// `fd`: the path and the options ImportCloud and ChildImport use, the scale exact (hex float).
-std::vector<std::string> CloudHelperArguments(const std::string& helper, int fd,
-                                              const std::string& path,
+// The cloud import helper (insp-import, RunCloudImportHelper) reads the file open as its fd 3
+// under this name and writes to its fd 4: its arguments are the same whatever the file's name
+// and this process's descriptors, and so is all it allocates (CGAL's advancing front orders
+// tied candidates by address: a path of another length gave another surface).
+constexpr const char* kHelperInput = "/dev/fd/3";
+constexpr int kHelperInputFd = 3, kHelperOutputFd = 4;
+
+// Its arguments: the format (the name has no extension) and the options ImportCloud and
+// ChildImport use, the scale exact.
+std::vector<std::string> CloudHelperArguments(const std::string& helper, const std::string& path,
                                               const MeshLoadOptions& options) {
   // Exact and whatever the locale: hexadecimal digits of the double (std::from_chars reads it).
   char scale[64];
@@ -530,11 +536,26 @@ std::vector<std::string> CloudHelperArguments(const std::string& helper, int fd,
   *hex.ptr = '\0';
   return {helper,
           "--cloud",
-          std::to_string(fd),
-          path,
+          std::to_string(kHelperOutputFd),
+          kHelperInput,
+          std::filesystem::path(path).extension().string().substr(1),
           scale,
           std::to_string(static_cast<int>(options.up_axis)),
           std::to_string(options.import_memory_limit_mb)};
+}
+
+// In the forked child: the cloud file as fd 3 and the pipe as fd 4, then the helper. Only
+// async-signal-safe calls (fcntl, dup2, execv); false when one failed (the exec's failure
+// included), with *out the pipe's descriptor to write to instead.
+bool ExecCloudHelper(int input, int* out, char* const* argv) {
+  // Above the two numbers first, so that moving one cannot close the other.
+  const int in_high = ::fcntl(input, F_DUPFD, 10);
+  const int out_high = ::fcntl(*out, F_DUPFD, 10);
+  if (in_high < 0 || out_high < 0) return false;
+  *out = out_high;
+  if (::dup2(in_high, kHelperInputFd) < 0 || ::dup2(out_high, kHelperOutputFd) < 0) return false;
+  ::execv(argv[0], argv);
+  return false;
 }
 
 // `import` in a child process with the options' time and memory limits: its crash, hang or
@@ -549,28 +570,35 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, 
   if (::pipe2(fds, O_CLOEXEC) != 0)
     throw std::runtime_error("cannot create a pipe for the mesh importer");
   // Made before the fork: between a fork and an exec only async-signal-safe calls are made.
+  // (The file opened here for the helper; when it cannot be, the forked child reads it and
+  // says why.)
+  const int input = helper.empty() ? -1 : ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   std::vector<std::string> arguments;
   std::vector<char*> argv;
   try {
-    if (!helper.empty()) arguments = CloudHelperArguments(helper, fds[1], path, options);
+    if (input >= 0) arguments = CloudHelperArguments(helper, path, options);
     for (const std::string& a : arguments) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
   } catch (...) {
     ::close(fds[0]);
     ::close(fds[1]);
+    if (input >= 0) ::close(input);
     throw;
   }
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fds[0]);
     ::close(fds[1]);
+    if (input >= 0) ::close(input);
     throw std::runtime_error("cannot start the mesh importer process");
   }
   if (pid == 0) {
     ::close(fds[0]);
-    if (!arguments.empty() && ::fcntl(fds[1], F_SETFD, 0) == 0) ::execv(argv[0], argv.data());
-    ChildImport(fds[1], path, options, import);
+    int out = fds[1];
+    if (!arguments.empty()) ExecCloudHelper(input, &out, argv.data());
+    ChildImport(out, path, options, import);
   }
+  if (input >= 0) ::close(input);
   ::close(fds[1]);
   std::string bytes;
   // Whatever happens while reading, the child is stopped and reaped (no zombie, no leak).
@@ -632,6 +660,11 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, 
     if (const uint8_t status = in.Value<uint8_t>(); status != 0) {
       std::string message(in.Count(1), '\0');
       in.Copy(message.data(), message.size());
+      if (!arguments.empty()) {  // the helper's messages name the file as it read it
+        for (size_t at = 0; (at = message.find(kHelperInput, at)) != std::string::npos;
+             at += path.size())
+          message.replace(at, std::strlen(kHelperInput), path);
+      }
       if (status == 2) throw MeshAccessError(message);
       throw MeshLoadError(message);
     }
@@ -651,7 +684,7 @@ RawSoup ImportIsolated(const std::string& path, const MeshLoadOptions& options, 
     return soup;
   } catch (const std::runtime_error& e) {
     if (dynamic_cast<const MeshLoadError*>(&e)) throw;
-    if (!helper.empty() && bytes.empty()) {  // it answered nothing: it could not start or work
+    if (!arguments.empty() && bytes.empty()) {  // it answered nothing: it could not start or work
       throw MeshLoadError(path + ": " + what + " did not answer: its program " + helper +
                           " exited with status " + std::to_string(WEXITSTATUS(wstatus)) +
                           " (an insp-import from another build, or a library it lacks?)");
@@ -693,8 +726,10 @@ MeshReadResult Welded(RawSoup raw, const MeshLoadOptions& options) {
 
 // A point cloud's points in our frame (units, up axis: +Z unless overridden) and the surface
 // reconstructed through them.
-RawSoup ImportCloud(const std::string& path, const MeshLoadOptions& options) {
-  PointCloud cloud = ReadPointCloud(path);
+// `format`: pcd, xyz or ply ("": by the path's extension).
+RawSoup ImportCloudAs(const std::string& path, const std::string& format,
+                      const MeshLoadOptions& options) {
+  PointCloud cloud = ReadPointCloud(path, format);
   const SceneUp up = FromUpAxis(options.up_axis);
   for (Vec3& p : cloud.points) p = ToZUp(p, up) * options.unit_scale;
   Reconstruction r;
@@ -714,6 +749,10 @@ RawSoup ImportCloud(const std::string& path, const MeshLoadOptions& options) {
   soup.faces = r.mesh.faces();
   soup.cloud_points = std::move(cloud.points);
   return soup;
+}
+
+RawSoup ImportCloud(const std::string& path, const MeshLoadOptions& options) {
+  return ImportCloudAs(path, "", options);
 }
 
 }  // namespace
@@ -788,28 +827,36 @@ MeshReadResult ReadMeshFile(const std::string& path, const MeshLoadOptions& opti
 namespace internal {
 
 int RunCloudImportHelper(int argc, char** argv) {
-  if (argc != 7 || std::string(argv[1]) != "--cloud") {
+  if (argc != 8 || std::string(argv[1]) != "--cloud") {
     std::fprintf(stderr,
                  "insp-import: reads a point cloud for the mesh loader (ReadMeshFile), which "
-                 "starts it\nusage: insp-import --cloud FD PATH UNIT_SCALE UP_AXIS MEMORY_MB\n");
+                 "starts it\nusage: insp-import --cloud OUT_FD PATH FORMAT UNIT_SCALE UP_AXIS "
+                 "MEMORY_MB\n");
     return 2;
   }
   char* end = nullptr;
   const long fd = std::strtol(argv[2], &end, 10);
   if (*end != '\0' || fd < 0 || fd > 1 << 20) return 2;
+  // A static (the importer is a plain function): "pcd", "xyz" or "ply", held in place.
+  static std::string format;
+  format = argv[4];
+  if (format != "pcd" && format != "xyz" && format != "ply") return 2;
   MeshLoadOptions options;
-  const char* scale_end = argv[4] + std::strlen(argv[4]);
+  const char* scale_end = argv[5] + std::strlen(argv[5]);
   const std::from_chars_result scale =
-      std::from_chars(argv[4], scale_end, options.unit_scale, std::chars_format::hex);
+      std::from_chars(argv[5], scale_end, options.unit_scale, std::chars_format::hex);
   if (scale.ec != std::errc() || scale.ptr != scale_end) return 2;
-  const long up = std::strtol(argv[5], &end, 10);
+  const long up = std::strtol(argv[6], &end, 10);
   if (*end != '\0' || up < static_cast<long>(UpAxis::kAuto) || up > static_cast<long>(UpAxis::kZ))
     return 2;
   options.up_axis = static_cast<UpAxis>(up);
-  options.import_memory_limit_mb = std::strtoll(argv[6], &end, 10);
+  options.import_memory_limit_mb = std::strtoll(argv[7], &end, 10);
   std::string why;
   if (*end != '\0' || !options.IsValid(&why)) return 2;
-  ChildImport(static_cast<int>(fd), argv[3], options, ImportCloud);
+  ChildImport(static_cast<int>(fd), argv[3], options,
+              [](const std::string& path, const MeshLoadOptions& o) {
+                return ImportCloudAs(path, format, o);
+              });
 }
 
 }  // namespace internal

@@ -14,8 +14,9 @@
 namespace insp::geometry::internal {
 
 /// The main of insp-import, the program ReadMeshFile execs to read and reconstruct a point
-/// cloud in a fresh process (`--cloud FD PATH UNIT_SCALE UP_AXIS MEMORY_MB`): it writes the
-/// result to FD as the forked importer does and exits. 2 for arguments it was not started with.
+/// cloud in a fresh process (`--cloud OUT_FD PATH FORMAT UNIT_SCALE UP_AXIS MEMORY_MB`, PATH the
+/// file open as a descriptor, the same for every file): it writes the result to OUT_FD as the
+/// forked importer does and exits. 2 for arguments it was not started with.
 int RunCloudImportHelper(int argc, char** argv);
 /// The program ReadMeshFile execs for a point cloud: insp-import beside this program, else
 /// where this build put it (for the test programs in their own folder); "" when there is none

@@ -339,8 +339,8 @@ bool IsPointCloudFile(const std::string& path) {
   return in && PlyFaces(in) == 0;
 }
 
-PointCloud ReadPointCloud(const std::string& path) {
-  const std::string e = Extension(path);
+PointCloud ReadPointCloud(const std::string& path, const std::string& format) {
+  const std::string e = format.empty() ? Extension(path) : format;
   PointCloud cloud = e == "pcd" ? ReadPcd(path) : e == "xyz" ? ReadXyz(path) : ReadPly(path);
   if (cloud.points.empty()) {
     Fail(path, "the point cloud has no valid point (" + std::to_string(cloud.invalid_points) +

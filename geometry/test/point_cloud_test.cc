@@ -200,6 +200,14 @@ TEST(PointCloud, ACloudReadAgainAfterTheHeapChangedIsTheSameSurface) {
     EXPECT_EQ(first.soup.faces(), again.soup.faces()) << round;
     EXPECT_EQ(first.soup.vertices(), again.soup.vertices()) << round;
   }
+  // Nor on the file's name: the same file under a name of another length (the server reads an
+  // upload under its own folder's name).
+  const std::string longer = Temp("the-same-scan-under-a-much-longer-name-than-the-first.pcd");
+  std::filesystem::copy_file(path, longer, std::filesystem::copy_options::overwrite_existing);
+  const MeshReadResult renamed = ReadMeshFile(longer);
+  ASSERT_EQ(first.soup.num_triangles(), renamed.soup.num_triangles());
+  EXPECT_EQ(first.soup.faces(), renamed.soup.faces());
+  EXPECT_EQ(first.soup.vertices(), renamed.soup.vertices());
 }
 
 TEST(PointCloud, BadCloudsAreClearErrors) {

@@ -25,7 +25,8 @@ struct PointCloud {
 /// others), a PLY's vertices (ascii or binary) or an XYZ file (x y z [more columns] per line,
 /// '#' comments). Throws MeshLoadError (mesh_io.h) naming the file and the problem: unreadable,
 /// no x/y/z fields, DATA binary_compressed, truncated data, fewer points than the header says.
-PointCloud ReadPointCloud(const std::string& path);
+/// The format is the path's extension, or `format` ("pcd", "xyz" or "ply") when given.
+PointCloud ReadPointCloud(const std::string& path, const std::string& format = "");
 
 struct ReconstructionOptions {
   int neighbours = 18;  // k of the jet fitting and the normal orientation
