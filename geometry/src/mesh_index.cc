@@ -213,9 +213,12 @@ int FindRoot(std::vector<int>& parent, int v) {
 MeshIndex::MeshIndex(std::shared_ptr<const TriangleMesh> mesh) : mesh_(std::move(mesh)) {
   if (!mesh_ || mesh_->empty()) throw std::invalid_argument("MeshIndex: the mesh has no triangles");
   for (int f = 0; f < mesh_->num_triangles(); ++f) {
-    if (mesh_->triangle(f).area <= 0.0) {
+    // Collinear by the exact predicate, not only of zero floating-point area: CGAL's ray and
+    // segment intersections assume a non-flat triangle and fail an assertion on one.
+    const Triangle& t = mesh_->triangle(f);
+    if (!(t.area > 0.0) || CGAL::collinear(ToPoint(t.a), ToPoint(t.b), ToPoint(t.c))) {
       throw std::invalid_argument("MeshIndex: triangle " + std::to_string(f) +
-                                  " is degenerate (zero area); repair the mesh first");
+                                  " is degenerate (collinear corners); repair the mesh first");
     }
   }
   // Components: union of the vertices of each triangle.

@@ -29,6 +29,15 @@ using FaceIndex = SurfaceMesh::Face_index;
 using HalfedgeIndex = SurfaceMesh::Halfedge_index;
 
 Vec3 ToVec(const Point& p) { return Vec3(p.x(), p.y(), p.z()); }
+Point ToPoint(const Vec3& v) { return Point(v.x(), v.y(), v.z()); }
+
+// A face is degenerate when its corners are collinear by CGAL's exact predicate. Testing the
+// floating-point area instead lets through needles whose rounded cross product is not zero
+// (corners of very different magnitudes), and CGAL's ray and segment intersections fail an
+// assertion on those ("the triangle is assumed to be non flat"): found by fuzz_mesh.
+bool Degenerate(const Triangle& t) {
+  return !(t.area > 0.0) || CGAL::collinear(ToPoint(t.a), ToPoint(t.b), ToPoint(t.c));
+}
 
 // Edge statistics of a soup: boundary (1 face) and non-manifold (3+ faces) edges.
 void CountSoupEdges(const TriangleMesh& soup, MeshReport* report) {
@@ -38,7 +47,7 @@ void CountSoupEdges(const TriangleMesh& soup, MeshReport* report) {
     const Face& face = soup.faces()[f];
     const Triangle& t = soup.triangles()[f];
     const bool repeated = face[0] == face[1] || face[1] == face[2] || face[0] == face[2];
-    if (repeated || t.area <= 0.0) {
+    if (repeated || Degenerate(t)) {
       ++report->degenerate_faces;
       continue;
     }
@@ -209,8 +218,8 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   for (const Vec3& v : soup.vertices()) points.emplace_back(v.x(), v.y(), v.z());
   std::vector<std::vector<std::size_t>> polygons;
   for (size_t f = 0; f < soup.faces().size(); ++f) {
-    // Zero-area (collinear) faces carry no surface and confuse orientation: drop them here.
-    if (soup.triangles()[f].area <= 0.0) continue;
+    // Collinear faces carry no surface and confuse orientation: drop them here.
+    if (Degenerate(soup.triangles()[f])) continue;
     const Face& face = soup.faces()[f];
     polygons.push_back({static_cast<std::size_t>(face[0]), static_cast<std::size_t>(face[1]),
                         static_cast<std::size_t>(face[2])});
@@ -338,8 +347,8 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   report.faces = result.mesh.num_triangles();
   if (report.faces == 0) throw MeshLoadError("no usable faces remain after repair");
   for (int f = 0; f < report.faces; ++f) {
-    if (result.mesh.triangle(f).area <= 0.0) {
-      throw MeshLoadError("repair left triangle " + std::to_string(f) + " with zero area at " +
+    if (Degenerate(result.mesh.triangle(f))) {
+      throw MeshLoadError("repair left triangle " + std::to_string(f) + " degenerate at " +
                           ToString(result.mesh.triangle(f).centroid));
     }
   }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <memory>
 #include <random>
 
 #include "insp/geometry/mesh_index.h"
@@ -144,6 +146,33 @@ TEST(Repair, DuplicateAndDegenerateFacesAreRemoved) {
   EXPECT_EQ(r.report.faces_removed, 3);
   EXPECT_EQ(r.mesh.num_triangles(), 192);
   EXPECT_TRUE(r.report.closed);
+}
+
+// Corners on the line through the origin along (1, 3, 5), exactly: a = 11·2⁻⁵⁷·b and c = 2·b
+// in doubles. Rounding b − a breaks the proportion, so the floating-point area is not zero;
+// CGAL's ray intersection fails an assertion on such a needle (found by fuzz_mesh).
+std::vector<Vec3> NeedleCorners() {
+  const Vec3 b(1, 3, 5);
+  return {std::ldexp(11.0, -57) * b, b, 2.0 * b};
+}
+
+TEST(Repair, ANeedleWithAFloatingPointAreaIsDegenerate) {
+  std::vector<Vec3> vertices = Cube().vertices();
+  std::vector<Face> faces = Cube().faces();
+  const int first = static_cast<int>(vertices.size());
+  for (const Vec3& v : NeedleCorners()) vertices.push_back(v);
+  faces.push_back({first, first + 1, first + 2});
+  const TriangleMesh soup(std::move(vertices), std::move(faces));
+  ASSERT_GT(soup.triangle(soup.num_triangles() - 1).area, 0.0);  // what the old test saw
+  const RepairedMesh r = RepairMesh(soup);
+  EXPECT_EQ(r.report.degenerate_faces, 1);
+  EXPECT_EQ(r.report.faces_removed, 1);
+  EXPECT_EQ(r.mesh.num_triangles(), 192);
+  EXPECT_TRUE(r.report.closed);
+  // The index refuses the needle itself rather than meet it in a ray query.
+  const std::vector<Vec3> corners = NeedleCorners();
+  const auto needle = std::make_shared<const TriangleMesh>(corners, std::vector<Face>{{0, 1, 2}});
+  EXPECT_THROW(MeshIndex index(needle), std::invalid_argument);
 }
 
 TEST(Repair, SplitSeamsAreStitched) {
