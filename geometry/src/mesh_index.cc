@@ -273,7 +273,12 @@ std::optional<RayHit> MeshIndex::FirstHit(const Vec3& origin, const Vec3& direct
   const double norm = direction.norm();
   if (!(norm > 0.0) || !IsFinite(origin) || !std::isfinite(norm)) return std::nullopt;
   const Vec3 unit = direction / norm;
-  const Kernel::Ray_3 ray(ToPoint(origin), ToPoint(origin + unit));
+  // The ray's second point as far out as the origin is from zero: origin + unit rounds back to
+  // the origin once its coordinates pass 2^53, and CGAL's intersection with a degenerate ray
+  // fails an assertion (found by fuzz_mesh on a mesh with coordinates of 1e31).
+  const Vec3 second = origin + std::max(1.0, origin.cwiseAbs().maxCoeff()) * unit;
+  if (!IsFinite(second) || second == origin) return std::nullopt;
+  const Kernel::Ray_3 ray(ToPoint(origin), ToPoint(second));
   const auto hit = impl_->tree_.first_intersection(ray);
   if (!hit) return std::nullopt;
   Vec3 point;

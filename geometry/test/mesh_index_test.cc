@@ -172,6 +172,18 @@ TEST(MeshIndexOpen, OpenSurfaceUsesTheNormalsSideAndUnsignedCollision) {
   EXPECT_FALSE(index.SweptSphereClear(Vec3(0, 0, -1), Vec3(0, 0, 1), 0.375));
 }
 
+// Far from the origin a unit step is lost to rounding (3e17 + 1 == 3e17): the ray must still
+// be the ray asked for, not a degenerate one CGAL fails an assertion on.
+TEST(MeshIndexFar, RayHitsAtCoordinatesBeyondTwoToTheFiftyThird) {
+  const MeshIndex index(
+      std::make_shared<const TriangleMesh>(MakeCubeMesh(Vec3(-5e16, -5e16, -5e16), 1e17, 1)));
+  const auto hit = index.FirstHit(Vec3(3e17, 1e16, 2e16), Vec3(-1, 0, 0));
+  ASSERT_TRUE(hit);
+  EXPECT_NEAR(hit->distance, 2.5e17, 1e3);
+  EXPECT_NEAR(hit->point.x(), 5e16, 1e3);
+  EXPECT_FALSE(index.FirstHit(Vec3(3e17, 1e16, 2e16), Vec3(1, 0, 0)));  // points away
+}
+
 TEST(MeshIndexErrors, EmptyAndDegenerateMeshesAreRejected) {
   EXPECT_THROW(MeshIndex(std::make_shared<const TriangleMesh>()), std::invalid_argument);
   auto flat = std::make_shared<const TriangleMesh>(
