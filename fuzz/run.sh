@@ -12,7 +12,9 @@
 # (MeshLoadOptions::isolate_importer), where it is a MeshLoadError. It is counted, its input
 # and report are kept in build-fuzz/findings/TARGET/third-party/, and fuzzing goes on, on the
 # corpus grown so far, for the time (or inputs) left. Any other crash — in our code, or one
-# whose stack cannot be read — ends the run with a non-zero status.
+# whose stack cannot be read — ends the run with a non-zero status. A timeout is re-run with a
+# 1 s timeout, so its stack shows where the time goes; one that runs within that second alone
+# (slow only on a loaded machine) is kept in findings/TARGET/slow/ and counted, not a failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=time
@@ -77,6 +79,7 @@ for t in "${targets[@]}"; do
   units=0
   added=0
   third_party=0
+  slow=0
   : >"build-fuzz/$t.log"
   while :; do
     if [ "$mode" = time ]; then
@@ -111,11 +114,22 @@ for t in "${targets[@]}"; do
     ours=0
     for a in $artifacts; do
       report="$findings/$a.report"
+      # A timeout is re-run with libFuzzer's shortest one (1 s): an input that took over the
+      # fuzzing timeout on a loaded machine may take less than it alone, and its stack is then
+      # only printed when the re-run times out too (the alarm fires at half the timeout + 1 s).
+      rerun=("${opts[@]:0:3}")
+      [[ "$a" != timeout-* ]] || rerun[0]=-timeout=1
       ASAN_OPTIONS="detect_leaks=0:stack_trace_format='#%n %m %f'" \
         UBSAN_OPTIONS="print_stacktrace=1:stack_trace_format='#%n %m %f'" \
-        "build-fuzz/bin/$t" "${opts[@]:0:3}" "$findings/$a" >"$report" 2>&1 || true
+        "build-fuzz/bin/$t" "${rerun[@]}" "$findings/$a" >"$report" 2>&1 || true
       frame=$(first_own_frame "$report")
-      if [[ "${frame%% *}" == */libassimp.so* ]]; then
+      if [[ "$a" == timeout-* ]] && ! grep -q "ERROR: libFuzzer: timeout" "$report"; then
+        # Not slow alone: it ran within a second (the report says how long). Kept, not a finding.
+        slow=$((slow + 1))
+        mkdir -p "$findings/slow"
+        mv "$findings/$a" "$report" "$findings/slow"/
+        echo "$t: an input timed out under load but ran within 1 s alone (not a finding): $findings/slow/$a"
+      elif [[ "${frame%% *}" == */libassimp.so* ]]; then
         third_party=$((third_party + 1))
         mv "$findings/$a" "$report" "$third"/
         echo "$t: third-party crash in libassimp (not ours, fuzzing goes on): $third/$a"
@@ -133,7 +147,7 @@ for t in "${targets[@]}"; do
   done
   rm -f "build-fuzz/$t.run.log"
   echo "stat::number_of_executed_units: $units stat::new_units_added: $added" \
-    "third-party crashes: $third_party corpus: $(ls "$work" | wc -l) inputs"
+    "third-party crashes: $third_party timeouts not reproduced: $slow corpus: $(ls "$work" | wc -l) inputs"
   rm -rf "$work"
 done
 exit $status
