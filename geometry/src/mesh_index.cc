@@ -360,7 +360,14 @@ fcl::Transform3d CapsulePose(const Vec3& a, const Vec3& b) {
 }  // namespace
 
 bool MeshIndex::SweptSphereClear(const Vec3& a, const Vec3& b, double r) const {
-  if (SphereCollides(a, r) || SphereCollides(b, r)) return false;
+  return !SphereCollides(a, r) && !SphereCollides(b, r) && SweepClear(a, b, r);
+}
+
+bool MeshIndex::SweepClear(const Vec3& a, const Vec3& b, double r) const {
+  RequireFinite(a, "SweepClear");
+  RequireFinite(b, "SweepClear");
+  if (!std::isfinite(r) || r < 0.0)
+    throw std::invalid_argument("sphere radius " + std::to_string(r) + " must be finite and >= 0");
   const double length = (b - a).norm();
   if (length <= 0.0) return true;
   auto capsule = std::make_shared<fcl::Capsuled>(r, length);

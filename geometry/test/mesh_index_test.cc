@@ -136,6 +136,28 @@ TEST_F(CubeIndex, SweptSphereInsideTheCubeIsNotClear) {
   EXPECT_FALSE(index_.SweptSphereClear(Vec3(0, 0, 2), Vec3(0.5, 0, 2.5), 0.375));
 }
 
+// SweepClear is the sweep's test alone: for ends outside (and clear) it is SweptSphereClear's
+// answer, the analytic capsule-box distance; two ends inside touch no triangle, which only the
+// end tests of SweptSphereClear refuse.
+TEST_F(CubeIndex, SweepClearIsTheSweepBetweenClearEnds) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-7.0, 7.0);
+  const double r = 0.375;
+  int clear = 0, hit = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const Vec3 a(u(rng), u(rng), u(rng) + 2.5), b(u(rng), u(rng), u(rng) + 2.5);
+    if (BoxSignedDistance(box_, a) <= r || BoxSignedDistance(box_, b) <= r) continue;
+    const double reference = testing::SegmentBoxDistance(box_, a, b) - r;
+    if (std::abs(reference) < 1e-3) continue;
+    EXPECT_EQ(index_.SweepClear(a, b, r), reference > 0) << ToString(a) << " " << ToString(b);
+    (reference > 0 ? clear : hit)++;
+  }
+  EXPECT_GT(clear, 100);
+  EXPECT_GT(hit, 100);
+  EXPECT_TRUE(index_.SweepClear(Vec3(0, 0, 2), Vec3(0.5, 0, 2.5), 0.375));
+  EXPECT_THROW(index_.SweepClear(Vec3(0, 0, NAN), Vec3(9, 9, 9), 0.375), std::invalid_argument);
+}
+
 TEST_F(CubeIndex, ConcurrentReadersGetTheSerialAnswers) {
   std::vector<Vec3> points;
   std::mt19937 rng(17);

@@ -26,11 +26,19 @@ double Clearance(const World& w, const Vec3& p) {
 
 // True when a sphere of radius r moved along [a, b] touches neither mesh nor obstacles.
 bool SegmentFree(const World& w, const Vec3& a, const Vec3& b, double r) {
-  if (!w.index->SweptSphereClear(a, b, r)) return false;
+  return NodeFree(w, a, r) && NodeFree(w, b, r) && SweepFree(w, a, b, r);
+}
+
+bool NodeFree(const World& w, const Vec3& p, double r) {
+  return !w.index->SphereCollides(p, r) && p.z() - r >= w.ground_z;
+}
+
+bool SweepFree(const World& w, const Vec3& a, const Vec3& b, double r) {
+  if (!w.index->SweepClear(a, b, r)) return false;
   for (const Ellipsoid& e : w.obstacles) {
     if (e.SegmentSignedDistance(a, b) <= r) return false;
   }
-  return std::min(a.z(), b.z()) - r >= w.ground_z;
+  return true;
 }
 
 double GridNodes(const Box& box, double cell) {

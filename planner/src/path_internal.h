@@ -39,8 +39,14 @@ bool ParallelFor(int n, int threads, Clock::time_point deadline, const F& f) {
 // Clearance of a point from the mesh and the known obstacles (negative inside either).
 double Clearance(const geometry::World& w, const Vec3& p);
 
-// True when a sphere of radius r moved along [a, b] touches neither mesh, obstacles nor ground.
+// True when a sphere of radius r moved along [a, b] touches neither mesh, obstacles nor ground:
+// NodeFree at both ends and SweepFree between them.
 bool SegmentFree(const geometry::World& w, const Vec3& a, const Vec3& b, double r);
+// A sphere of radius r at p touches neither the mesh nor the ground.
+bool NodeFree(const geometry::World& w, const Vec3& p, double r);
+// For ends that are NodeFree: the sphere swept between them touches neither the mesh nor an
+// obstacle (the ground is below both ends, so below the segment).
+bool SweepFree(const geometry::World& w, const Vec3& a, const Vec3& b, double r);
 
 struct Grid {
   Vec3 origin;

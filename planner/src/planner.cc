@@ -36,6 +36,7 @@ using internal::PolylineLength;
 using internal::Reach;
 using internal::SegmentFree;
 using internal::MakeTourGraph;
+using internal::CandidateEdges;
 using internal::RelocateViews;
 using internal::TourGraph;
 
@@ -886,6 +887,9 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   plan.options_json = PlannerOptionsToJson(options);
   plan.selection = Selection(mesh, options);
 
+  // Each stage is reported as it starts (fraction 0) and as it ends: a progress bar names the
+  // stage running, and the bench's time per stage is that stage's.
+  report("candidates", 0.0);
   const Grid grid = MakeGrid(world.workspace, options.cell);
   const std::vector<float> clearance = ClearanceGrid(world, grid, threads);
   plan.home = HomeOf(world, options, grid, clearance);
@@ -935,6 +939,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   std::vector<std::vector<int>> sets;
   sets.reserve(candidates.views.size());
   for (CandidateView& v : candidates.views) sets.push_back(std::move(v.support));
+  report("selection", 0.0);
   const int n_scored = scoring.mesh->num_triangles();
   std::vector<int> need(static_cast<size_t>(n_scored), 0);
   for (int t : scoring_selection) need[static_cast<size_t>(t)] = options.min_views;
@@ -952,6 +957,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
       if (seen[static_cast<size_t>(t)]) area_seen += scoring.mesh->triangle(t).area;
     }
     plan.scoring_coverage_pct = area > 0.0 ? 100.0 * area_seen / area : 0.0;
+    report("verification", 0.0);
     SupportEvaluator full(mesh, plan.selection, caster, world.obstacles, options);
     std::vector<std::vector<int>> full_sets(chosen.size());
     std::atomic<int> verified{0};
@@ -1082,10 +1088,12 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   std::vector<Vec3> nodes = {plan.home};
   for (int c : chosen) nodes.push_back(candidates.views[static_cast<size_t>(c)].position);
   if (!coarse && chosen.size() > 1) {
+    report("relocation", 0.0);
     // Rounds of a tour on the straight-line costs (no edge tests: only the neighbours' edges
     // are tested while relocating) and the views relocated along it, while they move.
     std::vector<Vec3> position(candidates.views.size());
     for (size_t c = 0; c < position.size(); ++c) position[c] = candidates.views[c].position;
+    CandidateEdges edges(world, options, position, plan.home, r_edge);  // shared by the rounds
     for (int round = 0; round < kRelocationRounds; ++round) {
       const int n = static_cast<int>(nodes.size());
       Eigen::MatrixXd straight(n, n);
@@ -1096,8 +1104,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
       std::vector<int> order;
       for (int k : SolveTsp(straight, 0))
         if (k > 0) order.push_back(chosen[static_cast<size_t>(k - 1)]);
-      const bool moved = RelocateViews(world, options, position, sets, need, plan.home, r_edge,
-                                       deadline, &order);
+      const bool moved = RelocateViews(&edges, sets, need, deadline, &order);
       report("relocation", static_cast<double>(round + 1) / kRelocationRounds);
       if (!moved) break;
       chosen = std::move(order);
@@ -1106,8 +1113,10 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     }
     report("relocation", 1.0);
   }
+  report("edges", 0.0);
   const TourGraph graph = MakeTourGraph(world, options, r_edge, threads, std::move(nodes));
   report("edges", 1.0);
+  report("tour", 0.0);
   const std::vector<int> tour = SolveTsp(graph.cost);
   report("tour", 1.0);
 
@@ -1141,6 +1150,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   plan.coverage_mesh_pct = 100.0 * mesh_area_seen / mesh.surface_area();
   plan.coverage_selection_pct = 100.0 * selection_area_seen / selection_area;
   if (world.cloud && !world.cloud->empty()) {
+    report("points seen", 0.0);
     // The cloud's points seen: inside some chosen view's frustum, the sight line clear of the
     // reconstructed surface up to 2 cm before the point.
     std::vector<geometry::Frustum> frusta;
@@ -1165,8 +1175,10 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     });
     plan.cloud_points_seen_pct =
         100.0 * static_cast<double>(seen) / static_cast<double>(points.size());
+    report("points seen", 1.0);
   }
 
+  report("detours", 0.0);
   // Viewpoints in tour order; edges with detours where the straight line is blocked.
   for (size_t k = 1; k < tour.size(); ++k) {
     plan.viewpoints.push_back(selected_views[static_cast<size_t>(tour[k] - 1)]);

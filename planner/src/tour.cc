@@ -48,12 +48,20 @@ class SeenBy {
 
 }  // namespace
 
+namespace {
+
+double CostOf(const PlannerOptions& o, const Vec3& a, const Vec3& b, bool free) {
+  return o.w_distance * (a - b).norm() + o.w_altitude * std::abs(a.z() - b.z()) +
+         (free ? 0.0 : o.w_collision);
+}
+
+}  // namespace
+
 double EdgeCost(const World& world, const PlannerOptions& o, const Vec3& a, const Vec3& b,
                 double r_edge, bool* blocked) {
   const bool free = SegmentFree(world, a, b, r_edge);
   *blocked = !free;
-  return o.w_distance * (a - b).norm() + o.w_altitude * std::abs(a.z() - b.z()) +
-         (free ? 0.0 : o.w_collision);
+  return CostOf(o, a, b, free);
 }
 
 bool TourGraph::Blocked(int a, int b) const {
@@ -68,32 +76,65 @@ TourGraph MakeTourGraph(const World& world, const PlannerOptions& o, double r_ed
   g.nodes = std::move(nodes);
   g.cost = Eigen::MatrixXd::Zero(n, n);
   g.blocked.assign(static_cast<size_t>(n) * static_cast<size_t>(n), 0);
+  // SegmentFree's end tests once per node, not at each of its n − 1 edges.
+  std::vector<char> node_free(static_cast<size_t>(n));
   ParallelFor(n, threads, Clock::time_point::max(), [&](int i) {
+    node_free[static_cast<size_t>(i)] = NodeFree(world, g.nodes[static_cast<size_t>(i)], r_edge);
+  });
+  ParallelFor(n, threads, Clock::time_point::max(), [&](int i) {
+    const Vec3& a = g.nodes[static_cast<size_t>(i)];
     for (int j = i + 1; j < n; ++j) {
-      bool blocked = false;
-      const double c = EdgeCost(world, o, g.nodes[static_cast<size_t>(i)],
-                                g.nodes[static_cast<size_t>(j)], r_edge, &blocked);
-      g.cost(i, j) = g.cost(j, i) = c;
-      g.blocked[static_cast<size_t>(i) * n + static_cast<size_t>(j)] = blocked ? 1 : 0;
+      const Vec3& b = g.nodes[static_cast<size_t>(j)];
+      const bool free = node_free[static_cast<size_t>(i)] && node_free[static_cast<size_t>(j)] &&
+                        SweepFree(world, a, b, r_edge);
+      g.cost(i, j) = g.cost(j, i) = CostOf(o, a, b, free);
+      g.blocked[static_cast<size_t>(i) * n + static_cast<size_t>(j)] = free ? 0 : 1;
     }
   });
   return g;
 }
 
-bool RelocateViews(const World& world, const PlannerOptions& o, const std::vector<Vec3>& position,
-                   const std::vector<std::vector<int>>& sets, const std::vector<int>& need,
-                   const Vec3& home, double r_edge, Clock::time_point deadline,
+CandidateEdges::CandidateEdges(const World& world, const PlannerOptions& o,
+                               const std::vector<Vec3>& position, const Vec3& home, double r_edge)
+    : world_(world),
+      o_(o),
+      position_(position),
+      home_(home),
+      r_edge_(r_edge),
+      node_free_(position.size() + 1, kUnknown) {}
+
+bool CandidateEdges::NodeFreeAt(int c) {
+  int8_t& known = node_free_[static_cast<size_t>(c + 1)];
+  if (known == kUnknown) known = NodeFree(world_, At(c), r_edge_) ? 1 : 0;
+  return known == 1;
+}
+
+double CandidateEdges::Cost(int a, int b) {
+  if (a > b) std::swap(a, b);
+  const uint64_t key = (static_cast<uint64_t>(static_cast<uint32_t>(a + 1)) << 32) |
+                       static_cast<uint32_t>(b + 1);
+  const auto [it, fresh] = cost_.try_emplace(key, 0.0);
+  if (fresh) {
+    // SegmentFree, its end tests once per candidate.
+    const bool free = NodeFreeAt(a) && NodeFreeAt(b) && SweepFree(world_, At(a), At(b), r_edge_);
+    it->second = CostOf(o_, At(a), At(b), free);
+  }
+  return it->second;
+}
+
+bool RelocateViews(CandidateEdges* edges, const std::vector<std::vector<int>>& sets,
+                   const std::vector<int>& need, Clock::time_point deadline,
                    std::vector<int>* order) {
+  const PlannerOptions& o = edges->options();
   std::vector<int> views_of(need.size(), 0);
   std::vector<char> taken(sets.size(), 0);
   for (int c : *order) {
     taken[static_cast<size_t>(c)] = 1;
     for (int t : sets[static_cast<size_t>(c)]) ++views_of[static_cast<size_t>(t)];
   }
-  const auto at = [&](int k) {  // the node at tour place k (−1 and order.size(): home)
-    return k < 0 || k >= static_cast<int>(order->size())
-               ? home
-               : position[static_cast<size_t>((*order)[static_cast<size_t>(k)])];
+  const auto id = [&](int k) {  // the candidate at tour place k (−1 and order.size(): home)
+    return k < 0 || k >= static_cast<int>(order->size()) ? CandidateEdges::kHome
+                                                         : (*order)[static_cast<size_t>(k)];
   };
   const auto lower_bound = [&](const Vec3& a, const Vec3& p, const Vec3& b) {
     return o.w_distance * ((a - p).norm() + (p - b).norm()) +
@@ -113,20 +154,19 @@ bool RelocateViews(const World& world, const PlannerOptions& o, const std::vecto
     bool moved = false;
     // edge[k]: from place k − 1 to place k (edge[size]: back home).
     std::vector<double> edge(order->size() + 1);
-    bool blocked = false;
     for (size_t k = 0; k < edge.size(); ++k)
-      edge[k] = EdgeCost(world, o, at(static_cast<int>(k) - 1), at(static_cast<int>(k)), r_edge,
-                         &blocked);
+      edge[k] = edges->Cost(id(static_cast<int>(k) - 1), id(static_cast<int>(k)));
     for (int k = 0; k < static_cast<int>(order->size()); ++k) {
       if (Clock::now() > deadline) return changed || moved;
       const int view = (*order)[static_cast<size_t>(k)];
-      const Vec3 a = at(k - 1), b = at(k + 1);
+      const int before = id(k - 1), after = id(k + 1);
+      const Vec3 &a = edges->At(before), &b = edges->At(after);
       const double now = edge[static_cast<size_t>(k)] + edge[static_cast<size_t>(k) + 1];
       unique.clear();
       for (int t : sets[static_cast<size_t>(view)])
         if (views_of[static_cast<size_t>(t)] <= need[static_cast<size_t>(t)]) unique.push_back(t);
       if (unique.empty()) {
-        const double direct = EdgeCost(world, o, a, b, r_edge, &blocked);
+        const double direct = edges->Cost(before, after);
         if (direct > now + 1e-9) continue;
         for (int t : sets[static_cast<size_t>(view)]) --views_of[static_cast<size_t>(t)];
         taken[static_cast<size_t>(view)] = 0;
@@ -147,7 +187,7 @@ bool RelocateViews(const World& world, const PlannerOptions& o, const std::vecto
       for (const int* it = seen_by.Begin(rarest); it != seen_by.End(rarest); ++it) {
         const size_t c = static_cast<size_t>(*it);
         if (taken[c]) continue;
-        const double bound = lower_bound(a, position[c], b);
+        const double bound = lower_bound(a, edges->At(static_cast<int>(c)), b);
         if (!(bound < now - 1e-9)) continue;
         const std::vector<int>& s = sets[c];
         if (std::all_of(unique.begin(), unique.end(),
@@ -158,11 +198,11 @@ bool RelocateViews(const World& world, const PlannerOptions& o, const std::vecto
       int edge_tests = 0;
       for (const auto& [bound, c] : cheaper) {
         if (++edge_tests > kRelocationEdgeTests) break;
-        const Vec3& p = position[static_cast<size_t>(c)];
-        const double in = EdgeCost(world, o, a, p, r_edge, &blocked);
+        const Vec3& p = edges->At(c);
+        const double in = edges->Cost(before, c);
         const double rest = bound - lower_bound(a, p, p);  // p → b at best
         if (in + rest >= now - 1e-9) continue;
-        const double out = EdgeCost(world, o, p, b, r_edge, &blocked);
+        const double out = edges->Cost(c, after);
         if (in + out >= now - 1e-9) continue;
         for (int t : sets[static_cast<size_t>(view)]) --views_of[static_cast<size_t>(t)];
         for (int t : sets[static_cast<size_t>(c)]) ++views_of[static_cast<size_t>(t)];

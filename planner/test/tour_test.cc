@@ -42,10 +42,11 @@ TEST(RelocateViews, AViewMovesToACandidateOnItsWayAndAViewNoLongerNeededIsDroppe
   const std::vector<std::vector<int>> sets = {{0}, {1}, {2}, {1, 2}, {0}};
   const std::vector<int> need = {1, 1, 1};
   const Vec3 home(-10, 0, 10);
+  const PlannerOptions options;
+  CandidateEdges edges(Cube(), options, position, home, 0.475);
   std::vector<int> order = {0, 1, 2};
   EXPECT_NEAR(TourLength(home, position, order), 20.0 + 2.0 * std::sqrt(89.0), 1e-12);
-  ASSERT_TRUE(RelocateViews(Cube(), PlannerOptions{}, position, sets, need, home, 0.475,
-                            Clock::time_point::max(), &order));
+  ASSERT_TRUE(RelocateViews(&edges, sets, need, Clock::time_point::max(), &order));
   EXPECT_EQ(order, (std::vector<int>{0, 3}));
   EXPECT_NEAR(TourLength(home, position, order), 20.0, 1e-12);
 }
@@ -63,10 +64,31 @@ TEST(RelocateViews, AViewDoesNotMoveWhereAnEdgeWouldCrossTheStructure) {
   ASSERT_TRUE(SegmentFree(Cube(), position[4], position[2], r_edge));
   // Home far west, level: c0 is always its neighbour.
   const Vec3 home(-20, 0, 2.5);
+  const PlannerOptions options;
+  CandidateEdges edges(Cube(), options, position, home, r_edge);
   std::vector<int> order = {0, 1, 2};
-  ASSERT_TRUE(RelocateViews(Cube(), PlannerOptions{}, position, sets, {1, 1, 1}, home, r_edge,
-                            Clock::time_point::max(), &order));
+  ASSERT_TRUE(RelocateViews(&edges, sets, {1, 1, 1}, Clock::time_point::max(), &order));
   EXPECT_EQ(order, (std::vector<int>{0, 4, 2}));
+}
+
+// The cached costs are EdgeCost's, whichever way round and however often they are asked for:
+// c0 → c3 crosses the cube (w_collision added), c0 → c4 is free.
+TEST(CandidateEdges, CostsAreEdgeCostsEitherWayRound) {
+  const std::vector<Vec3> position = {{-8, 0, 2.5}, {0, -3.2, 2.5}, {0, -6, 2.5}};
+  const Vec3 home(-20, 0, 2.5);
+  const PlannerOptions options;
+  CandidateEdges edges(Cube(), options, position, home, 0.475);
+  bool blocked = false;
+  const double crossing = EdgeCost(Cube(), options, position[0], position[1], 0.475, &blocked);
+  ASSERT_TRUE(blocked);
+  EXPECT_NEAR(crossing, options.w_distance * std::sqrt(74.24) + options.w_collision, 1e-9);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(edges.Cost(0, 1), crossing);
+    EXPECT_EQ(edges.Cost(1, 0), crossing);
+  }
+  EXPECT_NEAR(edges.Cost(0, 2), options.w_distance * 10.0, 1e-9);
+  EXPECT_NEAR(edges.Cost(CandidateEdges::kHome, 0), options.w_distance * 12.0, 1e-9);
+  EXPECT_EQ(edges.Cost(0, CandidateEdges::kHome), edges.Cost(CandidateEdges::kHome, 0));
 }
 
 // Two views are needed of triangle 0 (need 2): neither may be dropped or moved to a candidate
@@ -75,14 +97,14 @@ TEST(RelocateViews, EveryTriangleKeepsTheViewsItNeeds) {
   const std::vector<Vec3> position = {{-5, 0, 10}, {0, 8, 10}, {5, 0, 10}, {0, 0, 10}};
   const std::vector<std::vector<int>> sets = {{1}, {0}, {0, 2}, {1, 2}};
   const Vec3 home(-10, 0, 10);
+  const PlannerOptions options;
+  CandidateEdges edges(Cube(), options, position, home, 0.475);
   std::vector<int> order = {0, 1, 2};
-  EXPECT_FALSE(RelocateViews(Cube(), PlannerOptions{}, position, sets, {2, 1, 1}, home, 0.475,
-                             Clock::time_point::max(), &order));
+  EXPECT_FALSE(RelocateViews(&edges, sets, {2, 1, 1}, Clock::time_point::max(), &order));
   EXPECT_EQ(order, (std::vector<int>{0, 1, 2}));
   // With one view needed of it, c1 is needed by nothing and dropped (c0 → c2 is 10 < 2√89).
   order = {0, 1, 2};
-  EXPECT_TRUE(RelocateViews(Cube(), PlannerOptions{}, position, sets, {1, 1, 1}, home, 0.475,
-                            Clock::time_point::max(), &order));
+  EXPECT_TRUE(RelocateViews(&edges, sets, {1, 1, 1}, Clock::time_point::max(), &order));
   EXPECT_EQ(order, (std::vector<int>{0, 2}));
 }
 

@@ -86,6 +86,10 @@ class MeshIndex {
   /// True when a sphere of radius r moved along [a, b] never touches the mesh (FCL capsule
   /// test; the ends must also be outside every closed component).
   bool SweptSphereClear(const Vec3& a, const Vec3& b, double r) const;
+  /// SweptSphereClear's test of the sweep alone, for ends known clear (SphereCollides false at
+  /// both): whether the capsule touches no triangle. Who tests many segments between the same
+  /// points (a tour's graph) tests each point once instead of at every segment.
+  bool SweepClear(const Vec3& a, const Vec3& b, double r) const;
   /// Smallest clearance of the swept sphere from the mesh (0 when it touches).
   double SweptSphereClearance(const Vec3& a, const Vec3& b, double r) const;
 
