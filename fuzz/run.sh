@@ -119,16 +119,19 @@ for t in "${targets[@]}"; do
       # only printed when the re-run times out too (the alarm fires at half the timeout + 1 s).
       rerun=("${opts[@]:0:3}")
       [[ "$a" != timeout-* ]] || rerun[0]=-timeout=1
+      rerun_status=0
       ASAN_OPTIONS="detect_leaks=0:stack_trace_format='#%n %m %f'" \
         UBSAN_OPTIONS="print_stacktrace=1:stack_trace_format='#%n %m %f'" \
-        "build-fuzz/bin/$t" "${rerun[@]}" "$findings/$a" >"$report" 2>&1 || true
+        "build-fuzz/bin/$t" "${rerun[@]}" "$findings/$a" >"$report" 2>&1 || rerun_status=$?
       frame=$(first_own_frame "$report")
-      if [[ "$a" == timeout-* ]] && ! grep -q "ERROR: libFuzzer: timeout" "$report"; then
-        # Not slow alone: it ran within a second (the report says how long). Kept, not a finding.
+      if [[ "$a" == timeout-* ]] && [ "$rerun_status" = 0 ]; then
+        # Ran to its end alone, within about a second (libFuzzer's alarm ticks each second; the
+        # report says how long). Kept, not a finding. A re-run that fails any other way (a
+        # timeout again, a sanitizer's error) is classified by its stack below.
         slow=$((slow + 1))
         mkdir -p "$findings/slow"
         mv "$findings/$a" "$report" "$findings/slow"/
-        echo "$t: an input timed out under load but ran within 1 s alone (not a finding): $findings/slow/$a"
+        echo "$t: an input timed out under load but ran to its end alone within about 1 s (not a finding): $findings/slow/$a"
       elif [[ "${frame%% *}" == */libassimp.so* ]]; then
         third_party=$((third_party + 1))
         mv "$findings/$a" "$report" "$third"/

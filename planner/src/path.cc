@@ -26,7 +26,9 @@ double Clearance(const World& w, const Vec3& p) {
 
 // True when a sphere of radius r moved along [a, b] touches neither mesh nor obstacles.
 bool SegmentFree(const World& w, const Vec3& a, const Vec3& b, double r) {
-  return NodeFree(w, a, r) && NodeFree(w, b, r) && SweepFree(w, a, b, r);
+  // NodeFree at both ends, the mesh's tests first (a NaN end throws, whatever the other end).
+  if (w.index->SphereCollides(a, r) || w.index->SphereCollides(b, r)) return false;
+  return std::min(a.z(), b.z()) - r >= w.ground_z && SweepFree(w, a, b, r);
 }
 
 bool NodeFree(const World& w, const Vec3& p, double r) {

@@ -701,6 +701,7 @@ CandidateSet Evaluate(const World& world, const PlannerOptions& options,
   };
   std::vector<uint8_t>& stage = out.stage;
   const auto stages = [&] { stage = supports.Stages(); };
+  report("support", 0.0);
   bool finished = evaluate(0);
   stages();
   if (finished && options.sampling == CandidateSampling::kSurface) {

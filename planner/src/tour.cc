@@ -110,7 +110,8 @@ bool CandidateEdges::NodeFreeAt(int c) {
 }
 
 double CandidateEdges::Cost(int a, int b) {
-  if (a > b) std::swap(a, b);
+  // The ordered pair: the sweep's test is not bit-for-bit symmetric (the capsule's pose, the
+  // ellipsoids' line search), and the relocation asks for each edge in the tour's direction.
   const uint64_t key = (static_cast<uint64_t>(static_cast<uint32_t>(a + 1)) << 32) |
                        static_cast<uint32_t>(b + 1);
   const auto [it, fresh] = cost_.try_emplace(key, 0.0);

@@ -39,9 +39,11 @@ class CandidateEdges {
   /// `position[c]`: candidate c's position; kHome stands for `home`. The references are kept.
   CandidateEdges(const geometry::World& world, const PlannerOptions& o,
                  const std::vector<Vec3>& position, const Vec3& home, double r_edge);
+  CandidateEdges(const geometry::World&, const PlannerOptions&, std::vector<Vec3>&&, const Vec3&,
+                 double) = delete;  // the positions are kept by reference
   const Vec3& At(int c) const { return c == kHome ? home_ : position_[static_cast<size_t>(c)]; }
   const PlannerOptions& options() const { return o_; }
-  /// EdgeCost(At(a), At(b)).
+  /// EdgeCost(At(a), At(b)), computed the first time (a, b) is asked for in that order.
   double Cost(int a, int b);
 
  private:
