@@ -37,10 +37,7 @@ bool FleetFlightOptions::IsValid(std::string* why) const {
   if (lose_drone < -1 || (resume_fleet.empty() && lose_drone >= drones))
     return fail("lose_drone must be -1 (none) or a drone of the fleet");
   if (!std::isfinite(lose_at_s)) return fail("lose_at_s must be finite");
-  mission::FlightOptions paced;
-  paced.pace = flight.pace;
-  if (!paced.IsValid(why)) return false;
-  return true;
+  return mission::PaceIsValid(flight.pace, why);
 }
 
 // One drone: its sorties one after the other, until the fleet says it is done.
@@ -50,6 +47,8 @@ FleetDroneFlight FlyFleetDrone(const std::string& endpoint, const FleetFlightOpt
   v1::Method method;
   if (!ParseMethod(o.flight.method, &method))
     throw std::invalid_argument("method '" + o.flight.method + "': use p2p, offline or online");
+  std::string why;  // before any session is opened (a joining drone is not checked elsewhere)
+  if (!mission::PaceIsValid(o.flight.pace, &why)) throw std::invalid_argument(why);
   FleetDroneFlight result;
   FleetDroneFlight* out = &result;
   RpcClient rpc(endpoint, o.timeout_s, o.retries, o.curve);

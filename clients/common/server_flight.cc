@@ -83,9 +83,7 @@ mission::MissionReport FlyOnServer(RpcClient& rpc, ServerFlightOptions o,
     throw std::invalid_argument("a resumed mission senses its obstacles as it was started");
   std::string why;
   if (!o.sensor.IsValid(&why)) throw std::invalid_argument("range sensor: " + why);
-  mission::FlightOptions paced;
-  paced.pace = o.pace;
-  if (!paced.IsValid(&why)) throw std::invalid_argument(why);
+  if (!mission::PaceIsValid(o.pace, &why)) throw std::invalid_argument(why);
   if (!o.resume.empty()) {
     const v1::MissionSummary listed = Listed(rpc, o.resume);
     if (o.scene.empty()) o.scene = listed.scene();

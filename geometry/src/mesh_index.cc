@@ -210,13 +210,14 @@ int FindRoot(std::vector<int>& parent, int v) {
 
 }  // namespace
 
+bool IsDegenerate(const Triangle& t) {
+  return !(t.area > 0.0) || CGAL::collinear(ToPoint(t.a), ToPoint(t.b), ToPoint(t.c));
+}
+
 MeshIndex::MeshIndex(std::shared_ptr<const TriangleMesh> mesh) : mesh_(std::move(mesh)) {
   if (!mesh_ || mesh_->empty()) throw std::invalid_argument("MeshIndex: the mesh has no triangles");
   for (int f = 0; f < mesh_->num_triangles(); ++f) {
-    // Collinear by the exact predicate, not only of zero floating-point area: CGAL's ray and
-    // segment intersections assume a non-flat triangle and fail an assertion on one.
-    const Triangle& t = mesh_->triangle(f);
-    if (!(t.area > 0.0) || CGAL::collinear(ToPoint(t.a), ToPoint(t.b), ToPoint(t.c))) {
+    if (IsDegenerate(mesh_->triangle(f))) {
       throw std::invalid_argument("MeshIndex: triangle " + std::to_string(f) +
                                   " is degenerate (collinear corners); repair the mesh first");
     }
@@ -264,6 +265,11 @@ namespace {
 void RequireFinite(const Vec3& p, const char* what) {
   if (!IsFinite(p))
     throw std::invalid_argument(std::string(what) + ": point " + ToString(p) + " is not finite");
+}
+
+void RequireRadius(double r) {
+  if (!std::isfinite(r) || r < 0.0)
+    throw std::invalid_argument("sphere radius " + std::to_string(r) + " must be finite and >= 0");
 }
 
 }  // namespace
@@ -342,8 +348,7 @@ double MeshIndex::ObstacleDistance(const Vec3& p, ClosestPoint* closest) const {
 }
 
 double MeshIndex::SphereClearance(const Vec3& c, double r) const {
-  if (!std::isfinite(r) || r < 0.0)
-    throw std::invalid_argument("sphere radius " + std::to_string(r) + " must be finite and >= 0");
+  RequireRadius(r);
   return ObstacleDistance(c) - r;
 }
 
@@ -366,8 +371,7 @@ bool MeshIndex::SweptSphereClear(const Vec3& a, const Vec3& b, double r) const {
 bool MeshIndex::SweepClear(const Vec3& a, const Vec3& b, double r) const {
   RequireFinite(a, "SweepClear");
   RequireFinite(b, "SweepClear");
-  if (!std::isfinite(r) || r < 0.0)
-    throw std::invalid_argument("sphere radius " + std::to_string(r) + " must be finite and >= 0");
+  RequireRadius(r);
   const double length = (b - a).norm();
   if (length <= 0.0) return true;
   auto capsule = std::make_shared<fcl::Capsuled>(r, length);

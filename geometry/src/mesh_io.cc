@@ -834,25 +834,34 @@ int RunCloudImportHelper(int argc, char** argv) {
                  "MEMORY_MB\n");
     return 2;
   }
+  // A bad argument is named (ExecCloudHelper makes them: one here means another build's).
+  const auto bad = [&](int i, const char* want) {
+    std::fprintf(stderr, "insp-import: argument %d ('%s') is not %s\n", i, argv[i], want);
+    return 2;
+  };
   char* end = nullptr;
   const long fd = std::strtol(argv[2], &end, 10);
-  if (*end != '\0' || fd < 0 || fd > 1 << 20) return 2;
+  if (*end != '\0' || fd < 0 || fd > 1 << 20) return bad(2, "a file descriptor");
   // A static (the importer is a plain function): "pcd", "xyz" or "ply", held in place.
   static std::string format;
   format = argv[4];
-  if (format != "pcd" && format != "xyz" && format != "ply") return 2;
+  if (format != "pcd" && format != "xyz" && format != "ply") return bad(4, "pcd, xyz or ply");
   MeshLoadOptions options;
   const char* scale_end = argv[5] + std::strlen(argv[5]);
   const std::from_chars_result scale =
       std::from_chars(argv[5], scale_end, options.unit_scale, std::chars_format::hex);
-  if (scale.ec != std::errc() || scale.ptr != scale_end) return 2;
+  if (scale.ec != std::errc() || scale.ptr != scale_end) return bad(5, "a hexadecimal scale");
   const long up = std::strtol(argv[6], &end, 10);
   if (*end != '\0' || up < static_cast<long>(UpAxis::kAuto) || up > static_cast<long>(UpAxis::kZ))
-    return 2;
+    return bad(6, "an up axis");
   options.up_axis = static_cast<UpAxis>(up);
   options.import_memory_limit_mb = std::strtoll(argv[7], &end, 10);
   std::string why;
-  if (*end != '\0' || !options.IsValid(&why)) return 2;
+  if (*end != '\0') return bad(7, "a memory limit (MB)");
+  if (!options.IsValid(&why)) {
+    std::fprintf(stderr, "insp-import: %s\n", why.c_str());
+    return 2;
+  }
   ChildImport(static_cast<int>(fd), argv[3], options,
               [](const std::string& path, const MeshLoadOptions& o) {
                 return ImportCloudAs(path, format, o);

@@ -18,6 +18,8 @@
 #include <map>
 #include <sstream>
 
+#include "insp/geometry/mesh_index.h"
+
 namespace insp::geometry {
 namespace {
 
@@ -29,15 +31,6 @@ using FaceIndex = SurfaceMesh::Face_index;
 using HalfedgeIndex = SurfaceMesh::Halfedge_index;
 
 Vec3 ToVec(const Point& p) { return Vec3(p.x(), p.y(), p.z()); }
-Point ToPoint(const Vec3& v) { return Point(v.x(), v.y(), v.z()); }
-
-// A face is degenerate when its corners are collinear by CGAL's exact predicate. Testing the
-// floating-point area instead lets through needles whose rounded cross product is not zero
-// (corners of very different magnitudes), and CGAL's ray and segment intersections fail an
-// assertion on those ("the triangle is assumed to be non flat"): found by fuzz_mesh.
-bool Degenerate(const Triangle& t) {
-  return !(t.area > 0.0) || CGAL::collinear(ToPoint(t.a), ToPoint(t.b), ToPoint(t.c));
-}
 
 // Edge statistics of a soup: boundary (1 face) and non-manifold (3+ faces) edges.
 void CountSoupEdges(const TriangleMesh& soup, MeshReport* report) {
@@ -47,7 +40,7 @@ void CountSoupEdges(const TriangleMesh& soup, MeshReport* report) {
     const Face& face = soup.faces()[f];
     const Triangle& t = soup.triangles()[f];
     const bool repeated = face[0] == face[1] || face[1] == face[2] || face[0] == face[2];
-    if (repeated || Degenerate(t)) {
+    if (repeated || IsDegenerate(t)) {
       ++report->degenerate_faces;
       continue;
     }
@@ -219,7 +212,7 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   std::vector<std::vector<std::size_t>> polygons;
   for (size_t f = 0; f < soup.faces().size(); ++f) {
     // Collinear faces carry no surface and confuse orientation: drop them here.
-    if (Degenerate(soup.triangles()[f])) continue;
+    if (IsDegenerate(soup.triangles()[f])) continue;
     const Face& face = soup.faces()[f];
     polygons.push_back({static_cast<std::size_t>(face[0]), static_cast<std::size_t>(face[1]),
                         static_cast<std::size_t>(face[2])});
@@ -347,7 +340,7 @@ RepairedMesh RepairMesh(const TriangleMesh& soup, const RepairOptions& options) 
   report.faces = result.mesh.num_triangles();
   if (report.faces == 0) throw MeshLoadError("no usable faces remain after repair");
   for (int f = 0; f < report.faces; ++f) {
-    if (Degenerate(result.mesh.triangle(f))) {
+    if (IsDegenerate(result.mesh.triangle(f))) {
       throw MeshLoadError("repair left triangle " + std::to_string(f) + " degenerate at " +
                           ToString(result.mesh.triangle(f).centroid));
     }

@@ -22,6 +22,12 @@ bool ParseObstacleSource(const std::string& text, ObstacleSource* out) {
   return false;
 }
 
+bool PaceIsValid(double pace, std::string* why) {
+  if (std::isfinite(pace) && (pace == 0.0 || pace >= 1e-3)) return true;
+  *why = "pace must be 0 (as fast as possible) or at least 0.001";
+  return false;
+}
+
 bool FlightOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& text) {
     *why = text;
@@ -29,8 +35,7 @@ bool FlightOptions::IsValid(std::string* why) const {
   };
   if (!(period_s > 0.0) || !std::isfinite(period_s)) return fail("period_s must be finite and > 0");
   if (!std::isfinite(latency_s)) return fail("latency_s must be finite (< 0: measured)");
-  if (!(std::isfinite(pace) && (pace == 0.0 || pace >= 1e-3)))
-    return fail("pace must be 0 (as fast as possible) or at least 0.001");
+  if (!PaceIsValid(pace, why)) return false;
   if (!(sample_period_s > 0.0) || !std::isfinite(sample_period_s))
     return fail("sample_period_s must be finite and > 0");
   if (!(hover_window_s > 0.0) || !std::isfinite(hover_window_s))

@@ -24,7 +24,7 @@ double Clearance(const World& w, const Vec3& p) {
   return c;
 }
 
-// True when a sphere of radius r moved along [a, b] touches neither mesh nor obstacles.
+// True when a sphere of radius r moved along [a, b] touches neither mesh, obstacles nor ground.
 bool SegmentFree(const World& w, const Vec3& a, const Vec3& b, double r) {
   // NodeFree at both ends, the mesh's tests first (a NaN end throws, whatever the other end).
   if (w.index->SphereCollides(a, r) || w.index->SphereCollides(b, r)) return false;
@@ -131,7 +131,6 @@ Reach ReachFrom(const World& w, const Grid& g, const std::vector<float>& clearan
   Reach reach;
   reach.world = &w;
   reach.grid = &g;
-  reach.clearance = &clearance;
   reach.r = r;
   reach.node.assign(static_cast<size_t>(g.size()), 0);
   std::vector<int> stack = NearNodes(w, g, clearance, from, r, r_from);

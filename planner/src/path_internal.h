@@ -77,7 +77,6 @@ std::vector<float> ClearanceGrid(const geometry::World& world, const Grid& grid,
 struct Reach {
   const geometry::World* world = nullptr;
   const Grid* grid = nullptr;
-  const std::vector<float>* clearance = nullptr;
   double r = 0.0;
   std::vector<char> node;  // per grid node
   int nodes = 0;           // reached

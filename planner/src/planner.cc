@@ -38,6 +38,7 @@ using internal::SegmentFree;
 using internal::MakeTourGraph;
 using internal::CandidateEdges;
 using internal::RelocateViews;
+using internal::StraightCost;
 using internal::TourGraph;
 
 using geometry::Box;
@@ -894,7 +895,9 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   const Grid grid = MakeGrid(world.workspace, options.cell);
   const std::vector<float> clearance = ClearanceGrid(world, grid, threads);
   plan.home = HomeOf(world, options, grid, clearance);
-  const std::optional<Reach> reach = ReachFromHome(world, options, grid, clearance, plan.home);
+  const std::optional<Reach> reach_from_home =
+      ReachFromHome(world, options, grid, clearance, plan.home);
+  const Reach* reach = reach_from_home ? &*reach_from_home : nullptr;
   report("candidates", 1.0);
   // Sight lines through Embree (coverage.h's TriangleVisible up to RayCaster's tolerance), for
   // the supports and a cloud's points seen.
@@ -931,7 +934,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
   const bool coarse = coarse_world.has_value();
   const World& scoring = coarse ? *coarse_world : world;
   CandidateSet candidates =
-      Evaluate(scoring, options, scoring_selection, grid, clearance, reach ? &*reach : nullptr,
+      Evaluate(scoring, options, scoring_selection, grid, clearance, reach,
                coarse ? *scoring_caster : caster, threads, deadline, progress);
   bool finished = candidates.complete;
   std::vector<uint8_t> stage = std::move(candidates.stage);
@@ -1012,8 +1015,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
     std::sort(unseen.begin(), unseen.end());
     std::vector<CandidatePosition> aimed;
     const std::vector<Orientation> orientations = Orientations(options);
-    finished = AddViewsOfTriangles(world, options, orientations, caster, unseen,
-                                   reach ? &*reach : nullptr, deadline,
+    finished = AddViewsOfTriangles(world, options, orientations, caster, unseen, reach, deadline,
                                    &aimed,
                                    [&](double f) { report("repair", 0.5 * f); }) &&
                finished;
@@ -1100,8 +1102,7 @@ Plan PlanInspection(const World& world, const PlannerOptions& options, const Pro
       Eigen::MatrixXd straight(n, n);
       for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j)
-          straight(i, j) = options.w_distance * (nodes[i] - nodes[j]).norm() +
-                           options.w_altitude * std::abs(nodes[i].z() - nodes[j].z());
+          straight(i, j) = StraightCost(options, nodes[i], nodes[j]);
       std::vector<int> order;
       for (int k : SolveTsp(straight, 0))
         if (k > 0) order.push_back(chosen[static_cast<size_t>(k - 1)]);

@@ -48,11 +48,14 @@ class SeenBy {
 
 }  // namespace
 
+double StraightCost(const PlannerOptions& o, const Vec3& a, const Vec3& b) {
+  return o.w_distance * (a - b).norm() + o.w_altitude * std::abs(a.z() - b.z());
+}
+
 namespace {
 
 double CostOf(const PlannerOptions& o, const Vec3& a, const Vec3& b, bool free) {
-  return o.w_distance * (a - b).norm() + o.w_altitude * std::abs(a.z() - b.z()) +
-         (free ? 0.0 : o.w_collision);
+  return StraightCost(o, a, b) + (free ? 0.0 : o.w_collision);
 }
 
 }  // namespace
@@ -138,8 +141,7 @@ bool RelocateViews(CandidateEdges* edges, const std::vector<std::vector<int>>& s
                                                          : (*order)[static_cast<size_t>(k)];
   };
   const auto lower_bound = [&](const Vec3& a, const Vec3& p, const Vec3& b) {
-    return o.w_distance * ((a - p).norm() + (p - b).norm()) +
-           o.w_altitude * (std::abs(a.z() - p.z()) + std::abs(p.z() - b.z()));
+    return StraightCost(o, a, p) + StraightCost(o, p, b);
   };
   // The candidates seeing each triangle that only its views give it its need (those a `unique`
   // below holds, but for the few a drop or a move makes so on the way: a view whose `unique`

@@ -14,6 +14,10 @@
 
 namespace insp::planner::internal {
 
+/// Cost (8)–(9) of the straight line a–b, w_distance·|a − b| + w_altitude·|Δz|: EdgeCost without
+/// its collision term, and a lower bound of it.
+double StraightCost(const PlannerOptions& o, const Vec3& a, const Vec3& b);
+
 /// Cost (8)–(11) of the straight edge a–b; `*blocked` says whether it is not free (the swept
 /// sphere of radius r_edge touches the structure or a known obstacle).
 double EdgeCost(const geometry::World& world, const PlannerOptions& o, const Vec3& a,

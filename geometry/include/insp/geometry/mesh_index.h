@@ -31,6 +31,13 @@ struct ClosestPoint {
   Vec3 edge_direction = Vec3::Zero();  // unit, along the edge when feature == kEdge
 };
 
+/// Whether a triangle is degenerate: zero floating-point area, or corners collinear by CGAL's
+/// exact predicate. The area alone lets through needles whose rounded cross product is not zero
+/// (corners of very different magnitudes), on which CGAL's ray and segment intersections fail an
+/// assertion ("the triangle is assumed to be non flat"; found by fuzz_mesh). Repair drops such
+/// faces and MeshIndex refuses them.
+bool IsDegenerate(const Triangle& t);
+
 class MeshIndex {
  public:
   /// Splits the mesh into connected components (triangles sharing a vertex) and decides for

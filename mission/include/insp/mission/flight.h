@@ -73,6 +73,10 @@ struct FlightOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// FlightOptions::pace's test, for the clients that take a pace before they fly: 0 (as fast as
+/// possible) or at least 0.001.
+bool PaceIsValid(double pace, std::string* why);
+
 /// Called every sample period with the report so far (timeline, duration, photos).
 using FlightProgress = std::function<void(const MissionReport&)>;
 /// Called after every command, before the drone applies it (the simulator's state is the one
