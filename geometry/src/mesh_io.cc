@@ -538,7 +538,7 @@ std::vector<std::string> CloudHelperArguments(const std::string& helper, const s
           "--cloud",
           std::to_string(kHelperOutputFd),
           kHelperInput,
-          std::filesystem::path(path).extension().string().substr(1),
+          Extension(path).substr(1),  // lower-case, as IsPointCloudFile takes it
           scale,
           std::to_string(static_cast<int>(options.up_axis)),
           std::to_string(options.import_memory_limit_mb)};

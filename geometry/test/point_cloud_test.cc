@@ -210,6 +210,18 @@ TEST(PointCloud, ACloudReadAgainAfterTheHeapChangedIsTheSameSurface) {
   EXPECT_EQ(first.soup.vertices(), renamed.soup.vertices());
 }
 
+// An upper-case extension is the same format (it was handed to insp-import as "PCD", which
+// refused it, and the read failed as if the helper had not answered).
+TEST(PointCloud, AnUpperCaseExtensionIsTheSameFormat) {
+  const std::string path = WritePcdAscii(NoisyBoxPoints(3000), "lower.pcd");
+  const std::string upper = Temp("UPPER.PCD");
+  std::filesystem::copy_file(path, upper, std::filesystem::copy_options::overwrite_existing);
+  const MeshReadResult a = ReadMeshFile(path), b = ReadMeshFile(upper);
+  ASSERT_GT(a.soup.num_triangles(), 0);
+  EXPECT_EQ(a.soup.faces(), b.soup.faces());
+  EXPECT_EQ(a.soup.vertices(), b.soup.vertices());
+}
+
 TEST(PointCloud, BadCloudsAreClearErrors) {
   struct Bad {
     const char* name;
