@@ -283,6 +283,25 @@ std::string StartFleetWithInspSim(const std::string& endpoint) {
   return text.substr(6, text.find_last_not_of("\n") - 5);
 }
 
+// insp-sim --start-fleet flies nothing: a drone's flight options given to it are refused, each
+// named, before any request (the endpoint here has no server).
+TEST(FleetServer, StartFleetRefusesTheOptionsOfADronesFlight) {
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t starter = insp::test::Spawn(
+      {INSP_SIM, "--server", "tcp://127.0.0.1:1", "--world", "cube", "--drones", "2",
+       "--start-fleet", "--wind", "1", "--latency", "0.003"},
+      -1, fds[1]);
+  close(fds[1]);
+  std::string err;
+  char buffer[512];
+  for (ssize_t n; (n = read(fds[0], buffer, sizeof buffer)) > 0;) err.append(buffer, n);
+  close(fds[0]);
+  EXPECT_NE(insp::test::Wait(starter), 0);
+  EXPECT_NE(err.find("--start-fleet flies nothing: give --wind, --latency"), std::string::npos)
+      << err;
+}
+
 // Drones 0 and 1 of `fleet`, an insp-sim process each.
 std::vector<pid_t> SpawnFleetDrones(const std::string& endpoint, const std::string& fleet) {
   std::vector<pid_t> drones;

@@ -47,24 +47,28 @@ int main(int argc, char** argv) {
   app.add_option("--timeout", timeout_s, "seconds to wait for a reply before retrying")
       ->capture_default_str();
   app.add_option("--retries", retries, "retries of a request")->capture_default_str();
-  app.add_option("--time-budget", o.time_budget_s, "simulated seconds")->capture_default_str();
-  app.add_option("--wind", o.wind_force_sigma_n, "wind force std per axis (N)")
-      ->capture_default_str();
-  app.add_option("--seed", o.seed, "wind seed")->capture_default_str();
-  app.add_option("--latency", o.latency_s,
+  // The options of a drone's flight, which --start-fleet (flying nothing) refuses.
+  std::vector<const CLI::Option*> flight_options;
+  flight_options.push_back(
+      app.add_option("--time-budget", o.time_budget_s, "simulated seconds")->capture_default_str());
+  flight_options.push_back(app.add_option("--wind", o.wind_force_sigma_n,
+                                          "wind force std per axis (N)")
+                               ->capture_default_str());
+  flight_options.push_back(app.add_option("--seed", o.seed, "wind seed")->capture_default_str());
+  flight_options.push_back(app.add_option("--latency", o.latency_s,
                  "apply each command this many seconds after it was asked for (default: after "
                  "its measured solve time); a fixed latency makes the flight independent of how "
                  "busy the machine is")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--pace", o.pace,
+      ->check(CLI::NonNegativeNumber));
+  flight_options.push_back(app.add_option("--pace", o.pace,
                  "fly at most this many simulated seconds per wall-clock second (1: real time, "
                  "to watch a flight in the GUI); default 0: as fast as the controller answers")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--mpc-budget", o.mpc_time_budget_s,
+      ->check(CLI::NonNegativeNumber));
+  flight_options.push_back(app.add_option("--mpc-budget", o.mpc_time_budget_s,
                  "wall-clock budget of each MPC solve in seconds, up to 10 (default: the "
                  "server's, 0.045); one no solve reaches, with --latency, makes the flight "
                  "reproducible")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(CLI::Range(0.0, 10.0)));
   app.add_flag("--known-obstacles", o.known_obstacles, "the server knows the scene's obstacles");
   std::string sensor = "lidar";
   double noise = 0.02, outliers = 0.01, dropped = 0.0;
@@ -191,9 +195,12 @@ int main(int argc, char** argv) {
     }
     if (start_fleet) {
       if (fleet.drones <= 0) throw std::invalid_argument("--start-fleet needs --drones K");
-      if (o.pace != 0.0)
-        throw std::invalid_argument("--start-fleet flies nothing: give --pace to each drone's "
-                                    "process (--fleet ID --drone D)");
+      std::string given;
+      for (const CLI::Option* option : flight_options)
+        if (option->count() > 0) given += (given.empty() ? "" : ", ") + option->get_name();
+      if (!given.empty())
+        throw std::invalid_argument("--start-fleet flies nothing: give " + given +
+                                    " to each drone's process (--fleet ID --drone D)");
       fleet.flight = o;
       insp::client::RpcClient rpc(server, timeout_s, retries,
                                   insp::client::LoadCurveKeys(server_key, key_file));

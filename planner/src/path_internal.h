@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <exception>
 #include <thread>
 #include <vector>
 
@@ -16,23 +17,33 @@ using Clock = std::chrono::steady_clock;
 using geometry::Vec3;
 
 // Runs f(i) for i in [0, n) on `threads` threads; stops handing out work after `deadline`.
+// The first exception f throws stops the handing out and is thrown again once every thread is
+// joined (a worker's exception would otherwise end the process).
 template <typename F>
 bool ParallelFor(int n, int threads, Clock::time_point deadline, const F& f) {
   std::atomic<int> next{0};
   std::atomic<bool> late{false};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
   auto work = [&] {
-    for (int i; (i = next.fetch_add(1)) < n;) {
+    for (int i; !failed && (i = next.fetch_add(1)) < n;) {
       if (Clock::now() > deadline) {
         late = true;
         return;
       }
-      f(i);
+      try {
+        f(i);
+      } catch (...) {
+        if (!failed.exchange(true)) error = std::current_exception();
+        return;
+      }
     }
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
   for (std::thread& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
   return !late;
 }
 

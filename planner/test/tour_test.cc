@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <stdexcept>
 
 #include "insp/geometry/scenes.h"
 
@@ -121,6 +123,34 @@ TEST(TourGraph, CostsAreLengthAltitudeAndCollision) {
   EXPECT_FALSE(g.Blocked(1, 2));  // over the cube: 8.5 m high above its east face
   EXPECT_NEAR(g.cost(1, 2), std::hypot(16.0, 17.5) + 17.5, 1e-12);
   EXPECT_EQ(g.cost(2, 1), g.cost(1, 2));
+}
+
+// ParallelFor runs every index once; an exception thrown by f, on a worker or on the calling
+// thread, is thrown to the caller after the threads are joined (it used to end the process).
+TEST(ParallelFor, RunsEachIndexOnceAndThrowsWhatItsWorkThrew) {
+  for (int threads : {1, 2, 3}) {
+    std::atomic<int64_t> sum{0};
+    std::atomic<int> calls{0};
+    EXPECT_TRUE(ParallelFor(10000, threads, Clock::time_point::max(), [&](int i) {
+      sum += i;
+      ++calls;
+    }));
+    EXPECT_EQ(calls.load(), 10000);
+    EXPECT_EQ(sum.load(), int64_t{10000} * 9999 / 2);  // 0 + 1 + ... + 9999
+
+    try {
+      ParallelFor(10000, threads, Clock::time_point::max(), [](int i) {
+        if (i == 4321) throw std::runtime_error("item 4321");
+      });
+      ADD_FAILURE() << "nothing thrown on " << threads << " threads";
+    } catch (const std::runtime_error& e) {
+      EXPECT_STREQ(e.what(), "item 4321");
+    }
+    // Every item throws, on every thread at once: one of them reaches the caller.
+    EXPECT_THROW(ParallelFor(10000, threads, Clock::time_point::max(),
+                             [](int) { throw std::invalid_argument("each"); }),
+                 std::invalid_argument);
+  }
 }
 
 }  // namespace
