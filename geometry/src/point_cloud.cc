@@ -246,7 +246,8 @@ PointCloud ReadXyz(const std::string& path) {
 // The PLY header checked before CGAL's reader sees it (it takes a property before any element
 // for the last element's — undefined behaviour, found by fuzz/fuzz_cloud.cc): "ply", a format
 // line, elements with counts the file's size can hold, properties of known types after their
-// element, a vertex element with x, y and z, and end_header within 10,000 lines.
+// element, one vertex element ("vertex" or "vertices") with x, y and z each one float or
+// double, and end_header within 10,000 lines.
 void CheckPlyHeader(const std::string& path, std::istream& in) {
   static const std::set<std::string> kTypes = {
       "char",  "uchar", "short", "ushort",  "int",     "uint",   "float",  "double", "int8",
@@ -280,7 +281,8 @@ void CheckPlyHeader(const std::string& path, std::istream& in) {
           std::stoull(count) > bytes)
         Fail(path, where + ": an element needs a name and a count the file's size can hold");
       in_element = true;
-      vertex = name == "vertex";
+      // CGAL's reader takes the points of an element named either way.
+      vertex = name == "vertex" || name == "vertices";
       if (vertex && seen_vertex) Fail(path, where + ": a second vertex element");
       seen_vertex = seen_vertex || vertex;
     } else if (word == "property") {
@@ -292,6 +294,10 @@ void CheckPlyHeader(const std::string& path, std::istream& in) {
         words >> count_type >> item_type >> name;
         if (!kTypes.count(count_type) || !kTypes.count(item_type))
           Fail(path, where + ": a list of unknown types");
+        // CGAL's reader takes the first property of a coordinate's name, a list for a number
+        // (undefined behaviour).
+        if (vertex && (name == "x" || name == "y" || name == "z"))
+          Fail(path, where + ": the vertex coordinate " + name + " must be one float or double");
       } else {
         words >> name;
         if (!kTypes.count(type)) Fail(path, where + ": unknown property type '" + type + "'");

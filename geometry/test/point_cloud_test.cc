@@ -258,7 +258,7 @@ TEST(PointCloud, BadCloudsAreClearErrors) {
       {"word.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 abc 3\n",
        "'abc' is not a number"},
       // PLY headers CGAL's reader would take wrongly (a property before any element: undefined
-      // behaviour, found by fuzz_cloud), an element count beyond the file, no z.
+      // behaviour, found by fuzz_cloud), an element count beyond the file, no z, an integer z.
       {"early.ply",
        "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nproperty float y\n"
        "property float z\nend_header\n0 0 0\n",
@@ -275,6 +275,17 @@ TEST(PointCloud, BadCloudsAreClearErrors) {
        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
        "property short z\nend_header\n0 0 1\n",
        "must be float or double"},
+      // A coordinate CGAL's reader would take from a list, and a second vertex element by its
+      // other name, with integer coordinates.
+      {"list.ply",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty list uchar float x\nproperty float x\n"
+       "property float y\nproperty float z\nend_header\n1 0 0 0 0\n",
+       "must be one float or double"},
+      {"vertices.ply",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+       "property float z\nelement vertices 1\nproperty int x\nproperty int y\n"
+       "property int z\nend_header\n0 0 0\n1 1 1\n",
+       "a second vertex element"},
       {"few.xyz", "0 0 0\n1 0 0\n0 1 0\n", "too small"},
       {"words.xyz", "1 2 3\n4 five 6\n", "line 2"},
       {"nan.xyz", "nan nan nan\n", "no valid point"},
