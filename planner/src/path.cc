@@ -73,10 +73,14 @@ Grid MakeGrid(const Box& box, double cell) {
 
 namespace {
 
-// Calls f(node) for the grid nodes around p: its cell's and the next ones.
+// Calls f(node) for the grid nodes around p: its cell's and the next ones (none for a p more
+// than a cell outside the grid, whose grid coordinates are clamped before they become ints).
 template <typename F>
 void ForEachNodeAround(const Grid& g, const Vec3& p, const F& f) {
-  const Vec3 q = (p - g.origin) / g.cell;
+  Vec3 q = (p - g.origin) / g.cell;
+  if (!q.allFinite()) return;
+  const int n[3] = {g.nx, g.ny, g.nz};
+  for (int a = 0; a < 3; ++a) q[a] = std::clamp(q[a], -2.0, n[a] + 1.0);
   for (int k = static_cast<int>(std::floor(q.z())) - 1;
        k <= static_cast<int>(std::ceil(q.z())) + 1; ++k) {
     for (int j = static_cast<int>(std::floor(q.y())) - 1;
@@ -134,13 +138,23 @@ Reach ReachFrom(const World& w, const Grid& g, const std::vector<float>& clearan
   reach.r = r;
   reach.node.assign(static_cast<size_t>(g.size()), 0);
   std::vector<int> stack = NearNodes(w, g, clearance, from, r, r_from);
-  // The grid's outer nodes with room for a step: the space around the workspace is open (a
-  // home outside the grid, or in a cramped spot, still reaches what is reached from outside).
+  // The grid's outer nodes with room for a step that are not strictly inside the structure's
+  // box: the space around the workspace is open there (a home outside the grid, or in a
+  // cramped spot, still reaches what is reached from outside). A free point on or beyond a face
+  // of that box leaves along the face's normal without meeting the structure; inside it, a
+  // workspace that cuts the structure could have an outer node in a pocket.
+  const Box structure = w.mesh ? w.mesh->bounding_box() : Box{};
+  auto within_structure = [&](const Vec3& p) {
+    return !structure.IsEmpty() && (p.array() > structure.min.array()).all() &&
+           (p.array() < structure.max.array()).all();
+  };
   for (int idx = 0; idx < g.size(); ++idx) {
     const int i = idx % g.nx, j = (idx / g.nx) % g.ny, k = idx / (g.nx * g.ny);
     const bool outer = i == 0 || j == 0 || k == 0 || i == g.nx - 1 || j == g.ny - 1 ||
                        k == g.nz - 1;
-    if (outer && clearance[static_cast<size_t>(idx)] >= r + 0.5 * g.cell) stack.push_back(idx);
+    if (outer && clearance[static_cast<size_t>(idx)] >= r + 0.5 * g.cell &&
+        !within_structure(g.Point(idx)))
+      stack.push_back(idx);
   }
   for (int s : stack) reach.node[static_cast<size_t>(s)] = 1;
   for (char c : reach.node) reach.nodes += c;

@@ -17,7 +17,8 @@ using geometry::Vec3;
 // on the ground (x and y in [−1, 1]). With `door`, a 3 m × 3 m opening in the +x wall
 // (y in [−1.5, 1.5], z in [1.5, 4.5]). The workspace is [−10, 10]² × [0, 10]: with a 1 m cell,
 // grid nodes at whole metres.
-geometry::World Hangar(bool door) {
+geometry::World Hangar(bool door,
+                       const geometry::Box& workspace = {Vec3(-10, -10, 0), Vec3(10, 10, 10)}) {
   const geometry::TriangleMesh box = geometry::MakeCubeMesh(Vec3(-3, -3, 0), 6.0, 4);
   const geometry::TriangleMesh inner = geometry::MakeCubeMesh(Vec3(-1, -1, 0), 2.0, 2);
   std::vector<Vec3> vertices = box.vertices();
@@ -36,7 +37,7 @@ geometry::World Hangar(bool door) {
     faces.push_back(f);
   }
   return geometry::MakeWorld("hangar", geometry::TriangleMesh(vertices, faces), {}, {}, 0.0,
-                             geometry::Box{Vec3(-10, -10, 0), Vec3(10, 10, 10)}, 0.0);
+                             workspace, 0.0);
 }
 
 bool Inside(const Vec3& p) { return std::abs(p.x()) < 3 && std::abs(p.y()) < 3 && p.z() < 6; }
@@ -76,6 +77,40 @@ TEST(Reach, ThePocketAnOpenMeshEnclosesIsNotReachedUntilItHasADoor) {
       EXPECT_FALSE(reach.Reaches(Vec3(0, 0, 4), 2.0));
     }
     EXPECT_TRUE(reach.Reaches(Vec3(6.2, 0.3, 3.1), 3.2)) << door;
+  }
+}
+
+// A workspace that cuts the shut hangar (x up to 0.5 m: its outer nodes at x = 0 are inside the
+// hangar, with room) leaves the pocket unreached: the outer nodes within the structure's box are
+// no way in from around the workspace. Every roomy node outside is reached, from a home in the
+// workspace and from one far off (1e12 m: no node around it, and none of its grid coordinates
+// overflows an int).
+TEST(Reach, AWorkspaceThatCutsThePocketDoesNotOpenIt) {
+  for (const Vec3& home : {Vec3(-8, 0, 2), Vec3(1e12, 0, 2)}) {
+    const geometry::World w = Hangar(false, geometry::Box{Vec3(-10, -10, 0), Vec3(0.5, 10, 10)});
+    const internal::Grid g = internal::MakeGrid(w.workspace, 1.0);
+    ASSERT_EQ(g.nx, 11);  // x = -10 ... 0
+    const std::vector<float> clearance = internal::ClearanceGrid(w, g, 2);
+    const double r = 0.475;
+    const internal::Reach reach = internal::ReachFrom(w, g, clearance, home, r, r);
+    int inside = 0, inside_outer = 0, inside_reached = 0, outside_roomy = 0, outside_reached = 0;
+    for (int i = 0; i < g.size(); ++i) {
+      const Vec3 p = g.Point(i);
+      if (clearance[static_cast<size_t>(i)] < r + 0.5) continue;
+      if (Inside(p)) {
+        ++inside;
+        inside_outer += p.x() == 0.0;
+        inside_reached += reach.node[static_cast<size_t>(i)];
+      } else {
+        ++outside_roomy;
+        outside_reached += reach.node[static_cast<size_t>(i)];
+      }
+    }
+    EXPECT_GT(inside_outer, 5);  // the cut: outer nodes in the pocket
+    EXPECT_GT(inside, inside_outer);
+    EXPECT_EQ(inside_reached, 0) << home.x();
+    EXPECT_EQ(outside_reached, outside_roomy) << home.x();
+    EXPECT_FALSE(reach.Reaches(Vec3(0, 0, 4), 2.0));
   }
 }
 
