@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <exception>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -18,7 +19,8 @@ using geometry::Vec3;
 
 // Runs f(i) for i in [0, n) on `threads` threads; stops handing out work after `deadline`.
 // The first exception f throws stops the handing out and is thrown again once every thread is
-// joined (a worker's exception would otherwise end the process).
+// joined (a worker's exception would otherwise end the process). Fewer threads than asked for
+// run it when no more can be started.
 template <typename F>
 bool ParallelFor(int n, int threads, Clock::time_point deadline, const F& f) {
   std::atomic<int> next{0};
@@ -40,7 +42,12 @@ bool ParallelFor(int n, int threads, Clock::time_point deadline, const F& f) {
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  pool.reserve(static_cast<size_t>(threads > 1 ? threads - 1 : 0));  // no growth between starts
+  try {
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  } catch (const std::system_error&) {
+    // No thread to be had (a process or user limit): those started and this one do the work.
+  }
   work();
   for (std::thread& t : pool) t.join();
   if (error) std::rethrow_exception(error);

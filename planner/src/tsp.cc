@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <optional>
 #include <random>
 #include <stdexcept>
 
@@ -92,6 +93,7 @@ class NeighbourSearch {
       std::partial_sort(list.begin(), list.begin() + k, list.end(),
                         [&](int x, int y) { return c(a, x) < c(a, y); });
       list.resize(static_cast<size_t>(k));
+      list.shrink_to_fit();  // k, not n - 1, per node
     }
   }
 
@@ -224,9 +226,11 @@ std::vector<int> SolveTsp(const Eigen::MatrixXd& cost, int kicks) {
   // kicks of the full search, +0.25 s; 698.4 m with these 3,000, +0.15 s; 6,000 or a span of 30
   // within 0.05 %.)
   std::mt19937 rng(12345);
-  const NeighbourSearch search(cost);
   if (kicks < 0) kicks = n <= 1000 ? kKicks : 0;
   if (n < 8) kicks = 0;
+  // The neighbour lists only when there are kicks (they take O(n^2) time to make).
+  const std::optional<NeighbourSearch> search =
+      kicks > 0 ? std::optional<NeighbourSearch>(std::in_place, cost) : std::nullopt;
   double best_cost = TourCost(cost, tour);
   for (int k = 0; k < kicks; ++k) {
     const std::vector<int>& cand = tour;
@@ -249,7 +253,7 @@ std::vector<int> SolveTsp(const Eigen::MatrixXd& cost, int kicks) {
     for (int c : {cut[0], cut[1], cut[2]})
       for (int d : {c - 1, c}) ends.push_back(cand[static_cast<size_t>(d)]);
     ends.push_back(cand.back());
-    search.Improve(kicked, ends);
+    search->Improve(kicked, ends);
     const double c = TourCost(cost, kicked);
     if (c < best_cost - 1e-10) {
       best_cost = c;
