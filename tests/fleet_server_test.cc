@@ -283,23 +283,40 @@ std::string StartFleetWithInspSim(const std::string& endpoint) {
   return text.substr(6, text.find_last_not_of("\n") - 5);
 }
 
-// insp-sim --start-fleet flies nothing: a drone's flight options given to it are refused, each
-// named, before any request (the endpoint here has no server).
-TEST(FleetServer, StartFleetRefusesTheOptionsOfADronesFlight) {
+// insp-sim's exit status and standard error for `args` (after the program's name).
+std::pair<int, std::string> RunInspSim(std::vector<std::string> args) {
+  args.insert(args.begin(), INSP_SIM);
   int fds[2];
-  ASSERT_EQ(pipe(fds), 0);
-  const pid_t starter = insp::test::Spawn(
-      {INSP_SIM, "--server", "tcp://127.0.0.1:1", "--world", "cube", "--drones", "2",
-       "--start-fleet", "--wind", "1", "--latency", "0.003"},
-      -1, fds[1]);
+  EXPECT_EQ(pipe(fds), 0);
+  const pid_t sim = insp::test::Spawn(args, -1, fds[1]);
   close(fds[1]);
   std::string err;
   char buffer[512];
   for (ssize_t n; (n = read(fds[0], buffer, sizeof buffer)) > 0;) err.append(buffer, n);
   close(fds[0]);
-  EXPECT_NE(insp::test::Wait(starter), 0);
-  EXPECT_NE(err.find("--start-fleet flies nothing: give --wind, --latency"), std::string::npos)
-      << err;
+  return {insp::test::Wait(sim), err};
+}
+
+// insp-sim --start-fleet flies nothing: a drone's flight options given to it are refused, each
+// named, before any request (the endpoint here has no server). A fleet already planned (one
+// drone of it, or one resumed) refuses the options of a fleet's plan: the server keeps those it
+// started with.
+TEST(FleetServer, InspSimRefusesTheOptionsAFleetWouldIgnore) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--drones", "2", "--start-fleet", "--wind", "1", "--latency", "0.003"},
+       "--start-fleet flies nothing: give --wind, --latency"},
+      {{"--resume-fleet", "f1", "--swap-time", "30"},
+       "--resume-fleet flies a fleet the server planned when it started: --swap-time go"},
+      {{"--fleet", "f1", "--drone", "0", "--battery-min", "10", "--reserve", "0.3"},
+       "--fleet flies a fleet the server planned when it started: --battery-min, --reserve go"},
+  };
+  for (const auto& [args, words] : cases) {
+    std::vector<std::string> all = {"--server", "tcp://127.0.0.1:1", "--world", "cube"};
+    all.insert(all.end(), args.begin(), args.end());
+    const auto [status, err] = RunInspSim(all);
+    EXPECT_NE(status, 0) << words;
+    EXPECT_NE(err.find(words), std::string::npos) << err;
+  }
 }
 
 // Drones 0 and 1 of `fleet`, an insp-sim process each.

@@ -99,12 +99,15 @@ int main(int argc, char** argv) {
                  "fly a fleet of this many drones, one thread each (the server plans their "
                  "battery sorties and deconflicts them)")
       ->check(CLI::Range(1, 16));
-  app.add_option("--battery-min", fleet.battery_min, "minutes a full battery hovers (--drones)")
-      ->capture_default_str();
-  app.add_option("--reserve", fleet.reserve, "fraction of a battery a sortie leaves (--drones)")
-      ->capture_default_str();
-  app.add_option("--swap-time", fleet.swap_time_s, "seconds on the pad between two sorties")
-      ->capture_default_str();
+  // The options of a fleet's plan, which a fleet already planned (--fleet, --resume-fleet)
+  // refuses: the server keeps the ones it started with.
+  const std::vector<const CLI::Option*> fleet_plan_options = {
+      app.add_option("--battery-min", fleet.battery_min, "minutes a full battery hovers (--drones)")
+          ->capture_default_str(),
+      app.add_option("--reserve", fleet.reserve, "fraction of a battery a sortie leaves (--drones)")
+          ->capture_default_str(),
+      app.add_option("--swap-time", fleet.swap_time_s, "seconds on the pad between two sorties")
+          ->capture_default_str()};
   app.add_option("--lose-drone", fleet.lose_drone,
                  "drone that stops stepping at --lose-at (as if killed): the server declares it "
                  "lost and shares its viewpoints among the others")
@@ -132,6 +135,17 @@ int main(int argc, char** argv) {
     std::cerr << "insp-sim: error: --resume-fleet flies the fleet's own drones: no --drones, "
                  "--start-fleet, --fleet or --resume\n";
     return 2;
+  }
+  if (!fleet.resume_fleet.empty() || !join_fleet.empty()) {
+    std::string given;
+    for (const CLI::Option* option : fleet_plan_options)
+      if (option->count() > 0) given += (given.empty() ? "" : ", ") + option->get_name();
+    if (!given.empty()) {
+      std::cerr << "insp-sim: error: " << (join_fleet.empty() ? "--resume-fleet" : "--fleet")
+                << " flies a fleet the server planned when it started: " << given
+                << " go with --start-fleet or --drones\n";
+      return 2;
+    }
   }
   if (o.scene.empty() && o.resume.empty()) {
     std::cerr << "insp-sim: error: --world is required (or --resume MISSION)\n";

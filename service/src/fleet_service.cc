@@ -448,6 +448,11 @@ void ServiceState::Keep(const std::shared_ptr<Fleet>& fleet) {
   fleets_[fleet->id] = fleet;
 }
 
+void ServiceState::Forget(const std::string& fleet) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  fleets_.erase(fleet);
+}
+
 void ServiceState::Answer(const Fleet& fleet, double time_s, v1::StartFleetReply* reply) const {
   for (const Fleet::Drone& dr : fleet.drones) {
     v1::FleetDrone* out = reply->add_drones();
@@ -721,12 +726,17 @@ void ServiceState::RegisterFleetService(Dispatcher* d) {
           fleet->traffic.OnPad(static_cast<int>(j),
                                dr.pending.empty() ? mission::FleetTraffic::kForever : 0.0);
         }
-        try {  // no fleet that could not be recorded
+        // Held first (a full server refuses it before the log knows of it), then recorded:
+        // no fleet that could not be recorded, none in the log its client was not told of.
+        Keep(fleet);
+        try {
+          std::lock_guard<std::mutex> lock(fleet->mutex);
           SaveFleet(*fleet);
         } catch (const std::exception& e) {
+          Forget(fleet->id);
           throw RpcError(v1::UNAVAILABLE, e.what());
         }
-        Keep(fleet);
+        std::lock_guard<std::mutex> lock(fleet->mutex);
         Answer(*fleet, 0.0, reply);
       });
   d->Register<v1::ResumeFleetRequest, v1::StartFleetReply>(

@@ -166,6 +166,8 @@ class ServiceState {
   void SaveFleetOrNote(Fleet& fleet);
   /// Adds a fleet to those the server holds (RESOURCE_EXHAUSTED past kFleetsKept flying).
   void Keep(const std::shared_ptr<Fleet>& fleet);
+  /// Drops a fleet Keep added (its StartFleet failed after).
+  void Forget(const std::string& fleet);
   /// (fleet's mutex held) A StartFleet or ResumeFleet reply; `time_s` its drones go on from.
   void Answer(const Fleet& fleet, double time_s, v1::StartFleetReply* reply) const;
   /// A fleet from its mission-log record on world `w` (its hash checked by the caller): its
