@@ -58,9 +58,14 @@ def main():
         sys.exit("--drones must include 1 (T1 is the one-drone fleet)")
     os.makedirs(args.out, exist_ok=True)
 
+    # What a sortie may fly: all but the reserve of a battery that hovers battery_min. Flying at
+    # inspection speeds takes within 0.1 % of hover power (planner/fleet.h), so a sortie's flight
+    # time against this is its energy against the budget.
+    budget_s = 60.0 * args.battery_min * (1.0 - args.reserve)
     runs = []
     for k in ks:
         r = fly(args, k, os.path.join(args.out, f"k{k}"))
+        flights = [t for d in r["per_drone"] for t in d["sortie_flight_s"]]
         runs.append({
             "drones": k,
             "fleet_duration_s": r["fleet_duration_s"],
@@ -71,6 +76,9 @@ def main():
             "min_separation_m": r["min_separation_m"],
             "max_drone_energy_fraction": max(d["energy_fraction"] for d in r["per_drone"]),
             "per_drone_duration_s": [d["duration_s"] for d in r["per_drone"]],
+            "longest_sortie_flight_s": max(flights),
+            "sortie_budget_s": budget_s,
+            "sorties_within_budget": all(t <= budget_s for t in flights),
         })
     t1 = runs[0]["fleet_duration_s"]
     for run in runs:
@@ -85,6 +93,7 @@ def main():
     for run in runs:
         print(f"k = {run['drones']}: {run['fleet_duration_s']:.1f} s = "
               f"{run['ratio_to_ideal']:.3f} x T1/k, {run['sorties']} sorties, "
+              f"longest sortie {run['longest_sortie_flight_s']:.1f} s of {budget_s:.0f} s, "
               f"collisions {run['collisions']}, separation {run['min_separation_m']}, "
               f"{run['coverage_feasible_pct']:.1f} % of the feasible set")
     try:

@@ -225,15 +225,16 @@ TEST(Fleet, TwoClustersGoOneToEachDrone) {
   const std::set<int> east = {0, 1, 2, 3, 4, 5, 6, 7}, west = {8, 9, 10, 11, 12, 13, 14, 15};
   EXPECT_TRUE((of[0] == east && of[1] == west) || (of[0] == west && of[1] == east));
   // One ring flown from a pad: in at some vertex, round the octagon (7 chords of 2 · 5 sin(π/8))
-  // and back from the vertex next to it — the best of those 16 ways, at the default 1.7 m/s and 7.2
-  // s per view. Either pad, either ring: the same time (the scene is mirror-symmetric in x and y).
+  // and back from the vertex next to it — the best of those 16 ways, at the default speed and
+  // time per view. Either pad, either ring: the same time (the scene is mirror-symmetric in x and
+  // y).
   const double chord = 2.0 * 5.0 * std::sin(M_PI / 8.0);
   double ring_s = std::numeric_limits<double>::infinity();
   for (int i = 0; i < 8; ++i) {
     for (const int step : {1, 7}) {
       const double trip = (views[static_cast<size_t>(i)] - pads[1]).norm() +
                           (views[static_cast<size_t>((i + step) % 8)] - pads[1]).norm();
-      ring_s = std::min(ring_s, (7.0 * chord + trip) / 1.7 + 8 * 7.2);
+      ring_s = std::min(ring_s, (7.0 * chord + trip) / o.speed + 8 * o.view_time_s);
     }
   }
   EXPECT_NEAR(fleet.fleet_duration_s, ring_s, 1e-6);

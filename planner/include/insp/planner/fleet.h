@@ -33,11 +33,16 @@ struct FleetOptions {
   // cube's sorties flew from −19 % to +21 % of the model's time): sorties are planned to
   // (1 − reserve)(1 − planning_margin) of a battery.
   double planning_margin = 0.2;
-  // The executive's pace, fitted to two flown missions (docs/experiments.md, in process,
-  // online): the cube, 70.5 s for a 59.3 m tour of 5 viewpoints, and the aircraft, 2,606.8 s
-  // for 663.5 m and 309 viewpoints — L / speed + n · view_time through both.
+  // The executive's pace along the edges, fitted to two flown missions (docs/experiments.md,
+  // in process, online: the cube, 70.5 s for a 59.3 m tour of 5 viewpoints, and the aircraft
+  // of the earlier planner, 2,606.8 s for 663.5 m and 309 viewpoints), and the time at each
+  // viewpoint refitted at that speed to the sorties of the aircraft's fleets (k = 1 and 2, 8
+  // sorties of 51 to 92 viewpoints, bench/fleet_curve.py) on the planner's views of today,
+  // which are nearer the structure and each other: they flew 1.18 to 1.61 × the model with
+  // 7.2 s a viewpoint (a sortie of 0.64 of a battery planned flew 0.96 of one), 0.87 to 1.20 ×
+  // with 10.2 s. The cube's missions now fly below the model: on the safe side.
   double speed = 1.7;          // m/s, mean speed along the edges
-  double view_time_s = 7.2;    // s at each viewpoint (approach, settle, photos)
+  double view_time_s = 10.2;   // s at each viewpoint (approach, settle, photos)
   double swap_time_s = 120.0;  // s on the pad between two sorties (land, swap, take off)
   double mass_kg = 1.5;
   double drag_area_m2 = 0.05;  // C_d A
