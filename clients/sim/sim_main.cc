@@ -23,6 +23,18 @@
 #include "insp/geometry/world.h"
 #include "server_flight.h"
 
+namespace {
+
+// The names of those of `options` given on the command line, comma-separated ("" for none).
+std::string GivenNames(const std::vector<const CLI::Option*>& options) {
+  std::string given;
+  for (const CLI::Option* option : options)
+    if (option->count() > 0) given += (given.empty() ? "" : ", ") + option->get_name();
+  return given;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"insp-sim: a simulated drone flying a mission planned by inspectord"};
   std::string server = "tcp://127.0.0.1:5555", report_dir, server_key, key_file;
@@ -137,9 +149,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!fleet.resume_fleet.empty() || !join_fleet.empty()) {
-    std::string given;
-    for (const CLI::Option* option : fleet_plan_options)
-      if (option->count() > 0) given += (given.empty() ? "" : ", ") + option->get_name();
+    const std::string given = GivenNames(fleet_plan_options);
     if (!given.empty()) {
       std::cerr << "insp-sim: error: " << (join_fleet.empty() ? "--resume-fleet" : "--fleet")
                 << " flies a fleet the server planned when it started: " << given
@@ -209,9 +219,7 @@ int main(int argc, char** argv) {
     }
     if (start_fleet) {
       if (fleet.drones <= 0) throw std::invalid_argument("--start-fleet needs --drones K");
-      std::string given;
-      for (const CLI::Option* option : flight_options)
-        if (option->count() > 0) given += (given.empty() ? "" : ", ") + option->get_name();
+      const std::string given = GivenNames(flight_options);
       if (!given.empty())
         throw std::invalid_argument("--start-fleet flies nothing: give " + given +
                                     " to each drone's process (--fleet ID --drone D)");
