@@ -274,16 +274,13 @@ void ServiceState::DeclareLostDrones(Fleet& fleet, const std::vector<int>& drone
       if (it == sessions_.end()) continue;
       s = it->second;
       sessions_.erase(it);
+      stopped_.emplace_front(id, s);  // at once: still viewable while its end is logged
+      if (stopped_.size() > kStoppedKeptOfFleets) stopped_.pop_back();
     }
     LogEnd(*s, "lost");
-    {
-      std::lock_guard<std::mutex> view_lock(s->view_mutex);
-      if (!s->view.done) s->view.end = "lost";
-      s->view.done = true;
-    }
-    std::lock_guard<std::mutex> lock(mutex_);
-    stopped_.emplace_front(id, std::move(s));
-    if (stopped_.size() > kStoppedKeptOfFleets) stopped_.pop_back();
+    std::lock_guard<std::mutex> view_lock(s->view_mutex);
+    if (!s->view.done) s->view.end = "lost";
+    s->view.done = true;
   }
 }
 

@@ -641,8 +641,12 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
         std::lock_guard<std::mutex> resume_lock(resume_mutex_);
         std::shared_ptr<Session> s = FindSession(c.session, c.client);
         {
+          // From the sessions to the stopped ones at once: a viewer's Watch between the two
+          // found neither (NOT_FOUND, and the GUI stopped watching a mission as it ended).
           std::lock_guard<std::mutex> lock(mutex_);
           sessions_.erase(c.session);
+          stopped_.emplace_front(c.session, s);
+          if (stopped_.size() > kStoppedKept) stopped_.pop_back();
         }
         // The mission ends here; what it did stays visible to viewers.
         s->stopped_by_client = true;
@@ -659,9 +663,6 @@ void ServiceState::RegisterMissionService(Dispatcher* d) {
           if (!s->view.done) s->view.end = "stopped";
           s->view.done = true;
         }
-        std::lock_guard<std::mutex> lock(mutex_);
-        stopped_.emplace_front(c.session, std::move(s));
-        if (stopped_.size() > kStoppedKept) stopped_.pop_back();
       });
 }
 
