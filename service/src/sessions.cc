@@ -129,6 +129,8 @@ std::shared_ptr<Session> ServiceState::FindSession(const std::string& token,
 
 std::shared_ptr<Session> ServiceState::FindViewable(const std::string& token) {
   {
+    // The stopped and the flying ones under one lock: a Stop moves a session from one to the
+    // other in one step, so a mission that is ending is found in either.
     std::lock_guard<std::mutex> lock(mutex_);
     for (auto& [t, s] : stopped_) {
       if (t == token) {
@@ -136,8 +138,11 @@ std::shared_ptr<Session> ServiceState::FindViewable(const std::string& token) {
         return s;
       }
     }
+    if (const auto it = sessions_.find(token); !token.empty() && it != sessions_.end()) {
+      it->second->last_used = Clock::now();
+      return it->second;
+    }
   }
-  if (SessionIfAny(token)) return FindSession(token);
   if (std::shared_ptr<Session> logged = FromLog(token)) return logged;
   return FindSession(token);  // NOT_FOUND
 }
